@@ -1,0 +1,24 @@
+"""Baseline agents for dea-gym, behind one interface and one registry of names."""
+
+from __future__ import annotations
+
+from typing import Callable
+
+from baselines.base import Agent
+from baselines.feedforward import Feedforward
+
+AGENTS: dict[str, Callable[[], Agent]] = {
+    Feedforward.name: Feedforward,
+}
+"""Name -> factory of every registered agent."""
+
+
+def make_agent(name: str) -> Agent:
+    """A new agent by its registry name; a clear error lists the names otherwise."""
+    try:
+        return AGENTS[name]()
+    except KeyError:
+        raise ValueError(f"agent must be one of {sorted(AGENTS)}; got {name!r}") from None
+
+
+__all__ = ["AGENTS", "Agent", "Feedforward", "make_agent"]

@@ -1,0 +1,293 @@
+"""`DEAActuator-v0`: tracking control of the dielectric elastomer actuator of Gu et al. (APL 2015)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from dea_gym.physics.params import PAPER, MembraneParams
+from dea_gym.plant import V_MAX, Plant, PlantConfig, RandomizeArg, as_randomization, get_profile
+from dea_gym.tasks import TRAIN_DURATION, Sampled, Trajectory, get_task, sample_training_task
+
+X_CENTER = 55e-6
+"""Displacement mapped to 0 in the observation, m (the middle of the paper's 110 um range)."""
+X_SCALE = 55e-6
+"""Displacement per unit of observation, m: the paper's range maps to [-1, 1]."""
+OBS_LIMIT = 64.0
+"""Bound of the displacement entries of the observation (3.5 mm); values beyond are clipped."""
+PREVIEW = (1e-3, 2e-3, 5e-3, 10e-3, 20e-3, 50e-3)
+"""Times ahead (s) at which the observation previews the reference."""
+ERROR_SCALE = 10e-6
+"""Tracking error (m) that costs 1 per step in the reward."""
+ERROR_COST_CAP = 100.0
+"""Largest tracking cost per step (an error of 100 um), so a wild policy's returns stay bounded."""
+EFFORT_WEIGHT = 0.01
+"""Weight of the squared action change in the reward."""
+MAX_DT = 10e-3
+
+
+class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
+    """
+    ## Description
+
+    A prestretched natural-rubber membrane (Gu et al., "Feedforward deformation control of a
+    dielectric elastomer actuator based on a nonlinear dynamic model", APL 107, 042907, 2015) is
+    split by a rigid mass into Part A, which carries compliant electrodes, and Part B. A voltage on
+    Part A makes it expand and moves the mass by ``x``. The goal is to make ``x`` track a reference
+    trajectory ``x_ref(t)`` (triangles, sinusoids and stairs in the paper) by choosing the voltage
+    every control period ``dt``. The plant is Eq. (1) of the paper,
+
+        M lam'' + c lam' - G mu (2 lam1p - 2 lam - (2 lam1p - lam)^-3 lam2p^-2 + lam^-3 lam2p^-2)
+            - G eps lam lam2p^2 (Phi / H)^2 = 0,    x = L1A (lam - lam1p),  G = L2 H / L1A,
+
+    integrated with RK4 while the voltage is held over the period (zero-order hold). It is lightly
+    damped (63.3 Hz, damping ratio 0.05): a voltage step rings for ~0.2 s.
+
+    ## Action Space
+
+    The action is an ``ndarray`` of shape ``(1,)``, mapped linearly to the voltage on Part A:
+    ``Phi = V_max (a + 1) / 2`` with ``V_max = 10 kV`` (the paper's amplifier). Actions outside
+    ``[-1, 1]`` are clipped; a NaN or infinite action, or one of another shape, raises ``ValueError``.
+    ``env.unwrapped.action_to_voltage`` and ``voltage_to_action`` convert both ways.
+
+    | Num | Action            | Min  | Max |
+    |-----|-------------------|------|-----|
+    | 0   | voltage (scaled)  | -1.0 | 1.0 |
+
+    ## Observation Space
+
+    An ``ndarray`` of shape ``(10,)``, ``float32``. Displacements are scaled as
+    ``(x - 55 um) / 55 um``, so the paper's 0-110 um range maps to ``[-1, 1]``, and clipped to ``+-64``.
+
+    | Num | Observation                                      | Min | Max |
+    |-----|--------------------------------------------------|-----|-----|
+    | 0   | measured displacement now                        | -64 | 64  |
+    | 1   | measured displacement one period earlier         | -64 | 64  |
+    | 2   | reference now                                    | -64 | 64  |
+    | 3-8 | reference 1, 2, 5, 10, 20, 50 ms ahead (preview) | -64 | 64  |
+    | 9   | previous action                                  | -1  | 1   |
+
+    ## Rewards
+
+    After each period, with ``e = x - x_ref`` the true tracking error at the period's end:
+
+    *r = -min((e / 10 um)^2, 100) - 0.01 (a_t - a_{t-1})^2*
+
+    so an error of 10 um costs 1 per step, the cost is capped at an error of 100 um, and the second
+    term is a small penalty on action changes (effort). The maximum reward is 0.
+
+    ## Starting State
+
+    The mass at rest at ``x = 0`` (no voltage), every viscoelastic branch relaxed. With
+    ``randomize`` on, each reset draws a new plant from ``np_random``; with ``task="train"`` each
+    reset also draws a new reference from the training distribution.
+
+    ## Episode End
+
+    The episode terminates on a physical failure: ``info["failure"]`` is ``"breakdown"`` (field
+    above the breakdown field, where the profile sets one), ``"loss_of_tension"`` (Part B goes slack)
+    or ``"numerical"``. It is truncated by ``TimeLimit`` at the end of the reference
+    (``max_episode_steps = round(duration / dt)``: 3 s for ``"train"``).
+
+    ## Information
+
+    ``info`` holds, in SI units: ``t`` (s), ``x`` (true displacement, m), ``x_meas`` (measured, m),
+    ``x_ref`` (m), ``voltage`` (applied, V), and ``failure`` (``None`` or the cause).
+
+    ## Arguments
+
+    - ``task``: a paper task name (see ``dea_gym.tasks.PAPER_TASKS``), ``"train"`` (a new reference
+      from the training distribution at every reset), a :class:`dea_gym.tasks.Trajectory`, or an
+      array of shape ``(n, 2)`` of ``(time s, displacement m)`` samples. Default ``"train"``.
+    - ``plant``: a profile name (``"nominal"``: exactly Eq. (1)) or a ``PlantConfig``.
+    - ``dt``: control period, s, in ``(0, 0.01]``. Default ``1e-3``.
+    - ``randomize``: ``False`` (default), ``True`` (default ranges of ``dea_gym.plant.DEFAULT_RANGES``),
+      or a dict ``{field: (low, high)}`` of scale factors for ``mu, eps, M, c, H, L1, L2,
+      prestretch1, prestretch2``.
+    - ``render_mode``: ``None``, ``"rgb_array"`` (a plot of reference, displacement and voltage) or
+      ``"human"`` (the same plot in a window).
+
+    ```python
+    import gymnasium as gym
+    import dea_gym
+
+    env = gym.make("DEAActuator-v0", task="sine-0.5hz", plant="nominal")
+    obs, info = env.reset(seed=0)
+    ```
+
+    ## Version History
+
+    - v0: initial release.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        task: str | Trajectory | np.ndarray = "train",
+        plant: str | PlantConfig = "nominal",
+        dt: float = 1e-3,
+        randomize: RandomizeArg = False,
+        render_mode: str | None = None,
+    ) -> None:
+        try:
+            dt = float(dt)
+        except (TypeError, ValueError):
+            raise ValueError(f"dt must be a number of seconds in (0, {MAX_DT}]; got {dt!r}") from None
+        if not 0.0 < dt <= MAX_DT:
+            raise ValueError(f"dt must be a number of seconds in (0, {MAX_DT}]; got {dt!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}; got {render_mode!r}")
+        self.dt = dt
+        self.render_mode = render_mode
+        self.train = isinstance(task, str) and task == "train"
+        self.task: Trajectory = sample_training_task(np.random.default_rng(0)) if self.train else _as_task(task)
+        self.base_plant = get_profile(plant) if isinstance(plant, str) else plant
+        if not isinstance(self.base_plant, PlantConfig):
+            raise ValueError(f"plant must be a profile name or a PlantConfig; got {plant!r}")
+        self.plant_name = plant if isinstance(plant, str) else "custom"
+        self.randomization = as_randomization(randomize)
+        self.plant = Plant(self.base_plant)
+        self.max_episode_steps = round(TRAIN_DURATION / dt) if self.train else self.task.steps(dt)
+
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        n_x = 3 + len(PREVIEW)
+        low = np.concatenate([np.full(n_x, -OBS_LIMIT), [-1.0]]).astype(np.float32)
+        self.observation_space = spaces.Box(low, -low, dtype=np.float32)
+        self._obs_low, self._obs_high = low.astype(np.float64), -low.astype(np.float64)
+        self._preview = np.asarray(PREVIEW)
+        self._k = 0
+        self._action = -1.0
+        self._x_meas = self._x_meas_prev = 0.0
+        self._history: list[tuple[float, float, float, float]] = []
+        self._fig = None
+
+    # -- conversions -------------------------------------------------------------------------
+    @staticmethod
+    def action_to_voltage(action) -> np.ndarray:
+        """Voltage (V) for an action: ``V_max (clip(a, -1, 1) + 1) / 2``."""
+        return V_MAX * 0.5 * (np.clip(action, -1.0, 1.0) + 1.0)
+
+    @staticmethod
+    def voltage_to_action(voltage) -> np.ndarray:
+        """Action for a voltage (V), the inverse of :meth:`action_to_voltage` on ``[0, V_max]``."""
+        return np.clip(2.0 * np.asarray(voltage) / V_MAX - 1.0, -1.0, 1.0)
+
+    @property
+    def t(self) -> float:
+        """Time since reset, s."""
+        return self._k * self.dt
+
+    @property
+    def public_params(self) -> MembraneParams:
+        """What an agent may know of the plant: the paper's identified parameters, not the hidden truth."""
+        return PAPER
+
+    # -- Gymnasium API -----------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        if options:
+            raise ValueError(f"reset options: DEAActuator-v0 takes none; got keys {sorted(options)}")
+        config = self.base_plant
+        if self.randomization is not None:
+            config = self.randomization.sample(config, self.np_random)
+        self.plant = Plant(config)
+        if self.train:
+            self.task = sample_training_task(self.np_random)
+        self._k = 0
+        self._action = -1.0
+        self._x_meas = self._x_meas_prev = self.plant.x
+        self._history = []
+        self._record()
+        return self._observation(), self._info()
+
+    def step(self, action):
+        a = _validate_action(action)
+        if self.plant.failure is None:
+            self.plant.step(V_MAX * 0.5 * (a + 1.0), self.dt)
+            self._k += 1
+            self._x_meas_prev, self._x_meas = self._x_meas, self.plant.x
+            self._record()
+        error = (self.plant.x - self._reference(self.t)) / ERROR_SCALE
+        reward = -min(error * error, ERROR_COST_CAP) - EFFORT_WEIGHT * (a - self._action) ** 2
+        self._action = a
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), float(reward), self.plant.failure is not None, False, self._info()
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn('render() needs a render_mode: gym.make("DEAActuator-v0", render_mode="rgb_array")')
+            return None
+        if self.render_mode == "human" and self._k % max(1, round(1.0 / (self.metadata["render_fps"] * self.dt))):
+            return None
+        from dea_gym.plotting import render_history
+
+        frame, self._fig = render_history(np.asarray(self._history), self._fig, self.render_mode == "human")
+        return frame if self.render_mode == "rgb_array" else None
+
+    def close(self):
+        if self._fig is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._fig)
+            self._fig = None
+
+    # -- internals ---------------------------------------------------------------------------
+    def _reference(self, t):
+        return self.task.position(t)
+
+    def _observation(self) -> np.ndarray:
+        t = self.t
+        refs = self._reference(t + np.concatenate([[0.0], self._preview]))
+        x = np.concatenate([[self._x_meas, self._x_meas_prev], refs])
+        obs = np.append((x - X_CENTER) / X_SCALE, self._action)
+        return np.clip(obs, self._obs_low, self._obs_high).astype(np.float32)
+
+    def _info(self) -> dict[str, Any]:
+        return {
+            "t": self.t,
+            "x": float(self.plant.x),
+            "x_meas": float(self._x_meas),
+            "x_ref": float(self._reference(self.t)),
+            "voltage": float(self.plant.voltage),
+            "failure": self.plant.failure,
+        }
+
+    def _record(self) -> None:
+        if self.render_mode is not None:
+            self._history.append((self.t, float(self._reference(self.t)), float(self.plant.x), self.plant.voltage))
+
+
+def _as_task(task: Any) -> Trajectory:
+    if isinstance(task, Trajectory):
+        return task
+    if isinstance(task, str):
+        return get_task(task)
+    try:
+        samples = np.asarray(task, dtype=float)
+    except (TypeError, ValueError):
+        samples = None
+    if samples is None or samples.ndim != 2 or samples.shape[1] != 2:
+        raise ValueError(
+            "task must be a paper task name, 'train', a Trajectory, or an array of shape (n, 2) of "
+            f"(time s, displacement m) samples; got {task!r:.80}"
+        )
+    return Sampled(times=samples[:, 0], positions=samples[:, 1])
+
+
+def _validate_action(action) -> float:
+    try:
+        arr = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"action must be a number or an array of shape (1,); got {action!r}") from None
+    if arr.shape not in ((), (1,)):
+        raise ValueError(f"action must have shape (1,); got shape {arr.shape}")
+    a = float(arr.reshape(-1)[0])
+    if not math.isfinite(a):
+        raise ValueError(f"action must be finite; got {a!r}")
+    return min(max(a, -1.0), 1.0)

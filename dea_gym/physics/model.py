@@ -1,0 +1,143 @@
+"""Eq. (1) of Gu et al. (APL 2015) and what follows from it, as pure functions.
+
+Every function takes Python floats or numpy arrays that broadcast together, so one plant, a batch
+of plants and the feedforward inverse share this code. Everything is SI; forces are those of
+Eq. (1), i.e. the force balance on the mass divided by L1A (N per unit stretch).
+
+The state of the membrane is the stretch ``lam`` of Part A (Part B has ``2 * prestretch1 - lam``,
+since the frames are fixed), its rate, and one internal stretch ``q_k`` per viscoelastic branch.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from dea_gym.physics.params import MembraneParams
+
+
+def stretch(x, p: MembraneParams):
+    """Stretch of Part A for a displacement ``x`` (m) of the mass."""
+    return p.prestretch1 + x / p.L1
+
+
+def displacement(lam, p: MembraneParams):
+    """Displacement of the mass (m) for a stretch ``lam`` of Part A."""
+    return p.L1 * (lam - p.prestretch1)
+
+
+def nominal_stress(lam1, p: MembraneParams):
+    """Nominal stress along direction 1 of a membrane held at width stretch ``prestretch2``,
+    divided by its shear modulus: ``lam1 - lam1^-3 lam2p^-2`` (neo-Hookean, as in the paper),
+    times the Gent factor ``J_m / (J_m - (I1 - 3))`` when ``gent_jm`` is finite."""
+    inv = 1.0 / (lam1 * p.prestretch2)
+    s = lam1 - lam1 * inv * inv * inv * inv * p.prestretch2 * p.prestretch2
+    if not p.gent:
+        return s
+    i1 = lam1 * lam1 + p.prestretch2 * p.prestretch2 + inv * inv
+    return s * p.gent_jm / (p.gent_jm - (i1 - 3.0))
+
+
+def spring_shape(lam, p: MembraneParams):
+    """``s(lam_B) - s(lam_A)``: the shape of the net elastic force on the mass (dimensionless).
+
+    For the neo-Hookean energy this is the bracket of Eq. (1),
+    ``2 lam1p - 2 lam - (2 lam1p - lam)^-3 lam2p^-2 + lam^-3 lam2p^-2``.
+    """
+    return nominal_stress(2.0 * p.prestretch1 - lam, p) - nominal_stress(lam, p)
+
+
+def elastic_force(lam, p: MembraneParams):
+    """Net elastic force of the equilibrium springs of Part A and Part B (positive increases lam)."""
+    return p.G * p.mu * spring_shape(lam, p)
+
+
+def branch_force(lam, q, mu_k, p: MembraneParams):
+    """Force of one Maxwell branch of modulus ``mu_k`` whose relaxed stretch is ``q``.
+
+    The branch spring has the shape of the equilibrium spring and carries no force when ``q == lam``;
+    it acts in Part A and Part B alike (their stretches are tied by the fixed frames, so one internal
+    stretch per branch describes both).
+    """
+    return p.G * mu_k * (spring_shape(lam, p) - spring_shape(q, p))
+
+
+def electrostatic_factor(lam, p: MembraneParams):
+    """Force per squared volt of the Maxwell stress on Part A, ``G eps lam lam2p^2 / H^2`` (N/V^2)."""
+    return p.G * p.eps * lam * p.prestretch2 * p.prestretch2 / (p.H * p.H)
+
+
+def electric_field(voltage, lam, p: MembraneParams):
+    """True electric field in Part A, ``voltage * lam * lam2p / H`` (V/m)."""
+    return voltage * lam * p.prestretch2 / p.H
+
+
+def part_b_tension(lam, p: MembraneParams):
+    """Nominal stress (over mu) of Part B; it goes slack (loss of tension) where this is <= 0."""
+    return nominal_stress(2.0 * p.prestretch1 - lam, p)
+
+
+def derivatives(state: tuple, voltage, p: MembraneParams) -> tuple:
+    """Right-hand side of Eq. (1) with the viscoelastic branches, for a voltage on Part A.
+
+    ``state`` is ``(lam, lam_dot, q_1, ..., q_n)``; the branches relax as ``q_k' = (lam - q_k) / tau_k``.
+    """
+    lam, lam_dot, *q = state
+    force = elastic_force(lam, p) + electrostatic_factor(lam, p) * voltage * voltage - p.c * lam_dot
+    dq = []
+    for q_k, mu_k, tau_k in zip(q, p.visco_mu, p.visco_tau):
+        force = force + branch_force(lam, q_k, mu_k, p)
+        dq.append((lam - q_k) / tau_k)
+    return (lam_dot, force / p.M, *dq)
+
+
+def rest_state(p: MembraneParams, lam=None) -> tuple:
+    """The state at rest, with every branch relaxed, at stretch ``lam`` (default: the prestretch)."""
+    lam = p.prestretch1 if lam is None else lam
+    zero = 0.0 * np.asarray(lam) if np.ndim(lam) else 0.0
+    return (lam, zero, *([lam] * p.n_branches))
+
+
+def static_voltage(x, p: MembraneParams):
+    """Voltage (V) that holds the mass at displacement ``x`` (m) at equilibrium (branches relaxed).
+
+    Returns NaN where no non-negative voltage can (a displacement below zero needs a pull).
+    """
+    lam = stretch(x, p)
+    phi_sq = -elastic_force(lam, p) / electrostatic_factor(lam, p)
+    return np.sqrt(np.where(phi_sq >= 0, phi_sq, np.nan))
+
+
+def inverse_voltage_squared(lam, lam_dot, lam_ddot, p: MembraneParams):
+    """Eq. (2) before the square root: the squared voltage that makes the elastic-only model follow
+    the stretch trajectory ``(lam, lam_dot, lam_ddot)``. Negative where the actuator would have to pull."""
+    required = p.M * lam_ddot + p.c * lam_dot - elastic_force(lam, p)
+    return required / electrostatic_factor(lam, p)
+
+
+def linear_stiffness(p: MembraneParams, lam=None):
+    """-d(elastic force)/d(lam) at ``lam`` (default: the prestretch, at zero voltage), N per unit stretch.
+
+    A central difference of :func:`elastic_force` (relative error ~1e-9), so it holds for the Gent
+    energy too; for the paper's neo-Hookean membrane it is 2765.3 N per unit stretch.
+    """
+    lam = p.prestretch1 if lam is None else lam
+    h = 1e-5
+    return -(elastic_force(lam + h, p) - elastic_force(lam - h, p)) / (2.0 * h)
+
+
+def natural_frequency(p: MembraneParams, include_branches: bool = False):
+    """Linearised undamped natural frequency (Hz) about the prestretch.
+
+    With ``include_branches`` the Maxwell branches count as springs (the high-frequency limit).
+    """
+    k = linear_stiffness(p)
+    if include_branches:
+        k = k * (p.mu + sum(p.visco_mu)) / p.mu
+    return math.sqrt(k / p.M) / (2.0 * math.pi)
+
+
+def damping_ratio(p: MembraneParams):
+    """Linearised damping ratio about the prestretch, ``c / (2 sqrt(k M))``."""
+    return p.c / (2.0 * math.sqrt(linear_stiffness(p) * p.M))

@@ -1,0 +1,117 @@
+"""Parameters of the membrane actuator, in SI units, with the paper's values as defaults."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+import numpy as np
+
+
+def check_range(
+    name: str,
+    value: Any,
+    low: float = 0.0,
+    high: float = math.inf,
+    *,
+    low_inclusive: bool = False,
+    allow_inf: bool = False,
+) -> None:
+    """Raise ``ValueError`` naming ``name`` unless every element of ``value`` lies in the range.
+
+    The range is ``(low, high]`` (``[low, high]`` with ``low_inclusive``); NaN is never allowed and
+    +inf only with ``allow_inf``. Works on Python numbers and numpy arrays alike (a batch of plants
+    has array fields).
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number; got {value!r}") from None
+    finite = np.isfinite(arr) | (allow_inf & (arr == math.inf))
+    above = arr >= low if low_inclusive else arr > low
+    if not np.all(finite & above & (arr <= high)):
+        lo = "[" if low_inclusive else "("
+        hi = ")" if high == math.inf else "]"
+        shown = value if arr.ndim == 0 else f"an array with min {arr.min()!r}, max {arr.max()!r}"
+        raise ValueError(f"{name} must lie in {lo}{low:g}, {high:g}{hi}; got {shown!r}")
+
+
+@dataclass(frozen=True)
+class MembraneParams:
+    """Everything Eq. (1) of Gu et al. (APL 2015) needs, plus the digital twin's material extras.
+
+    Defaults are the paper's: geometry L1A = L1B = 10 mm, L2 = 50 mm, H = 0.47 mm, prestretch 2 x 2,
+    and the identified mu = 562.01 kPa, eps = 2.39e-11 F/m, M = 17.5 g, c = 0.696 N s/m. With no
+    viscoelastic branches and ``gent_jm = inf`` the model is exactly Eq. (1).
+
+    Fields may be numpy arrays of one shape (one value per plant of a batch); the physics functions
+    broadcast over them.
+    """
+
+    L1: float = 10e-3
+    """Reference length of Part A (= Part B), m."""
+    L2: float = 50e-3
+    """Reference width of the membrane, m."""
+    H: float = 0.47e-3
+    """Reference thickness of the membrane, m."""
+    prestretch1: float = 2.0
+    """Prestretch lambda_1p along the actuation direction (> 1)."""
+    prestretch2: float = 2.0
+    """Prestretch lambda_2p across it (> 1)."""
+    mu: float = 562.01e3
+    """Small-strain shear modulus of the equilibrium (neo-Hookean or Gent) spring, Pa."""
+    eps: float = 2.39e-11
+    """Permittivity of the elastomer, F/m."""
+    M: float = 17.5e-3
+    """Effective moving mass, kg."""
+    c: float = 0.696
+    """Viscous damping coefficient, N s/m."""
+    visco_mu: tuple[float, ...] = field(default=())
+    """Shear moduli of the Maxwell branches, Pa (empty: purely elastic, as Eq. (1))."""
+    visco_tau: tuple[float, ...] = field(default=())
+    """Relaxation times of the Maxwell branches, s (one per modulus)."""
+    gent_jm: float = math.inf
+    """Gent limit J_m of I1 - 3 (strain stiffening); ``inf`` gives the neo-Hookean energy."""
+
+    def __post_init__(self) -> None:
+        for name in ("L1", "L2", "H", "mu", "eps", "M", "c"):
+            check_range(f"MembraneParams.{name}", getattr(self, name))
+        for name in ("prestretch1", "prestretch2"):
+            check_range(f"MembraneParams.{name}", getattr(self, name), low=1.0)
+        check_range("MembraneParams.gent_jm", self.gent_jm, allow_inf=True)
+        object.__setattr__(self, "visco_mu", tuple(self.visco_mu))
+        object.__setattr__(self, "visco_tau", tuple(self.visco_tau))
+        if len(self.visco_mu) != len(self.visco_tau):
+            raise ValueError(
+                "MembraneParams.visco_mu and visco_tau must have the same length; "
+                f"got {len(self.visco_mu)} and {len(self.visco_tau)}"
+            )
+        for i, (mu_k, tau_k) in enumerate(zip(self.visco_mu, self.visco_tau)):
+            check_range(f"MembraneParams.visco_mu[{i}]", mu_k, low_inclusive=True)
+            check_range(f"MembraneParams.visco_tau[{i}]", tau_k)
+        # Derived constants, cached because the integrator evaluates the model millions of times.
+        object.__setattr__(self, "G", self.L2 * self.H / self.L1)
+        object.__setattr__(self, "gent", bool(np.any(np.isfinite(self.gent_jm))))
+
+    G: float = field(init=False, repr=False, compare=False)
+    """Geometric factor L2 H / L1A of Eq. (1), m."""
+    gent: bool = field(init=False, repr=False, compare=False)
+    """Whether the Gent factor is on (``gent_jm`` finite)."""
+
+    @property
+    def n_branches(self) -> int:
+        """Number of viscoelastic Maxwell branches."""
+        return len(self.visco_mu)
+
+    def replace(self, **changes: Any) -> MembraneParams:
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls) if f.init)
+
+
+PAPER = MembraneParams()
+"""The paper's geometry and identified parameters: the plant of Eq. (1) and the model of Eq. (2)."""
