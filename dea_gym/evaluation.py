@@ -10,21 +10,59 @@ import numpy as np
 
 from dea_gym.envs.dea_actuator import DEAActuatorEnv
 from dea_gym.physics.params import PAPER, MembraneParams
-from dea_gym.plant import V_MAX, PlantConfig, RandomizeArg
+from dea_gym.plant import V_MAX, Plant, PlantConfig, RandomizeArg
 from dea_gym.tasks import OSCILLATION_WINDOW, Stair, Trajectory
 
 UM = 1e-6
 
 
 @dataclass(frozen=True)
+class Record:
+    """An open-loop experiment: the start of each control period (s), the voltage demanded over
+    it (V) and the sensor's reading at its end (m)."""
+
+    t: np.ndarray
+    voltage: np.ndarray
+    x_meas: np.ndarray
+
+
+@dataclass
 class AgentContext:
-    """What an agent may know before an episode: the control period, the amplifier's range and
-    the paper's identified model, never the plant instance's hidden parameters."""
+    """What an agent may know and do before an episode: the control period, the amplifier's range,
+    the paper's identified model, and open-loop experiments on the plant instance it will control.
+    Never the instance's hidden parameters.
+
+    ``run_open_loop(voltages)`` applies one voltage per control period to a fresh copy of the
+    episode's plant instance (at rest, its own sensor noise) and returns the :class:`Record` of
+    what the sensor saw: the identification signals of ``dea_gym.tasks.identification`` or, for
+    agents that declare ``trials``, earlier attempts at the task. ``experiment_seconds`` adds up
+    the simulated time so the leaderboard can report it.
+    """
 
     dt: float
     model: MembraneParams = PAPER
     v_max: float = V_MAX
     plant: str = "nominal"
+    plant_config: PlantConfig | None = field(default=None, repr=False)
+    seed: int = 0
+    experiment_seconds: float = 0.0
+    _experiments: int = field(default=0, repr=False)
+
+    def run_open_loop(self, voltages) -> Record:
+        """Run ``voltages`` (V, one per period of ``dt``) open loop on a copy of the plant instance."""
+        if self.plant_config is None:
+            raise ValueError("run_open_loop needs a plant: this AgentContext was made without plant_config")
+        volts = np.asarray(voltages, dtype=float)
+        if volts.ndim != 1 or not np.all(np.isfinite(volts)):
+            raise ValueError("run_open_loop: voltages must be a finite 1-D array (V per control period)")
+        self._experiments += 1
+        plant = Plant(self.plant_config, rng=np.random.default_rng([self.seed, 1_000_003, self._experiments]))
+        x = np.empty_like(volts)
+        for k, v in enumerate(volts):
+            plant.step(v, self.dt)
+            x[k] = plant.measure()
+        self.experiment_seconds += len(volts) * self.dt
+        return Record(t=np.arange(len(volts)) * self.dt, voltage=volts, x_meas=x)
 
     def voltage_to_action(self, voltage: float) -> float:
         """The env's action for a voltage (V), clipped to ``[-1, 1]``."""
@@ -106,20 +144,16 @@ def run_episode(
     """
     env = DEAActuatorEnv(task=task, plant=plant, dt=dt, randomize=randomize)
     obs, info = env.reset(seed=seed)
-    agent.reset(env.task, AgentContext(dt=dt, plant=env.plant_name))
-    n = env.max_episode_steps
-    rows = np.zeros((n, 5))
-    k = 0
-    for k in range(n):
+    context = AgentContext(dt=dt, plant=env.plant_name, plant_config=env.plant.config, seed=seed)
+    agent.reset(env.task, context)
+    rows = []
+    for _ in range(env.max_episode_steps):
         obs, _, terminated, _, info = env.step(agent.act(obs))
-        rows[k] = (info["t"], info["x"], info["x_meas"], info["x_ref"], info["voltage"])
+        rows.append((info["t"], info["x"], info["x_meas"], info["x_ref"], info["voltage"]))
         if terminated:
-            k += 1
             break
-    else:
-        k = n
-    rows = rows[:k]
-    episode = Episode(*rows.T, failure=info["failure"])
+    episode = Episode(*np.array(rows).T, failure=info["failure"])
     episode.metrics = tracking_metrics(episode, env.task) | dict(agent.stats)
+    episode.metrics["experiment_s"] = context.experiment_seconds
     env.close()
     return episode

@@ -15,11 +15,13 @@ arrays) and advances it one control period at a time with the voltage held (zero
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field, replace
 from typing import Any, Mapping, Union
 
 import numpy as np
 
+from dea_gym.hardware import DAC, Amplifier, Sensor
 from dea_gym.physics import model
 from dea_gym.physics.integrator import rk4
 from dea_gym.physics.params import PAPER, MembraneParams, check_range
@@ -30,14 +32,24 @@ V_MAX = 10e3
 
 @dataclass(frozen=True)
 class PlantConfig:
-    """One plant instance: the membrane and how it is simulated."""
+    """One plant instance: the membrane, the rig around it and how it is simulated.
+
+    Fields of ``membrane`` (and ``sensor.noise``) may be arrays of one shape ``(n,)``: a batch of
+    ``n`` plants that :class:`Plant` steps together through the same code.
+    """
 
     membrane: MembraneParams = PAPER
     """Physical parameters (the plant's hidden truth; agents must not read them)."""
-    substeps: int = 8
-    """RK4 substeps per control period (8 at 1 ms keeps the error below 1 nm; see the tests)."""
+    amplifier: Amplifier = Amplifier()
+    """High-voltage amplifier (default: ideal x1000, 0-10 kV)."""
+    dac: DAC | None = None
+    """Analog output quantisation (``None``: ideal)."""
+    sensor: Sensor = Sensor()
+    """Displacement sensor (default: exact)."""
     breakdown_field: float = math.inf
     """True field Phi lam1A lam2p / H (V/m) above which the membrane breaks down; inf: never."""
+    substeps: int = 8
+    """RK4 substeps per control period (8 at 1 ms keeps the error below 1 nm; see the tests)."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.substeps, (int, np.integer)) or not 1 <= self.substeps <= 1000:
@@ -124,40 +136,100 @@ def as_randomization(randomize: RandomizeArg) -> Randomization | None:
     raise ValueError(f"randomize must be a bool, a dict of ranges or a Randomization; got {randomize!r}")
 
 
-class Plant:
-    """The state of one plant instance (or of a batch, when ``config.membrane`` has array fields)."""
+FAILURES = ("breakdown", "loss_of_tension", "numerical")
+"""Physical failures that end an episode; a batch reports them as codes 1, 2, 3 (0: none)."""
 
-    def __init__(self, config: PlantConfig) -> None:
+
+class Plant:
+    """The state of one plant instance, or of a batch when the configuration has array fields.
+
+    ``step`` takes the demanded amplifier output (V) and holds the DAC output over the period;
+    ``measure`` reads the sensor. A plant that failed keeps its last physical state.
+    """
+
+    def __init__(self, config: PlantConfig, rng: np.random.Generator | None = None) -> None:
         self.config = config
         self.p = config.membrane
-        self.reset()
+        self.batch_shape: tuple[int, ...] = np.broadcast_shapes(
+            *(np.shape(getattr(self.p, f)) for f in MembraneParams.field_names() if not f.startswith("visco")),
+            *(np.shape(v) for v in (*self.p.visco_mu, *self.p.visco_tau)),
+            np.shape(config.sensor.noise),
+        )
+        self.reset(rng)
 
-    def reset(self) -> None:
-        """Back to rest at the prestretch, with every branch relaxed."""
-        self.state = model.rest_state(self.p)
-        self.voltage = 0.0
+    def reset(self, rng: np.random.Generator | None = None) -> None:
+        """Back to rest at the prestretch, every branch relaxed, no voltage. ``rng`` draws the
+        sensor noise (default: a fixed seed)."""
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+        lam0 = np.full(self.batch_shape, self.p.prestretch1) if self.batch_shape else self.p.prestretch1
+        zero = 0.0 * lam0
+        self.state = model.rest_state(self.p, lam0) + ((zero,) if self.config.amplifier.dynamic else ())
+        self.voltage = zero
         self.failure: str | None = None
+        self.failure_code = np.zeros(self.batch_shape, dtype=np.int8) if self.batch_shape else 0
+        self._past_x = deque([self.x] * (self.config.sensor.latency + 1), maxlen=self.config.sensor.latency + 1)
 
     @property
     def x(self):
         """True displacement of the mass, m."""
         return model.displacement(self.state[0], self.p)
 
-    def step(self, voltage, dt: float) -> None:
-        """Hold ``voltage`` (V, already limited to the amplifier's range) for ``dt`` s.
+    def demand(self, command):
+        """The amplifier's demanded output for a commanded voltage: limited to ``[0, v_max]`` and
+        quantised by the DAC at the amplifier's input."""
+        amp, dac = self.config.amplifier, self.config.dac
+        if dac is not None:
+            command = dac.quantize(np.asarray(command) / amp.gain) * amp.gain
+        if self.batch_shape:
+            return np.clip(command, 0.0, amp.v_max)
+        return min(max(float(command), 0.0), amp.v_max)
 
-        Sets ``failure`` to ``"breakdown"``, ``"loss_of_tension"`` or ``"numerical"`` when the step
-        ends in one; the state then stays at its last physical value.
+    def step(self, command, dt: float) -> None:
+        """Demand ``command`` volts from the amplifier, held for ``dt`` s (zero-order hold).
+
+        A step that ends in a failure (field above ``breakdown_field``, Part B slack or a
+        non-finite state) sets ``failure`` (``failure_code`` for a batch); a failed plant no
+        longer moves, and a non-finite step is discarded, so the state is always finite.
         """
-        p = self.p
-        new = rk4(lambda s: model.derivatives(s, voltage, p), self.state, dt, self.config.substeps)
-        lam = new[0]
-        if not math.isfinite(lam) or not math.isfinite(new[1]):
-            self.failure = "numerical"
+        if self.failure is not None:
             return
-        self.voltage = voltage
-        if lam <= 0.0 or model.part_b_tension(lam, p) <= 0.0:
-            self.failure = "loss_of_tension"
-        elif model.electric_field(voltage, lam, p) > self.config.breakdown_field:
-            self.failure = "breakdown"
-        self.state = new
+        p, amp = self.p, self.config.amplifier
+        u = self.demand(command)
+        if amp.dynamic:
+            def rhs(s):
+                return (*model.derivatives(s[:-1], s[-1], p), amp.rate(u, s[-1]))
+        else:
+            def rhs(s):
+                return model.derivatives(s, u, p)
+        new = rk4(rhs, self.state, dt, self.config.substeps)
+        lam, lam_dot = new[0], new[1]
+        v = new[-1] if amp.dynamic else u
+        if self.batch_shape:
+            code = np.select(
+                [
+                    ~(np.isfinite(lam) & np.isfinite(lam_dot)),
+                    (lam <= 0.0) | (model.part_b_tension(lam, p) <= 0.0),
+                    model.electric_field(v, lam, p) > self.config.breakdown_field,
+                ],
+                [3, 2, 1],
+                0,
+            ).astype(np.int8)
+            failed_before = self.failure_code > 0
+            keep = failed_before | (code == 3)
+            self.failure_code = np.where(failed_before, self.failure_code, code).astype(np.int8)
+            self.state = tuple(np.where(keep, o, n) for n, o in zip(new, self.state))
+            self.voltage = np.where(keep, self.voltage, v)
+        else:
+            if not (math.isfinite(lam) and math.isfinite(lam_dot)):
+                self.failure, self.failure_code = "numerical", 3
+                return
+            if lam <= 0.0 or model.part_b_tension(lam, p) <= 0.0:
+                self.failure, self.failure_code = "loss_of_tension", 2
+            elif model.electric_field(v, lam, p) > self.config.breakdown_field:
+                self.failure, self.failure_code = "breakdown", 1
+            self.state, self.voltage = new, v
+        self._past_x.append(self.x)
+
+    def measure(self):
+        """One sensor reading of the displacement, m."""
+        return self.config.sensor.read(self._past_x[0], self.rng)

@@ -195,12 +195,12 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         config = self.base_plant
         if self.randomization is not None:
             config = self.randomization.sample(config, self.np_random)
-        self.plant = Plant(config)
+        self.plant = Plant(config, rng=self.np_random)
         if self.train:
             self.task = sample_training_task(self.np_random)
         self._k = 0
         self._action = -1.0
-        self._x_meas = self._x_meas_prev = self.plant.x
+        self._x_meas = self._x_meas_prev = self.plant.measure()
         self._history = []
         self._record()
         return self._observation(), self._info()
@@ -210,7 +210,7 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         if self.plant.failure is None:
             self.plant.step(V_MAX * 0.5 * (a + 1.0), self.dt)
             self._k += 1
-            self._x_meas_prev, self._x_meas = self._x_meas, self.plant.x
+            self._x_meas_prev, self._x_meas = self._x_meas, self.plant.measure()
             self._record()
         error = (self.plant.x - self._reference(self.t)) / ERROR_SCALE
         reward = -min(error * error, ERROR_COST_CAP) - EFFORT_WEIGHT * (a - self._action) ** 2
