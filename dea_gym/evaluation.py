@@ -10,20 +10,11 @@ import numpy as np
 
 from dea_gym.envs.dea_actuator import DEAActuatorEnv
 from dea_gym.physics.params import PAPER, MembraneParams
-from dea_gym.plant import V_MAX, Plant, PlantConfig, RandomizeArg
+from dea_gym.sysid import Record
+from dea_gym.plant import V_MAX, PlantConfig, RandomizeArg, run_open_loop
 from dea_gym.tasks import OSCILLATION_WINDOW, Stair, Trajectory
 
 UM = 1e-6
-
-
-@dataclass(frozen=True)
-class Record:
-    """An open-loop experiment: the start of each control period (s), the voltage demanded over
-    it (V) and the sensor's reading at its end (m)."""
-
-    t: np.ndarray
-    voltage: np.ndarray
-    x_meas: np.ndarray
 
 
 @dataclass
@@ -56,13 +47,10 @@ class AgentContext:
         if volts.ndim != 1 or not np.all(np.isfinite(volts)):
             raise ValueError("run_open_loop: voltages must be a finite 1-D array (V per control period)")
         self._experiments += 1
-        plant = Plant(self.plant_config, rng=np.random.default_rng([self.seed, 1_000_003, self._experiments]))
-        x = np.empty_like(volts)
-        for k, v in enumerate(volts):
-            plant.step(v, self.dt)
-            x[k] = plant.measure()
+        rng = np.random.default_rng([self.seed, 1_000_003, self._experiments])
+        response = run_open_loop(self.plant_config, volts, self.dt, rng)
         self.experiment_seconds += len(volts) * self.dt
-        return Record(t=np.arange(len(volts)) * self.dt, voltage=volts, x_meas=x)
+        return Record(t=response.t, voltage=volts, x=response.x_meas)
 
     def voltage_to_action(self, voltage: float) -> float:
         """The env's action for a voltage (V), clipped to ``[-1, 1]``."""
@@ -96,7 +84,11 @@ def tracking_metrics(episode: Episode, task: Trajectory) -> dict[str, Any]:
     ``e_rms`` (true displacement), ``e_rms_meas`` (measured, as the paper's laser sensor saw it),
     ``max_abs_e``, ``rel_e_rms`` (% of the task's range), ``v_rms`` (kV) and, for a stair, per stair
     ``i`` (1-based): ``stair{i}_osc`` and ``stair{i}_steady`` (e_rms in its first 0.4 s and in the
-    rest, as in the paper's Fig. 5) and ``stair{i}_final`` (mean displacement over its last 0.2 s).
+    rest, as in the paper's Fig. 5; ``_meas`` on the measured displacement) and ``stair{i}_final``
+    (mean measured displacement over its last 0.2 s).
+
+    The sample arrays may have shape ``(n,)`` (one run: Python floats out) or ``(n, batch)``
+    (a batch of runs: arrays of shape ``(batch,)`` out).
     """
     e = episode.x - episode.x_ref
     e_meas = episode.x_meas - episode.x_ref
@@ -105,7 +97,7 @@ def tracking_metrics(episode: Episode, task: Trajectory) -> dict[str, Any]:
     m: dict[str, Any] = {
         "e_rms": _rms(e) / UM,
         "e_rms_meas": _rms(e_meas) / UM,
-        "max_abs_e": float(np.max(np.abs(e))) / UM,
+        "max_abs_e": _out(np.max(np.abs(e), axis=0)) / UM,
         "rel_e_rms": 100.0 * _rms(e) / span,
         "v_rms": _rms(episode.voltage) / 1e3,
         "steps": int(len(e)),
@@ -121,12 +113,18 @@ def tracking_metrics(episode: Episode, task: Trajectory) -> dict[str, Any]:
             final = this & (into >= task.hold - 0.2)
             m[f"stair{i + 1}_osc"] = _rms(e[osc]) / UM
             m[f"stair{i + 1}_steady"] = _rms(e[steady]) / UM
-            m[f"stair{i + 1}_final"] = float(np.mean(episode.x[final])) / UM if final.any() else math.nan
+            m[f"stair{i + 1}_osc_meas"] = _rms(e_meas[osc]) / UM
+            m[f"stair{i + 1}_steady_meas"] = _rms(e_meas[steady]) / UM
+            m[f"stair{i + 1}_final"] = _out(np.mean(episode.x_meas[final], axis=0)) / UM if final.any() else math.nan
     return m
 
 
-def _rms(a: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(np.square(a)))) if len(a) else math.nan
+def _out(a):
+    return float(a) if np.ndim(a) == 0 else np.asarray(a)
+
+
+def _rms(a: np.ndarray):
+    return _out(np.sqrt(np.mean(np.square(a), axis=0))) if len(a) else math.nan
 
 
 def run_episode(

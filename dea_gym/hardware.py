@@ -19,8 +19,10 @@ from dea_gym.physics.params import check_range
 
 @dataclass(frozen=True)
 class Amplifier:
-    """High-voltage amplifier: output ``gain * input`` limited to ``[0, v_max]``, followed by a
-    first-order lag of ``bandwidth`` Hz whose rate of change is limited to ``slew_rate`` V/s."""
+    """High-voltage amplifier: output ``gain * input`` limited to ``[0, v_max]``, through a
+    first-order lag of ``bandwidth`` Hz. The slew limit bounds how far the demanded output may move
+    in one control period (``slew_rate * dt``); the lag is then integrated exactly, so a fast
+    amplifier never makes the integration stiff."""
 
     gain: float = 1000.0
     """Voltage gain (Trek 10/40A: 1000 V/V)."""
@@ -29,7 +31,7 @@ class Amplifier:
     bandwidth: float = math.inf
     """-3 dB bandwidth of the first-order output stage, Hz (inf: instantaneous)."""
     slew_rate: float = math.inf
-    """Largest rate of change of the output, V/s (inf: unlimited)."""
+    """Largest change of the demanded output per second, V/s (inf: unlimited)."""
 
     def __post_init__(self) -> None:
         check_range("Amplifier.gain", self.gain)
@@ -39,15 +41,20 @@ class Amplifier:
 
     @property
     def dynamic(self) -> bool:
-        """Whether the output has a state of its own (finite bandwidth)."""
+        """Whether the output lags the demand (finite bandwidth)."""
         return bool(np.any(np.isfinite(self.bandwidth)))
 
-    def rate(self, demand, output):
-        """d(output)/dt for a demanded output voltage."""
-        rate = 2.0 * math.pi * self.bandwidth * (demand - output)
+    def slew(self, output, demand, dt: float):
+        """The demand after the slew limit, given the present output."""
         if self.slew_rate == math.inf:
-            return rate
-        return np.clip(rate, -self.slew_rate, self.slew_rate)
+            return demand
+        step = self.slew_rate * dt
+        return np.clip(demand, output - step, output + step)
+
+    def output(self, start, demand, elapsed):
+        """The output ``elapsed`` s after the demand changed, from ``start`` (exact first-order lag)."""
+        decay = np.exp(-2.0 * math.pi * self.bandwidth * elapsed)
+        return demand + (start - demand) * decay
 
 
 @dataclass(frozen=True)

@@ -163,7 +163,7 @@ class Plant:
         self.rng = rng if rng is not None else np.random.default_rng(0)
         lam0 = np.full(self.batch_shape, self.p.prestretch1) if self.batch_shape else self.p.prestretch1
         zero = 0.0 * lam0
-        self.state = model.rest_state(self.p, lam0) + ((zero,) if self.config.amplifier.dynamic else ())
+        self.state = model.rest_state(self.p, lam0)
         self.voltage = zero
         self.failure: str | None = None
         self.failure_code = np.zeros(self.batch_shape, dtype=np.int8) if self.batch_shape else 0
@@ -196,14 +196,19 @@ class Plant:
         p, amp = self.p, self.config.amplifier
         u = self.demand(command)
         if amp.dynamic:
+            # The last state entry is the time into the period (rate 1), so that the membrane sees
+            # the amplifier's exact first-order output at every RK4 stage.
+            v0, u = self.voltage, amp.slew(self.voltage, u, dt)
+
             def rhs(s):
-                return (*model.derivatives(s[:-1], s[-1], p), amp.rate(u, s[-1]))
+                return (*model.derivatives(s[:-1], amp.output(v0, u, s[-1]), p), 1.0)
+
+            new = rk4(rhs, (*self.state, 0.0), dt, self.config.substeps)[:-1]
+            v = amp.output(v0, u, dt)
         else:
-            def rhs(s):
-                return model.derivatives(s, u, p)
-        new = rk4(rhs, self.state, dt, self.config.substeps)
+            new = rk4(lambda s: model.derivatives(s, u, p), self.state, dt, self.config.substeps)
+            v = u
         lam, lam_dot = new[0], new[1]
-        v = new[-1] if amp.dynamic else u
         if self.batch_shape:
             code = np.select(
                 [
@@ -233,3 +238,28 @@ class Plant:
     def measure(self):
         """One sensor reading of the displacement, m."""
         return self.config.sensor.read(self._past_x[0], self.rng)
+
+
+@dataclass
+class Response:
+    """Samples at the end of each control period: true and measured displacement (m) and the
+    applied voltage (V); arrays of shape ``(n_steps,)``, or ``(n_steps, batch)`` for a batch."""
+
+    t: np.ndarray
+    x: np.ndarray
+    x_meas: np.ndarray
+    voltage: np.ndarray
+
+
+def run_open_loop(config: PlantConfig, voltages, dt: float, rng: np.random.Generator | int = 0) -> Response:
+    """Demand one voltage per period of ``dt`` from a fresh plant at rest, open loop, and record it.
+
+    A failed plant (e.g. breakdown) holds its last state for the rest of the record.
+    """
+    plant = Plant(config, rng=np.random.default_rng(rng) if isinstance(rng, int) else rng)
+    shape = (len(voltages), *plant.batch_shape)
+    x, x_meas, v = np.empty(shape), np.empty(shape), np.empty(shape)
+    for k, u in enumerate(voltages):
+        plant.step(u, dt)
+        x[k], x_meas[k], v[k] = plant.x, plant.measure(), plant.voltage
+    return Response(t=(np.arange(len(voltages)) + 1) * dt, x=x, x_meas=x_meas, voltage=v)
