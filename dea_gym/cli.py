@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
+from dea_gym.benchmark.executors import EXECUTORS
 from dea_gym.plant import PROFILES
 from dea_gym.tables import markdown_table
 from dea_gym.tasks import PAPER_TASKS
@@ -53,6 +54,28 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_benchmark(args: argparse.Namespace) -> int:
+    from baselines import AGENTS
+    from dea_gym.benchmark import BenchmarkSpec, CellFailed, OutputLocked, run_benchmark
+    from dea_gym.benchmark.grid import DEFAULT_PLANTS, default_profile
+
+    if args.quick and args.plants is not None:
+        raise ValueError("--quick runs 0 randomised plants; leave out --plants or --quick")
+    plants = 0 if args.quick else DEFAULT_PLANTS if args.plants is None else args.plants
+    out = args.out or ("results/quick" if args.quick else "results")
+    spec = BenchmarkSpec(agents=args.agents, tasks=args.tasks, plants=plants, profile=args.plant or default_profile(), dt=args.dt * 1e-3)
+    if args.agents == "all":
+        print(f"agents: {', '.join(AGENTS)}", file=sys.stderr)
+    command = f"dea-gym benchmark --agents {args.agents} --tasks {args.tasks} --plants {plants} --plant {spec.profile} --dt {args.dt:g} --out {out}"
+    try:
+        run_benchmark(spec, out, args.executor, args.workers, args.address, command=command, fresh=args.fresh)
+    except (OutputLocked, CellFailed) as e:
+        print(f"dea-gym benchmark: {e}", file=sys.stderr)
+        return 1
+    print((Path(out) / "leaderboard.md").read_text())
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dea-gym", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -65,6 +88,20 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=int, default=0, help="reset seed (plant noise and randomisation)")
     ev.add_argument("--json", metavar="PATH", help="also write task -> metrics as JSON")
     ev.set_defaults(func=cmd_evaluate)
+
+    bm = sub.add_parser("benchmark", help="every agent x paper task x evaluation plant -> leaderboard (resumable)")
+    bm.add_argument("--agents", default="all", help="'all' (every agent in baselines.AGENTS) or a comma list")
+    bm.add_argument("--tasks", default="all", help=f"'all' or a comma list of {list(PAPER_TASKS)}")
+    bm.add_argument("--plants", type=int, default=None, help="held-out randomised plants besides the calibrated one (default 4)")
+    bm.add_argument("--plant", default=None, choices=sorted(PROFILES), help="plant profile (default: twin if it exists, else nominal)")
+    bm.add_argument("--dt", type=float, default=1.0, help="control period in ms (default 1)")
+    bm.add_argument("--executor", default="process", choices=EXECUTORS, help="where cells run (default: process pool)")
+    bm.add_argument("--workers", type=int, default=None, help="parallel workers (default: all cores)")
+    bm.add_argument("--address", default=None, help="Ray cluster to join (with --executor ray; default: start a local one)")
+    bm.add_argument("--out", default=None, help="output folder (default results/, or results/quick/ with --quick)")
+    bm.add_argument("--quick", action="store_true", help="the calibrated plant only (no randomised plants)")
+    bm.add_argument("--fresh", action="store_true", help="discard the cells already in the output folder")
+    bm.set_defaults(func=cmd_benchmark)
     return parser
 
 

@@ -1,0 +1,84 @@
+"""Where the cells run: in this process, in a local process pool, or on Ray.
+
+Each executor maps :func:`dea_gym.benchmark.grid.run_cell` over the cells and yields
+``(cell, result)`` as each finishes (in any order); the caller stores the results. Cells are
+self-contained and seeded, so the numbers do not depend on the executor.
+
+Workers of the ``process`` and ``ray`` executors are fresh Python interpreters: they find the
+agents by name in ``baselines.AGENTS`` as it is after ``import baselines``, so an agent must be
+registered there (an agent added to ``AGENTS`` at run time in a script runs only with ``serial``).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from typing import Any, Iterator, Sequence
+
+from dea_gym.benchmark.grid import Cell, run_cell
+
+EXECUTORS = ("serial", "process", "ray")
+"""Names of the executors (``process`` is the default)."""
+
+Results = Iterator[tuple[Cell, dict[str, Any]]]
+
+
+def run_cells(cells: Sequence[Cell], executor: str = "process", workers: int | None = None, address: str | None = None) -> Results:
+    """Run ``cells`` on ``executor`` with ``workers`` parallel workers (default: all cores; for a
+    Ray cluster joined at ``address``, the cluster's). Yields each ``(cell, result)`` as it finishes."""
+    if executor not in EXECUTORS:
+        raise ValueError(f"executor must be one of {list(EXECUTORS)}; got {executor!r}")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ValueError(f"workers must be an integer >= 1; got {workers!r}")
+    if address is not None and executor != "ray":
+        raise ValueError(f"address is for the ray executor only; got executor {executor!r}")
+    if not cells:
+        return iter(())
+    if executor == "serial":
+        return ((cell, run_cell(cell)) for cell in cells)
+    if executor == "process":
+        return _process_pool(cells, workers or os.cpu_count() or 1)
+    return _ray(cells, workers, address)
+
+
+def _process_pool(cells: Sequence[Cell], workers: int) -> Results:
+    # spawn: fresh workers that share no state (or torch thread pools) with this process
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=min(workers, len(cells)), mp_context=context) as pool:
+        pending = {pool.submit(run_cell, cell): cell for cell in cells}
+        try:
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for future in done:
+                    yield pending.pop(future), future.result()
+        finally:
+            for future in pending:
+                future.cancel()
+
+
+def _ray(cells: Sequence[Cell], workers: int | None, address: str | None) -> Results:
+    try:
+        import ray
+    except ImportError:
+        raise ValueError("executor 'ray' needs Ray: pip install 'dea-gym[ray]'") from None
+    started = not ray.is_initialized()
+    if started:
+        if address is None:
+            ray.init(num_cpus=workers or os.cpu_count() or 1, include_dashboard=False, log_to_driver=False)
+        else:
+            ray.init(address=address, log_to_driver=False)
+    try:
+        remote = ray.remote(num_cpus=1)(run_cell)
+        pending = {remote.remote(cell): cell for cell in cells}
+        try:
+            while pending:
+                done, _ = ray.wait(list(pending), num_returns=1)
+                for ref in done:
+                    yield pending.pop(ref), ray.get(ref)
+        finally:
+            for ref in pending:
+                ray.cancel(ref)
+    finally:
+        if started:
+            ray.shutdown()

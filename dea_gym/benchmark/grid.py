@@ -1,0 +1,160 @@
+"""The benchmark grid: every agent x paper task x evaluation plant, and the work of one cell.
+
+A :class:`Cell` is self-contained: the agent's registry name, the task's name, the plant profile,
+the evaluation plant's index and the control period fix everything about it (the agent is made
+fresh from ``baselines.AGENTS``, the plant and its sensor noise come from the seed of
+:mod:`dea_gym.benchmark.seeds`), so every executor gives the same numbers.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+import time
+from dataclasses import asdict, dataclass
+from functools import lru_cache
+from importlib import metadata
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+from dea_gym.benchmark.seeds import MAX_EVALUATION_PLANTS, evaluation_seed
+from dea_gym.plant import PROFILES
+from dea_gym.tasks import PAPER_TASKS
+
+DEFAULT_PLANTS = 4
+"""Randomised evaluation plants of the full benchmark (besides the calibrated instance)."""
+
+VERSIONED_PACKAGES = ("dea-gym", "numpy", "scipy", "gymnasium", "matplotlib", "torch", "stable-baselines3", "ray")
+"""Libraries whose versions each cell records (those installed)."""
+
+
+def default_profile() -> str:
+    """The leaderboard's plant profile: the calibrated digital twin ``"twin"`` where it exists, else ``"nominal"``."""
+    return "twin" if "twin" in PROFILES else "nominal"
+
+
+def select(arg: str | Sequence[str], choices: Iterable[str], option: str) -> list[str]:
+    """Names from ``arg`` (``"all"``, a comma list or a sequence), checked against ``choices``."""
+    choices = list(choices)
+    names = choices if arg == "all" else [n.strip() for n in arg.split(",")] if isinstance(arg, str) else list(arg)
+    unknown = [n for n in names if n not in choices]
+    if unknown or not names:
+        raise ValueError(f"{option} must be 'all' or a comma list of {choices}; got {arg!r}")
+    return list(dict.fromkeys(names))
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One episode of the benchmark: ``agent`` on ``task`` on evaluation plant ``plant_index`` of ``profile``."""
+
+    agent: str
+    task: str
+    profile: str
+    plant_index: int
+    dt: float
+
+    @property
+    def seed(self) -> int:
+        """The env's reset seed (plant draw and sensor noise)."""
+        return evaluation_seed(self.plant_index)
+
+    @property
+    def randomize(self) -> bool:
+        """Plant 0 is the profile's calibrated instance; the others are randomised draws around it."""
+        return self.plant_index > 0
+
+    @property
+    def key(self) -> str:
+        """A file-name-safe identifier."""
+        return re.sub(r"[^A-Za-z0-9.+-]", "_", f"{self.agent}__{self.task}__plant{self.plant_index}")
+
+    def describe(self) -> dict[str, Any]:
+        """Everything that defines the cell (stored with its result and checked on resume)."""
+        return asdict(self) | {"seed": self.seed, "randomize": self.randomize}
+
+
+@dataclass(frozen=True)
+class BenchmarkSpec:
+    """The grid: ``agents`` x ``tasks`` x (the calibrated plant + ``plants`` randomised ones) of ``profile``."""
+
+    agents: tuple[str, ...]
+    tasks: tuple[str, ...]
+    plants: int = DEFAULT_PLANTS
+    profile: str = "nominal"
+    dt: float = 1e-3
+
+    def __post_init__(self) -> None:
+        from baselines import AGENTS
+
+        object.__setattr__(self, "agents", tuple(select(self.agents, AGENTS, "agents")))
+        object.__setattr__(self, "tasks", tuple(select(self.tasks, PAPER_TASKS, "tasks")))
+        if isinstance(self.plants, bool) or not isinstance(self.plants, int) or not 0 <= self.plants <= MAX_EVALUATION_PLANTS:
+            raise ValueError(f"plants must be an integer in [0, {MAX_EVALUATION_PLANTS}]; got {self.plants!r}")
+        if self.profile not in PROFILES:
+            raise ValueError(f"plant must be one of {sorted(PROFILES)}; got {self.profile!r}")
+        if not 0.0 < self.dt <= 10e-3:
+            raise ValueError(f"dt must be in (0, 0.01] s; got {self.dt!r}")
+
+    def cells(self) -> list[Cell]:
+        """All cells, agent by agent, task by task, plant by plant."""
+        return [
+            Cell(agent, task, self.profile, i, self.dt)
+            for agent in self.agents
+            for task in self.tasks
+            for i in range(self.plants + 1)
+        ]
+
+
+@lru_cache(maxsize=1)
+def library_versions() -> dict[str, str]:
+    """Python's and the installed :data:`VERSIONED_PACKAGES`' versions in this process."""
+    versions = {"python": sys.version.split()[0]}
+    for name in VERSIONED_PACKAGES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            pass
+    return versions
+
+
+class CellFailed(RuntimeError):
+    """An agent or the episode raised inside a cell; the message names the cell."""
+
+
+def run_cell(cell: Cell) -> dict[str, Any]:
+    """Run one cell with :func:`dea_gym.evaluation.run_episode` and return its result: the cell,
+    the metrics (µm, kV, as ``run_episode`` gives them, plus ``dv_rms``, the rms voltage change per
+    control period in kV), the agent's ``trials``, the library versions, the wall-clock seconds and,
+    for the calibrated plant (index 0), the trace ``t, x_ref, x, voltage`` (SI) for the plots."""
+    from baselines import make_agent
+    from dea_gym.evaluation import run_episode
+
+    start = time.perf_counter()
+    try:
+        agent = make_agent(cell.agent)
+        _single_thread_torch()
+        episode = run_episode(agent, cell.task, plant=cell.profile, dt=cell.dt, seed=cell.seed, randomize=cell.randomize)
+    except Exception as e:
+        raise CellFailed(f"cell {cell.key} ({cell.describe()}) failed: {type(e).__name__}: {e}") from e
+    metrics = {k: v.item() if isinstance(v, np.generic) else v for k, v in episode.metrics.items()}
+    metrics["dv_rms"] = float(np.sqrt(np.mean(np.square(np.diff(episode.voltage, prepend=0.0))))) / 1e3
+    trace = None
+    if cell.plant_index == 0:
+        trace = {name: np.asarray(getattr(episode, name), dtype=np.float32) for name in ("t", "x_ref", "x", "voltage")}
+    return {
+        "cell": cell.describe(),
+        "metrics": metrics,
+        "trials": int(getattr(agent, "trials", 0)),
+        "versions": library_versions(),
+        "seconds": time.perf_counter() - start,
+        "trace": trace,
+    }
+
+
+def _single_thread_torch() -> None:
+    """One torch thread per cell: the same kernels (so the same numbers) under every executor, and
+    no oversubscription of the cores the executor already fills."""
+    torch = sys.modules.get("torch")
+    if torch is not None and torch.get_num_threads() != 1:
+        torch.set_num_threads(1)

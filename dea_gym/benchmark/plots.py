@@ -1,0 +1,58 @@
+"""Per-task plots in the manner of the paper's Figs. 3-5: the reference and the best agents'
+displacement, their tracking error and their voltage on the calibrated plant (µm and kV here,
+at the edge; the traces are SI)."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from dea_gym.benchmark.leaderboard import REFERENCE_AGENT
+from dea_gym.benchmark.store import atomic_write
+
+TOP_AGENTS = 3
+"""Agents plotted per task (the best by mean e_rms), plus the paper's feedforward."""
+
+
+def plotted_agents(board: dict, task: str, top: int = TOP_AGENTS) -> list[str]:
+    """The ``top`` agents on ``task`` by mean e_rms, then the feedforward if it is not among them."""
+    results = board["results"]
+    best = sorted(results, key=lambda a: results[a][task]["e_rms_mean"])[:top]
+    if REFERENCE_AGENT in results and REFERENCE_AGENT not in best:
+        best.append(REFERENCE_AGENT)
+    return best
+
+
+def plot_task(task: str, agents: Sequence[str], traces: Callable[[str], dict[str, np.ndarray]], path: Path) -> None:
+    """Write ``path`` (PNG): displacement, error and voltage of ``agents`` on ``task``.
+
+    ``traces(agent)`` gives the agent's calibrated-plant trace ``t, x_ref, x, voltage`` (SI).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.0, 6.0), dpi=110)
+    FigureCanvasAgg(fig)
+    ax_x, ax_e, ax_v = fig.subplots(3, 1, sharex=True)
+    first = traces(agents[0])
+    ax_x.plot(first["t"], first["x_ref"] * 1e6, "k--", lw=1.2, label="reference")
+    for agent in agents:
+        tr = traces(agent)
+        ax_x.plot(tr["t"], tr["x"] * 1e6, lw=0.9, label=agent)
+        ax_e.plot(tr["t"], (tr["x"] - tr["x_ref"]) * 1e6, lw=0.8, label=agent)
+        ax_v.plot(tr["t"], tr["voltage"] * 1e-3, lw=0.8, label=agent)
+    ax_x.set_ylabel("displacement (µm)")
+    ax_e.set_ylabel("error (µm)")
+    ax_v.set_ylabel("voltage (kV)")
+    ax_v.set_xlabel("time (s)")
+    ax_x.set_title(f"{task}: calibrated plant")
+    ax_x.legend(loc="upper right", fontsize=7, ncol=2)
+    for ax in (ax_x, ax_e, ax_v):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    atomic_write(path, buf.getvalue())

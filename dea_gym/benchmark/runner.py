@@ -1,0 +1,141 @@
+"""``run_benchmark``: run the grid's missing cells, store each as it finishes, write the leaderboard.
+
+A run takes the output folder's lock, reuses every sound cell already there (a resumed run
+computes only what is missing), reports and recomputes the cells whose files cannot be trusted,
+and builds the leaderboard from the stored cells only, so an interrupted-and-resumed run and an
+uninterrupted one give the same leaderboard.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+from dea_gym.benchmark import leaderboard, plots
+from dea_gym.benchmark.executors import run_cells
+from dea_gym.benchmark.grid import BenchmarkSpec, Cell, library_versions
+from dea_gym.benchmark.store import CellStore, atomic_write, git_commit, output_lock, utc_now, write_json
+
+
+def run_benchmark(
+    spec: BenchmarkSpec,
+    out: str | Path = "results",
+    executor: str = "process",
+    workers: int | None = None,
+    address: str | None = None,
+    command: str | None = None,
+    fresh: bool = False,
+    progress: bool = True,
+    log: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Run ``spec`` into ``out`` and return the leaderboard (also written to ``out/leaderboard.{md,csv,json}``
+    with one plot per task in ``out/plots/``). ``fresh`` discards the cells already in ``out``;
+    ``command`` is recorded as the command that made the leaderboard; ``log`` receives the reports
+    (default: standard error)."""
+    out = Path(out)
+    say = log or (lambda msg: print(msg, file=sys.stderr))
+    with output_lock(out):
+        store = CellStore(out)
+        if fresh:
+            for folder in (store.cells_dir, store.traces_dir):
+                shutil.rmtree(folder, ignore_errors=True)
+        leftovers = store.remove_temporaries()
+        if leftovers:
+            say(f"removed {leftovers} temporary file(s) of an interrupted run")
+        cells = spec.cells()
+        payloads: dict[Cell, dict[str, Any]] = {}
+        recomputed: dict[str, str] = {}
+        for cell in cells:
+            payload, problem = store.load(cell)
+            if payload is not None:
+                payloads[cell] = payload
+            elif problem is not None:
+                recomputed[cell.key] = problem
+                say(f"cell {store.cell_path(cell)}: {problem}; recomputing it")
+        todo = [c for c in cells if c not in payloads]
+        if payloads:
+            say(f"resuming: {len(payloads)} of {len(cells)} cells already in {out}")
+        commit = git_commit()
+        manifest = {
+            "status": "running",
+            "command": command,
+            "spec": leaderboard.spec_dict(spec),
+            "executor": executor,
+            "workers": workers,
+            "started": utc_now(),
+            "commit": commit,
+            "versions": library_versions(),
+            "cells": len(cells),
+            "reused": len(payloads),
+            "recomputed": recomputed,
+        }
+        write_json(out / "manifest.json", manifest)
+        start = time.perf_counter()
+        bar = _progress(len(cells), len(payloads), progress)
+        try:
+            for cell, result in run_cells(todo, executor, workers, address):
+                store.save(cell, result, commit)
+                bar(cell)
+        finally:
+            bar(None)
+        stored = {}
+        for cell in cells:
+            payload, problem = store.load(cell)
+            if payload is None:
+                raise RuntimeError(f"cell {store.cell_path(cell)} could not be read back after writing: {problem}")
+            stored[(cell.agent, cell.task, cell.plant_index)] = payload
+        board = leaderboard.aggregate(spec, stored)
+        board["command"] = command
+        write_json(out / "leaderboard.json", board)
+        atomic_write(out / "leaderboard.md", leaderboard.to_markdown(board, command).encode())
+        atomic_write(out / "leaderboard.csv", leaderboard.to_csv(board).encode())
+        for task in spec.tasks:
+            by_agent = {cell.agent: cell for cell in cells if cell.task == task and cell.plant_index == 0}
+            plots.plot_task(task, plots.plotted_agents(board, task), lambda a: store.trace(by_agent[a]), out / "plots" / f"{task}.png")
+        cell_seconds: dict[str, float] = {}
+        for payload in stored.values():
+            agent = payload["cell"]["agent"]
+            cell_seconds[agent] = cell_seconds.get(agent, 0.0) + payload["seconds"]
+        manifest |= {
+            "status": "complete",
+            "finished": utc_now(),
+            "seconds": time.perf_counter() - start,
+            "computed": len(todo),
+            "cell_seconds_per_agent": cell_seconds,
+        }
+        write_json(out / "manifest.json", manifest)
+        say(f"{len(todo)} cells computed, {len(payloads)} reused; leaderboard in {out / 'leaderboard.md'}")
+        return board
+
+
+def _progress(total: int, done: int, enabled: bool) -> Callable[[Cell | None], None]:
+    """A callback advancing a progress bar of cells done (tqdm if installed, else a plain line);
+    called with ``None`` at the end."""
+    if not enabled:
+        return lambda cell: None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        count = [done]
+
+        def line(cell: Cell | None) -> None:
+            if cell is None:
+                print(file=sys.stderr)
+                return
+            count[0] += 1
+            print(f"\rcells {count[0]}/{total} (last: {cell.key})", end="", file=sys.stderr, flush=True)
+
+        return line
+    bar = tqdm(total=total, initial=done, unit="cell", desc="benchmark", file=sys.stderr)
+
+    def advance(cell: Cell | None) -> None:
+        if cell is None:
+            bar.close()
+        else:
+            bar.set_postfix_str(cell.key, refresh=False)
+            bar.update(1)
+
+    return advance

@@ -1,0 +1,176 @@
+"""The benchmark runner: identical numbers on every executor, nothing lost to a kill, a corrupt
+file or a concurrent run. A small grid (the paper's feedforward on the 2 s ``sine-5hz`` task)."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from baselines import Feedforward
+from dea_gym import cli
+from dea_gym.benchmark import BenchmarkSpec, OutputLocked, check_training_seed, evaluation_seed, run_benchmark
+from dea_gym.benchmark.grid import default_profile
+from dea_gym.benchmark.leaderboard import TRIALS_MARK, aggregate, to_csv, to_markdown
+from dea_gym.benchmark.store import CellStore, output_lock
+from dea_gym.evaluation import run_episode
+
+TASK = "sine-5hz"
+PLANTS = 2
+SPEC = BenchmarkSpec(agents=("feedforward",), tasks=(TASK,), plants=PLANTS, profile=default_profile())
+
+
+def _run(out: Path, executor: str = "serial", **kw) -> dict:
+    return run_benchmark(SPEC, out, executor, workers=2, command="test", progress=False, log=lambda msg: None, **kw)
+
+
+def _numbers(board: dict) -> tuple:
+    return board["results"], board["ranking"]
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory) -> tuple[Path, dict]:
+    out = tmp_path_factory.mktemp("reference")
+    return out, _run(out)
+
+
+def test_cells_are_run_episode_on_the_evaluation_seeds(reference):
+    out, board = reference
+    store = CellStore(out)
+    cells = SPEC.cells()
+    assert [c.seed for c in cells] == [evaluation_seed(i) for i in range(PLANTS + 1)] == [10_000, 10_001, 10_002]
+    for cell in cells:
+        payload, problem = store.load(cell)
+        assert problem is None
+        direct = run_episode(Feedforward(), TASK, plant=SPEC.profile, dt=SPEC.dt, seed=cell.seed, randomize=cell.plant_index > 0)
+        assert payload["metrics"]["e_rms"] == direct.metrics["e_rms"]
+    e = [store.load(c)[0]["metrics"]["e_rms"] for c in cells]
+    assert len(set(e)) == len(e), "the randomised plants must differ from the calibrated one and from each other"
+    assert board["results"]["feedforward"][TASK]["e_rms_worst"] == max(e)
+
+
+def test_training_seeds_are_disjoint_from_evaluation_seeds():
+    assert check_training_seed(9_999) == 9_999
+    with pytest.raises(ValueError, match=r"\[0, 10000\)"):
+        check_training_seed(evaluation_seed(0))
+
+
+def test_process_pool_gives_the_same_numbers_as_serial(reference, tmp_path):
+    assert _numbers(_run(tmp_path, "process")) == _numbers(reference[1])
+
+
+def test_ray_gives_the_same_numbers_as_serial(reference, tmp_path):
+    pytest.importorskip("ray")
+    assert _numbers(_run(tmp_path, "ray")) == _numbers(reference[1])
+
+
+def _cli_args(out: Path, plants: int) -> list[str]:
+    return ["benchmark", "--agents", "feedforward", "--tasks", TASK, "--plants", str(plants), "--plant", SPEC.profile,
+            "--executor", "serial", "--out", str(out)]
+
+
+def _board_without_command(out: Path) -> tuple[dict, list[str]]:
+    board = json.loads((out / "leaderboard.json").read_text())
+    board.pop("command")
+    md = [line for line in (out / "leaderboard.md").read_text().splitlines() if not line.startswith("Made by")]
+    return board, md
+
+
+def test_a_killed_run_resumes_to_the_same_leaderboard(tmp_path, capsys):
+    plants = 7  # 8 cells: the kill lands mid-run
+    killed, whole = tmp_path / "killed", tmp_path / "whole"
+    proc = subprocess.Popen([sys.executable, "-m", "dea_gym.cli", *_cli_args(killed, plants)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not list((killed / "cells").glob("*.json")) and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done_at_kill = len(list((killed / "cells").glob("*.json")))
+    assert 1 <= done_at_kill < plants + 1, f"the kill must land mid-run; {done_at_kill} cells were done"
+    assert not (killed / "leaderboard.json").exists()
+
+    assert cli.main(_cli_args(killed, plants)) == 0  # takes the lock the killed run held, computes the rest
+    assert f"resuming: {done_at_kill} of {plants + 1}" in capsys.readouterr().err
+    assert cli.main(_cli_args(whole, plants)) == 0
+    assert _board_without_command(killed) == _board_without_command(whole)
+
+
+def test_corrupt_cell_files_are_reported_and_recomputed(reference, tmp_path):
+    src, board = reference
+    out = tmp_path / "out"
+    shutil.copytree(src, out)
+    store = CellStore(out)
+    c0, c1, c2 = SPEC.cells()
+    truncated = store.cell_path(c1)
+    truncated.write_bytes(truncated.read_bytes()[:100])
+    altered = store.cell_path(c2)
+    altered.write_text(altered.read_text().replace('"e_rms": ', '"e_rms": 1', 1))
+    trace = store.trace_path(c0)
+    trace.write_bytes(trace.read_bytes()[:-10])
+    (out / "cells" / f".{c1.key}.json.123.tmp").write_text("{half")  # a killed writer's leftover
+
+    messages: list[str] = []
+    again = run_benchmark(SPEC, out, "serial", command="test", progress=False, log=messages.append)
+    report = "\n".join(messages)
+    assert "truncated" in report and c1.key in report
+    assert "checksum mismatch" in report and c2.key in report
+    assert "trace" in report and c0.key in report
+    assert "removed 1 temporary file" in report
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert sorted(manifest["recomputed"]) == sorted([c0.key, c1.key, c2.key]) and manifest["computed"] == 3
+    assert _numbers(again) == _numbers(board)
+    assert all(store.load(c)[1] is None for c in SPEC.cells())
+
+
+def test_a_second_run_on_the_same_folder_is_refused(tmp_path, capsys):
+    with output_lock(tmp_path):
+        with pytest.raises(OutputLocked, match="in use by another dea-gym benchmark run"):
+            _run(tmp_path)
+        assert cli.main(_cli_args(tmp_path, 0)) == 1
+        assert f"pid {os.getpid()}" in capsys.readouterr().err
+    assert not list(tmp_path.glob("cells/*.json")), "the refused runs must not have written cells"
+
+
+def _payload(agent: str, task: str, e: float, trials: int = 0, failure: str | None = None) -> dict:
+    metrics = {"e_rms": e, "e_rms_meas": e, "max_abs_e": 3 * e, "rel_e_rms": e, "v_rms": 2.0, "dv_rms": 0.01,
+               "steps": 10, "failure": failure, "experiment_s": 0.0}
+    return {"cell": {"agent": agent, "task": task}, "metrics": metrics, "trials": trials, "seconds": 1.0,
+            "versions": {"numpy": "x"}, "commit": {"commit": "abc", "dirty": False}}
+
+
+def test_leaderboard_ranks_marks_trials_and_compares_with_feedforward(monkeypatch):
+    import baselines
+
+    class Learner(Feedforward):
+        name = "learner"
+        trials = 3
+
+    monkeypatch.setitem(baselines.AGENTS, "learner", Learner)
+    monkeypatch.setitem(baselines.AGENTS, "breaker", Feedforward)
+    spec = BenchmarkSpec(agents=("feedforward", "learner", "breaker"), tasks=("triangle-1", "stair"), plants=1)
+    e = {"feedforward": (4.0, 6.0), "learner": (1.0, 3.0), "breaker": (0.5, 0.5)}
+    payloads = {}
+    for agent, (e_tri, e_stair) in e.items():
+        for i in range(2):
+            fail = "breakdown" if agent == "breaker" and i == 1 else None
+            payloads[(agent, "triangle-1", i)] = _payload(agent, "triangle-1", e_tri * (1 + i), 3 if agent == "learner" else 0, fail)
+            payloads[(agent, "stair", i)] = _payload(agent, "stair", e_stair, 3 if agent == "learner" else 0)
+    board = aggregate(spec, payloads)
+    ranking = {r["agent"]: r for r in board["ranking"]}
+    assert [r["agent"] for r in board["ranking"]] == ["learner", "feedforward", "breaker"]  # a failure ranks last
+    assert ranking["learner"]["mean_e_rms"] == pytest.approx((1.5 + 3.0) / 2)
+    assert ranking["learner"]["vs_feedforward"] == pytest.approx(2.25 / 6.0)
+    assert ranking["learner"]["tasks_better"] == 2 and ranking["breaker"]["failures"] == 1
+    tri = board["results"]["feedforward"]["triangle-1"]
+    assert (tri["e_rms_mean"], tri["e_rms_std"], tri["e_rms_worst"], tri["max_abs_e_worst"]) == (6.0, 2.0, 8.0, 24.0)
+    md = to_markdown(board, "dea-gym benchmark ...")
+    assert f"learner{TRIALS_MARK}" in md and "Commit `abc`" in md and "Warning" not in md
+    assert len(to_csv(board).splitlines()) == 1 + 3 * 2
