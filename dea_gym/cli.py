@@ -76,6 +76,14 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_train(args: argparse.Namespace) -> int:
+    from baselines.rl.options import from_namespace
+    from baselines.rl.train import train
+
+    train(from_namespace(args))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dea-gym", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -88,6 +96,12 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=int, default=0, help="reset seed (plant noise and randomisation)")
     ev.add_argument("--json", metavar="PATH", help="also write task -> metrics as JSON")
     ev.set_defaults(func=cmd_evaluate)
+
+    from baselines.rl.options import add_arguments as add_train_arguments
+
+    tr = sub.add_parser("train", help="train an SB3 agent (ppo, sac, td3, residual-<algo>) on randomised plants")
+    add_train_arguments(tr)
+    tr.set_defaults(func=cmd_train)
 
     bm = sub.add_parser("benchmark", help="every agent x paper task x evaluation plant -> leaderboard (resumable)")
     bm.add_argument("--agents", default="all", help="'all' (every agent in baselines.AGENTS) or a comma list")

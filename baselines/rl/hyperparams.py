@@ -1,0 +1,126 @@
+"""Hyperparameters in rl-zoo3's YAML format, read into keyword arguments of stable-baselines3.
+
+A file holds one entry per env id (here ``DEAActuator-v0``), as rl-zoo3's ``hyperparams/*.yml``:
+``n_timesteps``, ``n_envs``, ``policy`` and the algorithm's constructor arguments;
+``policy_kwargs`` as a string ``"dict(...)"`` (``nn`` is ``torch.nn``); ``learning_rate`` as a
+number or ``"lin_<value>"`` (linear decay to 0); ``noise_type: normal`` and ``noise_std`` for
+TD3's action noise. One key is ours: ``residual_scale`` (residual agents only), the action range
+of the policy's correction. The packaged files live in ``baselines/rl/hyperparams/<algo>.yml``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import yaml
+
+ENV_ID = "DEAActuator-v0"
+BASE_ALGOS = ("ppo", "sac", "td3")
+RESIDUAL_PREFIX = "residual-"
+ALGOS = (*BASE_ALGOS, *(RESIDUAL_PREFIX + a for a in BASE_ALGOS))
+"""Names ``dea-gym train --algo`` accepts: an SB3 algorithm, or ``residual-<algorithm>``."""
+
+
+@dataclass(frozen=True)
+class Hyperparams:
+    """One algorithm's training recipe, read from its YAML."""
+
+    algo: str
+    """Name, e.g. ``residual-sac``."""
+    n_timesteps: int
+    """Environment steps to train for."""
+    n_envs: int
+    """Parallel training envs."""
+    kwargs: dict[str, Any] = field(default_factory=dict)
+    """Constructor arguments of the SB3 algorithm (``policy`` included)."""
+    residual_scale: float | None = None
+    """Action range of the policy's correction (residual agents), else ``None``."""
+    raw: dict[str, Any] = field(default_factory=dict)
+    """The YAML entry as written, for the manifest."""
+
+    @property
+    def base_algo(self) -> str:
+        """The SB3 algorithm: ``ppo``, ``sac`` or ``td3``."""
+        return self.algo.removeprefix(RESIDUAL_PREFIX)
+
+    def algorithm_class(self) -> type:
+        """The stable-baselines3 class of ``base_algo``."""
+        import stable_baselines3
+
+        return getattr(stable_baselines3, self.base_algo.upper())
+
+
+def check_algo(algo: str) -> str:
+    """``algo`` if it is one of :data:`ALGOS`, else a ``ValueError`` listing them."""
+    if algo not in ALGOS:
+        raise ValueError(f"algo must be one of {list(ALGOS)}; got {algo!r}")
+    return algo
+
+
+def default_config(algo: str) -> Path:
+    """The packaged YAML of ``algo``."""
+    return Path(str(resources.files("baselines.rl") / "hyperparams" / f"{check_algo(algo)}.yml"))
+
+
+def load_hyperparams(algo: str, path: str | Path | None = None) -> Hyperparams:
+    """Read ``algo``'s entry for ``DEAActuator-v0`` from ``path`` (default: the packaged YAML)."""
+    check_algo(algo)
+    path = Path(path) if path is not None else default_config(algo)
+    document = yaml.safe_load(path.read_text())
+    if not isinstance(document, dict) or ENV_ID not in document:
+        raise ValueError(f"{path}: hyperparameter file must have a top-level entry {ENV_ID!r}")
+    raw = dict(document[ENV_ID])
+    entry = dict(raw)
+    n_timesteps = int(float(entry.pop("n_timesteps")))
+    n_envs = int(entry.pop("n_envs", 1))
+    residual_scale = entry.pop("residual_scale", None)
+    if (residual_scale is not None) != algo.startswith(RESIDUAL_PREFIX):
+        raise ValueError(f"{path}: residual_scale must be given for residual algorithms only (algo {algo!r})")
+    if n_timesteps < 1 or n_envs < 1:
+        raise ValueError(f"{path}: n_timesteps and n_envs must be >= 1; got {n_timesteps}, {n_envs}")
+    if "policy_kwargs" in entry and isinstance(entry["policy_kwargs"], str):
+        entry["policy_kwargs"] = _policy_kwargs(entry["policy_kwargs"])
+    if isinstance(entry.get("learning_rate"), str):
+        entry["learning_rate"] = _schedule(entry["learning_rate"])
+    noise_type = entry.pop("noise_type", None)
+    noise_std = float(entry.pop("noise_std", 0.1))
+    if noise_type is not None:
+        entry["action_noise"] = _action_noise(noise_type, noise_std)
+    return Hyperparams(
+        algo=algo,
+        n_timesteps=n_timesteps,
+        n_envs=n_envs,
+        kwargs=entry,
+        residual_scale=None if residual_scale is None else float(residual_scale),
+        raw=raw,
+    )
+
+
+def _policy_kwargs(text: str) -> dict[str, Any]:
+    """rl-zoo3's ``policy_kwargs: "dict(...)"``, evaluated with only ``dict`` and ``torch.nn`` in scope."""
+    from torch import nn
+
+    value = eval(text, {"__builtins__": {}}, {"dict": dict, "nn": nn})  # noqa: S307 - rl-zoo3's format
+    if not isinstance(value, dict):
+        raise ValueError(f"policy_kwargs must evaluate to a dict; got {text!r}")
+    return value
+
+
+def _schedule(text: str) -> Callable[[float], float]:
+    """rl-zoo3's ``lin_<value>``: a learning rate decaying linearly from ``value`` to 0."""
+    if not text.startswith("lin_"):
+        raise ValueError(f"learning_rate must be a number or 'lin_<value>'; got {text!r}")
+    start = float(text.removeprefix("lin_"))
+    return lambda progress_remaining: progress_remaining * start
+
+
+def _action_noise(noise_type: str, std: float):
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    if noise_type != "normal":
+        raise ValueError(f"noise_type must be 'normal'; got {noise_type!r}")
+    return NormalActionNoise(mean=np.zeros(1), sigma=std * np.ones(1))

@@ -1,0 +1,14 @@
+# PPO from scratch: the policy's action is the (scaled) voltage. rl-zoo3 format.
+DEAActuator-v0:
+  n_timesteps: !!float 3e5
+  n_envs: 4
+  policy: 'MlpPolicy'
+  n_steps: 1024
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: "dict(log_std_init=-1.5, net_arch=dict(pi=[64, 64], vf=[64, 64]))"

@@ -1,0 +1,97 @@
+"""The stable-baselines3 agents: hyperparameter files, the residual arithmetic, training and loading."""
+
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+import dea_gym  # noqa: F401,E402 - registers DEAActuator-v0
+from baselines import Feedforward  # noqa: E402
+from baselines.rl.agent import SB3Agent, read_manifest  # noqa: E402
+from baselines.rl.hyperparams import ALGOS, load_hyperparams  # noqa: E402
+from baselines.rl.residual import ResidualWrapper, start_at_feedforward  # noqa: E402
+from baselines.rl.seeds import check_training_seed  # noqa: E402
+from baselines.rl.train import install  # noqa: E402
+from dea_gym.cli import main  # noqa: E402
+from dea_gym.evaluation import run_episode  # noqa: E402
+from dea_gym.tasks import Sinusoid, Stair  # noqa: E402
+
+UM = 1e-6
+SHORT = Sinusoid(duration=0.3, mean=55 * UM, amplitude=40 * UM, frequency=5.0)
+
+
+def _env(residual_scale):
+    env = gym.make("DEAActuator-v0", task="train", plant="nominal", randomize=True)
+    return ResidualWrapper(env, residual_scale) if residual_scale else env
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_yaml_configs_make_valid_sb3_models(algo):
+    """Every packaged YAML parses, and its kwargs construct the SB3 algorithm (unknown or mistyped
+    keys raise there); residual_scale is present exactly for the residual algorithms."""
+    hp = load_hyperparams(algo)
+    assert (hp.residual_scale is not None) == algo.startswith("residual-")
+    assert hp.n_timesteps >= 1 and hp.n_envs >= 1
+    model = hp.algorithm_class()(env=_env(hp.residual_scale), device="cpu", **hp.kwargs)
+    assert model.observation_space.shape == ((14,) if hp.residual_scale else (10,))
+
+
+def test_config_without_env_entry_is_rejected(tmp_path):
+    path = tmp_path / "sac.yml"
+    path.write_text("CartPole-v1:\n  n_timesteps: 10\n")
+    with pytest.raises(ValueError, match="DEAActuator-v0"):
+        load_hyperparams("sac", path)
+
+
+@pytest.mark.parametrize("algo", ["residual-sac", "residual-td3", "residual-ppo"])
+def test_untrained_residual_agent_is_exactly_the_feedforward(algo):
+    """With its head zeroed the residual policy corrects nothing: the same actions as the
+    feedforward on a stair, so the same samples to the bit."""
+    hp = load_hyperparams(algo)
+    model = hp.algorithm_class()(env=_env(hp.residual_scale), device="cpu", seed=0, **hp.kwargs)
+    start_at_feedforward(model)
+    stair = Stair(levels=(20 * UM, 70 * UM), hold=0.15)
+    ours = run_episode(SB3Agent(algo, model, hp.residual_scale), stair, plant="nominal", seed=1)
+    theirs = run_episode(Feedforward(), stair, plant="nominal", seed=1)
+    np.testing.assert_array_equal(ours.voltage, theirs.voltage)
+
+
+def test_missing_model_error_names_file_and_command(tmp_path):
+    with pytest.raises(FileNotFoundError) as err:
+        SB3Agent.from_package("sac", folder=tmp_path)
+    assert str(tmp_path / "sac.zip") in str(err.value)
+    assert "dea-gym train --algo sac" in str(err.value)
+
+
+def test_training_seeds_stay_below_validation_and_evaluation_seeds():
+    check_training_seed(0, 4)
+    with pytest.raises(ValueError, match="seed must be in"):
+        check_training_seed(8_998, 4)
+    with pytest.raises(ValueError, match="seed must be in"):
+        check_training_seed(10_000, 1)
+
+
+def test_ppo_training_smoke(tmp_path):
+    """`dea-gym train` runs PPO for 2048 steps on the training distribution, saves the run; the
+    best model, installed in a folder, loads through the Agent interface and runs an episode."""
+    config = tmp_path / "ppo.yml"
+    config.write_text(
+        "DEAActuator-v0:\n  n_timesteps: 2048\n  n_envs: 1\n  policy: 'MlpPolicy'\n  n_steps: 512\n"
+        "  batch_size: 128\n  n_epochs: 2\n  policy_kwargs: \"dict(net_arch=[16, 16])\"\n"
+    )
+    args = ["train", "--algo", "ppo", "--config", str(config), "--plant", "nominal", "--seed", "3",
+            "--out", str(tmp_path / "runs"), "--eval-freq", "100000", "--val-episodes", "1", "--no-progress-bar"]
+    assert main(args) == 0
+    (run,) = (tmp_path / "runs").iterdir()
+    assert run.name.startswith("DEAActuator-v0__ppo__3__")
+    entry = read_manifest(run)["ppo"]
+    assert entry["timesteps"] == 2048 and entry["plant"] == "nominal" and entry["algorithm"] == "ppo"
+    assert np.isfinite(entry["validation"]["e_rms_um"])
+    assert (run / "final.zip").exists()
+    install(run / "best.zip", "ppo", entry, folder=tmp_path / "models")
+    agent = SB3Agent.from_package("ppo", folder=tmp_path / "models")
+    metrics = run_episode(agent, SHORT, plant="nominal", seed=0).metrics
+    assert metrics["steps"] == 300 and np.isfinite(metrics["e_rms"])
