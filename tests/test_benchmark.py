@@ -16,14 +16,14 @@ import pytest
 
 from baselines import Feedforward
 from dea_gym import cli
-from dea_gym.benchmark import BenchmarkSpec, OutputLocked, check_training_seed, evaluation_seed, run_benchmark
-from dea_gym.benchmark.grid import default_profile
+from dea_gym.benchmark import EVALUATION_SEED_BASE, BenchmarkSpec, OutputLocked, evaluation_seed, run_benchmark
+from dea_gym.benchmark.grid import default_profile, source_fingerprint
 from dea_gym.benchmark.leaderboard import TRIALS_MARK, aggregate, to_csv, to_markdown
-from dea_gym.benchmark.store import CellStore, output_lock
+from dea_gym.benchmark.store import CellStore, checksum, output_lock
 from dea_gym.evaluation import run_episode
 
 TASK = "sine-5hz"
-PLANTS = 2
+PLANTS = 3
 SPEC = BenchmarkSpec(agents=("feedforward",), tasks=(TASK,), plants=PLANTS, profile=default_profile())
 
 
@@ -45,21 +45,21 @@ def test_cells_are_run_episode_on_the_evaluation_seeds(reference):
     out, board = reference
     store = CellStore(out)
     cells = SPEC.cells()
-    assert [c.seed for c in cells] == [evaluation_seed(i) for i in range(PLANTS + 1)] == [10_000, 10_001, 10_002]
+    assert [c.seed for c in cells] == [evaluation_seed(i) for i in range(PLANTS + 1)] == [10_000, 10_001, 10_002, 10_003]
     for cell in cells:
-        payload, problem = store.load(cell)
+        payload, problem = store.load(cell, source_fingerprint())
         assert problem is None
         direct = run_episode(Feedforward(), TASK, plant=SPEC.profile, dt=SPEC.dt, seed=cell.seed, randomize=cell.plant_index > 0)
         assert payload["metrics"]["e_rms"] == direct.metrics["e_rms"]
-    e = [store.load(c)[0]["metrics"]["e_rms"] for c in cells]
+    e = [store.load(c, source_fingerprint())[0]["metrics"]["e_rms"] for c in cells]
     assert len(set(e)) == len(e), "the randomised plants must differ from the calibrated one and from each other"
     assert board["results"]["feedforward"][TASK]["e_rms_worst"] == max(e)
 
 
-def test_training_seeds_are_disjoint_from_evaluation_seeds():
-    assert check_training_seed(9_999) == 9_999
-    with pytest.raises(ValueError, match=r"\[0, 10000\)"):
-        check_training_seed(evaluation_seed(0))
+def test_evaluation_seeds_are_above_every_training_seed():
+    assert EVALUATION_SEED_BASE == 10_000 and evaluation_seed(0) == EVALUATION_SEED_BASE
+    with pytest.raises(ValueError, match="evaluation plant index"):
+        evaluation_seed(-1)
 
 
 def test_process_pool_gives_the_same_numbers_as_serial(reference, tmp_path):
@@ -108,13 +108,18 @@ def test_corrupt_cell_files_are_reported_and_recomputed(reference, tmp_path):
     out = tmp_path / "out"
     shutil.copytree(src, out)
     store = CellStore(out)
-    c0, c1, c2 = SPEC.cells()
+    c0, c1, c2, c3 = SPEC.cells()
     truncated = store.cell_path(c1)
     truncated.write_bytes(truncated.read_bytes()[:100])
     altered = store.cell_path(c2)
     altered.write_text(altered.read_text().replace('"e_rms": ', '"e_rms": 1', 1))
     trace = store.trace_path(c0)
     trace.write_bytes(trace.read_bytes()[:-10])
+    stale = store.cell_path(c3)
+    record = json.loads(stale.read_text())
+    record["payload"]["source"] = "0" * 64  # a sound file, but computed from other code
+    record["sha256"] = checksum(record["payload"])
+    stale.write_text(json.dumps(record))
     (out / "cells" / f".{c1.key}.json.123.tmp").write_text("{half")  # a killed writer's leftover
 
     messages: list[str] = []
@@ -123,11 +128,12 @@ def test_corrupt_cell_files_are_reported_and_recomputed(reference, tmp_path):
     assert "truncated" in report and c1.key in report
     assert "checksum mismatch" in report and c2.key in report
     assert "trace" in report and c0.key in report
+    assert "computed from other source code" in report and c3.key in report
     assert "removed 1 temporary file" in report
     manifest = json.loads((out / "manifest.json").read_text())
-    assert sorted(manifest["recomputed"]) == sorted([c0.key, c1.key, c2.key]) and manifest["computed"] == 3
+    assert sorted(manifest["recomputed"]) == sorted(c.key for c in (c0, c1, c2, c3)) and manifest["computed"] == 4
     assert _numbers(again) == _numbers(board)
-    assert all(store.load(c)[1] is None for c in SPEC.cells())
+    assert all(store.load(c, source_fingerprint())[1] is None for c in SPEC.cells())
 
 
 def test_a_second_run_on_the_same_folder_is_refused(tmp_path, capsys):
@@ -143,7 +149,7 @@ def _payload(agent: str, task: str, e: float, trials: int = 0, failure: str | No
     metrics = {"e_rms": e, "e_rms_meas": e, "max_abs_e": 3 * e, "rel_e_rms": e, "v_rms": 2.0, "dv_rms": 0.01,
                "steps": 10, "failure": failure, "experiment_s": 0.0}
     return {"cell": {"agent": agent, "task": task}, "metrics": metrics, "trials": trials, "seconds": 1.0,
-            "versions": {"numpy": "x"}, "commit": {"commit": "abc", "dirty": False}}
+            "versions": {"numpy": "x"}, "commit": {"commit": "abc", "dirty": False}, "source": "f"}
 
 
 def test_leaderboard_ranks_marks_trials_and_compares_with_feedforward(monkeypatch):

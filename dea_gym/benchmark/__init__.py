@@ -16,7 +16,7 @@ board = run_benchmark(BenchmarkSpec(agents="all", tasks="all", plants=4, profile
 
 from dea_gym.benchmark.grid import BenchmarkSpec, Cell, CellFailed
 from dea_gym.benchmark.runner import run_benchmark
-from dea_gym.benchmark.seeds import EVALUATION_SEED_BASE, check_training_seed, evaluation_seed
+from dea_gym.benchmark.seeds import EVALUATION_SEED_BASE, evaluation_seed
 from dea_gym.benchmark.store import OutputLocked
 
 __all__ = [
@@ -25,7 +25,6 @@ __all__ = [
     "Cell",
     "CellFailed",
     "OutputLocked",
-    "check_training_seed",
     "evaluation_seed",
     "run_benchmark",
 ]

@@ -8,12 +8,14 @@ fresh from ``baselines.AGENTS``, the plant and its sensor noise come from the se
 
 from __future__ import annotations
 
+import hashlib
 import re
 import sys
 import time
 from dataclasses import asdict, dataclass
 from functools import lru_cache
-from importlib import metadata
+from importlib import import_module, metadata
+from pathlib import Path
 from typing import Any, Iterable, Sequence
 
 import numpy as np
@@ -120,6 +122,23 @@ def library_versions() -> dict[str, str]:
 
 class CellFailed(RuntimeError):
     """An agent or the episode raised inside a cell; the message names the cell."""
+
+
+SOURCE_PACKAGES = ("dea_gym", "baselines")
+"""Packages whose files (code, configs, trained models) define what a cell computes."""
+
+
+@lru_cache(maxsize=1)
+def source_fingerprint() -> str:
+    """sha256 over the paths and contents of every file of :data:`SOURCE_PACKAGES` (``__pycache__``
+    left out): cells computed from other code, configs or models are recomputed, not reused."""
+    digest = hashlib.sha256()
+    for package in SOURCE_PACKAGES:
+        root = Path(import_module(package).__file__).resolve().parent
+        for path in sorted(p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts):
+            digest.update(f"{package}/{path.relative_to(root).as_posix()}\0".encode())
+            digest.update(hashlib.sha256(path.read_bytes()).digest())
+    return digest.hexdigest()
 
 
 def run_cell(cell: Cell) -> dict[str, Any]:

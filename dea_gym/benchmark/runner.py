@@ -16,7 +16,7 @@ from typing import Any, Callable
 
 from dea_gym.benchmark import leaderboard, plots
 from dea_gym.benchmark.executors import run_cells
-from dea_gym.benchmark.grid import BenchmarkSpec, Cell, library_versions
+from dea_gym.benchmark.grid import BenchmarkSpec, Cell, library_versions, source_fingerprint
 from dea_gym.benchmark.store import CellStore, atomic_write, git_commit, output_lock, utc_now, write_json
 
 
@@ -46,10 +46,11 @@ def run_benchmark(
         if leftovers:
             say(f"removed {leftovers} temporary file(s) of an interrupted run")
         cells = spec.cells()
+        source = source_fingerprint()
         payloads: dict[Cell, dict[str, Any]] = {}
         recomputed: dict[str, str] = {}
         for cell in cells:
-            payload, problem = store.load(cell)
+            payload, problem = store.load(cell, source)
             if payload is not None:
                 payloads[cell] = payload
             elif problem is not None:
@@ -67,6 +68,7 @@ def run_benchmark(
             "workers": workers,
             "started": utc_now(),
             "commit": commit,
+            "source": source,
             "versions": library_versions(),
             "cells": len(cells),
             "reused": len(payloads),
@@ -77,13 +79,13 @@ def run_benchmark(
         bar = _progress(len(cells), len(payloads), progress)
         try:
             for cell, result in run_cells(todo, executor, workers, address):
-                store.save(cell, result, commit)
+                store.save(cell, result, commit, source)
                 bar(cell)
         finally:
             bar(None)
         stored = {}
         for cell in cells:
-            payload, problem = store.load(cell)
+            payload, problem = store.load(cell, source)
             if payload is None:
                 raise RuntimeError(f"cell {store.cell_path(cell)} could not be read back after writing: {problem}")
             stored[(cell.agent, cell.task, cell.plant_index)] = payload

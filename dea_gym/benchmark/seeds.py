@@ -3,8 +3,8 @@
 Evaluation plant ``i`` of the benchmark (``i = 0`` the calibrated instance, ``i = 1..N`` the
 held-out randomised instances) is reset with seed ``EVALUATION_SEED_BASE + i``: 10 000, 10 001, ...
 Training (plant randomisation, references, sensor noise, policy initialisation) must use seeds
-below ``EVALUATION_SEED_BASE``; :func:`check_training_seed` enforces it, so a trainer that
-imports it can never draw an evaluation plant.
+below ``EVALUATION_SEED_BASE`` (``baselines.rl.seeds`` checks its seeds against it), so training
+never sees an evaluation plant.
 """
 
 from __future__ import annotations
@@ -22,12 +22,3 @@ def evaluation_seed(index: int) -> int:
         raise ValueError(f"evaluation plant index must be in [0, {MAX_EVALUATION_PLANTS}]; got {index!r}")
     return EVALUATION_SEED_BASE + index
 
-
-def check_training_seed(seed: int) -> int:
-    """``seed`` if it is a valid training seed (an integer in ``[0, EVALUATION_SEED_BASE)``), else ``ValueError``."""
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < EVALUATION_SEED_BASE:
-        raise ValueError(
-            f"training seed must be an integer in [0, {EVALUATION_SEED_BASE}) "
-            f"(seeds from {EVALUATION_SEED_BASE} on are the benchmark's evaluation plants); got {seed!r}"
-        )
-    return seed

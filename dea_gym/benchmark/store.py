@@ -4,8 +4,9 @@ Layout of an output folder ``OUT``:
 
 - ``OUT/cells/<cell>.json``: one finished cell, ``{"schema", "sha256", "payload"}`` where
   ``sha256`` is the checksum of the canonical JSON of ``payload`` (the cell's definition, metrics,
-  versions and commit). A file that does not parse, has another schema, fails its checksum or
-  describes another cell is reported and recomputed.
+  versions, commit and source fingerprint). A file that does not parse, has another schema, fails
+  its checksum, describes another cell or was computed from other source code
+  (:func:`dea_gym.benchmark.grid.source_fingerprint`) is reported and recomputed.
 - ``OUT/traces/<cell>.npz``: the calibrated plant's time series for the plots (``float32``); its
   sha256 is in the cell's payload, so a damaged trace also sends the cell back to be recomputed.
 - ``OUT/.lock``: held (``flock``) by the run using the folder; the kernel releases it when the
@@ -122,10 +123,11 @@ class CellStore:
     def trace_path(self, cell: Cell) -> Path:
         return self.traces_dir / f"{cell.key}.npz"
 
-    def save(self, cell: Cell, result: dict[str, Any], commit: dict[str, Any]) -> None:
-        """Store the result of :func:`dea_gym.benchmark.grid.run_cell`: its trace first, then the
-        cell file that vouches for it (so a cell file never points at a trace not yet written)."""
-        payload = {k: v for k, v in result.items() if k != "trace"} | {"commit": commit, "trace_sha256": None}
+    def save(self, cell: Cell, result: dict[str, Any], commit: dict[str, Any], source: str) -> None:
+        """Store the result of :func:`dea_gym.benchmark.grid.run_cell`, computed at git ``commit``
+        from the source of fingerprint ``source``: its trace first, then the cell file that vouches
+        for it (so a cell file never points at a trace not yet written)."""
+        payload = {k: v for k, v in result.items() if k != "trace"} | {"commit": commit, "source": source, "trace_sha256": None}
         if result.get("trace") is not None:
             buf = io.BytesIO()
             np.savez_compressed(buf, **result["trace"])
@@ -135,9 +137,10 @@ class CellStore:
         record = {"schema": SCHEMA, "sha256": checksum(payload), "payload": payload}
         atomic_write(self.cell_path(cell), (json.dumps(record, indent=1, sort_keys=True) + "\n").encode())
 
-    def load(self, cell: Cell) -> tuple[dict[str, Any] | None, str | None]:
-        """``(payload, None)`` for a sound cell file, ``(None, None)`` if there is none, and
-        ``(None, problem)`` if there is one that cannot be trusted."""
+    def load(self, cell: Cell, source: str) -> tuple[dict[str, Any] | None, str | None]:
+        """``(payload, None)`` for a sound cell file computed from the source of fingerprint
+        ``source``, ``(None, None)`` if there is none, and ``(None, problem)`` if there is one
+        that cannot be trusted or is out of date."""
         path = self.cell_path(cell)
         if not path.exists():
             return None, None
@@ -152,6 +155,8 @@ class CellStore:
             return None, "checksum mismatch (the file was altered or damaged)"
         if payload.get("cell") != cell.describe():
             return None, f"describes another cell {payload.get('cell')}"
+        if payload.get("source") != source:
+            return None, f"computed from other source code (fingerprint {str(payload.get('source'))[:12]}, now {source[:12]})"
         expected = payload.get("trace_sha256")
         if expected is not None:
             trace = self.trace_path(cell)
