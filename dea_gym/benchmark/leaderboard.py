@@ -136,11 +136,11 @@ def to_markdown(board: dict[str, Any], command: str | None = None) -> str:
     prov = board["provenance"]
     lines = ["# dea-gym leaderboard", ""]
     seeds = spec["seeds"]
+    n = spec["randomised_plants"]
+    held_out = "no randomised instances" if n == 0 else f"{n} held-out randomised instance{'s' if n > 1 else ''} (seed{'s' if n > 1 else ''} {seeds[1]}{f'–{seeds[-1]}' if n > 1 else ''})"
     lines.append(
-        f"Plant profile `{spec['profile']}`: the calibrated instance (seed {seeds[0]}) and "
-        f"{spec['randomised_plants']} held-out randomised instances"
-        + (f" (seeds {seeds[1]}–{seeds[-1]})" if len(seeds) > 1 else "")
-        + f"; control period {spec['dt_ms']:g} ms; errors in µm on the true displacement unless marked."
+        f"Plant profile `{spec['profile']}`: the calibrated instance (seed {seeds[0]}) and {held_out}; "
+        f"control period {spec['dt_ms']:g} ms; errors in µm on the true displacement unless marked."
     )
     lines.append("")
     if command:
