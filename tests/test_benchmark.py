@@ -86,6 +86,7 @@ def _board_without_command(out: Path) -> tuple[dict, list[str]]:
 def test_a_killed_run_resumes_to_the_same_leaderboard(tmp_path, capsys):
     plants = 7  # 8 cells: the kill lands mid-run
     killed, whole = tmp_path / "killed", tmp_path / "whole"
+    source = source_fingerprint()
     proc = subprocess.Popen([sys.executable, "-m", "dea_gym.cli", *_cli_args(killed, plants)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     deadline = time.monotonic() + 120
@@ -98,6 +99,8 @@ def test_a_killed_run_resumes_to_the_same_leaderboard(tmp_path, capsys):
     assert not (killed / "leaderboard.json").exists()
 
     assert cli.main(_cli_args(killed, plants)) == 0  # takes the lock the killed run held, computes the rest
+    if source_fingerprint() != source:
+        pytest.skip("the source changed during the test (others are editing this work tree)")
     assert f"resuming: {done_at_kill} of {plants + 1}" in capsys.readouterr().err
     assert cli.main(_cli_args(whole, plants)) == 0
     assert _board_without_command(killed) == _board_without_command(whole)

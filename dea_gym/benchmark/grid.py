@@ -128,7 +128,6 @@ SOURCE_PACKAGES = ("dea_gym", "baselines")
 """Packages whose files (code, configs, trained models) define what a cell computes."""
 
 
-@lru_cache(maxsize=1)
 def source_fingerprint() -> str:
     """sha256 over the paths and contents of every file of :data:`SOURCE_PACKAGES` (``__pycache__``
     left out): cells computed from other code, configs or models are recomputed, not reused."""
