@@ -6,9 +6,19 @@ from typing import Callable
 
 from baselines.base import Agent
 from baselines.feedforward import Feedforward
+from baselines.feedforward_pid import FeedforwardPID
+from baselines.ilc import ILC
+from baselines.mpc import MPC
+from baselines.pid import PIDAgent
+from baselines.shaped_feedforward import ShapedFeedforward
 
 AGENTS: dict[str, Callable[[], Agent]] = {
     Feedforward.name: Feedforward,
+    ShapedFeedforward.name: ShapedFeedforward,
+    PIDAgent.name: PIDAgent,
+    FeedforwardPID.name: FeedforwardPID,
+    ILC.name: ILC,
+    MPC.name: MPC,
 }
 """Name -> factory of every registered agent."""
 

@@ -1,0 +1,78 @@
+"""Tuning of the PID gains in ``baselines/configs/pid.yaml`` on the training distribution.
+
+``python -m baselines.tune_pid [--plant twin] [--episodes 6] [--iterations 120]`` runs a
+Nelder-Mead search over ``log(kp, ki, kd, tf)`` (the anti-windup tracking time is set by the rule
+``tt = sqrt(Ti Td)``, ``Ti = kp / ki``, ``Td = kd / kp``, floored at the derivative filter's ``tf``)
+that minimises the mean true e_rms of the ``pid`` and of the ``feedforward+pid`` agent over
+``--episodes`` references drawn from ``sample_training_task`` on randomised instances of
+``--plant`` (seeds ``TUNING_SEEDS``, inside the training range below the validation and evaluation
+seeds of :mod:`baselines.rl.seeds`). It prints the gains as YAML; paste them into ``pid.yaml``.
+Never the paper tasks, never the evaluation plant seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+from scipy.optimize import minimize
+
+from baselines.feedforward_pid import FeedforwardPID
+from baselines.pid import PIDAgent, PIDGains
+from dea_gym.evaluation import run_episode
+from dea_gym.tasks import sample_training_task
+
+TUNING_SEED_START = 8_000
+"""First seed of the tuning episodes (reference and plant), inside the training seed range."""
+FAILURE_COST = 1e3
+"""e_rms (um) charged for an episode that ends in a failure."""
+
+
+def gains_from(theta: np.ndarray) -> PIDGains:
+    """The gains for the search variables ``log(kp, ki, kd, tf)``."""
+    kp, ki, kd, tf = (float(v) for v in np.exp(theta))
+    tt = max(math.sqrt(kd / ki), tf)
+    return PIDGains(kp=kp, ki=ki, kd=kd, tf=tf, tt=tt)
+
+
+def cost(theta: np.ndarray, agent_type: type[PIDAgent], plant: str, seeds: list[int]) -> float:
+    """Mean true e_rms (um) of the agent with these gains over the tuning episodes."""
+    total = 0.0
+    for s in seeds:
+        task = sample_training_task(np.random.default_rng(s))
+        m = run_episode(agent_type(gains_from(theta)), task, plant=plant, seed=s, randomize=True).metrics
+        total += FAILURE_COST if m["failure"] else min(m["e_rms"], FAILURE_COST)
+    return total / len(seeds)
+
+
+def tune(agent_type: type[PIDAgent], start: PIDGains, plant: str, episodes: int, iterations: int) -> tuple[PIDGains, float]:
+    """Nelder-Mead from ``start``; returns the best gains and their cost (um)."""
+    seeds = list(range(TUNING_SEED_START, TUNING_SEED_START + episodes))
+    theta0 = np.log([start.kp, start.ki, start.kd, start.tf])
+    result = minimize(cost, theta0, args=(agent_type, plant, seeds), method="Nelder-Mead",
+                      options={"maxfev": iterations, "xatol": 0.02, "fatol": 0.005})
+    return gains_from(result.x), float(result.fun)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--plant", default="twin", help="plant profile whose randomised instances tune the gains")
+    parser.add_argument("--episodes", type=int, default=6, help="training references (and plants) per cost")
+    parser.add_argument("--iterations", type=int, default=120, help="cost evaluations per agent")
+    parser.add_argument("--agents", default="pid,feedforward+pid", help="which gain sets to tune")
+    args = parser.parse_args(argv)
+    starts = {
+        "pid": (PIDAgent, PIDGains(kp=1.0, ki=30.0, kd=0.003, tf=0.001, tt=0.01)),
+        "feedforward+pid": (FeedforwardPID, PIDGains(kp=0.3, ki=20.0, kd=0.001, tf=0.002, tt=0.01)),
+    }
+    for name in args.agents.split(","):
+        agent_type, start = starts[name]
+        gains, score = tune(agent_type, start, args.plant, args.episodes, args.iterations)
+        print(f"{name}:  # mean e_rms {score:.3f} um on {args.episodes} training episodes of {args.plant!r}")
+        for key in ("kp", "ki", "kd", "tf", "tt"):
+            print(f"  {key}: {getattr(gains, key):.6g}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,167 @@
+"""The classical agents: smoke runs, anti-windup, stair shaping, ILC learning, MPC constraints."""
+
+import numpy as np
+import pytest
+
+from baselines import AGENTS, make_agent
+from baselines.ilc import ILC
+from baselines.mpc import MPC, box_qp
+from baselines.pid import PIDAgent, PIDGains, PIDLoop, load_gains
+from dea_gym.evaluation import run_episode
+from dea_gym.hardware import Sensor
+from dea_gym.physics import PAPER
+from dea_gym.plant import PlantConfig
+from dea_gym.tasks import Sinusoid, Stair
+
+UM = 1e-6
+CLASSICAL = ["feedforward-shaped", "pid", "feedforward+pid", "ilc", "mpc"]
+SINE = Sinusoid(duration=0.3, mean=40 * UM, amplitude=40 * UM, frequency=5.0)
+"""Starts at rest at 0 (as the plant does), so a model-exact agent can follow it from the first period."""
+STAIR = Stair(levels=(30 * UM, 90 * UM), hold=0.15)
+WRONG_MODEL = PlantConfig(membrane=PAPER.replace(mu=1.05 * PAPER.mu, c=1.5 * PAPER.c))
+"""A plant that Eq. (1) with the paper's parameters gets wrong: 5 % stiffer, 50 % more damping."""
+
+
+class Recorder:
+    """Wraps an agent and keeps every action it returns."""
+
+    def __init__(self, agent):
+        self.agent, self.actions = agent, []
+
+    @property
+    def stats(self):
+        return self.agent.stats
+
+    def reset(self, task, context):
+        self.agent.reset(task, context)
+
+    def act(self, obs):
+        a = self.agent.act(obs)
+        self.actions.append(np.array(a))
+        return a
+
+
+def test_every_classical_agent_is_registered():
+    assert set(CLASSICAL) <= set(AGENTS)
+    assert ILC.trials > 0 and all(make_agent(n).trials == 0 for n in CLASSICAL if n != "ilc")
+
+
+@pytest.mark.parametrize("name", CLASSICAL)
+@pytest.mark.parametrize("task", [SINE, STAIR], ids=["sine", "stair"])
+def test_smoke_run_on_a_short_task(name, task):
+    """Finite actions of shape (1,) in [-1, 1]; the error bounded by what the physics allows.
+
+    On the exact Eq. (1) plant, every agent built on the feedforward follows the smooth sine within
+    0.2 um (the feedforward's own bound, tests/test_feedforward.py); a stair's jump cannot be
+    followed, so the bound there is the error of a perfect minimum-time transition plus margin
+    (the plain feedforward's ringing gives 13.5 um on this stair); ``feedforward+pid`` keeps the
+    paper's voltage steps and only has to damp their ringing, so it must beat the plain
+    feedforward. PID alone, with no model of the reference, only has to do better than staying at
+    rest (the reference's own rms).
+    """
+    rec = Recorder(make_agent(name))
+    m = run_episode(rec, task, plant="nominal").metrics
+    actions = np.array(rec.actions)
+    assert actions.shape == (task.steps(1e-3), 1)
+    assert np.all(np.isfinite(actions)) and np.all(np.abs(actions) <= 1.0)
+    assert m["failure"] is None
+    t = np.arange(1, task.steps(1e-3) + 1) * 1e-3
+    at_rest = float(np.sqrt(np.mean(task.position(t) ** 2))) / UM
+    if name == "pid":
+        assert m["e_rms"] < 0.5 * at_rest
+    elif task is SINE:
+        assert m["e_rms"] < 0.2
+    elif name == "feedforward+pid":
+        assert m["e_rms"] < 0.9 * run_episode(make_agent("feedforward"), task, plant="nominal").metrics["e_rms"]
+    else:
+        assert m["e_rms"] < 4.0
+
+
+def test_back_calculation_bounds_the_integrator_at_saturation():
+    """With the output stuck at its limit the integral settles at the back-calculation's fixed point
+    instead of growing as ``ki e t`` without anti-windup."""
+    gains = load_gains("pid")
+    scale, dt, e, high = 1.0, 1e-3, 10 * UM, 2 * UM
+    loops = {tt: PIDLoop(PIDGains(gains.kp, gains.ki, gains.kd, gains.tf, tt), scale, dt) for tt in (gains.tt, np.inf)}
+    for loop in loops.values():
+        for _ in range(2000):
+            out = loop.update(e, 0.0, 0.0, -high, high)
+        assert out == high
+    bounded, wound = loops[gains.tt].integral, loops[np.inf].integral
+    # Back-calculation's fixed point: kp e + I = high + tt ki e (the output's excess that balances ki e).
+    assert bounded == pytest.approx(high - gains.kp * e + gains.tt * gains.ki * e, rel=1e-3)
+    assert wound == pytest.approx(gains.ki * e * 2.0, rel=1e-3)
+
+
+def test_anti_windup_shortens_recovery_from_saturation():
+    """A reference below 0 um needs a pull: the voltage sits at 0 V for 0.3 s. Without anti-windup
+    the integral winds up and the next stair overshoots; with it the stair is tracked at once."""
+    task = Stair(levels=(-30 * UM, 60 * UM), hold=0.3)
+    gains = load_gains("pid")
+    errors = {}
+    for tt in (gains.tt, np.inf):
+        ep = run_episode(PIDAgent(PIDGains(gains.kp, gains.ki, gains.kd, gains.tf, tt)), task, plant="nominal")
+        second = ep.t > task.hold
+        errors[tt] = float(np.sqrt(np.mean((ep.x - ep.x_ref)[second] ** 2))) / UM
+    assert errors[gains.tt] < 0.5 * errors[np.inf]
+
+
+def _ringing(ep, task):
+    """rms of x - x_ref from 30 ms after each jump to the end of the paper's 0.4 s window, um."""
+    into = ep.t - task.stair_index(ep.t) * task.hold
+    window = (ep.t > task.hold) & (into > 0.03) & (into < 0.4)
+    return float(np.sqrt(np.mean((ep.x - ep.x_ref)[window] ** 2))) / UM
+
+
+def test_shaped_feedforward_removes_the_stair_ringing():
+    """Plain voltage steps ring at 63 Hz (zeta 0.05); smooth minimum-time transitions of Eq. (2) on
+    the exact plant leave a residual far below it (by more than 20x here), and equal the plain
+    feedforward on a smooth task."""
+    plain = run_episode(make_agent("feedforward"), "stair", plant="nominal")
+    shaped = run_episode(make_agent("feedforward-shaped"), "stair", plant="nominal")
+    from dea_gym.tasks import get_task
+
+    stair = get_task("stair")
+    assert _ringing(plain, stair) > 2.0
+    assert _ringing(shaped, stair) < _ringing(plain, stair) / 20
+    assert shaped.metrics["e_rms"] < plain.metrics["e_rms"] / 3
+    a = run_episode(make_agent("feedforward"), SINE).voltage
+    b = run_episode(make_agent("feedforward-shaped"), SINE).voltage
+    np.testing.assert_array_equal(a, b)
+
+
+def test_ilc_error_decreases_over_trials():
+    """On a plant the model gets wrong, each trial's measured error falls, the first by far the most."""
+    agent = ILC()
+    m = run_episode(agent, SINE, plant=WRONG_MODEL).metrics
+    h = agent.history
+    assert len(h) == ILC.trials and m["experiment_s"] == pytest.approx(ILC.trials * SINE.duration)
+    assert h[1] < 0.3 * h[0]
+    assert all(b <= a * 1.05 for a, b in zip(h, h[1:]))
+    assert m["e_rms"] < 0.3 * h[0]
+
+
+def test_box_qp_matches_a_reference_solver():
+    from scipy.optimize import minimize
+
+    rng = np.random.default_rng(3)
+    a = rng.standard_normal((6, 6))
+    h, g = a @ a.T + 0.5 * np.eye(6), 3.0 * rng.standard_normal(6)
+    lo, hi = -0.2 * np.ones(6), 0.3 * np.ones(6)
+    z = box_qp(h, g, lo, hi, iterations=2000)
+    ref = minimize(lambda v: 0.5 * v @ h @ v + g @ v, np.zeros(6), jac=lambda v: h @ v + g, bounds=list(zip(lo, hi)), method="L-BFGS-B", options={"ftol": 1e-14, "gtol": 1e-12})
+    assert np.all((z >= lo) & (z <= hi))
+    np.testing.assert_allclose(z, ref.x, atol=1e-5)
+
+
+def test_mpc_respects_the_amplifier_range_when_the_bound_is_active():
+    """At the bottom of this sine the feedforward is 0 V and a stiffer plant lags: the MPC would like
+    to pull, the 0 V bound is active, and every voltage it asks for stays inside 0-10 kV."""
+    rec = Recorder(MPC())
+    noisy = PlantConfig(membrane=WRONG_MODEL.membrane, sensor=Sensor(noise=2 * UM))
+    task = Sinusoid(duration=1.0, mean=40 * UM, amplitude=40 * UM, frequency=2.0)
+    ep = run_episode(rec, task, plant=noisy, seed=1)
+    actions = np.array(rec.actions)
+    assert ep.metrics["constrained"] > 0
+    assert np.all(np.abs(actions) <= 1.0) and np.all((ep.voltage >= 0.0) & (ep.voltage <= 10e3))
+    assert ep.metrics["sensor_noise_um"] == pytest.approx(2.0, rel=0.2)
