@@ -76,6 +76,15 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from dea_gym.reproduce import reproduce
+
+    text, figures = reproduce(Path(args.out), plant=args.plant, seed=args.seed)
+    print(text)
+    print(f"wrote {Path(args.out) / 'reproduction.md'} and {len(figures)} figures")
+    return 0
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     from baselines.rl.options import from_namespace
     from baselines.rl.train import train
@@ -96,6 +105,12 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=int, default=0, help="reset seed (plant noise and randomisation)")
     ev.add_argument("--json", metavar="PATH", help="also write task -> metrics as JSON")
     ev.set_defaults(func=cmd_evaluate)
+
+    rp = sub.add_parser("reproduce", help="the paper's experiments on the twin: figures and a paper-vs-twin table")
+    rp.add_argument("--out", default="results/reproduce", help="output folder (default results/reproduce)")
+    rp.add_argument("--plant", default="twin" if "twin" in PROFILES else "nominal", choices=sorted(PROFILES), help="plant profile (default twin)")
+    rp.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+    rp.set_defaults(func=cmd_reproduce)
 
     from baselines.rl.options import add_arguments as add_train_arguments
 

@@ -4,27 +4,32 @@ Each experiment applies a voltage program open loop, through the plant's DAC, am
 and reads the sensor, as the rig did. :func:`paper_numbers` turns the records into every number of
 the paper's Figs. 2-5 (the table of ``DESIGN.md`` section 2), with the paper's own procedure:
 
-- mu, by fitting the static curve of Eq. (1) to the quasi-static ramps at 0.1 and 0.02 kV/s;
-- fn and the resonance amplitude, from the 1 -> 100 Hz chirp (peak of the empirical transfer
-  function, and the peak displacement);
-- the settling time (last entry into the +-2 % band around the final value) and the rising time
-  (time to the first peak, as the paper's inset shows) of a voltage step to the 110 um voltage;
-- the feedforward's e_rms on the six paper tasks, on the true and the measured displacement.
+- mu, by fitting the static curve of Eq. (1) to the quasi-static ramps at 0.1 and 0.02 kV/s
+  (up to 4 kV and back), on the measured displacement;
+- fn and the resonance amplitude, from the 1 -> 100 Hz chirp ``1 kV (1 + sin phi)`` (peak of the
+  empirical transfer function from V^2 to x, and the peak measured displacement);
+- the settling time (the displacement stays within +-2 % of its final value, the mean of the
+  last 0.2 s of a 2 s record, from then on; crossing interpolated) and the rising time (the time of
+  the first peak, as in the paper's inset), of a step to 3857 V (110 um in the paper's model),
+  on the true displacement (the paper read them off a plot, through its sensor noise);
+- the paper's feedforward (Eq. (2), paper parameters) on the six paper tasks: e_rms on the true
+  and on the measured displacement, and the stair's per-stair figures.
 
-Batches (array-valued configuration fields) run through the same code, which is what makes the
-twin's calibration affordable.
+Every experiment of every plant of a batch runs in one batched simulation (the plant's array
+fields tiled over the experiments), which is what makes the twin's calibration affordable.
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, fields, is_dataclass, replace
+from typing import Any
 
 import numpy as np
 
 from dea_gym import sysid
 from dea_gym.evaluation import Episode, tracking_metrics
 from dea_gym.physics import PAPER, model
-from dea_gym.plant import PlantConfig, Response, run_open_loop
+from dea_gym.plant import Plant, PlantConfig, Response, run_open_loop
 from dea_gym.tasks import PAPER_TASKS, VoltageChirp, VoltageRamp, VoltageStep
 
 RAMP_RATES = (100.0, 20.0)
@@ -32,104 +37,147 @@ RAMP_RATES = (100.0, 20.0)
 RAMP_PEAK = 4000.0
 """Peak of the quasi-static ramps, V (about the 110 um range)."""
 RAMP_DT = 0.02
-"""Sample period of the quasi-static ramps, s (the dynamics at 63 Hz are not excited)."""
+"""Sample period of the quasi-static ramps, s."""
 RAMP_SUBSTEPS = 4
-"""RK4 substeps per ramp sample (5 ms: stable for the 63 Hz mode, exact enough for a slow ramp)."""
+"""RK4 substeps per ramp sample (5 ms: stable for the 63 Hz mode; a slow ramp excites no dynamics)."""
 STEP_LEVEL = float(model.static_voltage(110e-6, PAPER))
 """Voltage of the step experiment: the static voltage of 110 um in the paper's model (3857 V)."""
 STEP_DURATION = 2.0
-"""Length of the step record, s; the final value is the mean of its last 0.2 s."""
+"""Length of the step record, s."""
 SETTLING_BAND = 0.02
 """Settling band, a fraction of the final value."""
 DT = 1e-3
 """Control period of the dynamic experiments, s."""
 
 
-def ramp_experiments(config: PlantConfig, seed: int = 0) -> list[tuple[np.ndarray, Response]]:
-    """The two quasi-static ramps up to ``RAMP_PEAK`` and back: ``[(voltage program, response), ...]``."""
-    out = []
-    slow = replace(config, substeps=RAMP_SUBSTEPS)
-    for i, rate in enumerate(RAMP_RATES):
-        ramp = VoltageRamp(rate=rate, peak=RAMP_PEAK)
-        t = np.arange(round(ramp.duration / RAMP_DT)) * RAMP_DT
-        program = ramp(t + 0.5 * RAMP_DT)
-        out.append((program, run_open_loop(slow, program, RAMP_DT, seed + i)))
-    return out
+@dataclass
+class PaperRun:
+    """The records of all the paper's experiments on one plant or a batch (``(n, batch)`` arrays)."""
+
+    ramps: list[tuple[np.ndarray, Response]]
+    chirp: tuple[np.ndarray, Response]
+    step: tuple[np.ndarray, Response]
+    feedforward: dict[str, tuple[np.ndarray, Response]]
 
 
-def chirp_experiment(config: PlantConfig, seed: int = 0) -> tuple[np.ndarray, Response]:
-    """The 1 -> 100 Hz chirp ``1 kV (1 + sin phi(t))`` over 10 s."""
-    chirp = VoltageChirp()
-    t = np.arange(round(chirp.duration / DT)) * DT
-    program = chirp(t + 0.5 * DT)
-    return program, run_open_loop(config, program, DT, seed)
-
-
-def step_experiment(config: PlantConfig, seed: int = 0) -> tuple[np.ndarray, Response]:
-    """A voltage step to ``STEP_LEVEL`` at t = 0, recorded for ``STEP_DURATION`` s."""
-    step = VoltageStep(level=STEP_LEVEL, duration=STEP_DURATION)
-    program = step(np.arange(round(STEP_DURATION / DT)) * DT)
-    return program, run_open_loop(config, program, DT, seed)
-
-
-def step_times(response: Response) -> tuple[np.ndarray, np.ndarray]:
-    """(settling time s, rising time s) of a step response, on the measured displacement.
-
-    Settling: the time after which the displacement stays within +-2 % of its final value (the
-    mean over the last 0.2 s). Rising: the time of the first peak (first maximum of the overshoot).
-    """
-    t, x = response.t, response.x_meas
-    final = x[t >= t[-1] - 0.2].mean(axis=0)
-    outside = np.abs(x - final) > SETTLING_BAND * np.abs(final)
-    last_out = len(t) - 1 - np.argmax(outside[::-1], axis=0)
-    settling = t[np.minimum(last_out + 1, len(t) - 1)]
-    # first peak: the first sample after which the (true, noise-free) displacement starts to fall
-    falling = np.diff(response.x, axis=0) < 0
-    rising = t[np.argmax(falling, axis=0)]
-    return settling, rising
-
-
-def feedforward_errors(config: PlantConfig, seed: int = 0) -> dict[str, dict[str, np.ndarray]]:
-    """The paper's feedforward on each paper task: task -> metrics (``tracking_metrics``)."""
+def _programs() -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """The voltage programs: (dynamic experiments at ``DT``, ramps at ``RAMP_DT``)."""
     from baselines.feedforward import feedforward_voltages
 
+    chirp = VoltageChirp()
+    t = np.arange(round(chirp.duration / DT)) * DT
+    dynamic = {"chirp": chirp(t + 0.5 * DT)}
+    step = VoltageStep(level=STEP_LEVEL, duration=STEP_DURATION)
+    dynamic["step"] = step(np.arange(round(STEP_DURATION / DT)) * DT)
+    for name, task in PAPER_TASKS.items():
+        dynamic[name] = feedforward_voltages(task, DT, task.steps(DT), PAPER)[0]
+    ramps = {}
+    for rate in RAMP_RATES:
+        ramp = VoltageRamp(rate=rate, peak=RAMP_PEAK)
+        t = np.arange(round(ramp.duration / RAMP_DT)) * RAMP_DT
+        ramps[f"ramp-{rate:g}"] = ramp(t + 0.5 * RAMP_DT)
+    return dynamic, ramps
+
+
+def _tile(obj: Any, n_exp: int) -> Any:
+    """``obj`` (a configuration) with every array field repeated for ``n_exp`` experiments each."""
+    if is_dataclass(obj):
+        return replace(obj, **{f.name: _tile(getattr(obj, f.name), n_exp) for f in fields(obj) if f.init})
+    if isinstance(obj, tuple):
+        return tuple(_tile(v, n_exp) for v in obj)
+    if isinstance(obj, np.ndarray) and obj.ndim:
+        return np.repeat(obj, n_exp)
+    return obj
+
+
+def _run_together(config: PlantConfig, programs: dict[str, np.ndarray], dt: float, seed: int) -> dict[str, tuple[np.ndarray, Response]]:
+    """Run every program on every plant of ``config`` in one batched simulation."""
+    single = not Plant(config).batch_shape
+    if single:  # a batch of one plant, so that its experiments can run side by side
+        config = replace(config, membrane=config.membrane.replace(mu=np.array([config.membrane.mu])))
+    n_batch = Plant(config).batch_shape[0]
+    names = list(programs)
+    n_exp = len(names)
+    length = max(len(v) for v in programs.values())
+    volts = np.zeros((length, n_batch, n_exp))
+    for j, name in enumerate(names):
+        volts[: len(programs[name]), :, j] = programs[name][:, None]
+    r = run_open_loop(_tile(config, n_exp), volts.reshape(length, n_batch * n_exp), dt, seed)
     out = {}
-    for i, (name, task) in enumerate(PAPER_TASKS.items()):
-        n = task.steps(DT)
-        volts, _ = feedforward_voltages(task, DT, n, PAPER)
-        r = run_open_loop(config, volts, DT, seed + 100 + i)
-        ref = task.position(r.t)
-        ref = ref[:, None] if r.x.ndim == 2 else ref
-        episode = Episode(t=r.t, x=r.x, x_meas=r.x_meas, x_ref=ref, voltage=r.voltage, failure=None)
-        out[name] = tracking_metrics(episode, task)
+    for j, name in enumerate(names):
+        n = len(programs[name])
+
+        def cut(a, j=j, n=n):
+            a = a.reshape(length, n_batch, n_exp)[:n, :, j]
+            return a[:, 0] if single else a
+
+        out[name] = (programs[name], Response(t=r.t[:n], x=cut(r.x), x_meas=cut(r.x_meas), voltage=cut(r.voltage)))
     return out
 
 
-def paper_numbers(config: PlantConfig, seed: int = 0) -> dict[str, np.ndarray]:
-    """Every number of the paper's Figs. 2-5, measured on ``config`` the paper's way.
+def run_paper_experiments(config: PlantConfig, seed: int = 0) -> PaperRun:
+    """Every experiment of the paper on ``config`` (a plant, or a batch with array fields)."""
+    dynamic, ramps = _programs()
+    d = _run_together(config, dynamic, DT, seed)
+    r = _run_together(replace(config, substeps=RAMP_SUBSTEPS), ramps, RAMP_DT, seed + 1)
+    return PaperRun(
+        ramps=list(r.values()),
+        chirp=d.pop("chirp"),
+        step=d.pop("step"),
+        feedforward=d,
+    )
+
+
+def step_times(response: Response) -> tuple[Any, Any]:
+    """(settling time s, rising time s) of a step response on the true displacement; see the
+    module docstring for the definitions."""
+    t, x = response.t, response.x
+    final = x[t >= t[-1] - 0.2].mean(axis=0)
+    outside = np.abs(x - final) > SETTLING_BAND * np.abs(final)
+    last = len(t) - 1 - np.argmax(outside[::-1], axis=0)  # last sample outside the band
+    nxt = np.minimum(last + 1, len(t) - 1)
+    dev = lambda i: np.abs(np.take_along_axis(np.atleast_2d(x.T).T, np.atleast_1d(i)[None], 0)[0] - final)  # noqa: E731
+    d0, d1 = dev(last), dev(nxt)
+    band = SETTLING_BAND * np.abs(final)
+    frac = np.clip((d0 - band) / np.where(d0 > d1, d0 - d1, 1.0), 0.0, 1.0)
+    settling = t[last] + frac * (t[nxt] - t[last])
+    falling = np.diff(x, axis=0) < 0
+    rising = t[np.argmax(falling, axis=0)]
+    squeeze = (lambda a: float(np.squeeze(a))) if x.ndim == 1 else np.asarray
+    return squeeze(settling), squeeze(rising)
+
+
+def paper_numbers(run: PaperRun, measured: bool = True) -> dict[str, Any]:
+    """Every number of the paper's Figs. 2-5, measured from ``run`` the paper's way.
+
+    With ``measured=False`` the ramps and the chirp are read on the true displacement instead of
+    the sensor's (the twin's calibration uses this, to be free of the noise draw).
 
     Keys: ``mu`` (Pa), ``fn`` (Hz), ``resonance_amplitude`` (m), ``settling_time`` (s),
-    ``rising_time`` (s), and per task ``e_rms_meas:<task>``/``e_rms:<task>`` (µm), with the stair
-    also ``stair2_osc``, ``stair2_steady``, ``stair2_final``, ``stair4_final`` (µm, measured).
+    ``rising_time`` (s); per paper task ``e_rms_meas:<task>`` and ``e_rms:<task>`` (µm); for the
+    stair ``stair2_osc_meas``, ``stair2_steady_meas``, ``stair2_final``, ``stair4_final`` (µm).
     """
-    ramps = ramp_experiments(config, seed)
-    mu = sysid.fit_shear_modulus(
-        [sysid.Record(t=r.t, voltage=v, x=r.x_meas) for v, r in ramps], PAPER
-    )
-    chirp_v, chirp = chirp_experiment(config, seed + 10)
-    fn = sysid.chirp_resonance(chirp.t, chirp_v, chirp.x_meas)
-    settling, rising = step_times(step_experiment(config, seed + 20)[1])
-    numbers: dict[str, np.ndarray] = {
+    seen = (lambda r: r.x_meas) if measured else (lambda r: r.x)  # noqa: E731
+    mu = sysid.fit_shear_modulus([sysid.Record(t=r.t, voltage=v, x=seen(r), source="ramp") for v, r in run.ramps], PAPER)
+    chirp_v, chirp = run.chirp
+    settling, rising = step_times(run.step[1])
+    peak = np.max(seen(chirp), axis=0)
+    numbers: dict[str, Any] = {
         "mu": mu,
-        "fn": fn,
-        "resonance_amplitude": np.max(chirp.x_meas, axis=0),
+        "fn": sysid.chirp_resonance(chirp.t, chirp_v, seen(chirp)),
+        "resonance_amplitude": float(peak) if np.ndim(peak) == 0 else peak,
         "settling_time": settling,
         "rising_time": rising,
     }
-    for name, m in feedforward_errors(config, seed).items():
+    for name, (_, r) in run.feedforward.items():
+        task = PAPER_TASKS[name]
+        ref = task.position(r.t)
+        episode = Episode(t=r.t, x=r.x, x_meas=r.x_meas, x_ref=ref if r.x.ndim == 1 else ref[:, None], voltage=r.voltage, failure=None)
+        m = tracking_metrics(episode, task)
         numbers[f"e_rms_meas:{name}"] = m["e_rms_meas"]
         numbers[f"e_rms:{name}"] = m["e_rms"]
         if name == "stair":
-            for key in ("stair2_osc_meas", "stair2_steady_meas", "stair2_final", "stair4_final"):
+            for key in ("stair2_osc_meas", "stair2_steady_meas", "stair2_osc", "stair2_steady", "stair2_final", "stair4_final"):
                 numbers[key] = m[key]
+            numbers["stair4_minus_stair2"] = m["stair4_final"] - m["stair2_final"]
     return numbers

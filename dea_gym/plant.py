@@ -15,7 +15,9 @@ arrays) and advances it one control period at a time with the voltage held (zero
 from __future__ import annotations
 
 import math
+import json
 from collections import deque
+from importlib.resources import files
 from dataclasses import dataclass, field, replace
 from typing import Any, Mapping, Union
 
@@ -57,10 +59,58 @@ class PlantConfig:
         check_range("PlantConfig.breakdown_field", self.breakdown_field, allow_inf=True)
 
 
+TWIN_DATA = "twin.json"
+"""The twin's calibrated values, in ``dea_gym/data``, written by ``scripts/calibrate_twin.py``."""
+TWIN_BREAKDOWN_FIELD = 80e6
+"""Breakdown field of the twin, V/m: an assumption (the paper does not reach it; prestretched natural
+rubber breaks down around 80-100 MV/m); 10 kV reaches it at about 0.65 mm."""
+TWIN_SENSOR_RESOLUTION = 0.1e-6
+"""Resolution of the twin's sensor, m (ILD1700 with a 2 mm range: 0.1 um)."""
+TWIN_SLEW_RATE = 150e6
+"""Slew limit of the twin's amplifier, V/s (150 V/us, the order of a Trek 10/40A's data sheet)."""
+TWIN_FIELDS = ("mu", "M", "c", "visco_mu", "visco_tau", "sensor_noise", "amp_bandwidth")
+"""The values the calibration fits (everything else of the twin is the paper's or fixed above)."""
+
+
+def twin_config(values: Mapping[str, Any]) -> PlantConfig:
+    """The twin's structure filled with ``values`` (keys ``TWIN_FIELDS``; SI units): Eq. (1) with
+    the paper's geometry and permittivity, Maxwell branches, a 16-bit DAC, an amplifier with a
+    first-order lag and a slew limit, a noisy sensor and electrical breakdown."""
+    missing = [k for k in TWIN_FIELDS if k not in values]
+    if missing:
+        raise ValueError(f"twin values miss {missing}; expected keys {list(TWIN_FIELDS)}")
+    membrane = PAPER.replace(
+        mu=values["mu"], M=values["M"], c=values["c"], visco_mu=tuple(values["visco_mu"]), visco_tau=tuple(values["visco_tau"])
+    )
+    return PlantConfig(
+        membrane=membrane,
+        amplifier=Amplifier(bandwidth=values["amp_bandwidth"], slew_rate=TWIN_SLEW_RATE),
+        dac=DAC(bits=16, span=10.0),
+        sensor=Sensor(noise=values["sensor_noise"], resolution=TWIN_SENSOR_RESOLUTION),
+        breakdown_field=TWIN_BREAKDOWN_FIELD,
+        substeps=4,
+    )
+
+
+def load_twin_values() -> dict[str, Any] | None:
+    """The committed calibration (``None`` before the calibration script first ran)."""
+    resource = files("dea_gym") / "data" / TWIN_DATA
+    if not resource.is_file():
+        return None
+    try:
+        data = json.loads(resource.read_text())
+        return dict(data["values"])
+    except (ValueError, KeyError, TypeError) as e:
+        raise ValueError(f"{resource}: corrupt twin calibration ({e}); rerun scripts/calibrate_twin.py") from None
+
+
 PROFILES: dict[str, PlantConfig] = {
     "nominal": PlantConfig(),
 }
-"""Named plant profiles."""
+"""Named plant profiles: ``nominal`` (exactly Eq. (1), ideal hardware) and ``twin`` (the calibrated
+digital twin of the paper's rig)."""
+if (_twin := load_twin_values()) is not None:
+    PROFILES["twin"] = twin_config(_twin)
 
 
 def get_profile(name: str) -> PlantConfig:
@@ -71,8 +121,12 @@ def get_profile(name: str) -> PlantConfig:
         raise ValueError(f"plant must be one of {sorted(PROFILES)}; got {name!r}") from None
 
 
-RANDOMIZABLE = ("mu", "eps", "M", "c", "H", "L1", "L2", "prestretch1", "prestretch2")
-"""Membrane fields whose scale a :class:`Randomization` may draw."""
+RANDOMIZABLE = (
+    "mu", "eps", "M", "c", "H", "L1", "L2", "prestretch1", "prestretch2",
+    "visco_mu", "visco_tau", "sensor_noise", "amp_bandwidth",
+)
+"""What a :class:`Randomization` may scale: membrane fields, the viscoelastic branches' moduli and
+times (each branch by its own factor), the sensor's noise and the amplifier's bandwidth."""
 
 DEFAULT_RANGES: dict[str, tuple[float, float]] = {
     "mu": (0.9, 1.1),
@@ -82,8 +136,14 @@ DEFAULT_RANGES: dict[str, tuple[float, float]] = {
     "H": (0.95, 1.05),
     "prestretch1": (0.98, 1.02),
     "prestretch2": (0.98, 1.02),
+    "visco_mu": (0.8, 1.2),
+    "visco_tau": (0.8, 1.25),
+    "sensor_noise": (0.7, 1.3),
+    "amp_bandwidth": (0.7, 1.4),
 }
-"""Default scale ranges: the spread one expects between membranes cut from one sheet."""
+"""Default scale ranges: the spread one expects between membranes cut from one sheet, mounted on
+rigs like the paper's. Effects a profile leaves off (no branches, no noise, an ideal amplifier)
+stay off."""
 
 
 @dataclass(frozen=True)
@@ -111,12 +171,19 @@ class Randomization:
     def sample(self, config: PlantConfig, rng: np.random.Generator) -> PlantConfig:
         """A configuration drawn around ``config``. Fields are drawn in a fixed order, so one seed
         gives one plant whatever the order of the ranges."""
-        changes: dict[str, Any] = {}
-        for name in RANDOMIZABLE:
-            if name in self.ranges:
-                low, high = self.ranges[name]
-                changes[name] = getattr(config.membrane, name) * float(rng.uniform(low, high))
-        return replace(config, membrane=config.membrane.replace(**changes))
+        def scale(name: str, value):
+            if name not in self.ranges:
+                return value
+            low, high = self.ranges[name]
+            if isinstance(value, tuple):
+                return tuple(v * float(rng.uniform(low, high)) for v in value)
+            return value * float(rng.uniform(low, high))
+
+        m = config.membrane
+        membrane = m.replace(**{n: scale(n, getattr(m, n)) for n in RANDOMIZABLE if hasattr(m, n)})
+        sensor = replace(config.sensor, noise=scale("sensor_noise", config.sensor.noise))
+        amplifier = replace(config.amplifier, bandwidth=scale("amp_bandwidth", config.amplifier.bandwidth))
+        return replace(config, membrane=membrane, sensor=sensor, amplifier=amplifier)
 
 
 RandomizeArg = Union[bool, None, Mapping[str, tuple[float, float]], Randomization]

@@ -84,10 +84,11 @@ def derivatives(state: tuple, voltage, p: MembraneParams) -> tuple:
     ``state`` is ``(lam, lam_dot, q_1, ..., q_n)``; the branches relax as ``q_k' = (lam - q_k) / tau_k``.
     """
     lam, lam_dot, *q = state
-    force = elastic_force(lam, p) + electrostatic_factor(lam, p) * voltage * voltage - p.c * lam_dot
+    shape = spring_shape(lam, p)
+    force = p.G * p.mu * shape + electrostatic_factor(lam, p) * voltage * voltage - p.c * lam_dot
     dq = []
     for q_k, mu_k, tau_k in zip(q, p.visco_mu, p.visco_tau):
-        force = force + branch_force(lam, q_k, mu_k, p)
+        force = force + p.G * mu_k * (shape - spring_shape(q_k, p))  # branch_force, sharing shape
         dq.append((lam - q_k) / tau_k)
     return (lam_dot, force / p.M, *dq)
 

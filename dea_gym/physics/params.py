@@ -79,7 +79,8 @@ class MembraneParams:
             check_range(f"MembraneParams.{name}", getattr(self, name))
         for name in ("prestretch1", "prestretch2"):
             check_range(f"MembraneParams.{name}", getattr(self, name), low=1.0)
-        check_range("MembraneParams.gent_jm", self.gent_jm, allow_inf=True)
+        i1_prestretched = self.prestretch1**2 + self.prestretch2**2 + (self.prestretch1 * self.prestretch2) ** -2
+        check_range("MembraneParams.gent_jm", self.gent_jm, low=np.max(i1_prestretched) - 3.0, allow_inf=True)
         object.__setattr__(self, "visco_mu", tuple(self.visco_mu))
         object.__setattr__(self, "visco_tau", tuple(self.visco_tau))
         if len(self.visco_mu) != len(self.visco_tau):
