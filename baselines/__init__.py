@@ -11,6 +11,7 @@ from baselines.ilc import ILC
 from baselines.mpc import MPC
 from baselines.pid import PIDAgent
 from baselines.shaped_feedforward import ShapedFeedforward
+from baselines.visco_feedforward import ViscoFeedforward
 
 AGENTS: dict[str, Callable[[], Agent]] = {
     Feedforward.name: Feedforward,
@@ -19,6 +20,7 @@ AGENTS: dict[str, Callable[[], Agent]] = {
     FeedforwardPID.name: FeedforwardPID,
     ILC.name: ILC,
     MPC.name: MPC,
+    ViscoFeedforward.name: ViscoFeedforward,
 }
 """Name -> factory of every registered agent."""
 

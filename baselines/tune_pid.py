@@ -2,7 +2,8 @@
 
 ``python -m baselines.tune_pid [--plant twin] [--episodes 6] [--iterations 120]`` runs a
 Nelder-Mead search over ``log(kp, ki, kd, tf)`` (the anti-windup tracking time is set by the rule
-``tt = sqrt(Ti Td)``, ``Ti = kp / ki``, ``Td = kd / kp``, floored at the derivative filter's ``tf``)
+``tt = sqrt(Ti Td)``, ``Ti = kp / ki``, ``Td = kd / kp``, floored at the derivative filter's ``tf``,
+which is itself kept above ``TF_MIN``)
 that minimises the mean true e_rms of the ``pid`` and of the ``feedforward+pid`` agent over
 ``--episodes`` references drawn from ``sample_training_task`` on randomised instances of
 ``--plant`` (seeds ``TUNING_SEEDS``, inside the training range below the validation and evaluation
@@ -25,13 +26,17 @@ from dea_gym.tasks import sample_training_task
 
 TUNING_SEED_START = 8_000
 """First seed of the tuning episodes (reference and plant), inside the training seed range."""
+TF_MIN = 0.5e-3
+"""Smallest derivative filter time constant searched, s (half a control period: the derivative
+stays a filtered one, rolled off below the Nyquist frequency)."""
 FAILURE_COST = 1e3
 """e_rms (um) charged for an episode that ends in a failure."""
 
 
 def gains_from(theta: np.ndarray) -> PIDGains:
-    """The gains for the search variables ``log(kp, ki, kd, tf)``."""
+    """The gains for the search variables ``log(kp, ki, kd, tf)`` (``tf`` floored at ``TF_MIN``)."""
     kp, ki, kd, tf = (float(v) for v in np.exp(theta))
+    tf = max(tf, TF_MIN)
     tt = max(math.sqrt(kd / ki), tf)
     return PIDGains(kp=kp, ki=ki, kd=kd, tf=tf, tt=tt)
 

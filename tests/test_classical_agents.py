@@ -11,10 +11,10 @@ from dea_gym.evaluation import run_episode
 from dea_gym.hardware import Sensor
 from dea_gym.physics import PAPER
 from dea_gym.plant import PlantConfig
-from dea_gym.tasks import Sinusoid, Stair
+from dea_gym.tasks import Sinusoid, Stair, Triangle
 
 UM = 1e-6
-CLASSICAL = ["feedforward-shaped", "pid", "feedforward+pid", "ilc", "mpc"]
+CLASSICAL = ["feedforward-shaped", "pid", "feedforward+pid", "ilc", "mpc", "feedforward-visco"]
 SINE = Sinusoid(duration=0.3, mean=40 * UM, amplitude=40 * UM, frequency=5.0)
 """Starts at rest at 0 (as the plant does), so a model-exact agent can follow it from the first period."""
 STAIR = Stair(levels=(30 * UM, 90 * UM), hold=0.15)
@@ -165,3 +165,30 @@ def test_mpc_respects_the_amplifier_range_when_the_bound_is_active():
     assert ep.metrics["constrained"] > 0
     assert np.all(np.abs(actions) <= 1.0) and np.all((ep.voltage >= 0.0) & (ep.voltage <= 10e3))
     assert ep.metrics["sensor_noise_um"] == pytest.approx(2.0, rel=0.2)
+
+
+VISCO = PlantConfig(membrane=PAPER.replace(mu=500e3, visco_mu=(60e3, 40e3), visco_tau=(0.4, 4.0)), sensor=Sensor(noise=2 * UM), substeps=4)
+"""A creeping plant: two Maxwell branches (0.4 s and 4 s) on a softer equilibrium spring, a noisy sensor."""
+
+
+def test_visco_identification_recovers_the_branches():
+    """The staircase fit finds the relaxation times on its grid (ratio 1.47 between points) and the
+    moduli within 10 % (the sensor noise and the grid spacing limit it), the equilibrium within 1 %."""
+    from baselines.visco_feedforward import identify
+    from dea_gym.evaluation import AgentContext
+
+    fitted, residual = identify(AgentContext(dt=1e-3, plant_config=VISCO, seed=3))
+    assert fitted.mu == pytest.approx(500e3, rel=0.01)
+    np.testing.assert_allclose(fitted.visco_tau, (0.4, 4.0), rtol=0.25)
+    np.testing.assert_allclose(fitted.visco_mu, (60e3, 40e3), rtol=0.1)
+
+
+def test_visco_feedforward_removes_most_of_the_creep_error():
+    """On the creeping plant the paper's feedforward is over 2 um off; inverting the identified
+    branches removes most of it (to 0.27 um here). (The ramp up and half-way down never comes back to 0 um: there the
+    relaxing branches would need a pull that the actuator cannot give, which no feedforward inverts.)"""
+    task = Triangle(duration=1.5, low=0.0, high=100 * UM, period=2.0)
+    plain = run_episode(make_agent("feedforward"), task, plant=VISCO).metrics["e_rms"]
+    visco = run_episode(make_agent("feedforward-visco"), task, plant=VISCO).metrics["e_rms"]
+    assert plain > 2.0
+    assert visco < plain / 4

@@ -1,0 +1,154 @@
+"""Feedforward that also inverts a viscoelastic model identified on the plant (Zou and Gu, 2019).
+
+Before the episode the agent runs one open-loop identification experiment on its plant instance
+(``context.run_open_loop``): a staircase of voltages (the paper model's static voltages of
+``IDENTIFICATION_LEVELS``, held for ``IDENTIFICATION_HOLDS``), and fits, to the measured
+displacement, the quasi-static force balance of Eq. (1) with Maxwell branches,
+
+    G [mu s(lam) + sum_k mu_k (s(lam) - s(q_k))] ... = -f(lam) Phi^2,   q_k' = (lam - q_k) / tau_k,
+
+(``s`` the spring shape of :func:`dea_gym.physics.model.spring_shape`, ``f`` the electrostatic factor):
+outside the first ``SETTLE`` s after each voltage jump (where inertia matters) the equation is
+linear in the moduli ``(mu, mu_1, mu_2)`` once the relaxation times are fixed, and the branch
+stretches ``q_k`` follow from the measured ``lam`` alone. So the fit is a non-negative least
+squares for the moduli on a grid of relaxation times, with none, one or two branches (a branch is
+kept only if it halves the squared residual).
+
+The voltage is then Eq. (2) of the identified model: the paper's feedforward
+(:func:`baselines.feedforward.feedforward_voltages`) with the identified equilibrium modulus, minus
+the identified branches' force along the desired trajectory (their stretches integrated along it,
+exactly as the plant would if it followed), divided by the electrostatic factor. Stairs get the
+minimum-time transitions of :mod:`baselines.shaped_feedforward`.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+from scipy.optimize import nnls
+from scipy.signal import butter, filtfilt, lfilter
+
+from baselines.feedforward import Feedforward, feedforward_voltages
+from baselines.shaped_feedforward import ShapedFeedforward, smoothed_reference
+from dea_gym.evaluation import AgentContext
+from dea_gym.physics import model
+from dea_gym.physics.params import MembraneParams
+from dea_gym.tasks import Trajectory
+
+UM = 1e-6
+IDENTIFICATION_LEVELS = (60 * UM, 100 * UM, 20 * UM, 80 * UM, 40 * UM, 110 * UM, 10 * UM, 70 * UM)
+"""Displacements whose static voltages (paper model) the identification staircase holds, m."""
+IDENTIFICATION_HOLDS = (3.0, 1.0, 2.0, 0.5, 1.5, 2.0, 1.0, 2.0)
+"""How long each level is held, s (13 s in all: time scales from 0.1 s to ~10 s are excited)."""
+SETTLE = 0.3
+"""Seconds after each voltage jump left out of the quasi-static fit (the 63 Hz ringing)."""
+KEEP_BRANCH = 0.5
+"""A further branch is kept only if the fit's squared residual falls below this fraction."""
+SMOOTHING = 5.0
+"""Cut-off of the zero-phase low-pass applied to the reading before the fit, Hz."""
+TAU_GRID = tuple(float(v) for v in np.geomspace(0.1, 30.0, 15))
+"""Relaxation times searched, s (ratio 1.5 between neighbours). Branches much faster than
+``SETTLE`` leave too little trace in the quasi-static windows to be told apart; they are left to
+the damping."""
+
+
+def branch_states(lam: np.ndarray, taus: tuple[float, ...], dt: float, start: float) -> list[np.ndarray]:
+    """Stretch of each branch driven by the stretch record ``lam`` (one sample per ``dt``, starting
+    from ``start`` relaxed): the exact solution of ``q' = (lam - q) / tau`` for a held ``lam``."""
+    out = []
+    for tau in taus:
+        a = np.exp(-dt / tau)
+        q, _ = lfilter([1.0 - a], [1.0, -a], lam, zi=[a * start])
+        out.append(q)
+    return out
+
+
+def identify(context: AgentContext) -> tuple[MembraneParams, float]:
+    """The paper's model with an equilibrium modulus and up to two Maxwell branches fitted to the
+    staircase experiment (module doc); returns ``(parameters, rms residual of the fit in N per unit
+    stretch)``."""
+    p, dt = context.model, context.dt
+    holds = np.round(np.asarray(IDENTIFICATION_HOLDS) / dt).astype(int)
+    volts = np.repeat(model.static_voltage(np.asarray(IDENTIFICATION_LEVELS), p), holds)
+    record = context.run_open_loop(volts)
+    since_jump = np.concatenate([np.arange(h) for h in holds]) * dt
+    use = since_jump >= SETTLE
+    # The sensor noise would sit in the regressors (and bias the fit): the stretch in the balance is
+    # a zero-phase low-pass of the reading within each hold, once its ringing has decayed; the branch
+    # stretches, already low-passes of the stretch, integrate the raw reading.
+    b, a = butter(2, SMOOTHING * 2.0 * dt)
+    smooth = record.x.copy()
+    quiet = since_jump >= 0.5 * SETTLE  # the ringing has decayed 20-fold: the filter cannot smear it in
+    for part in np.split(np.arange(len(volts)), np.cumsum(holds)[:-1]):
+        part = part[quiet[part]]
+        smooth[part] = filtfilt(b, a, record.x[part])
+    lam = model.stretch(smooth, p)
+    drive = (model.electrostatic_factor(lam, p) * volts * volts)[use]
+    shape = model.spring_shape(lam, p)
+    raw_states = branch_states(model.stretch(record.x, p), TAU_GRID, dt, p.prestretch1)
+    relaxation = {tau: shape - model.spring_shape(q, p) for tau, q in zip(TAU_GRID, raw_states)}
+    # Least squares through the Gram matrix of every column once: for a pair of times,
+    # |A m - y|^2 = |L' m - L^-1 A'y|^2 + |y|^2 - |L^-1 A'y|^2 with A'A = L L'.
+    columns = -p.G * np.column_stack([shape] + [relaxation[tau] for tau in TAU_GRID])[use]
+    scale = np.linalg.norm(columns, axis=0)
+    columns = columns / scale
+    gram, moment, energy = columns.T @ columns, columns.T @ drive, float(drive @ drive)
+
+    def fit(idx: list[int]) -> tuple[float, np.ndarray]:
+        chol = np.linalg.cholesky(gram[np.ix_(idx, idx)])
+        projected = np.linalg.solve(chol, moment[idx])
+        weights, rest = nnls(chol.T, projected)
+        return rest * rest + energy - projected @ projected, weights / scale[idx]
+
+    # The best fit with 0, 1 and 2 branches; a branch is kept only if it cuts the squared residual
+    # by ``1 - KEEP_BRANCH`` (fast branches are otherwise fitted to nothing but small misfits).
+    chosen = (*fit([0]), ())
+    for n_branches in (1, 2):
+        trials = [(*fit([0, *pair]), pair) for pair in itertools.combinations(range(1, len(TAU_GRID) + 1), n_branches)]
+        best = min(trials, key=lambda trial: trial[0])
+        if best[0] < KEEP_BRANCH * chosen[0]:
+            chosen = best
+    residual_sq, moduli, pair = chosen
+    kept = [(float(m), TAU_GRID[i - 1]) for m, i in zip(moduli[1:], pair) if m > 0.0]
+    fitted = p.replace(mu=float(moduli[0]), visco_mu=tuple(m for m, _ in kept), visco_tau=tuple(t for _, t in kept))
+    return fitted, float(np.sqrt(max(residual_sq, 0.0) / np.count_nonzero(use)))
+
+
+def visco_voltages(task: Trajectory, dt: float, n: int, p: MembraneParams) -> tuple[np.ndarray, int]:
+    """Eq. (2) of ``p`` with its Maxwell branches: the voltage per period that makes the model follow
+    ``task``; returns ``(voltages V, periods clipped at 0 V)``."""
+    elastic_only = p.replace(visco_mu=(), visco_tau=())
+    volts, _ = feedforward_voltages(task, dt, n, elastic_only)
+    mid = (np.arange(n) + 0.5) * dt
+    lam = model.stretch(task.position(mid), p)
+    branches = sum(
+        model.branch_force(lam, q, mu_k, p)
+        for q, mu_k in zip(branch_states(lam, p.visco_tau, dt, p.prestretch1), p.visco_mu)
+    )
+    phi_sq = volts * volts - branches / model.electrostatic_factor(lam, p)
+    return np.sqrt(np.maximum(phi_sq, 0.0)), int(np.count_nonzero(phi_sq < 0.0))
+
+
+class ViscoFeedforward(Feedforward):
+    """Eq. (2) with viscoelastic branches identified on the plant instance (module doc).
+
+    Uses: the reference, the paper's identified parameters (``context.model``: M, c, eps, geometry,
+    and the static voltages of the identification staircase) and one 13 s open-loop staircase
+    experiment on the plant (measured displacement only). No feedback, no trials.
+    ``stats`` holds the identified moduli (kPa) and times (s) and the fit's rms residual.
+    """
+
+    name = "feedforward-visco"
+
+    def reset(self, task: Trajectory, context: AgentContext) -> None:
+        self._context = context
+        fitted, residual = identify(context)
+        self.identified = fitted
+        reference = smoothed_reference(task, context, ShapedFeedforward.min_transition, ShapedFeedforward.voltage_margin)
+        self._voltages, clipped = visco_voltages(reference, context.dt, task.steps(context.dt), fitted)
+        self.stats = {"clipped": clipped, "fit_residual": residual, "mu_kpa": fitted.mu / 1e3}
+        for i, (mu_k, tau_k) in enumerate(zip(fitted.visco_mu, fitted.visco_tau)):
+            self.stats[f"branch{i + 1}_kpa"] = mu_k / 1e3
+            self.stats[f"branch{i + 1}_tau_s"] = tau_k
+        self._k = 0
