@@ -38,8 +38,16 @@ def run_cells(cells: Sequence[Cell], executor: str = "process", workers: int | N
     if executor == "serial":
         return ((cell, run_cell(cell)) for cell in cells)
     if executor == "process":
-        return _process_pool(cells, workers or os.cpu_count() or 1)
+        return _process_pool(cells, workers or available_cores())
     return _ray(cells, workers, address)
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the OS reports it)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
 
 
 def _process_pool(cells: Sequence[Cell], workers: int) -> Results:
@@ -65,7 +73,7 @@ def _ray(cells: Sequence[Cell], workers: int | None, address: str | None) -> Res
     started = not ray.is_initialized()
     if started:
         if address is None:
-            ray.init(num_cpus=workers or os.cpu_count() or 1, include_dashboard=False, log_to_driver=False)
+            ray.init(num_cpus=workers or available_cores(), include_dashboard=False, log_to_driver=False)
         else:
             ray.init(address=address, log_to_driver=False)
     try:

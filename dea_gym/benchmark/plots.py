@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import io
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable, Mapping
 
 import numpy as np
 
@@ -17,17 +17,19 @@ TOP_AGENTS = 3
 """Agents plotted per task (the best by mean e_rms), plus the paper's feedforward."""
 
 
-def plotted_agents(board: dict, task: str, top: int = TOP_AGENTS) -> list[str]:
-    """The ``top`` agents on ``task`` by mean e_rms, then the feedforward if it is not among them."""
+def plotted_agents(board: dict, task: str, top: int = TOP_AGENTS) -> dict[str, str]:
+    """The ``top`` agents on ``task`` by mean e_rms, then the feedforward if it is not among them,
+    each with its legend label (name and e_rms on the calibrated plant)."""
     results = board["results"]
     best = sorted(results, key=lambda a: results[a][task]["e_rms_mean"])[:top]
     if REFERENCE_AGENT in results and REFERENCE_AGENT not in best:
         best.append(REFERENCE_AGENT)
-    return best
+    return {a: f"{a} (e_rms {results[a][task]['e_rms_calibrated']:.3g} µm)" for a in best}
 
 
-def plot_task(task: str, agents: Sequence[str], traces: Callable[[str], dict[str, np.ndarray]], path: Path) -> None:
-    """Write ``path`` (PNG): displacement, error and voltage of ``agents`` on ``task``.
+def plot_task(task: str, labels: Mapping[str, str], traces: Callable[[str], dict[str, np.ndarray]], path: Path) -> None:
+    """Write ``path`` (PNG): displacement, error and voltage on ``task`` of the agents ``labels``
+    maps to their legend labels.
 
     ``traces(agent)`` gives the agent's calibrated-plant trace ``t, x_ref, x, voltage`` (SI).
     """
@@ -37,13 +39,14 @@ def plot_task(task: str, agents: Sequence[str], traces: Callable[[str], dict[str
     fig = Figure(figsize=(7.0, 6.0), dpi=110)
     FigureCanvasAgg(fig)
     ax_x, ax_e, ax_v = fig.subplots(3, 1, sharex=True)
-    first = traces(agents[0])
+    first = traces(next(iter(labels)))
     ax_x.plot(first["t"], first["x_ref"] * 1e6, "k--", lw=1.2, label="reference")
-    for agent in agents:
+    for rank, (agent, label) in enumerate(labels.items()):
         tr = traces(agent)
-        ax_x.plot(tr["t"], tr["x"] * 1e6, lw=0.9, label=agent)
-        ax_e.plot(tr["t"], (tr["x"] - tr["x_ref"]) * 1e6, lw=0.8, label=agent)
-        ax_v.plot(tr["t"], tr["voltage"] * 1e-3, lw=0.8, label=agent)
+        z = len(labels) - rank  # the best agent drawn on top
+        ax_x.plot(tr["t"], tr["x"] * 1e6, lw=0.9, label=label, zorder=z)
+        ax_e.plot(tr["t"], (tr["x"] - tr["x_ref"]) * 1e6, lw=0.8, zorder=z)
+        ax_v.plot(tr["t"], tr["voltage"] * 1e-3, lw=0.8, zorder=z)
     ax_x.set_ylabel("displacement (µm)")
     ax_e.set_ylabel("error (µm)")
     ax_v.set_ylabel("voltage (kV)")

@@ -20,6 +20,10 @@ from dea_gym.benchmark.grid import BenchmarkSpec, Cell, library_versions, source
 from dea_gym.benchmark.store import CellStore, atomic_write, git_commit, output_lock, utc_now, write_json
 
 
+MAX_REPORTED = 10
+"""Cells to recompute that are reported one by one; the manifest lists them all."""
+
+
 def run_benchmark(
     spec: BenchmarkSpec,
     out: str | Path = "results",
@@ -55,7 +59,10 @@ def run_benchmark(
                 payloads[cell] = payload
             elif problem is not None:
                 recomputed[cell.key] = problem
-                say(f"cell {store.cell_path(cell)}: {problem}; recomputing it")
+                if len(recomputed) <= MAX_REPORTED:
+                    say(f"cell {store.cell_path(cell)}: {problem}; recomputing it")
+        if len(recomputed) > MAX_REPORTED:
+            say(f"... and {len(recomputed) - MAX_REPORTED} more cells to recompute (all listed in {out / 'manifest.json'})")
         todo = [c for c in cells if c not in payloads]
         if payloads:
             say(f"resuming: {len(payloads)} of {len(cells)} cells already in {out}")
