@@ -61,9 +61,10 @@ class PlantConfig:
 
 TWIN_DATA = "twin.json"
 """The twin's calibrated values, in ``dea_gym/data``, written by ``scripts/calibrate_twin.py``."""
-TWIN_BREAKDOWN_FIELD = 80e6
-"""Breakdown field of the twin, V/m: an assumption (the paper does not reach it; prestretched natural
-rubber breaks down around 80-100 MV/m); 10 kV reaches it at about 0.65 mm."""
+TWIN_BREAKDOWN_FIELD = 90e6
+"""Breakdown field of the twin, V/m: an assumption (the paper stays below 45 MV/m; prestretched
+natural rubber breaks down around 80-100 MV/m). 10 kV holds the mass at 0.76 mm (88 MV/m), so only
+the overshoot of an aggressive voltage step reaches it (at 10 kV, x = 1.15 mm)."""
 TWIN_SENSOR_RESOLUTION = 0.1e-6
 """Resolution of the twin's sensor, m (ILD1700 with a 2 mm range: 0.1 um)."""
 TWIN_SLEW_RATE = 150e6
@@ -235,6 +236,16 @@ class Plant:
         self.failure: str | None = None
         self.failure_code = np.zeros(self.batch_shape, dtype=np.int8) if self.batch_shape else 0
         self._past_x = deque([self.x] * (self.config.sensor.latency + 1), maxlen=self.config.sensor.latency + 1)
+
+    def reset_members(self, mask: np.ndarray) -> None:
+        """Back to rest for the members of a batch where ``mask`` is true, as :meth:`reset` does for
+        all (their parameters, arrays of the configuration, may have been rewritten in place)."""
+        rest = model.rest_state(self.p, np.broadcast_to(self.p.prestretch1, self.batch_shape))
+        self.state = tuple(np.where(mask, r, s) for r, s in zip(rest, self.state))
+        self.voltage = np.where(mask, 0.0, self.voltage)
+        self.failure_code = np.where(mask, 0, self.failure_code).astype(np.int8)
+        x = self.x
+        self._past_x = deque((np.where(mask, x, past) for past in self._past_x), maxlen=self._past_x.maxlen)
 
     @property
     def x(self):

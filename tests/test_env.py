@@ -27,7 +27,7 @@ def test_sb3_check_env_passes_without_warnings():
 
 @pytest.mark.parametrize("task, steps", [("sine-5hz", 2000), ("train", 3000)])
 def test_time_limit_truncates_at_the_end_of_the_reference(task, steps):
-    env = gym.make("DEAActuator-v0", task=task)
+    env = gym.make("DEAActuator-v0", task=task, plant="nominal")
     env.reset(seed=0)
     for k in range(1, steps + 1):
         _, _, terminated, truncated, info = env.step(env.action_space.sample())
@@ -85,7 +85,7 @@ def test_action_voltage_mapping_round_trips():
 
 
 def test_out_of_range_action_is_clipped():
-    env = gym.make("DEAActuator-v0")
+    env = gym.make("DEAActuator-v0", plant="nominal")
     env.reset(seed=0)
     *_, info = env.step(np.array([7.0], dtype=np.float32))
     assert info["voltage"] == V_MAX
@@ -160,7 +160,7 @@ def test_train_task_is_drawn_from_np_random():
 
 
 def test_randomized_plant_is_drawn_from_np_random():
-    env = DEAActuatorEnv(randomize=True)
+    env = DEAActuatorEnv(plant="nominal", randomize=True)
     env.reset(seed=5)
     a = env.plant.p
     env.reset(seed=5)
@@ -168,7 +168,7 @@ def test_randomized_plant_is_drawn_from_np_random():
     env.reset(seed=6)
     assert env.plant.p != a
     assert 0.9 <= env.plant.p.mu / 562.01e3 <= 1.1
-    assert DEAActuatorEnv(randomize=False).plant.p.mu == 562.01e3
+    assert DEAActuatorEnv(plant="nominal", randomize=False).plant.p.mu == 562.01e3
 
 
 def test_rgb_array_render_shows_a_plot():

@@ -47,6 +47,12 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
     integrated with RK4 while the voltage is held over the period (zero-order hold). It is lightly
     damped (63.3 Hz, damping ratio 0.05): a voltage step rings for ~0.2 s.
 
+    The default plant is the ``twin``: a digital twin of the paper's rig that adds what Eq. (1)
+    leaves out (three viscoelastic Maxwell branches: hysteresis, creep and stair memory; the
+    amplifier's lag and slew limit; the 16-bit DAC; sensor noise and resolution; electrical
+    breakdown), calibrated so that the paper's own experiments on it give the paper's numbers
+    (``scripts/calibrate_twin.py``, ``dea-gym reproduce``). ``plant="nominal"`` is Eq. (1) exactly.
+
     ## Action Space
 
     The action is an ``ndarray`` of shape ``(1,)``, mapped linearly to the voltage on Part A:
@@ -83,14 +89,15 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Starting State
 
     The mass at rest at ``x = 0`` (no voltage), every viscoelastic branch relaxed. With
-    ``randomize`` on, each reset draws a new plant from ``np_random``; with ``task="train"`` each
-    reset also draws a new reference from the training distribution.
+    ``randomize`` on (the default), each reset draws a new plant around the profile from
+    ``np_random``; with ``task="train"`` (the default) each reset also draws a new reference from
+    the training distribution. The sensor noise is drawn from ``np_random`` too.
 
     ## Episode End
 
-    The episode terminates on a physical failure: ``info["failure"]`` is ``"breakdown"`` (field
-    above the breakdown field, where the profile sets one), ``"loss_of_tension"`` (Part B goes slack)
-    or ``"numerical"``. It is truncated by ``TimeLimit`` at the end of the reference
+    The episode terminates on a physical failure: ``info["failure"]`` is ``"breakdown"`` (the true
+    field ``Phi lam1A lam2p / H`` above the profile's breakdown field: 90 MV/m on the twin, reached
+    only by the overshoot of an aggressive step; none on ``nominal``), ``"loss_of_tension"`` (Part B goes slack) or ``"numerical"``. It is truncated by ``TimeLimit`` at the end of the reference
     (``max_episode_steps = round(duration / dt)``: 3 s for ``"train"``).
 
     ## Information
@@ -103,11 +110,13 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
     - ``task``: a paper task name (see ``dea_gym.tasks.PAPER_TASKS``), ``"train"`` (a new reference
       from the training distribution at every reset), a :class:`dea_gym.tasks.Trajectory`, or an
       array of shape ``(n, 2)`` of ``(time s, displacement m)`` samples. Default ``"train"``.
-    - ``plant``: a profile name (``"nominal"``: exactly Eq. (1)) or a ``PlantConfig``.
+    - ``plant``: a profile name, ``"twin"`` (default: the calibrated digital twin) or ``"nominal"``
+      (exactly Eq. (1), ideal hardware), or a ``dea_gym.plant.PlantConfig``.
     - ``dt``: control period, s, in ``(0, 0.01]``. Default ``1e-3``.
-    - ``randomize``: ``False`` (default), ``True`` (default ranges of ``dea_gym.plant.DEFAULT_RANGES``),
-      or a dict ``{field: (low, high)}`` of scale factors for ``mu, eps, M, c, H, L1, L2,
-      prestretch1, prestretch2``.
+    - ``randomize``: ``True`` (default: the ranges of ``dea_gym.plant.DEFAULT_RANGES``), ``False``
+      (the profile's calibrated instance), or a dict ``{field: (low, high)}`` of scale factors for
+      ``mu, eps, M, c, H, L1, L2, prestretch1, prestretch2, visco_mu, visco_tau, sensor_noise,
+      amp_bandwidth``.
     - ``render_mode``: ``None``, ``"rgb_array"`` (a plot of reference, displacement and voltage) or
       ``"human"`` (the same plot in a window).
 
@@ -115,7 +124,8 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
     import gymnasium as gym
     import dea_gym
 
-    env = gym.make("DEAActuator-v0", task="sine-0.5hz", plant="nominal")
+    env = gym.make("DEAActuator-v0")  # the randomised twin, training references
+    env = gym.make("DEAActuator-v0", task="sine-0.5hz", plant="twin", randomize=False)
     obs, info = env.reset(seed=0)
     ```
 
@@ -129,9 +139,9 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
     def __init__(
         self,
         task: str | Trajectory | np.ndarray = "train",
-        plant: str | PlantConfig = "nominal",
+        plant: str | PlantConfig = "twin",
         dt: float = 1e-3,
-        randomize: RandomizeArg = False,
+        randomize: RandomizeArg = True,
         render_mode: str | None = None,
     ) -> None:
         try:
@@ -192,32 +202,30 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         super().reset(seed=seed)
         if options:
             raise ValueError(f"reset options: DEAActuator-v0 takes none; got keys {sorted(options)}")
-        config = self.base_plant
-        if self.randomization is not None:
-            config = self.randomization.sample(config, self.np_random)
+        config, self.task = self.draw_episode(self.np_random)
         self.plant = Plant(config, rng=self.np_random)
-        if self.train:
-            self.task = sample_training_task(self.np_random)
         self._k = 0
         self._action = -1.0
         self._x_meas = self._x_meas_prev = self.plant.measure()
+        self._refs = self.task.position(self.t + REFERENCE_OFFSETS)
         self._history = []
         self._record()
         return self._observation(), self._info()
 
     def step(self, action):
         a = _validate_action(action)
-        if self.plant.failure is None:
-            self.plant.step(V_MAX * 0.5 * (a + 1.0), self.dt)
+        plant = self.plant
+        if plant.failure is None:
+            plant.step(V_MAX * 0.5 * (a + 1.0), self.dt)
             self._k += 1
-            self._x_meas_prev, self._x_meas = self._x_meas, self.plant.measure()
+            self._x_meas_prev, self._x_meas = self._x_meas, plant.measure()
+            self._refs = self.task.position(self._k * self.dt + REFERENCE_OFFSETS)
             self._record()
-        error = (self.plant.x - self._reference(self.t)) / ERROR_SCALE
-        reward = -min(error * error, ERROR_COST_CAP) - EFFORT_WEIGHT * (a - self._action) ** 2
+        reward = tracking_reward(plant.x, float(self._refs[0]), a, self._action)
         self._action = a
         if self.render_mode == "human":
             self.render()
-        return self._observation(), float(reward), self.plant.failure is not None, False, self._info()
+        return self._observation(), float(reward), plant.failure is not None, False, self._info()
 
     def render(self):
         if self.render_mode is None:
@@ -238,29 +246,61 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
             self._fig = None
 
     # -- internals ---------------------------------------------------------------------------
-    def _reference(self, t):
-        return self.task.position(t)
+    def draw_episode(self, rng: np.random.Generator) -> tuple[PlantConfig, Trajectory]:
+        """What a reset draws from ``rng``, in order: the plant (with ``randomize``), then the
+        reference (with ``task="train"``). The vector env draws its sub-envs' episodes here too."""
+        config = self.base_plant
+        if self.randomization is not None:
+            config = self.randomization.sample(config, rng)
+        task = sample_training_task(rng) if self.train else self.task
+        return config, task
 
     def _observation(self) -> np.ndarray:
-        t = self.t
-        refs = self._reference(t + np.concatenate([[0.0], self._preview]))
-        x = np.concatenate([[self._x_meas, self._x_meas_prev], refs])
-        obs = np.append((x - X_CENTER) / X_SCALE, self._action)
-        return np.clip(obs, self._obs_low, self._obs_high).astype(np.float32)
+        return observation(self._x_meas, self._x_meas_prev, self._refs, self._action)
 
     def _info(self) -> dict[str, Any]:
         return {
             "t": self.t,
             "x": float(self.plant.x),
             "x_meas": float(self._x_meas),
-            "x_ref": float(self._reference(self.t)),
+            "x_ref": float(self._refs[0]),
             "voltage": float(self.plant.voltage),
             "failure": self.plant.failure,
         }
 
     def _record(self) -> None:
         if self.render_mode is not None:
-            self._history.append((self.t, float(self._reference(self.t)), float(self.plant.x), self.plant.voltage))
+            self._history.append((self.t, float(self._refs[0]), float(self.plant.x), self.plant.voltage))
+
+
+REFERENCE_OFFSETS = np.array([0.0, *PREVIEW])
+"""Times (s) after the present at which the observation reads the reference: now, then ``PREVIEW``."""
+N_OBS = 4 + len(PREVIEW)
+"""Length of the observation."""
+OBS_HIGH = np.array([OBS_LIMIT] * (N_OBS - 1) + [1.0])
+"""Upper bounds of the observation (its lower bounds are their negatives)."""
+
+
+def observation(x_meas, x_meas_prev, refs, action) -> np.ndarray:
+    """The observation (float32) of one env, or of a batch (leading axes of ``x_meas``): the measured
+    displacements now and one period earlier, the references ``refs`` (m, last axis
+    ``REFERENCE_OFFSETS``) scaled as ``(x - X_CENTER) / X_SCALE``, and the previous action; clipped."""
+    x = np.empty(np.shape(x_meas) + (N_OBS,))
+    x[..., 0] = x_meas
+    x[..., 1] = x_meas_prev
+    x[..., 2:-1] = refs
+    x[..., :-1] -= X_CENTER
+    x[..., :-1] /= X_SCALE
+    x[..., -1] = action
+    np.clip(x, -OBS_HIGH, OBS_HIGH, out=x)
+    return x.astype(np.float32)
+
+
+def tracking_reward(x, x_ref, action, prev_action):
+    """The reward (see the env's docstring) for true displacement ``x`` and reference ``x_ref`` (m),
+    on floats or arrays: ``-min((e / ERROR_SCALE)^2, ERROR_COST_CAP) - EFFORT_WEIGHT (a - a_prev)^2``."""
+    error = (x - x_ref) / ERROR_SCALE
+    return -np.minimum(error * error, ERROR_COST_CAP) - EFFORT_WEIGHT * (action - prev_action) ** 2
 
 
 def _as_task(task: Any) -> Trajectory:
