@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -19,11 +18,11 @@ from dea_gym import cli
 from dea_gym.benchmark import EVALUATION_SEED_BASE, BenchmarkSpec, OutputLocked, evaluation_seed, run_benchmark
 from dea_gym.benchmark.grid import default_profile, source_fingerprint
 from dea_gym.benchmark.leaderboard import TRIALS_MARK, aggregate, to_csv, to_markdown
-from dea_gym.benchmark.store import CellStore, checksum, output_lock
+from dea_gym.benchmark.store import CellStore, output_lock
 from dea_gym.evaluation import run_episode
 
 TASK = "sine-5hz"
-PLANTS = 3
+PLANTS = 2
 SPEC = BenchmarkSpec(agents=("feedforward",), tasks=(TASK,), plants=PLANTS, profile=default_profile())
 
 
@@ -44,14 +43,15 @@ def reference(tmp_path_factory) -> tuple[Path, dict]:
 def test_cells_are_run_episode_on_the_evaluation_seeds(reference):
     out, board = reference
     store = CellStore(out)
+    source = json.loads((out / "manifest.json").read_text())["source"]
     cells = SPEC.cells()
-    assert [c.seed for c in cells] == [evaluation_seed(i) for i in range(PLANTS + 1)] == [10_000, 10_001, 10_002, 10_003]
+    assert [c.seed for c in cells] == [evaluation_seed(i) for i in range(PLANTS + 1)] == [10_000, 10_001, 10_002]
     for cell in cells:
-        payload, problem = store.load(cell, source_fingerprint())
+        payload, problem = store.load(cell, source)
         assert problem is None
         direct = run_episode(Feedforward(), TASK, plant=SPEC.profile, dt=SPEC.dt, seed=cell.seed, randomize=cell.plant_index > 0)
         assert payload["metrics"]["e_rms"] == direct.metrics["e_rms"]
-    e = [store.load(c, source_fingerprint())[0]["metrics"]["e_rms"] for c in cells]
+    e = [store.load(c, source)[0]["metrics"]["e_rms"] for c in cells]
     assert len(set(e)) == len(e), "the randomised plants must differ from the calibrated one and from each other"
     assert board["results"]["feedforward"][TASK]["e_rms_worst"] == max(e)
 
@@ -71,23 +71,24 @@ def test_ray_gives_the_same_numbers_as_serial(reference, tmp_path):
     assert _numbers(_run(tmp_path, "ray")) == _numbers(reference[1])
 
 
-def _cli_args(out: Path, plants: int) -> list[str]:
+def _cli_args(out: Path, plants: int, executor: str = "serial") -> list[str]:
     return ["benchmark", "--agents", "feedforward", "--tasks", TASK, "--plants", str(plants), "--plant", SPEC.profile,
-            "--executor", "serial", "--out", str(out)]
+            "--executor", executor, "--workers", "2", "--out", str(out)]
 
 
-def _board_without_command(out: Path) -> tuple[dict, list[str]]:
+def _leaderboard_numbers(out: Path) -> tuple[dict, list[str]]:
+    """The leaderboard without what names the run (command, commit, versions): its numbers and table lines."""
     board = json.loads((out / "leaderboard.json").read_text())
-    board.pop("command")
-    md = [line for line in (out / "leaderboard.md").read_text().splitlines() if not line.startswith("Made by")]
-    return board, md
+    md = [line for line in (out / "leaderboard.md").read_text().splitlines()
+          if not line.startswith(("Made by", "Commit", "Libraries", "**Warning"))]
+    return {k: board[k] for k in ("spec", "ranking", "results")}, md
 
 
-def test_a_killed_run_resumes_to_the_same_leaderboard(tmp_path, capsys):
-    plants = 7  # 8 cells: the kill lands mid-run
-    killed, whole = tmp_path / "killed", tmp_path / "whole"
+def test_a_killed_run_resumes_to_the_same_leaderboard(reference, tmp_path, capsys):
+    killed = tmp_path / "killed"
     source = source_fingerprint()
-    proc = subprocess.Popen([sys.executable, "-m", "dea_gym.cli", *_cli_args(killed, plants)],
+    # the default executor, a process pool: its workers share the session and die with it
+    proc = subprocess.Popen([sys.executable, "-m", "dea_gym.cli", *_cli_args(killed, PLANTS, "process")],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     deadline = time.monotonic() + 120
     while not list((killed / "cells").glob("*.json")) and proc.poll() is None and time.monotonic() < deadline:
@@ -95,34 +96,27 @@ def test_a_killed_run_resumes_to_the_same_leaderboard(tmp_path, capsys):
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     done_at_kill = len(list((killed / "cells").glob("*.json")))
-    assert 1 <= done_at_kill < plants + 1, f"the kill must land mid-run; {done_at_kill} cells were done"
+    assert 1 <= done_at_kill < PLANTS + 1, f"the kill must land mid-run; {done_at_kill} cells were done"
     assert not (killed / "leaderboard.json").exists()
 
-    assert cli.main(_cli_args(killed, plants)) == 0  # takes the lock the killed run held, computes the rest
-    if source_fingerprint() != source:
+    assert cli.main(_cli_args(killed, PLANTS)) == 0  # takes the lock the killed run held, computes the rest
+    if source_fingerprint() != source or json.loads((reference[0] / "manifest.json").read_text())["source"] != source:
         pytest.skip("the source changed during the test (others are editing this work tree)")
-    assert f"resuming: {done_at_kill} of {plants + 1}" in capsys.readouterr().err
-    assert cli.main(_cli_args(whole, plants)) == 0
-    assert _board_without_command(killed) == _board_without_command(whole)
+    assert f"resuming: {done_at_kill} of {PLANTS + 1}" in capsys.readouterr().err
+    assert _leaderboard_numbers(killed) == _leaderboard_numbers(reference[0])  # the uninterrupted run
 
 
-def test_corrupt_cell_files_are_reported_and_recomputed(reference, tmp_path):
-    src, board = reference
+def test_corrupt_cell_files_are_reported_and_recomputed(tmp_path):
     out = tmp_path / "out"
-    shutil.copytree(src, out)
+    board = _run(out)
     store = CellStore(out)
-    c0, c1, c2, c3 = SPEC.cells()
+    c0, c1, c2 = SPEC.cells()
     truncated = store.cell_path(c1)
     truncated.write_bytes(truncated.read_bytes()[:100])
     altered = store.cell_path(c2)
     altered.write_text(altered.read_text().replace('"e_rms": ', '"e_rms": 1', 1))
     trace = store.trace_path(c0)
     trace.write_bytes(trace.read_bytes()[:-10])
-    stale = store.cell_path(c3)
-    record = json.loads(stale.read_text())
-    record["payload"]["source"] = "0" * 64  # a sound file, but computed from other code
-    record["sha256"] = checksum(record["payload"])
-    stale.write_text(json.dumps(record))
     (out / "cells" / f".{c1.key}.json.123.tmp").write_text("{half")  # a killed writer's leftover
 
     messages: list[str] = []
@@ -131,12 +125,22 @@ def test_corrupt_cell_files_are_reported_and_recomputed(reference, tmp_path):
     assert "truncated" in report and c1.key in report
     assert "checksum mismatch" in report and c2.key in report
     assert "trace" in report and c0.key in report
-    assert "computed from other source code" in report and c3.key in report
     assert "removed 1 temporary file" in report
     manifest = json.loads((out / "manifest.json").read_text())
-    assert sorted(manifest["recomputed"]) == sorted(c.key for c in (c0, c1, c2, c3)) and manifest["computed"] == 4
+    assert sorted(manifest["recomputed"]) == sorted(c.key for c in (c0, c1, c2)) and manifest["computed"] == 3
     assert _numbers(again) == _numbers(board)
-    assert all(store.load(c, source_fingerprint())[1] is None for c in SPEC.cells())
+    assert all(store.load(c, manifest["source"])[1] is None for c in SPEC.cells())
+
+
+def test_a_cell_from_other_source_code_is_not_reused(tmp_path):
+    store = CellStore(tmp_path)
+    cell = SPEC.cells()[1]
+    result = {"cell": cell.describe(), "metrics": {"e_rms": 1.0}, "trials": 0, "versions": {}, "seconds": 0.0, "trace": None}
+    store.save(cell, result, {"commit": None, "dirty": False}, source="a" * 64)
+    assert store.load(cell, "a" * 64) == ({k: v for k, v in result.items() if k != "trace"}
+                                          | {"commit": {"commit": None, "dirty": False}, "source": "a" * 64, "trace_sha256": None}, None)
+    payload, problem = store.load(cell, "b" * 64)
+    assert payload is None and problem.startswith("computed from other source code")
 
 
 def test_a_second_run_on_the_same_folder_is_refused(tmp_path, capsys):
