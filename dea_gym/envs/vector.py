@@ -1,0 +1,293 @@
+"""`DEAActuator-v0` as one batched `gymnasium.vector.VectorEnv`: N plants stepped in one call.
+
+``gymnasium.make_vec("DEAActuator-v0", num_envs=N, vectorization_mode="vector_entry_point")``
+builds :class:`DEAActuatorVectorEnv`. Sub-env ``i`` is the scalar env (same arguments, same
+defaults) seeded with ``seed + i``: it draws its own plant (``randomize``), reference
+(``task="train"``) and sensor noise from its own generator, in the scalar env's order, so N sub-envs
+reproduce N scalar envs. The physics is :class:`dea_gym.plant.Plant` on a batch configuration (its
+array fields hold one value per sub-env); observation and reward are the scalar env's functions.
+
+Autoreset follows Gymnasium's default ``NEXT_STEP`` mode: the step after a sub-env terminated or
+truncated resets it and returns its first observation, reward 0 and both flags false. ``DISABLED``
+mode (``autoreset_mode=AutoresetMode.DISABLED``) leaves resets to ``reset(options={"reset_mask": m})``.
+``info`` is batched as Gymnasium batches it: each key of the scalar env's info maps to an array over
+sub-envs, with a boolean ``_key`` array beside it.
+
+Memory: a sub-env does not store its reference. The references the observation needs (now and the
+six previews) and the sensor noise are computed ``reference_chunk`` control periods at a time, from
+the trajectory's own ``position`` and the sub-env's generator; per sub-env that is
+``reference_chunk * (7 + 1) * 8`` bytes (4 KiB at the default 64) plus the trajectory's parameters,
+the generator, the plant's parameters and state (about 6 KiB in all; a whole 3 s reference at 1 ms
+with its previews would be 168 KiB).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any, Sequence
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from dea_gym.envs.dea_actuator import (
+    REFERENCE_OFFSETS,
+    DEAActuatorEnv,
+    observation,
+    tracking_reward,
+)
+from dea_gym.physics.params import MembraneParams
+from dea_gym.plant import FAILURES, V_MAX, Plant, PlantConfig
+from dea_gym.tasks import Trajectory
+
+_FAILURE_NAMES = np.array([None, *FAILURES], dtype=object)
+"""``info["failure"]`` for each failure code of a batch plant (0: none)."""
+
+
+class _DrawnNoise:
+    """Stands in for the generator of a batch plant's sensor: the standard normals of the current
+    period, one per sub-env, drawn beforehand from each sub-env's own generator."""
+
+    values: np.ndarray
+
+    def standard_normal(self, size: Any = None) -> np.ndarray:
+        return self.values
+
+
+class DEAActuatorVectorEnv(VectorEnv):
+    """``num_envs`` copies of ``DEAActuator-v0`` stepped together (see the module docstring).
+
+    ``env_kwargs`` are the scalar env's arguments (``task``, ``plant``, ``dt``, ``randomize``);
+    ``max_episode_steps`` overrides the scalar env's time limit; ``reference_chunk`` is how many
+    control periods of references and noise are computed at once per sub-env.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(
+        self,
+        num_envs: int,
+        max_episode_steps: int | None = None,
+        reference_chunk: int = 64,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        **env_kwargs: Any,
+    ) -> None:
+        if not isinstance(num_envs, (int, np.integer)) or not 1 <= num_envs <= 10_000_000:
+            raise ValueError(f"num_envs must be an integer in [1, 10000000]; got {num_envs!r}")
+        if not isinstance(reference_chunk, (int, np.integer)) or not 1 <= reference_chunk <= 100_000:
+            raise ValueError(f"reference_chunk must be an integer in [1, 100000]; got {reference_chunk!r}")
+        if env_kwargs.get("render_mode") is not None:
+            raise ValueError("render_mode: the vector env does not render; use the scalar env")
+        try:
+            autoreset_mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            raise ValueError(f"autoreset_mode must be 'NextStep' or 'Disabled'; got {autoreset_mode!r}") from None
+        if autoreset_mode == AutoresetMode.SAME_STEP:
+            raise ValueError("autoreset_mode must be 'NextStep' or 'Disabled'; got SAME_STEP")
+        self.template = DEAActuatorEnv(**env_kwargs)
+        """A scalar env with the same arguments: its spaces, its episode draws, its constants."""
+        self.num_envs = int(num_envs)
+        self.dt = self.template.dt
+        self.max_episode_steps = self.template.max_episode_steps if max_episode_steps is None else int(max_episode_steps)
+        if self.max_episode_steps < 1:
+            raise ValueError(f"max_episode_steps must be a positive integer; got {max_episode_steps!r}")
+        self.chunk = int(reference_chunk)
+        self.metadata = {**self.metadata, "autoreset_mode": autoreset_mode}
+        self.single_observation_space = self.template.observation_space
+        self.single_action_space = self.template.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+
+        n, base = self.num_envs, self.template.base_plant
+        self.configs: list[PlantConfig] = [base] * n
+        self.tasks: list[Trajectory] = [self.template.task] * n
+        self.rngs: list[np.random.Generator | None] = [None] * n
+        self._noise = _DrawnNoise()
+        self.plant = Plant(_stack(self.configs), rng=self._noise)  # type: ignore[arg-type]
+        self._noisy = bool(np.any(base.sensor.noise > 0.0))
+        self._rows = np.arange(n)
+        self._k = np.zeros(n, dtype=np.int64)
+        self._elapsed = np.zeros(n, dtype=np.int64)
+        self._action = np.full(n, -1.0)
+        self._x_meas = np.zeros(n)
+        self._x_meas_prev = np.zeros(n)
+        self._autoreset = np.zeros(n, dtype=bool)
+        self._ref_start = np.zeros(n, dtype=np.int64)
+        self._ref_len = np.zeros(n, dtype=np.int64)
+        self._refs = np.zeros((n, self.chunk, len(REFERENCE_OFFSETS)))
+        self._noise_used = np.zeros(n, dtype=np.int64)
+        self._noise_len = np.zeros(n, dtype=np.int64)
+        self._noise_buf = np.zeros((n, self.chunk if self._noisy else 1))
+        self._noise_state: list[dict | None] = [None] * n
+
+    # -- Gymnasium API -----------------------------------------------------------------------
+    def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
+        """Reset every sub-env (or those of ``options["reset_mask"]``); ``seed`` is an int (sub-env
+        ``i`` gets ``seed + i``), a list of one seed per sub-env, or ``None``."""
+        options = dict(options or {})
+        mask = np.asarray(options.pop("reset_mask", np.ones(self.num_envs, dtype=bool)))
+        if options:
+            raise ValueError(f"reset options: only 'reset_mask' is accepted; got keys {sorted(options)}")
+        if mask.shape != (self.num_envs,) or mask.dtype != np.bool_:
+            raise ValueError(f"reset_mask must be a boolean array of shape ({self.num_envs},); got {mask!r:.80}")
+        if seed is None:
+            seeds: list[int | None] = [None] * self.num_envs
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + i for i in range(self.num_envs)]
+            self._np_random, self._np_random_seed = seeding.np_random(int(seed))
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed must be None, an int or {self.num_envs} seeds; got {len(seeds)} seeds")
+        rows = np.flatnonzero(mask)
+        self._begin_episodes(rows, [seeds[i] for i in rows])
+        self._prepare(rows)
+        x_meas = self._measure()
+        self._x_meas[rows] = self._x_meas_prev[rows] = x_meas[rows]
+        self._noise_used[rows] += 1
+        self._autoreset[rows] = False
+        refs = self._refs[self._rows, self._k - self._ref_start]
+        return observation(self._x_meas, self._x_meas_prev, refs, self._action), self._info(refs)
+
+    def step(self, actions):
+        a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
+        if a.shape[1] != 1:
+            raise ValueError(f"actions must have shape ({self.num_envs}, 1); got {np.shape(actions)}")
+        a = a[:, 0]
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"actions must be finite; got non-finite values at sub-envs {np.flatnonzero(~np.isfinite(a))[:10]}")
+        a = np.clip(a, -1.0, 1.0)
+        plant = self.plant
+        alive = plant.failure_code == 0
+        plant.step(V_MAX * 0.5 * (a + 1.0), self.dt)
+        self._k += alive
+        self._elapsed += 1
+        reset = self._autoreset
+        rows = np.flatnonzero(reset)
+        if rows.size:
+            self._begin_episodes(rows, [None] * rows.size)
+        self._prepare(np.flatnonzero(alive | reset))
+        x_meas = self._measure()
+        moved = alive & ~reset
+        self._x_meas_prev = np.where(moved, self._x_meas, self._x_meas_prev)
+        self._x_meas = np.where(moved, x_meas, self._x_meas)
+        self._x_meas_prev[rows] = self._x_meas[rows] = x_meas[rows]
+        self._noise_used += alive | reset
+        refs = self._refs[self._rows, self._k - self._ref_start]
+        reward = tracking_reward(plant.x, refs[:, 0], a, self._action)
+        self._action = np.where(reset, -1.0, a)
+        reward[rows] = 0.0
+        terminated = plant.failure_code > 0
+        truncated = self._elapsed >= self.max_episode_steps
+        terminated[rows] = truncated[rows] = False
+        if self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP:
+            self._autoreset = terminated | truncated
+        obs = observation(self._x_meas, self._x_meas_prev, refs, self._action)
+        return obs, reward, terminated, truncated, self._info(refs)
+
+    # -- internals ---------------------------------------------------------------------------
+    def _begin_episodes(self, rows: np.ndarray, seeds: Sequence[int | None]) -> None:
+        """New episodes for sub-envs ``rows``: each draws its plant and reference from its own
+        generator (a fresh one for a given seed), as the scalar env's reset does."""
+        for i, seed in zip(rows, seeds):
+            if seed is not None or self.rngs[i] is None:
+                self.rngs[i], _ = seeding.np_random(seed)
+            else:
+                self._rewind_noise(i)
+            self.configs[i], self.tasks[i] = self.template.draw_episode(self.rngs[i])
+            self._noise_used[i] = self._noise_len[i] = 0
+        _write_rows(self.plant.config, rows, [self.configs[i] for i in rows])
+        mask = np.zeros(self.num_envs, dtype=bool)
+        mask[rows] = True
+        self.plant.reset_members(mask)
+        self._k[rows] = self._elapsed[rows] = 0
+        self._ref_start[rows] = self._ref_len[rows] = 0
+        self._action[rows] = -1.0
+
+    def _rewind_noise(self, i: int) -> None:
+        """Put sub-env ``i``'s generator back where the scalar env's would be: the noise drawn ahead
+        of an episode that ended early was never used by it."""
+        if self._noise_used[i] < self._noise_len[i]:
+            rng = self.rngs[i]
+            rng.bit_generator.state = self._noise_state[i]
+            rng.standard_normal(int(self._noise_used[i]))
+
+    def _prepare(self, rows: np.ndarray) -> None:
+        """Compute the next chunk of references and noise of ``rows`` where they ran out."""
+        stale = rows[self._k[rows] - self._ref_start[rows] >= self._ref_len[rows]]
+        for i in stale:
+            k = int(self._k[i])
+            n = max(1, min(self.chunk, self.max_episode_steps + 1 - k))
+            times = (np.arange(k, k + n)[:, None] * self.dt) + REFERENCE_OFFSETS
+            self._refs[i, :n] = self.tasks[i].position(times)
+            self._ref_start[i], self._ref_len[i] = k, n
+        if not self._noisy:
+            return
+        empty = rows[self._noise_used[rows] >= self._noise_len[rows]]
+        for i in empty:
+            k = int(self._k[i])
+            n = max(1, min(self.chunk, self.max_episode_steps + 1 - k))
+            rng = self.rngs[i]
+            self._noise_state[i] = rng.bit_generator.state
+            self._noise_buf[i, :n] = rng.standard_normal(n)
+            self._noise_used[i], self._noise_len[i] = 0, n
+
+    def _measure(self) -> np.ndarray:
+        if self._noisy:
+            self._noise.values = self._noise_buf[self._rows, np.minimum(self._noise_used, self.chunk - 1)]
+        return np.asarray(self.plant.measure(), dtype=np.float64)
+
+    def _info(self, refs: np.ndarray) -> dict[str, Any]:
+        plant = self.plant
+        info = {
+            "t": self._k * self.dt,
+            "x": np.asarray(plant.x, dtype=np.float64),
+            "x_meas": self._x_meas.copy(),
+            "x_ref": refs[:, 0].copy(),
+            "voltage": np.asarray(plant.voltage, dtype=np.float64) + 0.0,
+            "failure": _FAILURE_NAMES[plant.failure_code],
+        }
+        every = np.ones(self.num_envs, dtype=bool)
+        return {**info, **{f"_{key}": every for key in info}}
+
+
+def _stack(configs: Sequence[PlantConfig]) -> PlantConfig:
+    """One batch configuration from per-sub-env configurations that differ only where a
+    :class:`dea_gym.plant.Randomization` draws (membrane, sensor noise, amplifier bandwidth)."""
+    base = configs[0]
+    m = base.membrane
+    col = lambda get: np.array([get(c) for c in configs], dtype=np.float64)  # noqa: E731
+    membrane = m.replace(
+        **{f: col(lambda c, f=f: getattr(c.membrane, f)) for f in _SCALAR_FIELDS},
+        visco_mu=tuple(col(lambda c, b=b: c.membrane.visco_mu[b]) for b in range(m.n_branches)),
+        visco_tau=tuple(col(lambda c, b=b: c.membrane.visco_tau[b]) for b in range(m.n_branches)),
+    )
+    return replace(
+        base,
+        membrane=membrane,
+        sensor=replace(base.sensor, noise=col(lambda c: c.sensor.noise)),
+        amplifier=replace(base.amplifier, bandwidth=col(lambda c: c.amplifier.bandwidth)),
+    )
+
+
+_SCALAR_FIELDS = tuple(f for f in MembraneParams.field_names() if not f.startswith("visco"))
+
+
+def _write_rows(batch: PlantConfig, rows: np.ndarray, configs: Sequence[PlantConfig]) -> None:
+    """Write the parameters of ``configs`` into rows ``rows`` of the batch configuration's arrays
+    (in place: the batch plant reads the same arrays)."""
+    m = batch.membrane
+    for f in (*_SCALAR_FIELDS, "G"):
+        getattr(m, f)[rows] = [getattr(c.membrane, f) for c in configs]
+    for b in range(m.n_branches):
+        m.visco_mu[b][rows] = [c.membrane.visco_mu[b] for c in configs]
+        m.visco_tau[b][rows] = [c.membrane.visco_tau[b] for c in configs]
+    batch.sensor.noise[rows] = [c.sensor.noise for c in configs]
+    batch.amplifier.bandwidth[rows] = [c.amplifier.bandwidth for c in configs]
+
+
+def make_dea_actuator_vector(num_envs: int = 1, **kwargs: Any) -> DEAActuatorVectorEnv:
+    """Vector entry point of ``DEAActuator-v0`` (``gymnasium.make_vec(..., vectorization_mode=
+    "vector_entry_point")``)."""
+    return DEAActuatorVectorEnv(num_envs, **kwargs)
