@@ -131,6 +131,12 @@ def build_parser() -> argparse.ArgumentParser:
     bm.add_argument("--quick", action="store_true", help="the calibrated plant only (no randomised plants)")
     bm.add_argument("--fresh", action="store_true", help="discard the cells already in the output folder")
     bm.set_defaults(func=cmd_benchmark)
+
+    from dea_gym import speed
+
+    bs = sub.add_parser("bench-speed", help="steps per second (scalar and vector env) next to Pendulum-v1")
+    speed.build_parser(bs)
+    bs.set_defaults(func=speed.run)
     return parser
 
 

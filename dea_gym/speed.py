@@ -1,0 +1,149 @@
+"""Steps per second of dea-gym next to Gymnasium's Pendulum-v1, measured side by side in one run.
+
+Scalar envs go through ``gym.make`` and ``gymnasium.utils.performance.benchmark_step``; vector envs
+through ``gym.make_vec`` and ``benchmark_vector_step`` (env-steps per second, autoreset steps not
+counted). Peak memory of each vector env is measured apart (``tracemalloc`` slows everything down):
+construction, reset and two reference chunks of steps.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import resource
+import time
+import tracemalloc
+from dataclasses import asdict, dataclass
+from typing import Any, Callable, Sequence
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.utils.performance import benchmark_step, benchmark_vector_step
+
+import dea_gym  # noqa: F401  (registers DEAActuator-v0)
+
+TARGET_SCALAR = 1.0
+"""Issue 5: the scalar twin step at least as fast as Pendulum-v1's (ratio)."""
+TARGET_VECTOR_RATE = 5e6
+"""Issue 5: the vector env at N = 4096, env-steps per second."""
+TARGET_VECTOR_RATIO = 50.0
+"""Issue 5: the vector env at N = 4096 against SyncVectorEnv(Pendulum-v1) at N = 256 (ratio)."""
+VECTOR_SIZES = (256, 4096, 16384)
+
+
+@dataclass
+class Figure:
+    """One measured line of the table."""
+
+    name: str
+    how: str
+    num_envs: int
+    steps_per_s: float
+    ratio: float | None = None
+    """To Pendulum-v1 (scalar lines) or to SyncVectorEnv(Pendulum-v1) at N = 256 (vector lines)."""
+    peak_memory_mb: float | None = None
+    memory_per_env_kb: float | None = None
+
+
+def _vector_memory(make: Callable[[], Any], steps: int) -> float:
+    """Peak traced memory (bytes) of building a vector env, resetting it and stepping it."""
+    tracemalloc.start()
+    try:
+        env = make()
+        env.reset(seed=0)
+        actions = np.zeros(env.action_space.shape, dtype=np.float32)
+        for _ in range(steps):
+            env.step(actions)
+        _, peak = tracemalloc.get_traced_memory()
+        env.close()
+    finally:
+        tracemalloc.stop()
+    return float(peak)
+
+
+def measure(duration: float = 3.0, sizes: Sequence[int] = VECTOR_SIZES, memory: bool = True) -> dict[str, Any]:
+    """Run every benchmark for ``duration`` s each and return the figures (``to_json`` layout)."""
+    d = duration
+    figures: list[Figure] = []
+
+    pendulum = benchmark_step(gym.make("Pendulum-v1"), target_duration=d, seed=0)
+    figures.append(Figure("Pendulum-v1", "gym.make + benchmark_step", 1, pendulum, 1.0))
+    for label, kwargs in (("DEAActuator-v0 nominal", dict(plant="nominal", randomize=False)), ("DEAActuator-v0 twin", dict(plant="twin", randomize=True))):
+        rate = benchmark_step(gym.make("DEAActuator-v0", **kwargs), target_duration=d, seed=0)
+        figures.append(Figure(label, "gym.make + benchmark_step", 1, rate, rate / pendulum))
+
+    sync = gym.make_vec("Pendulum-v1", num_envs=256, vectorization_mode="sync")
+    sync_rate = benchmark_vector_step(sync, target_duration=d, seed=0)
+    sync.close()
+    figures.append(Figure("SyncVectorEnv(Pendulum-v1)", "gym.make_vec sync + benchmark_vector_step", 256, sync_rate, 1.0))
+
+    for n in sizes:
+        make = lambda n=n: gym.make_vec("DEAActuator-v0", num_envs=n, vectorization_mode="vector_entry_point", plant="twin", randomize=True)  # noqa: E731
+        env = make()
+        rate = benchmark_vector_step(env, target_duration=d, seed=0)
+        steps = 2 * env.unwrapped.chunk
+        env.close()
+        fig = Figure("DEAActuator-v0 twin vector", "gym.make_vec vector_entry_point + benchmark_vector_step", n, rate, rate / sync_rate)
+        if memory:
+            peak = _vector_memory(make, steps)
+            fig.peak_memory_mb, fig.memory_per_env_kb = peak / 2**20, peak / n / 2**10
+        figures.append(fig)
+
+    twin = next(f for f in figures if f.name == "DEAActuator-v0 twin")
+    at_4096 = next((f for f in figures if f.num_envs == 4096 and "vector" in f.name), None)
+    targets = {"scalar twin / Pendulum-v1 >= 1.0": twin.ratio >= TARGET_SCALAR}
+    if at_4096 is not None:
+        targets["vector N=4096 >= 5e6 env-steps/s"] = at_4096.steps_per_s >= TARGET_VECTOR_RATE
+        targets["vector N=4096 / SyncVectorEnv(Pendulum) N=256 >= 50"] = at_4096.ratio >= TARGET_VECTOR_RATIO
+    return {
+        "date": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
+        "machine": {"processor": platform.processor() or platform.machine(), "python": platform.python_version(), "numpy": np.__version__, "gymnasium": gym.__version__},
+        "duration_s": d,
+        "figures": [asdict(f) for f in figures],
+        "targets_met": targets,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+    }
+
+
+def format_table(result: dict[str, Any]) -> str:
+    """The figures as a plain-text table, with the issue's targets."""
+    lines = [
+        f"{'env':<30} {'N':>6} {'steps/s':>12} {'ratio':>8} {'peak MB':>8} {'KB/env':>7}  how",
+    ]
+    for f in result["figures"]:
+        ratio = "" if f["ratio"] is None else f"{f['ratio']:.3g}x"
+        peak = "" if f["peak_memory_mb"] is None else f"{f['peak_memory_mb']:.1f}"
+        per = "" if f["memory_per_env_kb"] is None else f"{f['memory_per_env_kb']:.2f}"
+        lines.append(f"{f['name']:<30} {f['num_envs']:>6} {f['steps_per_s']:>12,.0f} {ratio:>8} {peak:>8} {per:>7}  {f['how']}")
+    lines.append("ratios: scalar lines to Pendulum-v1, vector lines to SyncVectorEnv(Pendulum-v1) at N=256")
+    for name, met in result["targets_met"].items():
+        lines.append(f"target {name}: {'met' if met else 'NOT met'}")
+    lines.append(f"process peak RSS {result['peak_rss_mb']:.0f} MB; {result['duration_s']:g} s per line; {result['date']}")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    return run(args)
+
+
+def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
+    """Arguments of ``scripts/bench_speed.py`` and ``dea-gym bench-speed``."""
+    parser = parser or argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=3.0, help="seconds per benchmark line (default 3)")
+    parser.add_argument("--sizes", type=int, nargs="+", default=list(VECTOR_SIZES), help="vector env sizes (default 256 4096 16384)")
+    parser.add_argument("--no-memory", action="store_true", help="skip the peak-memory runs")
+    parser.add_argument("--json", action="store_true", help="print the figures as JSON")
+    return parser
+
+
+def run(args: argparse.Namespace) -> int:
+    if not 0.0 < args.duration <= 600.0:
+        raise SystemExit(f"--duration must be in (0, 600] s; got {args.duration}")
+    if any(not 1 <= n <= 1_000_000 for n in args.sizes):
+        raise SystemExit(f"--sizes must lie in [1, 1000000]; got {args.sizes}")
+    result = measure(args.duration, args.sizes, memory=not args.no_memory)
+    print(json.dumps(result, indent=2) if args.json else format_table(result))
+    return 0
