@@ -1,11 +1,11 @@
 """Feedforward that also inverts a viscoelastic model identified on the plant (Zou and Gu, 2019).
 
-Before the episode the agent runs one open-loop identification experiment on its plant instance
+Before the episode the agent runs two open-loop identification experiments on its plant instance
 (``context.run_open_loop``): a staircase of voltages (the paper model's static voltages of
 ``IDENTIFICATION_LEVELS``, held for ``IDENTIFICATION_HOLDS``), and fits, to the measured
 displacement, the quasi-static force balance of Eq. (1) with Maxwell branches,
 
-    G [mu s(lam) + sum_k mu_k (s(lam) - s(q_k))] ... = -f(lam) Phi^2,   q_k' = (lam - q_k) / tau_k,
+    G [mu s(lam) + sum_k mu_k (s(lam) - s(q_k))] = -f(lam) Phi^2,   q_k' = (lam - q_k) / tau_k,
 
 (``s`` the spring shape of :func:`dea_gym.physics.model.spring_shape`, ``f`` the electrostatic factor):
 outside the first ``SETTLE`` s after each voltage jump (where inertia matters) the equation is
@@ -14,10 +14,15 @@ stretches ``q_k`` follow from the measured ``lam`` alone. So the fit is a non-ne
 squares for the moduli on a grid of relaxation times, with none, one or two branches (a branch is
 kept only if it halves the squared residual).
 
+A second experiment, a 6 s sweep of the force about mid-range (1 -> 90 Hz), then gives the mass,
+the damping and one fast branch (a few ms to 0.1 s, which the quasi-static fit cannot see) from the
+linearised model's dynamic stiffness (:func:`identify_dynamics`).
+
 The voltage is then Eq. (2) of the identified model: the paper's feedforward
-(:func:`baselines.feedforward.feedforward_voltages`) with the identified equilibrium modulus, minus
-the identified branches' force along the desired trajectory (their stretches integrated along it,
-exactly as the plant would if it followed), divided by the electrostatic factor. Stairs get the
+(:func:`baselines.feedforward.feedforward_voltages`) with the identified equilibrium modulus, mass
+and damping, minus the identified branches' force along the desired trajectory (their stretches
+integrated along it, exactly as the plant would if it followed), divided by the electrostatic
+factor. Stairs get the
 minimum-time transitions of :mod:`baselines.shaped_feedforward`.
 """
 
@@ -47,10 +52,22 @@ KEEP_BRANCH = 0.5
 """A further branch is kept only if the fit's squared residual falls below this fraction."""
 SMOOTHING = 5.0
 """Cut-off of the zero-phase low-pass applied to the reading before the fit, Hz."""
-TAU_GRID = tuple(float(v) for v in np.geomspace(0.1, 30.0, 15))
-"""Relaxation times searched, s (ratio 1.5 between neighbours). Branches much faster than
+TAU_GRID = tuple(float(v) for v in np.geomspace(0.1, 30.0, 29))
+"""Relaxation times searched, s (ratio 1.23 between neighbours). Branches much faster than
 ``SETTLE`` leave too little trace in the quasi-static windows to be told apart; they are left to
 the damping."""
+
+
+CHIRP_BAND = (1.0, 90.0)
+"""Frequencies swept by the dynamic identification experiment, Hz (the 63 Hz resonance inside)."""
+CHIRP_DURATION = 6.0
+"""Length of the sweep, s."""
+CHIRP_CENTRE = 55 * UM
+"""Displacement about which the sweep is made (the middle of the paper's range), m."""
+CHIRP_AMPLITUDE = 15 * UM
+"""Static displacement amplitude of the swept force, m (several times more at the resonance)."""
+FAST_TAU_GRID = tuple(float(v) for v in np.geomspace(2e-3, 0.1, 25))
+"""Relaxation times searched for the fast branch, s."""
 
 
 def branch_states(lam: np.ndarray, taus: tuple[float, ...], dt: float, start: float) -> list[np.ndarray]:
@@ -115,6 +132,64 @@ def identify(context: AgentContext) -> tuple[MembraneParams, float]:
     return fitted, float(np.sqrt(max(residual_sq, 0.0) / np.count_nonzero(use)))
 
 
+def dynamic_stiffness_columns(omega: np.ndarray, x: np.ndarray, tau: float) -> np.ndarray:
+    """Columns of ``D(w) X(w)`` for the unknowns ``(M, c, k_fast)`` of ``D = -M w^2 + j w c + k j w tau / (1 + j w tau)``."""
+    s = 1j * omega
+    return np.column_stack([s * s * x, s * x, s * tau / (1.0 + s * tau) * x])
+
+
+def identify_dynamics(context: AgentContext, static: MembraneParams) -> MembraneParams:
+    """``static`` (the staircase fit) with the mass, the damping and one fast Maxwell branch fitted to
+    a force sweep about ``CHIRP_CENTRE``: the dynamic stiffness of the linearised model,
+
+        W(w) = [M (jw)^2 + c jw + k_eq + sum_k k_k jw tau_k / (1 + jw tau_k)] X(w) / L1A,
+
+    with the staircase's ``k_eq`` and slow branches known, is linear in ``(M, c, k_fast)`` for a
+    given ``tau_fast``: a non-negative least squares on the swept band (equation error, so bins
+    where the sensor noise dominates weigh little), on a grid of ``tau_fast``. The measured
+    spectrum is corrected for the zero-order hold (half a period and the hold's sinc)."""
+    p, dt = static, context.dt
+    n = round(CHIRP_DURATION / dt)
+    t = np.arange(n) * dt
+    f0, f1 = CHIRP_BAND
+    phase = 2.0 * np.pi * (f0 * t + 0.5 * (f1 - f0) / CHIRP_DURATION * t * t)
+    lam0 = model.stretch(CHIRP_CENTRE, p)
+    k_eq = float(model.linear_stiffness(p, lam0))
+    static_force = -float(model.elastic_force(lam0, p))
+    swing = CHIRP_AMPLITUDE / p.L1 * k_eq
+    force = static_force + swing * np.sin(phase)
+    volts = np.sqrt(np.maximum(force / model.electrostatic_factor(lam0, p), 0.0))
+    record = context.run_open_loop(volts)
+    lam = model.stretch(record.x, p)
+    w_in = model.electrostatic_factor(lam, p) * volts * volts
+    freq = np.fft.rfftfreq(n, dt)
+    omega = 2.0 * np.pi * freq
+    band = (freq >= f0) & (freq <= f1)
+    dlam = np.fft.rfft(lam - np.mean(lam))[band]
+    w_hat = np.fft.rfft(w_in - np.mean(w_in))[band]
+    om = omega[band]
+    # The reading ends the period over which the force was held: half a period ahead of it.
+    dlam = dlam * np.exp(-0.5j * om * dt) / np.sinc(om * dt / (2.0 * np.pi))
+    known = k_eq + sum(
+        float(model.linear_stiffness(p.replace(mu=mu_k), lam0)) * 1j * om * tau_k / (1.0 + 1j * om * tau_k)
+        for mu_k, tau_k in zip(p.visco_mu, p.visco_tau)
+    )
+    target = w_hat - known * dlam
+    best = (np.inf, None)
+    for tau in FAST_TAU_GRID:
+        cols = dynamic_stiffness_columns(om, dlam, tau)
+        a = np.vstack([cols.real, cols.imag])
+        b = np.concatenate([target.real, target.imag])
+        scale = np.linalg.norm(a, axis=0)
+        coef, residual = nnls(a / scale, b)
+        if residual < best[0]:
+            best = (residual, (coef / scale, tau))
+    (mass, damping, k_fast), tau = best[1]
+    mu_fast = k_fast / float(model.linear_stiffness(p.replace(mu=1.0), lam0))
+    branches = [(m, t) for m, t in ((mu_fast, tau), *zip(p.visco_mu, p.visco_tau)) if m > 0.0]
+    return p.replace(M=float(mass), c=float(damping), visco_mu=tuple(m for m, _ in branches), visco_tau=tuple(t for _, t in branches))
+
+
 def visco_voltages(task: Trajectory, dt: float, n: int, p: MembraneParams) -> tuple[np.ndarray, int]:
     """Eq. (2) of ``p`` with its Maxwell branches: the voltage per period that makes the model follow
     ``task``; returns ``(voltages V, periods clipped at 0 V)``."""
@@ -133,21 +208,24 @@ def visco_voltages(task: Trajectory, dt: float, n: int, p: MembraneParams) -> tu
 class ViscoFeedforward(Feedforward):
     """Eq. (2) with viscoelastic branches identified on the plant instance (module doc).
 
-    Uses: the reference, the paper's identified parameters (``context.model``: M, c, eps, geometry,
-    and the static voltages of the identification staircase) and one 13 s open-loop staircase
-    experiment on the plant (measured displacement only). No feedback, no trials.
-    ``stats`` holds the identified moduli (kPa) and times (s) and the fit's rms residual.
+    Uses: the reference, the paper's identified parameters (``context.model``: eps, geometry, and
+    the starting point of the identification: the staircase's static voltages and the sweep's
+    operating point) and two open-loop experiments on the plant (measured displacement only): the
+    13 s staircase (equilibrium modulus, slow branches) and a 6 s force sweep (mass, damping, a fast
+    branch). No feedback, no trials. ``stats`` holds the identified values (moduli kPa, times s,
+    mass g, damping N s/m) and the staircase fit's rms residual.
     """
 
     name = "feedforward-visco"
 
     def reset(self, task: Trajectory, context: AgentContext) -> None:
         self._context = context
-        fitted, residual = identify(context)
+        static, residual = identify(context)
+        fitted = identify_dynamics(context, static)
         self.identified = fitted
         reference = smoothed_reference(task, context, ShapedFeedforward.min_transition, ShapedFeedforward.voltage_margin)
         self._voltages, clipped = visco_voltages(reference, context.dt, task.steps(context.dt), fitted)
-        self.stats = {"clipped": clipped, "fit_residual": residual, "mu_kpa": fitted.mu / 1e3}
+        self.stats = {"clipped": clipped, "fit_residual": residual, "mu_kpa": fitted.mu / 1e3, "M_g": fitted.M * 1e3, "c": fitted.c}
         for i, (mu_k, tau_k) in enumerate(zip(fitted.visco_mu, fitted.visco_tau)):
             self.stats[f"branch{i + 1}_kpa"] = mu_k / 1e3
             self.stats[f"branch{i + 1}_tau_s"] = tau_k

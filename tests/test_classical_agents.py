@@ -167,20 +167,32 @@ def test_mpc_respects_the_amplifier_range_when_the_bound_is_active():
     assert ep.metrics["sensor_noise_um"] == pytest.approx(2.0, rel=0.2)
 
 
-VISCO = PlantConfig(membrane=PAPER.replace(mu=500e3, visco_mu=(60e3, 40e3), visco_tau=(0.4, 4.0)), sensor=Sensor(noise=2 * UM), substeps=4)
-"""A creeping plant: two Maxwell branches (0.4 s and 4 s) on a softer equilibrium spring, a noisy sensor."""
+VISCO = PlantConfig(
+    membrane=PAPER.replace(mu=500e3, M=20e-3, visco_mu=(80e3, 60e3, 40e3), visco_tau=(0.03, 0.4, 4.0)),
+    sensor=Sensor(noise=2 * UM),
+    substeps=4,
+)
+"""A creeping plant: a fast (30 ms) and two slow Maxwell branches (0.4 s, 4 s) on a softer equilibrium
+spring, a heavier mass than the paper's, a noisy sensor."""
 
 
-def test_visco_identification_recovers_the_branches():
-    """The staircase fit finds the relaxation times on its grid (ratio 1.47 between points) and the
-    moduli within 10 % (the sensor noise and the grid spacing limit it), the equilibrium within 1 %."""
-    from baselines.visco_feedforward import identify
+def test_visco_identification_recovers_the_plant():
+    """The staircase fit finds the slow branches' times within 25 % (its grid has a ratio of 1.23)
+    and their moduli within 15 %, the equilibrium within 1 % (the fast branch has died out 0.3 s
+    after each jump); the sweep then finds the mass within 3 %, the fast branch's time within 30 %
+    and its modulus within 15 % (both limited by the slow branches' errors and the noise)."""
+    from baselines.visco_feedforward import identify, identify_dynamics
     from dea_gym.evaluation import AgentContext
 
-    fitted, residual = identify(AgentContext(dt=1e-3, plant_config=VISCO, seed=3))
-    assert fitted.mu == pytest.approx(500e3, rel=0.01)
-    np.testing.assert_allclose(fitted.visco_tau, (0.4, 4.0), rtol=0.25)
-    np.testing.assert_allclose(fitted.visco_mu, (60e3, 40e3), rtol=0.1)
+    context = AgentContext(dt=1e-3, plant_config=VISCO, seed=3)
+    static, _ = identify(context)
+    assert static.mu == pytest.approx(500e3, rel=0.01)
+    np.testing.assert_allclose(static.visco_tau, (0.4, 4.0), rtol=0.25)
+    np.testing.assert_allclose(static.visco_mu, (60e3, 40e3), rtol=0.15)
+    full = identify_dynamics(context, static)
+    assert full.M == pytest.approx(20e-3, rel=0.03)
+    assert full.visco_tau[0] == pytest.approx(0.03, rel=0.3)
+    assert full.visco_mu[0] == pytest.approx(80e3, rel=0.15)
 
 
 def test_visco_feedforward_removes_most_of_the_creep_error():
