@@ -51,10 +51,18 @@ class Amplifier:
         step = self.slew_rate * dt
         return np.clip(demand, output - step, output + step)
 
+    def decay(self, elapsed):
+        """The part of the initial gap to the demand left after ``elapsed`` s of the lag."""
+        return np.exp(-2.0 * math.pi * self.bandwidth * elapsed)
+
+    @staticmethod
+    def lagged(start, demand, decay):
+        """The output from ``start`` towards ``demand`` once the gap has decayed by ``decay``."""
+        return demand + (start - demand) * decay
+
     def output(self, start, demand, elapsed):
         """The output ``elapsed`` s after the demand changed, from ``start`` (exact first-order lag)."""
-        decay = np.exp(-2.0 * math.pi * self.bandwidth * elapsed)
-        return demand + (start - demand) * decay
+        return self.lagged(start, demand, self.decay(elapsed))
 
 
 @dataclass(frozen=True)
@@ -76,6 +84,8 @@ class DAC:
 
     def quantize(self, volts):
         """The nearest output level to ``volts`` (V at the DAC)."""
+        if type(volts) is float:  # the same rounding (half to even) without numpy's scalar overhead
+            return round(volts / self.lsb) * self.lsb
         return np.round(np.asarray(volts) / self.lsb) * self.lsb
 
 
@@ -96,6 +106,12 @@ class Sensor:
 
     def read(self, x, rng: np.random.Generator):
         """One reading of the (already delayed) true displacement ``x``."""
+        if type(x) is float and type(self.noise) is float:  # one plant: the same numbers, in floats
+            if self.noise > 0.0:
+                x = x + self.noise * rng.standard_normal()
+            if self.resolution > 0.0:
+                x = round(x / self.resolution) * self.resolution
+            return float(x)
         if np.any(self.noise > 0.0):
             x = x + self.noise * (rng.standard_normal() if np.ndim(x) == 0 else rng.standard_normal(np.shape(x)))
         if np.any(self.resolution > 0.0):

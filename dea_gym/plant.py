@@ -236,6 +236,16 @@ class Plant:
         self.failure: str | None = None
         self.failure_code = np.zeros(self.batch_shape, dtype=np.int8) if self.batch_shape else 0
         self._past_x = deque([self.x] * (self.config.sensor.latency + 1), maxlen=self.config.sensor.latency + 1)
+        self._decays: dict[float, Any] = {}
+
+    def _decay(self, elapsed: float):
+        """The amplifier's decay after ``elapsed`` s, remembered: the RK4 stages of every period
+        fall at the same few times, and the exponential is the costliest part of a stage."""
+        d = self._decays.get(elapsed)
+        if d is None:
+            d = self.config.amplifier.decay(elapsed)
+            d = self._decays[elapsed] = d if self.batch_shape else float(d)
+        return d
 
     def reset_members(self, mask: np.ndarray) -> None:
         """Back to rest for the members of a batch where ``mask`` is true, as :meth:`reset` does for
@@ -246,6 +256,7 @@ class Plant:
         self.failure_code = np.where(mask, 0, self.failure_code).astype(np.int8)
         x = self.x
         self._past_x = deque((np.where(mask, x, past) for past in self._past_x), maxlen=self._past_x.maxlen)
+        self._decays = {}  # the members' amplifier bandwidths may have changed
 
     @property
     def x(self):
@@ -277,12 +288,15 @@ class Plant:
             # The last state entry is the time into the period (rate 1), so that the membrane sees
             # the amplifier's exact first-order output at every RK4 stage.
             v0, u = self.voltage, amp.slew(self.voltage, u, dt)
+            if not self.batch_shape:  # one plant: Python floats, much faster than numpy scalars
+                v0, u = float(v0), float(u)
+            decay = self._decay
 
             def rhs(s):
-                return (*model.derivatives(s[:-1], amp.output(v0, u, s[-1]), p), 1.0)
+                return (*model.derivatives(s[:-1], amp.lagged(v0, u, decay(s[-1])), p), 1.0)
 
             new = rk4(rhs, (*self.state, 0.0), dt, self.config.substeps)[:-1]
-            v = amp.output(v0, u, dt)
+            v = amp.lagged(v0, u, decay(dt))
         else:
             new = rk4(lambda s: model.derivatives(s, u, p), self.state, dt, self.config.substeps)
             v = u

@@ -15,12 +15,11 @@ def rk4(f: Callable[[State], State], state: State, dt: float, substeps: int) -> 
     the zero-order hold of a sampled controller.
     """
     h = dt / substeps
+    half, sixth = 0.5 * h, h / 6.0  # hoisted: the same products as written out in each stage
     for _ in range(substeps):
         k1 = f(state)
-        k2 = f(tuple(s + 0.5 * h * k for s, k in zip(state, k1)))
-        k3 = f(tuple(s + 0.5 * h * k for s, k in zip(state, k2)))
-        k4 = f(tuple(s + h * k for s, k in zip(state, k3)))
-        state = tuple(
-            s + (h / 6.0) * (a + 2.0 * b + 2.0 * c + d) for s, a, b, c, d in zip(state, k1, k2, k3, k4)
-        )
+        k2 = f(tuple([s + half * k for s, k in zip(state, k1)]))
+        k3 = f(tuple([s + half * k for s, k in zip(state, k2)]))
+        k4 = f(tuple([s + h * k for s, k in zip(state, k3)]))
+        state = tuple([s + sixth * (a + 2.0 * b + 2.0 * c + d) for s, a, b, c, d in zip(state, k1, k2, k3, k4)])
     return state

@@ -31,11 +31,12 @@ def nominal_stress(lam1, p: MembraneParams):
     """Nominal stress along direction 1 of a membrane held at width stretch ``prestretch2``,
     divided by its shear modulus: ``lam1 - lam1^-3 lam2p^-2`` (neo-Hookean, as in the paper),
     times the Gent factor ``J_m / (J_m - (I1 - 3))`` when ``gent_jm`` is finite."""
-    inv = 1.0 / (lam1 * p.prestretch2)
-    s = lam1 - lam1 * inv * inv * inv * inv * p.prestretch2 * p.prestretch2
+    lam2 = p.prestretch2
+    inv = 1.0 / (lam1 * lam2)
+    s = lam1 - lam1 * inv * inv * inv * inv * lam2 * lam2
     if not p.gent:
         return s
-    i1 = lam1 * lam1 + p.prestretch2 * p.prestretch2 + inv * inv
+    i1 = lam1 * lam1 + lam2 * lam2 + inv * inv
     return s * p.gent_jm / (p.gent_jm - (i1 - 3.0))
 
 
