@@ -18,7 +18,7 @@ from dea_gym import cli
 from dea_gym.benchmark import EVALUATION_SEED_BASE, BenchmarkSpec, OutputLocked, evaluation_seed, run_benchmark
 from dea_gym.benchmark.grid import default_profile, source_fingerprint
 from dea_gym.benchmark.leaderboard import TRIALS_MARK, aggregate, to_csv, to_markdown
-from dea_gym.benchmark.store import CellStore, output_lock
+from dea_gym.benchmark.store import CellStore, output_lock, verify
 from dea_gym.evaluation import run_episode
 
 TASK = "sine-5hz"
@@ -187,3 +187,19 @@ def test_leaderboard_ranks_marks_trials_and_compares_with_feedforward(monkeypatc
     md = to_markdown(board, "dea-gym benchmark ...")
     assert f"learner{TRIALS_MARK}" in md and "Commit `abc`" in md and "Warning" not in md
     assert len(to_csv(board).splitlines()) == 1 + 3 * 2
+
+
+def test_no_damaged_cell_file_is_taken_for_a_sound_one(reference):
+    """Every truncation of a cell file is rejected; every one-bit change is rejected unless the
+    payload it encodes is unchanged (a change in the JSON's whitespace)."""
+    src, _ = reference
+    cell = SPEC.cells()[1]
+    source = json.loads((src / "manifest.json").read_text())["source"]
+    good = CellStore(src).cell_path(cell).read_bytes()
+    expected, problem = verify(good, cell, source)
+    assert problem is None
+    for n in range(len(good.rstrip())):  # (dropping the final newline changes nothing)
+        assert verify(good[:n], cell, source)[0] is None
+    for i in range(len(good)):
+        payload, problem = verify(good[:i] + bytes([good[i] ^ 0x01]) + good[i + 1:], cell, source)
+        assert payload == expected if problem is None else payload is None

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from dea_gym.benchmark import leaderboard, plots
-from dea_gym.benchmark.executors import run_cells
+from dea_gym.benchmark.executors import available_cores, run_cells
 from dea_gym.benchmark.grid import BenchmarkSpec, Cell, library_versions, source_fingerprint
 from dea_gym.benchmark.store import CellStore, atomic_write, git_commit, output_lock, utc_now, write_json
 
@@ -73,6 +73,7 @@ def run_benchmark(
             "spec": leaderboard.spec_dict(spec),
             "executor": executor,
             "workers": workers,
+            "cores": available_cores(),
             "started": utc_now(),
             "commit": commit,
             "source": source,

@@ -144,19 +144,9 @@ class CellStore:
         path = self.cell_path(cell)
         if not path.exists():
             return None, None
-        try:
-            record = json.loads(path.read_bytes())
-            payload = record["payload"]
-        except (ValueError, TypeError, KeyError, UnicodeDecodeError):
-            return None, "truncated or not a cell file"
-        if record.get("schema") != SCHEMA:
-            return None, f"schema {record.get('schema')!r}, expected {SCHEMA!r}"
-        if record.get("sha256") != checksum(payload):
-            return None, "checksum mismatch (the file was altered or damaged)"
-        if payload.get("cell") != cell.describe():
-            return None, f"describes another cell {payload.get('cell')}"
-        if payload.get("source") != source:
-            return None, f"computed from other source code (fingerprint {str(payload.get('source'))[:12]}, now {source[:12]})"
+        payload, problem = verify(path.read_bytes(), cell, source)
+        if payload is None:
+            return None, problem
         expected = payload.get("trace_sha256")
         if expected is not None:
             trace = self.trace_path(cell)
@@ -177,6 +167,27 @@ class CellStore:
         for p in leftovers:
             p.unlink()
         return len(leftovers)
+
+
+def verify(data: bytes, cell: Cell, source: str) -> tuple[dict[str, Any] | None, str | None]:
+    """``(payload, None)`` if ``data`` is a sound cell file of ``cell`` computed from the source of
+    fingerprint ``source`` (its trace aside), else ``(None, problem)``."""
+    try:
+        record = json.loads(data)
+    except (ValueError, UnicodeDecodeError):
+        return None, "truncated or not a cell file"
+    payload = record.get("payload") if isinstance(record, dict) else None
+    if not isinstance(payload, dict):
+        return None, "truncated or not a cell file"
+    if record.get("schema") != SCHEMA:
+        return None, f"schema {record.get('schema')!r}, expected {SCHEMA!r}"
+    if record.get("sha256") != checksum(payload):
+        return None, "checksum mismatch (the file was altered or damaged)"
+    if payload.get("cell") != cell.describe():
+        return None, f"describes another cell {payload.get('cell')}"
+    if payload.get("source") != source:
+        return None, f"computed from other source code (fingerprint {str(payload.get('source'))[:12]}, now {source[:12]})"
+    return payload, None
 
 
 def git_commit() -> dict[str, Any]:
