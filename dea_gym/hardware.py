@@ -49,6 +49,8 @@ class Amplifier:
         if self.slew_rate == math.inf:
             return demand
         step = self.slew_rate * dt
+        if type(demand) is float and type(output) is float:  # one plant: np.clip's numbers, in floats
+            return min(max(demand, output - step), output + step)
         return np.clip(demand, output - step, output + step)
 
     def decay(self, elapsed):

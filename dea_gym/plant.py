@@ -237,6 +237,7 @@ class Plant:
         self.failure_code = np.zeros(self.batch_shape, dtype=np.int8) if self.batch_shape else 0
         self._past_x = deque([self.x] * (self.config.sensor.latency + 1), maxlen=self.config.sensor.latency + 1)
         self._decays: dict[float, Any] = {}
+        self._dynamic = self.config.amplifier.dynamic
 
     def _decay(self, elapsed: float):
         """The amplifier's decay after ``elapsed`` s, remembered: the RK4 stages of every period
@@ -284,7 +285,7 @@ class Plant:
             return
         p, amp = self.p, self.config.amplifier
         u = self.demand(command)
-        if amp.dynamic:
+        if self._dynamic:
             # The last state entry is the time into the period (rate 1), so that the membrane sees
             # the amplifier's exact first-order output at every RK4 stage.
             v0, u = self.voltage, amp.slew(self.voltage, u, dt)

@@ -142,7 +142,7 @@ class DEAActuatorVectorEnv(VectorEnv):
                 raise ValueError(f"seed must be None, an int or {self.num_envs} seeds; got {len(seeds)} seeds")
         rows = np.flatnonzero(mask)
         self._begin_episodes(rows, [seeds[i] for i in rows])
-        self._prepare(rows)
+        self._prepare(mask)
         x_meas = self._measure()
         self._x_meas[rows] = self._x_meas_prev[rows] = x_meas[rows]
         self._noise_used[rows] += 1
@@ -167,7 +167,7 @@ class DEAActuatorVectorEnv(VectorEnv):
         rows = np.flatnonzero(reset)
         if rows.size:
             self._begin_episodes(rows, [None] * rows.size)
-        self._prepare(np.flatnonzero(alive | reset))
+        self._prepare(alive | reset)
         x_meas = self._measure()
         moved = alive & ~reset
         self._x_meas_prev = np.where(moved, self._x_meas, self._x_meas_prev)
@@ -213,10 +213,10 @@ class DEAActuatorVectorEnv(VectorEnv):
             rng.bit_generator.state = self._noise_state[i]
             rng.standard_normal(int(self._noise_used[i]))
 
-    def _prepare(self, rows: np.ndarray) -> None:
-        """Compute the next chunk of references and noise of ``rows`` where they ran out."""
-        stale = rows[self._k[rows] - self._ref_start[rows] >= self._ref_len[rows]]
-        for i in stale:
+    def _prepare(self, active: np.ndarray) -> None:
+        """Compute the next chunk of references and noise of the ``active`` sub-envs (a boolean
+        mask) where they ran out."""
+        for i in np.flatnonzero(active & (self._k - self._ref_start >= self._ref_len)):
             k = int(self._k[i])
             n = max(1, min(self.chunk, self.max_episode_steps + 1 - k))
             times = (np.arange(k, k + n)[:, None] * self.dt) + REFERENCE_OFFSETS
@@ -224,8 +224,7 @@ class DEAActuatorVectorEnv(VectorEnv):
             self._ref_start[i], self._ref_len[i] = k, n
         if not self._noisy:
             return
-        empty = rows[self._noise_used[rows] >= self._noise_len[rows]]
-        for i in empty:
+        for i in np.flatnonzero(active & (self._noise_used >= self._noise_len)):
             k = int(self._k[i])
             n = max(1, min(self.chunk, self.max_episode_steps + 1 - k))
             rng = self.rngs[i]
