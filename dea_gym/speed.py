@@ -3,18 +3,22 @@
 Scalar envs go through ``gym.make`` and ``gymnasium.utils.performance.benchmark_step``; vector envs
 through ``gym.make_vec`` and ``benchmark_vector_step`` (env-steps per second, autoreset steps not
 counted). Peak memory of each vector env is measured apart (``tracemalloc`` slows everything down):
-construction, reset and two reference chunks of steps.
+construction, reset and two reference chunks of steps. Where a target of issue 5 is missed, a
+closing note profiles the scalar twin step and the vector step (cProfile: share of own time).
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
 import json
 import platform
+import pstats
 import resource
 import time
 import tracemalloc
 from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import gymnasium as gym
@@ -106,6 +110,40 @@ def measure(duration: float = 3.0, sizes: Sequence[int] = VECTOR_SIZES, memory: 
     }
 
 
+def profile(what: str, steps: int, top: int = 8) -> list[dict[str, Any]]:
+    """Where the time of ``steps`` steps goes: the ``top`` functions by own time (cProfile), for the
+    scalar twin (``what="scalar"``) or the vector env at N = 4096 (``"vector"``)."""
+    if what == "scalar":
+        env = gym.make("DEAActuator-v0", plant="twin", randomize=True)
+    else:
+        env = gym.make_vec("DEAActuator-v0", num_envs=4096, vectorization_mode="vector_entry_point", plant="twin", randomize=True)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    actions = [env.action_space.sample() for _ in range(steps)]
+    profiler = cProfile.Profile()
+    profiler.enable()
+    for a in actions:
+        _, _, terminated, truncated, _ = env.step(a)
+        if what == "scalar" and (terminated or truncated):
+            env.reset()
+    profiler.disable()
+    env.close()
+    stats = pstats.Stats(profiler).stats  # {(file, line, name): (calls, ncalls, tottime, cumtime, callers)}
+    total = sum(v[2] for v in stats.values())
+    rows = sorted(stats.items(), key=lambda kv: -kv[1][2])[:top]
+    return [
+        {"function": f"{Path(f).name}:{line}({name})", "calls_per_step": v[1] / steps, "own_share": v[2] / total, "cumulative_share": v[3] / total}
+        for (f, line, name), v in rows
+    ]
+
+
+def format_profile(name: str, rows: list[dict[str, Any]]) -> str:
+    lines = [f"profile of {name} (cProfile, own time):", f"  {'own':>6} {'cum':>6} {'calls/step':>10}  function"]
+    for r in rows:
+        lines.append(f"  {r['own_share']:>6.1%} {r['cumulative_share']:>6.1%} {r['calls_per_step']:>10.1f}  {r['function']}")
+    return "\n".join(lines)
+
+
 def format_table(result: dict[str, Any]) -> str:
     """The figures as a plain-text table, with the issue's targets."""
     lines = [
@@ -120,6 +158,8 @@ def format_table(result: dict[str, Any]) -> str:
     for name, met in result["targets_met"].items():
         lines.append(f"target {name}: {'met' if met else 'NOT met'}")
     lines.append(f"process peak RSS {result['peak_rss_mb']:.0f} MB; {result['duration_s']:g} s per line; {result['date']}")
+    for name, rows in result.get("profiles", {}).items():
+        lines.append(format_profile(name, rows))
     return "\n".join(lines)
 
 
@@ -135,6 +175,7 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
     parser.add_argument("--duration", type=float, default=3.0, help="seconds per benchmark line (default 3)")
     parser.add_argument("--sizes", type=int, nargs="+", default=list(VECTOR_SIZES), help="vector env sizes (default 256 4096 16384)")
     parser.add_argument("--no-memory", action="store_true", help="skip the peak-memory runs")
+    parser.add_argument("--no-profile", action="store_true", help="skip the closing profiles (run when a target is missed)")
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
     return parser
 
@@ -145,5 +186,7 @@ def run(args: argparse.Namespace) -> int:
     if any(not 1 <= n <= 1_000_000 for n in args.sizes):
         raise SystemExit(f"--sizes must lie in [1, 1000000]; got {args.sizes}")
     result = measure(args.duration, args.sizes, memory=not args.no_memory)
+    if not args.no_profile and not all(result["targets_met"].values()):
+        result["profiles"] = {"the scalar twin step": profile("scalar", 3000), "the vector env step at N=4096": profile("vector", 20)}
     print(json.dumps(result, indent=2) if args.json else format_table(result))
     return 0

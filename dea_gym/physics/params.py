@@ -24,6 +24,10 @@ def check_range(
     +inf only with ``allow_inf``. Works on Python numbers and numpy arrays alike (a batch of plants
     has array fields).
     """
+    if type(value) is float or type(value) is int:  # the common case, decided without numpy
+        v = float(value)
+        if (math.isfinite(v) or (allow_inf and v == math.inf)) and (v >= low if low_inclusive else v > low) and v <= high:
+            return
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):

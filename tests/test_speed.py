@@ -1,0 +1,36 @@
+"""bench-speed runs end to end and reports consistent figures (no timing is asserted)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from dea_gym import speed
+from dea_gym.cli import main
+
+
+def test_measure_reports_every_line_with_ratios_to_pendulum():
+    result = speed.measure(duration=0.05, sizes=[16], memory=True)
+    figures = {(f["name"], f["num_envs"]): f for f in result["figures"]}
+    pendulum = figures[("Pendulum-v1", 1)]["steps_per_s"]
+    sync = figures[("SyncVectorEnv(Pendulum-v1)", 256)]["steps_per_s"]
+    twin = figures[("DEAActuator-v0 twin", 1)]
+    vector = figures[("DEAActuator-v0 twin vector", 16)]
+    assert twin["ratio"] == pytest.approx(twin["steps_per_s"] / pendulum)
+    assert vector["ratio"] == pytest.approx(vector["steps_per_s"] / sync)
+    assert vector["peak_memory_mb"] > 0 and vector["memory_per_env_kb"] == pytest.approx(vector["peak_memory_mb"] * 1024 / 16)
+    assert set(result["targets_met"]) == {"scalar twin / Pendulum-v1 >= 1.0"}  # no N=4096 line asked
+    assert "DEAActuator-v0 twin vector" in speed.format_table(result)
+
+
+def test_profile_names_the_physics(capsys):
+    rows = speed.profile("scalar", 50)
+    assert any("derivatives" in r["function"] for r in rows)
+    assert all(0.0 <= r["own_share"] <= 1.0 for r in rows)
+
+
+def test_cli_bench_speed_prints_json(capsys):
+    assert main(["bench-speed", "--duration", "0.05", "--sizes", "8", "--no-memory", "--no-profile", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [f["num_envs"] for f in out["figures"]] == [1, 1, 1, 256, 8]
