@@ -78,7 +78,10 @@ class Cell:
 
 @dataclass(frozen=True)
 class BenchmarkSpec:
-    """The grid: ``agents`` x ``tasks`` x (the calibrated plant + ``plants`` randomised ones) of ``profile``."""
+    """The grid: ``agents`` x ``tasks`` x (the calibrated plant + ``plants`` randomised ones) of
+    ``profile``, at control period ``dt`` (s). ``agents`` and ``tasks`` may be given as ``"all"``, a
+    comma list or a sequence of names; they are checked against ``baselines.AGENTS`` and
+    ``dea_gym.tasks.PAPER_TASKS`` and stored as tuples."""
 
     agents: tuple[str, ...]
     tasks: tuple[str, ...]
