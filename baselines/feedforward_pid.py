@@ -17,8 +17,8 @@ class FeedforwardPID(PIDAgent):
     anti-windup sees the real limits. Gains from ``pid.yaml`` section ``feedforward+pid``, tuned
     like ``pid`` (see :mod:`baselines.pid`).
 
-    Uses: the reference, the sensor's readings and the paper's identified parameters
-    (``context.model``). No experiments, no trials.
+    Uses: the reference, the sensor's readings, the paper's identified parameters
+    (``context.model``) and the 50 ms latency experiment of ``pid``. No trials.
     """
 
     name = "feedforward+pid"

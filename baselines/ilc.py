@@ -13,7 +13,10 @@ low-pass that keeps the learning away from the 63 Hz resonance, where the model'
 and from the sensor noise. The learning gain ``gamma_j = 1 / (1 + j * decay)`` starts at 1 and
 falls, so later trials average the sensor noise rather than learn it. Trial 0 is the shaped
 feedforward (:mod:`baselines.shaped_feedforward`); the target is its reference (for a stair the
-smoothed one). The episode itself is then run open loop with the learned voltages.
+smoothed one). A short step experiment first measures the sensor's latency
+(:mod:`baselines.latency`), and each trial's reading is realigned by it, so the learning puts the
+true displacement, not the late reading, on the reference. The episode itself is then run open
+loop with the learned voltages.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ import numpy as np
 
 from baselines.base import Agent
 from baselines.feedforward import feedforward_voltages
+from baselines.latency import estimate_latency, run_aligned
 from baselines.linear_model import LinearModel
 from baselines.shaped_feedforward import ShapedFeedforward, smoothed_reference
 from dea_gym.evaluation import AgentContext
@@ -38,8 +42,9 @@ class ILC(Agent):
     """Model-inverse ILC with a Q filter (module doc), learned over ``trials`` earlier trials.
 
     Uses: the reference, the paper's identified parameters (``context.model``: the linearised
-    model and the shaped feedforward) and ``trials`` open-loop attempts of the same task on the same
-    plant instance (measured displacement only). The episode is open loop.
+    model and the shaped feedforward), one 50 ms step experiment (the sensor's latency) and
+    ``trials`` open-loop attempts of the same task on the same plant instance (measured
+    displacement only). The episode is open loop.
     ``stats["trial_e_rms_meas"]`` is the measured e_rms (um) of the last trial; the per-trial history
     is in ``history`` (um).
     """
@@ -64,16 +69,16 @@ class ILC(Agent):
         top = linear.force(context.v_max, lam)
         learn = self.learning_filter(linear, dt, 2 * n)
         w = linear.force(volts, lam)
+        self.latency = estimate_latency(context)
         self.history: list[float] = []
         for j in range(self.trials):
-            record = context.run_open_loop(linear.voltage(w, lam, context.v_max))
-            e = target - record.x
+            e = target - run_aligned(context, linear.voltage(w, lam, context.v_max), self.latency)
             self.history.append(float(np.sqrt(np.mean(e * e))) / 1e-6)
             padded = np.pad(e, (0, n), mode="reflect")
             correction = np.fft.irfft(np.fft.rfft(padded) * learn, 2 * n)[:n]
             w = np.clip(w + correction / (1.0 + j * self.decay), 0.0, top)
         self._voltages = linear.voltage(w, lam, context.v_max)
-        self.stats = {"trial_e_rms_meas": self.history[-1] if self.history else float("nan")}
+        self.stats = {"trial_e_rms_meas": self.history[-1] if self.history else float("nan"), "latency": self.latency}
         self._k = 0
 
     def learning_filter(self, linear: LinearModel, dt: float, n: int) -> np.ndarray:

@@ -8,7 +8,9 @@ input: electrostatic force ``w``, N per unit stretch), augmented with a constant
 ``d`` that carries everything the model leaves out (creep, parameter error), so the loop has no
 steady-state offset. A steady-state Kalman filter estimates ``(dx, dx', d)`` from the sensor; its
 measurement noise is the standard deviation of the sensor measured in a 0.2 s experiment at 0 V
-before the episode (floored at ``noise_floor``).
+before the episode (floored at ``noise_floor``). The sensor's latency, measured by a 50 ms step
+experiment (:mod:`baselines.latency`), is handled by correcting the estimate of the state that
+many periods ago and carrying it to the present with the forces applied since.
 
 Every period it minimises over the next ``horizon`` forces ``z_i = dw_i + d``
 
@@ -22,11 +24,14 @@ first force.
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
 from baselines.base import Agent
 from baselines.feedforward import feedforward_voltages
+from baselines.latency import estimate_latency
 from baselines.linear_model import LinearModel
 from baselines.observation import measured_displacement
 from baselines.shaped_feedforward import ShapedFeedforward, smoothed_reference
@@ -55,8 +60,8 @@ class MPC(Agent):
     """Offset-free linear MPC with the 0-10 kV limit as a constraint (module doc).
 
     Uses: the reference, the paper's identified parameters (``context.model``), the sensor's
-    readings, and one 0.2 s open-loop experiment at 0 V (``context.run_open_loop``) to measure the
-    sensor's noise. No trials. ``stats["constrained"]`` counts the periods in which a bound was active.
+    readings, and two short open-loop experiments (``context.run_open_loop``): 0.2 s at 0 V (the
+    sensor's noise) and a 50 ms step (its latency). No trials. ``stats["constrained"]`` counts the periods in which a bound was active.
     """
 
     name = "mpc"
@@ -103,27 +108,34 @@ class MPC(Agent):
         gamma = np.array([[(powers[i - j] @ bd)[0, 0] if j <= i else 0.0 for j in range(self.horizon)] for i in range(self.horizon)])
         self._phi, self._gamma = phi, gamma
         self._h = gamma.T @ gamma + self.rho * np.eye(self.horizon) / scale**2
+        self.latency = estimate_latency(context)
         self._state = np.zeros(3)
+        self._pending: deque[float] = deque([0.0] * self.latency)
         self._k = 0
-        self.stats = {"clipped": clipped, "constrained": 0, "sensor_noise_um": float(noise) / 1e-6}
+        self.stats = {"clipped": clipped, "constrained": 0, "sensor_noise_um": float(noise) / 1e-6, "latency": self.latency}
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         k = min(self._k, len(self._nominal_x) - self.horizon - 1)
         self._k += 1
         y = measured_displacement(obs)
-        # Kalman correction with the reading at t_k (the nominal trajectory is on target there).
-        s = self._state
-        s = s + self._kalman * ((y - self._nominal_x[k]) - s[0])
-        d = s[2]
+        # The reading is the displacement ``latency`` periods ago: the Kalman filter corrects the
+        # estimate of that past state, which the forces applied since then carry to the present.
+        past = max(k - self.latency, 0)
+        s = self._state + self._kalman * ((y - self._nominal_x[past]) - self._state[0])
+        now = s
+        for dw_past in self._pending:
+            now = self._a @ now + self._b.ravel() * dw_past
+        d = now[2]
         window = slice(k, k + self.horizon)
         lo = -self._w_nom[window] + d
         hi = self._top[window] - self._w_nom[window] + d
-        g = self._gamma.T @ (self._phi @ s[:2])
+        g = self._gamma.T @ (self._phi @ now[:2])
         z = box_qp(self._h, g, lo, hi, self.iterations)
         if not np.all((z > lo) & (z < hi)):
             self.stats["constrained"] += 1
         dw = z[0] - d
-        self._state = self._a @ s + self._b.ravel() * dw
+        self._pending.append(dw)
+        self._state = self._a @ s + self._b.ravel() * self._pending.popleft()
         w = self._w_nom[k] + dw
         voltage = float(self._linear.voltage(w, self._lam[k], self._context.v_max))
         return np.array([self._context.voltage_to_action(voltage)], dtype=np.float32)

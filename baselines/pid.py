@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from baselines.base import Agent
+from baselines.latency import estimate_latency
 from baselines.linear_model import LinearModel
 from baselines.observation import measured_displacement
 from dea_gym.evaluation import AgentContext
@@ -100,9 +101,11 @@ class PIDLoop:
 class PIDAgent(Agent):
     """PID on the measured displacement alone (no feedforward), gains from ``pid.yaml`` section ``pid``.
 
-    Uses: the reference and its analytic velocity, the sensor's readings, and the paper's identified
+    Uses: the reference and its analytic velocity, the sensor's readings, the paper's identified
     parameters (``context.model``) for the linearised model that sets the force scale and the
-    square-root linearisation ``Phi = sqrt(w / f(lam_ref))``. No experiments, no trials.
+    square-root linearisation ``Phi = sqrt(w / f(lam_ref))``, and one 50 ms step experiment that
+    measures the sensor's latency (:mod:`baselines.latency`): the reading is compared with the
+    reference of that many periods ago. No trials.
     ``stats["saturated"]`` counts the periods where the voltage hit 0 or ``v_max``.
     """
 
@@ -124,6 +127,8 @@ class PIDAgent(Agent):
         self._lam_ref = model.stretch(self._ref, context.model)
         self.stats = {"saturated": 0}
         self._base = self.base_forces(task, context)
+        self.latency = estimate_latency(context)
+        self.stats["latency"] = self.latency
         self._k = 0
 
     def base_forces(self, task: Trajectory, context: AgentContext) -> np.ndarray:
@@ -137,7 +142,8 @@ class PIDAgent(Agent):
         v_max = self.context.v_max
         top = float(self.linear.force(v_max, self._lam_ref[k]))
         base = self._base[k]
-        w = base + self.loop.update(self._ref[k] - y, y, self._ref_velocity[k], -base, top - base)
+        seen = max(k - self.latency, 0)  # the reading shows the displacement of ``latency`` periods ago
+        w = base + self.loop.update(self._ref[seen] - y, y, self._ref_velocity[seen], -base, top - base)
         if w <= 0.0 or w >= top:
             self.stats["saturated"] += 1
         voltage = float(self.linear.voltage(w, self._lam_ref[k], v_max))

@@ -35,6 +35,7 @@ from scipy.optimize import nnls
 from scipy.signal import butter, filtfilt, lfilter
 
 from baselines.feedforward import Feedforward, feedforward_voltages
+from baselines.latency import estimate_latency, run_aligned
 from baselines.shaped_feedforward import ShapedFeedforward, smoothed_reference
 from dea_gym.evaluation import AgentContext
 from dea_gym.physics import model
@@ -81,29 +82,29 @@ def branch_states(lam: np.ndarray, taus: tuple[float, ...], dt: float, start: fl
     return out
 
 
-def identify(context: AgentContext) -> tuple[MembraneParams, float]:
+def identify(context: AgentContext, latency: int = 0) -> tuple[MembraneParams, float]:
     """The paper's model with an equilibrium modulus and up to two Maxwell branches fitted to the
     staircase experiment (module doc); returns ``(parameters, rms residual of the fit in N per unit
     stretch)``."""
     p, dt = context.model, context.dt
     holds = np.round(np.asarray(IDENTIFICATION_HOLDS) / dt).astype(int)
     volts = np.repeat(model.static_voltage(np.asarray(IDENTIFICATION_LEVELS), p), holds)
-    record = context.run_open_loop(volts)
+    reading = run_aligned(context, volts, latency)
     since_jump = np.concatenate([np.arange(h) for h in holds]) * dt
     use = since_jump >= SETTLE
     # The sensor noise would sit in the regressors (and bias the fit): the stretch in the balance is
     # a zero-phase low-pass of the reading within each hold, once its ringing has decayed; the branch
     # stretches, already low-passes of the stretch, integrate the raw reading.
     b, a = butter(2, SMOOTHING * 2.0 * dt)
-    smooth = record.x.copy()
+    smooth = reading.copy()
     quiet = since_jump >= 0.5 * SETTLE  # the ringing has decayed 20-fold: the filter cannot smear it in
     for part in np.split(np.arange(len(volts)), np.cumsum(holds)[:-1]):
         part = part[quiet[part]]
-        smooth[part] = filtfilt(b, a, record.x[part])
+        smooth[part] = filtfilt(b, a, reading[part])
     lam = model.stretch(smooth, p)
     drive = (model.electrostatic_factor(lam, p) * volts * volts)[use]
     shape = model.spring_shape(lam, p)
-    raw_states = branch_states(model.stretch(record.x, p), TAU_GRID, dt, p.prestretch1)
+    raw_states = branch_states(model.stretch(reading, p), TAU_GRID, dt, p.prestretch1)
     relaxation = {tau: shape - model.spring_shape(q, p) for tau, q in zip(TAU_GRID, raw_states)}
     # Least squares through the Gram matrix of every column once: for a pair of times,
     # |A m - y|^2 = |L' m - L^-1 A'y|^2 + |y|^2 - |L^-1 A'y|^2 with A'A = L L'.
@@ -138,7 +139,7 @@ def dynamic_stiffness_columns(omega: np.ndarray, x: np.ndarray, tau: float) -> n
     return np.column_stack([s * s * x, s * x, s * tau / (1.0 + s * tau) * x])
 
 
-def identify_dynamics(context: AgentContext, static: MembraneParams) -> MembraneParams:
+def identify_dynamics(context: AgentContext, static: MembraneParams, latency: int = 0) -> MembraneParams:
     """``static`` (the staircase fit) with the mass, the damping and one fast Maxwell branch fitted to
     a force sweep about ``CHIRP_CENTRE``: the dynamic stiffness of the linearised model,
 
@@ -159,8 +160,7 @@ def identify_dynamics(context: AgentContext, static: MembraneParams) -> Membrane
     swing = CHIRP_AMPLITUDE / p.L1 * k_eq
     force = static_force + swing * np.sin(phase)
     volts = np.sqrt(np.maximum(force / model.electrostatic_factor(lam0, p), 0.0))
-    record = context.run_open_loop(volts)
-    lam = model.stretch(record.x, p)
+    lam = model.stretch(run_aligned(context, volts, latency), p)
     w_in = model.electrostatic_factor(lam, p) * volts * volts
     freq = np.fft.rfftfreq(n, dt)
     omega = 2.0 * np.pi * freq
@@ -210,7 +210,8 @@ class ViscoFeedforward(Feedforward):
 
     Uses: the reference, the paper's identified parameters (``context.model``: eps, geometry, and
     the starting point of the identification: the staircase's static voltages and the sweep's
-    operating point) and two open-loop experiments on the plant (measured displacement only): the
+    operating point) and three open-loop experiments on the plant (measured displacement only): a
+    50 ms step (the sensor's latency, :mod:`baselines.latency`, taken out of the other two), the
     13 s staircase (equilibrium modulus, slow branches) and a 6 s force sweep (mass, damping, a fast
     branch). No feedback, no trials. ``stats`` holds the identified values (moduli kPa, times s,
     mass g, damping N s/m) and the staircase fit's rms residual.
@@ -220,12 +221,13 @@ class ViscoFeedforward(Feedforward):
 
     def reset(self, task: Trajectory, context: AgentContext) -> None:
         self._context = context
-        static, residual = identify(context)
-        fitted = identify_dynamics(context, static)
+        latency = estimate_latency(context)
+        static, residual = identify(context, latency)
+        fitted = identify_dynamics(context, static, latency)
         self.identified = fitted
         reference = smoothed_reference(task, context, ShapedFeedforward.min_transition, ShapedFeedforward.voltage_margin)
         self._voltages, clipped = visco_voltages(reference, context.dt, task.steps(context.dt), fitted)
-        self.stats = {"clipped": clipped, "fit_residual": residual, "mu_kpa": fitted.mu / 1e3, "M_g": fitted.M * 1e3, "c": fitted.c}
+        self.stats = {"clipped": clipped, "latency": latency, "fit_residual": residual, "mu_kpa": fitted.mu / 1e3, "M_g": fitted.M * 1e3, "c": fitted.c}
         for i, (mu_k, tau_k) in enumerate(zip(fitted.visco_mu, fitted.visco_tau)):
             self.stats[f"branch{i + 1}_kpa"] = mu_k / 1e3
             self.stats[f"branch{i + 1}_tau_s"] = tau_k

@@ -5,6 +5,7 @@ import pytest
 
 from baselines import AGENTS, make_agent
 from baselines.ilc import ILC
+from baselines.latency import STEP_DURATION, estimate_latency
 from baselines.mpc import MPC, box_qp
 from baselines.pid import PIDAgent, PIDGains, PIDLoop, load_gains
 from dea_gym.evaluation import run_episode
@@ -135,10 +136,29 @@ def test_ilc_error_decreases_over_trials():
     agent = ILC()
     m = run_episode(agent, SINE, plant=WRONG_MODEL).metrics
     h = agent.history
-    assert len(h) == ILC.trials and m["experiment_s"] == pytest.approx(ILC.trials * SINE.duration)
+    assert len(h) == ILC.trials and m["experiment_s"] == pytest.approx(ILC.trials * SINE.duration + STEP_DURATION)
     assert h[1] < 0.3 * h[0]
     assert all(b <= a * 1.05 for a, b in zip(h, h[1:]))
     assert m["e_rms"] < 0.3 * h[0]
+
+
+@pytest.mark.parametrize("latency", [0, 1, 3])
+def test_latency_is_measured_through_noise_and_a_wrong_mass(latency):
+    """The step's half-way crossing moves by whole periods with the latency, and by far less than
+    half a period for a 25 % heavier mass and 4 um of noise."""
+    from dea_gym.evaluation import AgentContext
+
+    plant = PlantConfig(membrane=PAPER.replace(M=1.25 * PAPER.M), sensor=Sensor(noise=4 * UM, latency=latency))
+    assert [estimate_latency(AgentContext(dt=1e-3, plant_config=plant, seed=s)) for s in range(3)] == [latency] * 3
+
+
+def test_ilc_and_mpc_take_the_latency_out():
+    """With a 2-period sensor lag on the wrong-model plant, both still put the true displacement on a
+    5 Hz sine (learning or feeding back the late reading as it is would leave ~1.8 um rms of lag)."""
+    late = PlantConfig(membrane=WRONG_MODEL.membrane, sensor=Sensor(latency=2))
+    for agent in (ILC(), MPC()):
+        m = run_episode(agent, SINE, plant=late).metrics
+        assert m["latency"] == 2 and m["e_rms"] < 0.5
 
 
 def test_box_qp_matches_a_reference_solver():
