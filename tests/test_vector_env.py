@@ -114,6 +114,8 @@ def test_vector_env_follows_gymnasium_vector_conventions():
         venv.step(np.full((5, 1), np.nan, dtype=np.float32))
     with pytest.raises(ValueError, match="num_envs"):
         DEAActuatorVectorEnv(0)
+    with pytest.raises(gym.error.ResetNeeded):
+        DEAActuatorVectorEnv(2).step(np.zeros((2, 1), dtype=np.float32))
 
 
 def test_scalar_env_still_passes_gymnasium_check_env():

@@ -17,8 +17,8 @@ Memory: a sub-env does not store its reference. The references the observation n
 six previews) and the sensor noise are computed ``reference_chunk`` control periods at a time, from
 the trajectory's own ``position`` and the sub-env's generator; per sub-env that is
 ``reference_chunk * (7 + 1) * 8`` bytes (4 KiB at the default 64) plus the trajectory's parameters,
-the generator, the plant's parameters and state (about 6 KiB in all; a whole 3 s reference at 1 ms
-with its previews would be 168 KiB).
+the generator, the plant's parameters and state: about 7.5 KiB in all (``dea-gym bench-speed``
+measures it), where a whole 3 s reference at 1 ms with its previews would be 168 KiB.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from dataclasses import replace
 from typing import Any, Sequence
 
 import numpy as np
+from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
@@ -120,6 +121,7 @@ class DEAActuatorVectorEnv(VectorEnv):
         self._noise_len = np.zeros(n, dtype=np.int64)
         self._noise_buf = np.zeros((n, self.chunk if self._noisy else 1))
         self._noise_state: list[dict | None] = [None] * n
+        self._started = False
 
     # -- Gymnasium API -----------------------------------------------------------------------
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
@@ -147,10 +149,13 @@ class DEAActuatorVectorEnv(VectorEnv):
         self._x_meas[rows] = self._x_meas_prev[rows] = x_meas[rows]
         self._noise_used[rows] += 1
         self._autoreset[rows] = False
+        self._started = self._started or bool(mask.all())
         refs = self._refs[self._rows, self._k - self._ref_start]
         return observation(self._x_meas, self._x_meas_prev, refs, self._action), self._info(refs)
 
     def step(self, actions):
+        if not self._started:
+            raise ResetNeeded("DEAActuatorVectorEnv: call reset() (of every sub-env) before step()")
         a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
         if a.shape[1] != 1:
             raise ValueError(f"actions must have shape ({self.num_envs}, 1); got {np.shape(actions)}")
