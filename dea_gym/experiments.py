@@ -147,24 +147,20 @@ def step_times(response: Response) -> tuple[Any, Any]:
     return squeeze(settling), squeeze(rising)
 
 
-def paper_numbers(run: PaperRun, measured: bool = True) -> dict[str, Any]:
+def paper_numbers(run: PaperRun) -> dict[str, Any]:
     """Every number of the paper's Figs. 2-5, measured from ``run`` the paper's way.
-
-    With ``measured=False`` the ramps and the chirp are read on the true displacement instead of
-    the sensor's (the twin's calibration uses this, to be free of the noise draw).
 
     Keys: ``mu`` (Pa), ``fn`` (Hz), ``resonance_amplitude`` (m), ``settling_time`` (s),
     ``rising_time`` (s); per paper task ``e_rms_meas:<task>`` and ``e_rms:<task>`` (µm); for the
     stair ``stair2_osc_meas``, ``stair2_steady_meas``, ``stair2_final``, ``stair4_final`` (µm).
     """
-    seen = (lambda r: r.x_meas) if measured else (lambda r: r.x)  # noqa: E731
-    mu = sysid.fit_shear_modulus([sysid.Record(t=r.t, voltage=v, x=seen(r), source="ramp") for v, r in run.ramps], PAPER)
+    mu = sysid.fit_shear_modulus([sysid.Record(t=r.t, voltage=v, x=r.x_meas, source="ramp") for v, r in run.ramps], PAPER)
     chirp_v, chirp = run.chirp
     settling, rising = step_times(run.step[1])
-    peak = np.max(seen(chirp), axis=0)
+    peak = np.max(chirp.x_meas, axis=0)
     numbers: dict[str, Any] = {
         "mu": mu,
-        "fn": sysid.chirp_resonance(chirp.t, chirp_v, seen(chirp)),
+        "fn": sysid.chirp_resonance(chirp.t, chirp_v, chirp.x_meas),
         "resonance_amplitude": float(peak) if np.ndim(peak) == 0 else peak,
         "settling_time": settling,
         "rising_time": rising,

@@ -67,6 +67,9 @@ natural rubber breaks down around 80-100 MV/m). 10 kV holds the mass at 0.76 mm 
 the overshoot of an aggressive voltage step reaches it (at 10 kV, x = 1.15 mm)."""
 TWIN_SENSOR_RESOLUTION = 0.1e-6
 """Resolution of the twin's sensor, m (ILD1700 with a 2 mm range: 0.1 um)."""
+TWIN_SENSOR_LATENCY = 2
+"""Latency of the twin's sensor, samples of 1 ms (an assumption: the ILD1700's averaging and the
+acquisition delay the reading by about 2 ms)."""
 TWIN_SLEW_RATE = 150e6
 """Slew limit of the twin's amplifier, V/s (150 V/us, the order of a Trek 10/40A's data sheet)."""
 TWIN_FIELDS = ("mu", "M", "c", "visco_mu", "visco_tau", "sensor_noise", "amp_bandwidth")
@@ -87,7 +90,7 @@ def twin_config(values: Mapping[str, Any]) -> PlantConfig:
         membrane=membrane,
         amplifier=Amplifier(bandwidth=values["amp_bandwidth"], slew_rate=TWIN_SLEW_RATE),
         dac=DAC(bits=16, span=10.0),
-        sensor=Sensor(noise=values["sensor_noise"], resolution=TWIN_SENSOR_RESOLUTION),
+        sensor=Sensor(noise=values["sensor_noise"], resolution=TWIN_SENSOR_RESOLUTION, latency=TWIN_SENSOR_LATENCY),
         breakdown_field=TWIN_BREAKDOWN_FIELD,
         substeps=4,
     )

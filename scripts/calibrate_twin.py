@@ -16,9 +16,8 @@ bandwidth) so that the paper's experiments, run on the twin the paper's way
 
 Residuals are log-ratios scaled by each target's tolerance, minimised by
 ``scipy.optimize.least_squares`` (trust region, bounds) with a finite-difference Jacobian whose
-columns are simulated in one batch. During the fit the ramps and chirp are read on the true
-displacement and the measured e_rms is predicted as ``sqrt(e_true^2 + noise^2)`` (the noise is
-independent of the error), so the objective is smooth; the final check simulates the sensor.
+columns are simulated in one batch. During the fit the sensor has no noise and the measured e_rms is predicted as ``sqrt(e^2 + noise^2)`` (the noise is
+independent of the error), so the objective is smooth; the final check simulates the noise.
 The result and its residuals go to ``dea_gym/data/twin.json``, which the ``twin`` profile loads.
 """
 
@@ -63,24 +62,27 @@ TARGETS = (
     Target("stair2_osc_meas", 11.3, 0.10),
     Target("stair2_steady_meas", 5.3, 0.10),
     Target("mu", PAPER.mu, 0.005),
-    Target("fn", 63.33, 0.003),
+    Target("fn", 63.33, 0.002),
     Target("resonance_amplitude", 0.16e-3, 0.05),
-    Target("settling_time", 0.30, 0.08),
+    Target("settling_time", 0.30, 0.04),
 )
 
 # Free values in log space: name, start, (low, high).
+# The start: a fast, a middle and a slow branch of a few % of mu each (a first exploration that
+# superposed single branches' feedforward errors pointed there), M raised for the branches'
+# high-frequency stiffness, a few um of sensor noise and an amplifier of some 100 Hz.
 PARAMETERS = (
-    ("mu", 480e3, (200e3, 700e3)),
-    ("visco_mu_1", 60e3, (1e3, 400e3)),
-    ("visco_tau_1", 0.02, (2e-3, 0.3)),
-    ("visco_mu_2", 30e3, (1e3, 300e3)),
-    ("visco_tau_2", 0.8, (0.1, 10.0)),
-    ("visco_mu_3", 20e3, (1e3, 300e3)),
-    ("visco_tau_3", 20.0, (3.0, 300.0)),
-    ("M", 18.5e-3, (10e-3, 40e-3)),
-    ("c", 0.7, (0.2, 2.0)),
-    ("sensor_noise", 1.5e-6, (0.1e-6, 5e-6)),
-    ("amp_bandwidth", 1000.0, (50.0, 20e3)),
+    ("mu", 545e3, (200e3, 700e3)),
+    ("visco_mu_1", 30e3, (1e3, 400e3)),
+    ("visco_tau_1", 0.05, (2e-3, 0.3)),
+    ("visco_mu_2", 22e3, (1e3, 300e3)),
+    ("visco_tau_2", 0.3, (0.1, 10.0)),
+    ("visco_mu_3", 29e3, (1e3, 300e3)),
+    ("visco_tau_3", 30.0, (3.0, 300.0)),
+    ("M", 19.5e-3, (10e-3, 40e-3)),
+    ("c", 0.65, (0.2, 2.0)),
+    ("sensor_noise", 2.5e-6, (0.1e-6, 5e-6)),
+    ("amp_bandwidth", 150.0, (30.0, 20e3)),
 )
 NAMES = tuple(p[0] for p in PARAMETERS)
 
@@ -114,9 +116,8 @@ def residuals(numbers: dict, noise) -> np.ndarray:
     rows = []
     for target in TARGETS:
         key = target.key
-        if key.endswith("_meas") or key.startswith("e_rms_meas"):
-            true_key = key.replace("e_rms_meas:", "e_rms:").replace("_meas", "")
-            model = np.sqrt(np.square(numbers[true_key]) + np.square(noise / 1e-6))
+        if "_meas" in key:  # read by a noiseless sensor; the noise adds in quadrature
+            model = np.sqrt(np.square(numbers[key]) + np.square(noise / 1e-6))
         else:
             model = numbers[key]
         rows.append(np.log(np.asarray(model) / target.value) / math.log1p(target.tolerance))
@@ -135,7 +136,7 @@ class BatchedObjective:
     def _simulate(self, thetas: np.ndarray) -> np.ndarray:
         values = values_of(thetas)
         calib = dict(values, sensor_noise=np.zeros_like(values["sensor_noise"]))
-        numbers = paper_numbers(run_paper_experiments(twin_config(calib)), measured=False)
+        numbers = paper_numbers(run_paper_experiments(twin_config(calib)))
         self.evaluations += thetas.shape[1]
         return residuals(numbers, values["sensor_noise"])
 
@@ -176,7 +177,7 @@ def main() -> None:
     objective = BatchedObjective()
     t0 = time.time()
     print(f"calibrating {len(NAMES)} values against {len(TARGETS) + 1} targets")
-    fit = least_squares(objective.fun, start, jac=objective.jac, bounds=(lower, upper), x_scale=1.0, max_nfev=args.max_iterations, method="trf")
+    fit = least_squares(objective.fun, start, jac=objective.jac, bounds=(lower, upper), x_scale="jac", max_nfev=args.max_iterations, method="trf")
     values = values_of(fit.x)
 
     # Final check with the simulated sensor, exactly as `dea-gym reproduce` measures.
