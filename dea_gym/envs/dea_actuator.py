@@ -165,11 +165,8 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         self.max_episode_steps = round(TRAIN_DURATION / dt) if self.train else self.task.steps(dt)
 
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
-        n_x = 3 + len(PREVIEW)
-        low = np.concatenate([np.full(n_x, -OBS_LIMIT), [-1.0]]).astype(np.float32)
-        self.observation_space = spaces.Box(low, -low, dtype=np.float32)
-        self._obs_low, self._obs_high = low.astype(np.float64), -low.astype(np.float64)
-        self._preview = np.asarray(PREVIEW)
+        high = OBS_HIGH.astype(np.float32)
+        self.observation_space = spaces.Box(-high, high, dtype=np.float32)
         self._k = 0
         self._action = -1.0
         self._x_meas = self._x_meas_prev = 0.0
