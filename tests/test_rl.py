@@ -36,7 +36,7 @@ def test_yaml_configs_make_valid_sb3_models(algo):
     assert (hp.residual_scale is not None) == algo.startswith("residual-")
     assert hp.n_timesteps >= 1 and hp.n_envs >= 1
     model = hp.algorithm_class()(env=_env(hp.residual_scale), device="cpu", **hp.kwargs)
-    assert model.observation_space.shape == ((14,) if hp.residual_scale else (10,))
+    assert model.observation_space.shape == ((13,) if hp.residual_scale else (10,))
 
 
 def test_config_without_env_entry_is_rejected(tmp_path):

@@ -1,8 +1,8 @@
 """The residual agent's action: the paper's feedforward plus a scaled policy correction.
 
 :class:`FeedforwardResidual` computes the feedforward actions of a reference once per episode
-(:func:`baselines.feedforward.feedforward_voltages`), appends the current one and the measured
-tracking error to the observation (so the policy knows what it corrects) and turns a policy
+(:func:`baselines.feedforward.feedforward_voltages`), shows the policy the reference, the
+feedforward it corrects and the slow part of the measured error, and turns a policy
 action into the env's action, ``clip(a_ff[k] + scale * a_policy, -1, 1)``. :class:`ResidualWrapper` uses it in training and
 :class:`baselines.rl.agent.SB3Agent` uses it in evaluation, so both act alike.
 """
@@ -21,14 +21,26 @@ from dea_gym.physics.params import MembraneParams
 from dea_gym.plant import V_MAX
 from dea_gym.tasks import Trajectory
 
-EXTRA_FEATURES = ("feedforward action", "error", "error low-pass", "measured step")
-"""What a residual policy sees besides the env's observation."""
-ERROR_LOWPASS = 0.05
-"""Time constant of the error's low-pass, s (a memory of the slow creep the feedforward misses)."""
-STEP_SCALE = 1e-6
-"""Unit of the measured step feature, m (the 5 Hz sine moves at most 1.7 um per 1 ms period)."""
+FEATURES = (
+    "reference now and 1, 2, 5, 10, 20, 50 ms ahead (the env's scaling)",
+    "previous action",
+    "feedforward action of the coming period",
+    "feedforward action 1, 5 and 20 periods ahead minus now, x10",
+    "measured tracking error, low-passed (0.1 s), in 10 um",
+)
+"""What a residual policy sees. Not the raw measurement: the twin's sensor noise (3.5 um rms) would
+pass straight into the correction; the low-passed error keeps the slow drift the feedforward misses."""
+REFERENCE_SLICE = slice(2, 10)
+"""Entries of the env's observation the residual policy keeps: the reference, its preview, the previous action."""
+FF_PREVIEW = (1, 5, 20)
+"""Periods ahead at which the feedforward's change is shown."""
+FF_PREVIEW_GAIN = 10.0
+"""Scale of the feedforward's changes (a 5 Hz full-range sine changes the action by ~0.03 per period)."""
+ERROR_LOWPASS = 0.1
+"""Time constant of the error's low-pass, s."""
 FEATURE_LIMIT = 10.0
-"""Bound of the extra features (errors of 100 um); the feedforward action is in [-1, 1] anyway."""
+"""Bound of the extra features (an error of 100 um)."""
+N_FEATURES = 8 + 1 + len(FF_PREVIEW) + 1
 
 
 class FeedforwardResidual:
@@ -52,13 +64,14 @@ class FeedforwardResidual:
         self._lp_gain = dt / (ERROR_LOWPASS + dt)
 
     def observe(self, obs: np.ndarray) -> np.ndarray:
-        """``obs`` with :data:`EXTRA_FEATURES` appended: the feedforward action of the coming period,
-        the measured tracking error and its low-pass in units of 10 um, and the measured step in um."""
+        """The policy's input (:data:`FEATURES`) from the env's observation ``obs``; call once per period."""
         error = (obs[2] - obs[0]) * X_SCALE / ERROR_SCALE
         self._error_lp += self._lp_gain * (error - self._error_lp)
-        step = (obs[0] - obs[1]) * X_SCALE / STEP_SCALE
-        extra = np.clip([self._ff[min(self._k, len(self._ff) - 1)], error, self._error_lp, step], -FEATURE_LIMIT, FEATURE_LIMIT)
-        return np.concatenate([obs, extra]).astype(np.float32)
+        last = len(self._ff) - 1
+        now = self._ff[min(self._k, last)]
+        ahead = [FF_PREVIEW_GAIN * (self._ff[min(self._k + n, last)] - now) for n in FF_PREVIEW]
+        extra = np.clip([now, *ahead, self._error_lp], -FEATURE_LIMIT, FEATURE_LIMIT)
+        return np.concatenate([obs[REFERENCE_SLICE], extra]).astype(np.float32)
 
     def act(self, policy_action: np.ndarray) -> np.ndarray:
         """The env action for ``policy_action``; advances to the next period."""
@@ -68,10 +81,10 @@ class FeedforwardResidual:
 
 
 def residual_observation_space(space: spaces.Box) -> spaces.Box:
-    """The env's observation space with the :data:`EXTRA_FEATURES` appended."""
-    bound = np.full(len(EXTRA_FEATURES), FEATURE_LIMIT)
-    low = np.concatenate([space.low, -bound]).astype(np.float32)
-    return spaces.Box(low, np.concatenate([space.high, bound]).astype(np.float32), dtype=np.float32)
+    """The space of :meth:`FeedforwardResidual.observe` for the env's observation ``space``."""
+    bound = np.full(N_FEATURES - 8, FEATURE_LIMIT)
+    low = np.concatenate([space.low[REFERENCE_SLICE], -bound]).astype(np.float32)
+    return spaces.Box(low, np.concatenate([space.high[REFERENCE_SLICE], bound]).astype(np.float32), dtype=np.float32)
 
 
 def start_at_feedforward(model: Any) -> None:

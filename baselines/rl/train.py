@@ -8,12 +8,14 @@ best model is copied to ``baselines/rl/models/<algo>.zip`` and recorded in its m
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import json
 import platform
 import shutil
 import sys
 import time
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +34,7 @@ from baselines.rl.options import TrainOptions
 from baselines.rl.residual import ResidualWrapper, start_at_feedforward
 from baselines.rl.seeds import check_training_seed, validation_seeds
 from baselines.rl.validation import ValidationCallback, validation_score
+from dea_gym.plant import TWIN_DATA
 
 
 def train(opts: TrainOptions) -> dict[str, Any]:
@@ -83,6 +86,7 @@ def train(opts: TrainOptions) -> dict[str, Any]:
         "timesteps": int(model.num_timesteps),
         "seed": opts.seed,
         "plant": plant,
+        "plant_data": _plant_provenance(plant),
         "randomize": True,
         "dt": dt,
         "n_envs": hp.n_envs,
@@ -111,6 +115,15 @@ def train(opts: TrainOptions) -> dict[str, Any]:
     print(f"{run_name}: {entry['timesteps']} steps in {wall_clock:.0f} s; validation e_rms {validation.best:.3f} um "
           f"(feedforward {entry['validation']['feedforward_e_rms_um']:.3f} um); wrote {run_dir}")
     return entry
+
+
+def _plant_provenance(plant: str) -> dict[str, Any] | None:
+    """For the twin: the hash and calibration record of the twin data the run trained on."""
+    if plant != "twin":
+        return None
+    text = (resources.files("dea_gym") / "data" / TWIN_DATA).read_text()
+    calibration = json.loads(text).get("calibration", {})
+    return {"sha256": hashlib.sha256(text.encode()).hexdigest(), **{k: calibration.get(k) for k in ("date", "commit", "command")}}
 
 
 def install(model_path: Path, name: str, entry: dict[str, Any], folder: Path | None = None) -> Path:

@@ -2,7 +2,7 @@
 DEAActuator-v0:
   n_timesteps: !!float 3e5
   n_envs: 4
-  residual_scale: 0.15
+  residual_scale: 0.1
   policy: 'MlpPolicy'
   n_steps: 1024
   batch_size: 256

@@ -3,9 +3,9 @@
 DEAActuator-v0:
   n_timesteps: !!float 3e5
   n_envs: 1
-  residual_scale: 0.15
+  residual_scale: 0.05
   policy: 'MlpPolicy'
-  learning_rate: !!float 3e-4
+  learning_rate: !!float 1e-4
   buffer_size: 300000
   batch_size: 256
   learning_starts: 3000

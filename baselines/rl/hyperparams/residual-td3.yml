@@ -3,9 +3,9 @@
 DEAActuator-v0:
   n_timesteps: !!float 3e5
   n_envs: 1
-  residual_scale: 0.15
+  residual_scale: 0.1
   policy: 'MlpPolicy'
-  learning_rate: !!float 1e-3
+  learning_rate: 'lin_1e-3'
   buffer_size: 300000
   batch_size: 256
   learning_starts: 3000
