@@ -68,8 +68,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--agents", default="pid,feedforward+pid", help="which gain sets to tune")
     args = parser.parse_args(argv)
     starts = {
-        "pid": (PIDAgent, PIDGains(kp=0.5, ki=30.0, kd=0.0005, tf=0.002, tt=0.01)),
-        "feedforward+pid": (FeedforwardPID, PIDGains(kp=0.02, ki=10.0, kd=0.0003, tf=0.002, tt=0.01)),
+        "pid": (PIDAgent, PIDGains(kp=0.05, ki=15.0, kd=0.0001, tf=0.002, tt=0.01)),
+        "feedforward+pid": (FeedforwardPID, PIDGains(kp=0.006, ki=13.0, kd=0.0002, tf=0.001, tt=0.01)),
     }
     for name in args.agents.split(","):
         agent_type, start = starts[name]
