@@ -68,21 +68,22 @@ TARGETS = (
 )
 
 # Free values in log space: name, start, (low, high).
-# The start: a fast, a middle and a slow branch of a few % of mu each (a first exploration that
-# superposed single branches' feedforward errors pointed there), M raised for the branches'
-# high-frequency stiffness, a few um of sensor noise and an amplifier of some 100 Hz.
+# The start: three branches (fast, middle, slow) of a few % of mu each, M raised for their
+# high-frequency stiffness, a few um of sensor noise and an amplifier of some 100 Hz. These values
+# come from earlier runs of this script, with the middle branch made faster (and M raised to
+# keep fn) because its creep had kept the step outside the 2 % band too long.
 PARAMETERS = (
-    ("mu", 545e3, (200e3, 700e3)),
-    ("visco_mu_1", 30e3, (1e3, 400e3)),
-    ("visco_tau_1", 0.05, (2e-3, 0.3)),
-    ("visco_mu_2", 22e3, (1e3, 300e3)),
-    ("visco_tau_2", 0.3, (0.1, 10.0)),
-    ("visco_mu_3", 29e3, (1e3, 300e3)),
-    ("visco_tau_3", 30.0, (3.0, 300.0)),
-    ("M", 19.5e-3, (10e-3, 40e-3)),
-    ("c", 0.65, (0.2, 2.0)),
-    ("sensor_noise", 2.5e-6, (0.1e-6, 5e-6)),
-    ("amp_bandwidth", 150.0, (30.0, 20e3)),
+    ("mu", 555e3, (200e3, 700e3)),
+    ("visco_mu_1", 36e3, (1e3, 400e3)),
+    ("visco_tau_1", 0.059, (2e-3, 0.3)),
+    ("visco_mu_2", 40e3, (1e3, 300e3)),
+    ("visco_tau_2", 0.2, (0.05, 10.0)),
+    ("visco_mu_3", 35e3, (1e3, 300e3)),
+    ("visco_tau_3", 33.0, (3.0, 300.0)),
+    ("M", 20.6e-3, (10e-3, 40e-3)),
+    ("c", 0.60, (0.2, 2.0)),
+    ("sensor_noise", 2.54e-6, (0.1e-6, 5e-6)),
+    ("amp_bandwidth", 148.0, (30.0, 20e3)),
 )
 NAMES = tuple(p[0] for p in PARAMETERS)
 
