@@ -107,7 +107,7 @@ def _tracking_figure(run: PaperRun, names: list[str], title: str, path: Path, hy
         ref = PAPER_TASKS[name].position(r.t)
         row[0].plot(r.t, ref / UM, "b--", lw=0.8)
         row[0].plot(r.t, r.x_meas / UM, "k-", lw=0.5)
-        row[0].set(xlabel="time (s)", ylabel="x (µm)", title=f"{name}: desired (--) and measured")
+        row[0].set(xlabel="time (s)", ylabel="x (µm)", title=f"{'triangles' if hysteresis else name}: desired (--) and measured")
         row[1].plot(np.arange(len(volts)) * DT, volts / 1e3, "r-", lw=0.8)
         row[1].set(xlabel="time (s)", ylabel="voltage (kV)", title="feedforward voltage")
         k = 3 if hysteresis else 2
