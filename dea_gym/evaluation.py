@@ -10,8 +10,8 @@ import numpy as np
 
 from dea_gym.envs.dea_actuator import DEAActuatorEnv
 from dea_gym.physics.params import PAPER, MembraneParams
-from dea_gym.sysid import Record
 from dea_gym.plant import V_MAX, PlantConfig, RandomizeArg, run_open_loop
+from dea_gym.sysid import Record
 from dea_gym.tasks import OSCILLATION_WINDOW, Stair, Trajectory
 
 UM = 1e-6
@@ -27,7 +27,8 @@ class AgentContext:
     episode's plant instance (at rest, its own sensor noise) and returns the :class:`Record` of
     what the sensor saw: the identification signals of ``dea_gym.tasks.identification`` or, for
     agents that declare ``trials``, earlier attempts at the task. ``experiment_seconds`` adds up
-    the simulated time so the leaderboard can report it.
+    the simulated time so the leaderboard can report it. ``plant_config`` is the hidden plant that
+    ``run_open_loop`` simulates: agents must never read it (the benchmark's one honesty rule).
     """
 
     dt: float
