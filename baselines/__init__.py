@@ -10,6 +10,7 @@ from baselines.feedforward_pid import FeedforwardPID
 from baselines.ilc import ILC
 from baselines.mpc import MPC
 from baselines.pid import PIDAgent
+from baselines.rl.agent import rl_agent_factories
 from baselines.shaped_feedforward import ShapedFeedforward
 from baselines.visco_feedforward import ViscoFeedforward
 
@@ -23,6 +24,7 @@ AGENTS: dict[str, Callable[[], Agent]] = {
     ViscoFeedforward.name: ViscoFeedforward,
 }
 """Name -> factory of every registered agent."""
+AGENTS.update(rl_agent_factories())  # ppo, sac, td3, residual-sac: committed SB3 models (baselines/rl/models)
 
 
 def make_agent(name: str) -> Agent:

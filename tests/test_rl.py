@@ -9,8 +9,8 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 import dea_gym  # noqa: F401,E402 - registers DEAActuator-v0
-from baselines import Feedforward  # noqa: E402
-from baselines.rl.agent import SB3Agent, read_manifest  # noqa: E402
+from baselines import AGENTS, Feedforward  # noqa: E402
+from baselines.rl.agent import MODEL_NAMES, SB3Agent, read_manifest  # noqa: E402
 from baselines.rl.hyperparams import ALGOS, load_hyperparams  # noqa: E402
 from baselines.rl.residual import ResidualWrapper, start_at_feedforward  # noqa: E402
 from baselines.rl.seeds import check_training_seed  # noqa: E402
@@ -74,6 +74,10 @@ def test_training_seeds_stay_below_validation_and_evaluation_seeds():
         check_training_seed(10_000, 1)
 
 
+def test_rl_agents_are_registered():
+    assert set(MODEL_NAMES) <= set(AGENTS)
+
+
 def test_ppo_training_smoke(tmp_path):
     """`dea-gym train` runs PPO for 2048 steps on the training distribution, saves the run; the
     best model, installed in a folder, loads through the Agent interface and runs an episode."""
@@ -88,7 +92,8 @@ def test_ppo_training_smoke(tmp_path):
     (run,) = (tmp_path / "runs").iterdir()
     assert run.name.startswith("DEAActuator-v0__ppo__3__")
     entry = read_manifest(run)["ppo"]
-    assert entry["timesteps"] == 2048 and entry["plant"] == "nominal" and entry["algorithm"] == "ppo"
+    assert entry["run_timesteps"] == 2048 and entry["plant"] == "nominal" and entry["algorithm"] == "ppo"
+    assert entry["timesteps"] in [step for step, _ in entry["validation"]["history"]]
     assert np.isfinite(entry["validation"]["e_rms_um"])
     assert (run / "final.zip").exists()
     install(run / "best.zip", "ppo", entry, folder=tmp_path / "models")

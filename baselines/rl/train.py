@@ -83,14 +83,16 @@ def train(opts: TrainOptions) -> dict[str, Any]:
     entry = {
         "algorithm": hp.base_algo,
         "residual_scale": hp.residual_scale,
-        "timesteps": int(model.num_timesteps),
+        "model": "best.zip: the best validation score of the run",
+        "timesteps": validation.best_step,
+        "run_timesteps": int(model.num_timesteps),
         "seed": opts.seed,
         "plant": plant,
         "plant_data": _plant_provenance(plant),
         "randomize": True,
         "dt": dt,
         "n_envs": hp.n_envs,
-        "training_wall_clock_s": round(wall_clock, 1),
+        "training_wall_clock_s": round(wall_clock, 1),  # of the whole run (validation included)
         "run_name": run_name,
         "command": "dea-gym train " + " ".join(sys.argv[2:]) if sys.argv[1:2] == ["train"] else None,
         "hyperparams": hp.raw,
@@ -112,8 +114,9 @@ def train(opts: TrainOptions) -> dict[str, Any]:
     (run_dir / "manifest.json").write_text(json.dumps({opts.algo: entry}, indent=2) + "\n")
     if opts.install:
         install(run_dir / "best.zip", opts.algo, entry)
-    print(f"{run_name}: {entry['timesteps']} steps in {wall_clock:.0f} s; validation e_rms {validation.best:.3f} um "
-          f"(feedforward {entry['validation']['feedforward_e_rms_um']:.3f} um); wrote {run_dir}")
+    print(f"{run_name}: {entry['run_timesteps']} steps in {wall_clock:.0f} s; best validation e_rms {validation.best:.3f} um "
+          f"at step {validation.best_step}"
+          f" (feedforward {entry['validation']['feedforward_e_rms_um']:.3f} um); wrote {run_dir}")
     return entry
 
 
