@@ -1,7 +1,5 @@
 """The stable-baselines3 agents: hyperparameter files, the residual arithmetic, training and loading."""
 
-from pathlib import Path
-
 import gymnasium as gym
 import numpy as np
 import pytest
