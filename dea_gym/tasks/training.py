@@ -7,6 +7,8 @@ do) is rejected and drawn again, so training never sees an evaluation trajectory
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from dea_gym.tasks.paper import PAPER_TASKS, UM
@@ -51,10 +53,16 @@ def _draw(rng: np.random.Generator, kind: str) -> Trajectory:
     raise ValueError(f"kind must be one of {KINDS}; got {kind!r}")
 
 
+@lru_cache(maxsize=8)
+def _paper_grid(duration: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Sample times over ``duration`` and the paper tasks on them, shape ``(n_tasks, n)``."""
+    t = np.arange(0.0, duration, dt)
+    return t, np.array([task.position(t) for task in PAPER_TASKS.values()])
+
+
 def _matches_paper_task(traj: Trajectory, dt: float = 1e-3, tol: float = 1 * UM) -> bool:
-    t = np.arange(0.0, traj.duration, dt)
-    x = traj.position(t)
-    return any(np.max(np.abs(x - task.position(t))) < tol for task in PAPER_TASKS.values())
+    t, paper = _paper_grid(traj.duration, dt)
+    return bool(np.any(np.max(np.abs(traj.position(t) - paper), axis=1) < tol))
 
 
 def sample_training_task(rng: np.random.Generator) -> Trajectory:
