@@ -197,8 +197,9 @@ def visco_voltages(task: Trajectory, dt: float, n: int, p: MembraneParams) -> tu
     volts, _ = feedforward_voltages(task, dt, n, elastic_only)
     mid = (np.arange(n) + 0.5) * dt
     lam = model.stretch(task.position(mid), p)
+    shape = model.spring_shape(lam, p)
     branches = sum(
-        model.branch_force(lam, q, mu_k, p)
+        model.branch_force(shape, q, mu_k, p)
         for q, mu_k in zip(branch_states(lam, p.visco_tau, dt, p.prestretch1), p.visco_mu)
     )
     phi_sq = volts * volts - branches / model.electrostatic_factor(lam, p)

@@ -92,10 +92,11 @@ def _tile(obj: Any, n_exp: int) -> Any:
 
 def _run_together(config: PlantConfig, programs: dict[str, np.ndarray], dt: float, seed: int) -> dict[str, tuple[np.ndarray, Response]]:
     """Run every program on every plant of ``config`` in one batched simulation."""
-    single = not Plant(config).batch_shape
+    shape = Plant(config).batch_shape
+    single = not shape
     if single:  # a batch of one plant, so that its experiments can run side by side
         config = replace(config, membrane=config.membrane.replace(mu=np.array([config.membrane.mu])))
-    n_batch = Plant(config).batch_shape[0]
+    n_batch = shape[0] if shape else 1
     names = list(programs)
     n_exp = len(names)
     length = max(len(v) for v in programs.values())
@@ -131,20 +132,21 @@ def run_paper_experiments(config: PlantConfig, seed: int = 0) -> PaperRun:
 def step_times(response: Response) -> tuple[Any, Any]:
     """(settling time s, rising time s) of a step response on the true displacement; see the
     module docstring for the definitions."""
-    t, x = response.t, response.x
+    t = response.t
+    x = response.x.reshape(len(t), -1)  # one column per plant
     final = x[t >= t[-1] - 0.2].mean(axis=0)
-    outside = np.abs(x - final) > SETTLING_BAND * np.abs(final)
-    last = len(t) - 1 - np.argmax(outside[::-1], axis=0)  # last sample outside the band
-    nxt = np.minimum(last + 1, len(t) - 1)
-    dev = lambda i: np.abs(np.take_along_axis(np.atleast_2d(x.T).T, np.atleast_1d(i)[None], 0)[0] - final)  # noqa: E731
-    d0, d1 = dev(last), dev(nxt)
+    dev = np.abs(x - final)
     band = SETTLING_BAND * np.abs(final)
+    last = len(t) - 1 - np.argmax((dev > band)[::-1], axis=0)  # last sample outside the band
+    nxt = np.minimum(last + 1, len(t) - 1)
+    columns = np.arange(x.shape[1])
+    d0, d1 = dev[last, columns], dev[nxt, columns]
     frac = np.clip((d0 - band) / np.where(d0 > d1, d0 - d1, 1.0), 0.0, 1.0)
     settling = t[last] + frac * (t[nxt] - t[last])
-    falling = np.diff(x, axis=0) < 0
-    rising = t[np.argmax(falling, axis=0)]
-    squeeze = (lambda a: float(np.squeeze(a))) if x.ndim == 1 else np.asarray
-    return squeeze(settling), squeeze(rising)
+    rising = t[np.argmax(np.diff(x, axis=0) < 0, axis=0)]
+    if response.x.ndim == 1:
+        return float(settling[0]), float(rising[0])
+    return settling, rising
 
 
 def paper_numbers(run: PaperRun) -> dict[str, Any]:

@@ -62,10 +62,6 @@ class Amplifier:
         """The output from ``start`` towards ``demand`` once the gap has decayed by ``decay``."""
         return demand + (start - demand) * decay
 
-    def output(self, start, demand, elapsed):
-        """The output ``elapsed`` s after the demand changed, from ``start`` (exact first-order lag)."""
-        return self.lagged(start, demand, self.decay(elapsed))
-
 
 @dataclass(frozen=True)
 class DAC:

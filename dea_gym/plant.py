@@ -14,11 +14,11 @@ arrays) and advances it one control period at a time with the voltage held (zero
 
 from __future__ import annotations
 
-import math
 import json
+import math
 from collections import deque
-from importlib.resources import files
 from dataclasses import dataclass, field, replace
+from importlib.resources import files
 from typing import Any, Mapping, Union
 
 import numpy as np
@@ -272,7 +272,8 @@ class Plant:
         quantised by the DAC at the amplifier's input."""
         amp, dac = self.config.amplifier, self.config.dac
         if dac is not None:
-            command = dac.quantize(np.asarray(command) / amp.gain) * amp.gain
+            volts = np.asarray(command) if self.batch_shape else float(command)
+            command = dac.quantize(volts / amp.gain) * amp.gain
         if self.batch_shape:
             return np.clip(command, 0.0, amp.v_max)
         return min(max(float(command), 0.0), amp.v_max)

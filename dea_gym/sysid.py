@@ -20,6 +20,7 @@ import numpy as np
 
 from dea_gym.physics import model
 from dea_gym.physics.params import MembraneParams
+from dea_gym.plant import PlantConfig, run_open_loop
 
 MAX_DISPLACEMENT = 5e-3
 """Largest displacement a record may hold, m: a file in µm or mm fails this check."""
@@ -145,8 +146,6 @@ def fit_mass_damping(record: Record, mu: float, p: MembraneParams, band: tuple[f
     ``iterations`` times by simulating Eq. (1) with the record's voltage (the peak scales as 1/c).
     The record must be one uniformly sampled run (no batch axis) of a voltage held per sample.
     """
-    from dea_gym.plant import PlantConfig, run_open_loop
-
     if record.x.ndim != 1:
         raise ValueError("fit_mass_damping takes one record, not a batch")
     fn, peak = _resonance_peak(record.t, record.voltage, record.x, band)

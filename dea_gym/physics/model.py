@@ -54,14 +54,15 @@ def elastic_force(lam, p: MembraneParams):
     return p.G * p.mu * spring_shape(lam, p)
 
 
-def branch_force(lam, q, mu_k, p: MembraneParams):
-    """Force of one Maxwell branch of modulus ``mu_k`` whose relaxed stretch is ``q``.
+def branch_force(shape, q, mu_k, p: MembraneParams):
+    """Force of one Maxwell branch of modulus ``mu_k`` whose relaxed stretch is ``q``, at a stretch
+    whose :func:`spring_shape` is ``shape`` (computed once per stretch, shared by all branches).
 
     The branch spring has the shape of the equilibrium spring and carries no force when ``q == lam``;
     it acts in Part A and Part B alike (their stretches are tied by the fixed frames, so one internal
     stretch per branch describes both).
     """
-    return p.G * mu_k * (spring_shape(lam, p) - spring_shape(q, p))
+    return p.G * mu_k * (shape - spring_shape(q, p))
 
 
 def electrostatic_factor(lam, p: MembraneParams):
@@ -89,7 +90,7 @@ def derivatives(state: tuple, voltage, p: MembraneParams) -> tuple:
     force = p.G * p.mu * shape + electrostatic_factor(lam, p) * voltage * voltage - p.c * lam_dot
     dq = []
     for q_k, mu_k, tau_k in zip(q, p.visco_mu, p.visco_tau):
-        force = force + p.G * mu_k * (shape - spring_shape(q_k, p))  # branch_force, sharing shape
+        force = force + branch_force(shape, q_k, mu_k, p)
         dq.append((lam - q_k) / tau_k)
     return (lam_dot, force / p.M, *dq)
 
