@@ -83,7 +83,8 @@ def tracking_metrics(episode: Episode, task: Trajectory) -> dict[str, Any]:
     """The paper's figures of merit, in µm (the edge of the SI world).
 
     ``e_rms`` (true displacement), ``e_rms_meas`` (measured, as the paper's laser sensor saw it),
-    ``max_abs_e``, ``rel_e_rms`` (% of the task's range), ``v_rms`` (kV) and, for a stair, per stair
+    ``max_abs_e``, ``rel_e_rms`` (% of the task's range), ``v_rms`` and ``dv_rms`` (rms voltage and
+    rms voltage change per control period, from 0 V at the start, kV) and, for a stair, per stair
     ``i`` (1-based): ``stair{i}_osc`` and ``stair{i}_steady`` (e_rms in its first 0.4 s and in the
     rest, as in the paper's Fig. 5; ``_meas`` on the measured displacement) and ``stair{i}_final``
     (mean measured displacement over its last 0.2 s).
@@ -101,6 +102,7 @@ def tracking_metrics(episode: Episode, task: Trajectory) -> dict[str, Any]:
         "max_abs_e": _out(np.max(np.abs(e), axis=0)) / UM,
         "rel_e_rms": 100.0 * _rms(e) / span,
         "v_rms": _rms(episode.voltage) / 1e3,
+        "dv_rms": _rms(np.diff(episode.voltage, prepend=0.0, axis=0)) / 1e3,
         "steps": int(len(e)),
         "failure": episode.failure,
     }

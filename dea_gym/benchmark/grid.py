@@ -145,8 +145,7 @@ def source_fingerprint() -> str:
 
 def run_cell(cell: Cell) -> dict[str, Any]:
     """Run one cell with :func:`dea_gym.evaluation.run_episode` and return its result: the cell,
-    the metrics (µm, kV, as ``run_episode`` gives them, plus ``dv_rms``, the rms voltage change per
-    control period in kV), the agent's ``trials``, the library versions, the wall-clock seconds and,
+    the metrics (µm, kV, as ``run_episode`` gives them), the agent's ``trials``, the library versions, the wall-clock seconds and,
     for the calibrated plant (index 0), the trace ``t, x_ref, x, voltage`` (SI) for the plots."""
     from baselines import make_agent
     from dea_gym.evaluation import run_episode
@@ -159,7 +158,6 @@ def run_cell(cell: Cell) -> dict[str, Any]:
     except Exception as e:
         raise CellFailed(f"cell {cell.key} ({cell.describe()}) failed: {type(e).__name__}: {e}") from e
     metrics = {k: v.item() if isinstance(v, np.generic) else v for k, v in episode.metrics.items()}
-    metrics["dv_rms"] = float(np.sqrt(np.mean(np.square(np.diff(episode.voltage, prepend=0.0))))) / 1e3
     trace = None
     if cell.plant_index == 0:
         trace = {name: np.asarray(getattr(episode, name), dtype=np.float32) for name in ("t", "x_ref", "x", "voltage")}
