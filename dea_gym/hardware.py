@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -54,13 +55,9 @@ class Amplifier:
         return np.clip(demand, output - step, output + step)
 
     def decay(self, elapsed):
-        """The part of the initial gap to the demand left after ``elapsed`` s of the lag."""
+        """The part of the initial gap to the demand left after ``elapsed`` s of the lag (the
+        output itself is :func:`dea_gym.physics.integrator.lagged`)."""
         return np.exp(-2.0 * math.pi * self.bandwidth * elapsed)
-
-    @staticmethod
-    def lagged(start, demand, decay):
-        """The output from ``start`` towards ``demand`` once the gap has decayed by ``decay``."""
-        return demand + (start - demand) * decay
 
 
 @dataclass(frozen=True)
@@ -75,7 +72,7 @@ class DAC:
             raise ValueError(f"DAC.bits must be an integer in [1, 32]; got {self.bits!r}")
         check_range("DAC.span", self.span, high=1e3)
 
-    @property
+    @cached_property
     def lsb(self) -> float:
         """One step of the output, V (16 bits over +-10 V: 305 uV)."""
         return 2.0 * self.span / 2**self.bits

@@ -24,8 +24,7 @@ from typing import Any, Mapping, Union
 import numpy as np
 
 from dea_gym.hardware import DAC, Amplifier, Sensor
-from dea_gym.physics import model
-from dea_gym.physics.integrator import rk4
+from dea_gym.physics import integrator, jit, model
 from dea_gym.physics.params import PAPER, MembraneParams, check_range
 
 V_MAX = 10e3
@@ -233,39 +232,69 @@ class Plant:
         sensor noise (default: a fixed seed)."""
         self.rng = rng if rng is not None else np.random.default_rng(0)
         lam0 = np.full(self.batch_shape, self.p.prestretch1) if self.batch_shape else self.p.prestretch1
-        zero = 0.0 * lam0
-        self.state = model.rest_state(self.p, lam0)
-        self.voltage = zero
+        self.state = self._as_state(model.rest_state(self.p, lam0))
+        self._x = self._displacement()
+        self.voltage = 0.0 * lam0
         self.failure: str | None = None
         self.failure_code = np.zeros(self.batch_shape, dtype=np.int8) if self.batch_shape else 0
         self._past_x = deque([self.x] * (self.config.sensor.latency + 1), maxlen=self.config.sensor.latency + 1)
-        self._decays: dict[float, Any] = {}
         self._dynamic = self.config.amplifier.dynamic
+        self._parameters_changed()
 
-    def _decay(self, elapsed: float):
-        """The amplifier's decay after ``elapsed`` s, remembered: the RK4 stages of every period
-        fall at the same few times, and the exponential is the costliest part of a stage."""
-        d = self._decays.get(elapsed)
-        if d is None:
-            d = self.config.amplifier.decay(elapsed)
-            d = self._decays[elapsed] = d if self.batch_shape else float(d)
-        return d
+    def _as_state(self, state: list):
+        """The state as the integrator takes it: a list of floats for one plant in Python, an
+        array (``(n,)`` or ``(n, batch)``) otherwise."""
+        return np.array(state, dtype=float) if (jit.ENABLED or self.batch_shape) else state
+
+    def _parameters_changed(self) -> None:
+        """Forget what was derived from the parameters (they may have been rewritten in place)."""
+        self._periods: dict[float, tuple[Any, Any]] = {}
+        self._constants = integrator.pack(self.p, self.batch_shape) if jit.ENABLED else None
+        n = len(self.state)
+        shape = (5, n, *self.batch_shape)
+        self._work = np.empty(shape) if (jit.ENABLED or self.batch_shape) else [[0.0] * n for _ in range(5)]
+
+    def _period(self, dt: float) -> tuple[Any, Any]:
+        """The amplifier's decays at the RK4 stage times of a period ``dt`` (rows of
+        :func:`integrator.stage_times`) and at its end, remembered: every period has the same, and
+        the exponential is the costliest part of a stage."""
+        period = self._periods.get(dt)
+        if period is None:
+            amp = self.config.amplifier
+            times = integrator.stage_times(dt, self.config.substeps)
+            if not self._dynamic:
+                decay = lambda t: 0.0 * self.voltage  # noqa: E731  an ideal amplifier: at the demand
+            elif self.batch_shape:
+                decay = amp.decay
+            else:
+                decay = lambda t: float(amp.decay(t))  # noqa: E731
+            if self.batch_shape:  # one column per member, whichever fields are arrays
+                table = np.array([[np.broadcast_to(decay(t), self.batch_shape) for t in row] for row in times])
+            else:
+                table = [tuple(decay(t) for t in row) for row in times]
+                table = np.array(table) if jit.ENABLED else table
+            period = self._periods[dt] = (table, decay(dt))
+        return period
 
     def reset_members(self, mask: np.ndarray) -> None:
         """Back to rest for the members of a batch where ``mask`` is true, as :meth:`reset` does for
         all (their parameters, arrays of the configuration, may have been rewritten in place)."""
-        rest = model.rest_state(self.p, np.broadcast_to(self.p.prestretch1, self.batch_shape))
-        self.state = tuple(np.where(mask, r, s) for r, s in zip(rest, self.state))
+        rest = np.array(model.rest_state(self.p, np.broadcast_to(self.p.prestretch1, self.batch_shape)))
+        self.state = np.where(mask, rest, self.state)
         self.voltage = np.where(mask, 0.0, self.voltage)
         self.failure_code = np.where(mask, 0, self.failure_code).astype(np.int8)
-        x = self.x
+        x = self._x = self._displacement()
         self._past_x = deque((np.where(mask, x, past) for past in self._past_x), maxlen=self._past_x.maxlen)
-        self._decays = {}  # the members' amplifier bandwidths may have changed
+        self._parameters_changed()
 
     @property
     def x(self):
         """True displacement of the mass, m."""
-        return model.displacement(self.state[0], self.p)
+        return self._x
+
+    def _displacement(self):
+        x = model.displacement(self.state[0], self.p)
+        return x if self.batch_shape else float(x)
 
     def demand(self, command):
         """The amplifier's demanded output for a commanded voltage: limited to ``[0, v_max]`` and
@@ -290,23 +319,24 @@ class Plant:
         p, amp = self.p, self.config.amplifier
         u = self.demand(command)
         if self._dynamic:
-            # The last state entry is the time into the period (rate 1), so that the membrane sees
-            # the amplifier's exact first-order output at every RK4 stage.
             v0, u = self.voltage, amp.slew(self.voltage, u, dt)
             if not self.batch_shape:  # one plant: Python floats, much faster than numpy scalars
                 v0, u = float(v0), float(u)
-            decay = self._decay
-
-            def rhs(s):
-                return (*model.derivatives(s[:-1], amp.lagged(v0, u, decay(s[-1])), p), 1.0)
-
-            new = rk4(rhs, (*self.state, 0.0), dt, self.config.substeps)[:-1]
-            v = amp.lagged(v0, u, decay(dt))
         else:
-            new = rk4(lambda s: model.derivatives(s, u, p), self.state, dt, self.config.substeps)
-            v = u
-        lam, lam_dot = new[0], new[1]
+            v0 = u
+        decays, end_decay = self._period(dt)
+        h = dt / self.config.substeps
+        new = self.state.copy()
+        if not jit.ENABLED:
+            integrator.advance(new, v0, u, decays, p, h, *self._work)
+        elif self.batch_shape:
+            n = self.batch_shape[0]
+            integrator.advance_batch(new, np.broadcast_to(v0, n), np.broadcast_to(u, n), decays, self._constants, h)
+        else:
+            integrator.advance_one(new, v0, u, decays, self._constants, h, self._work)
+        v = integrator.lagged(v0, u, end_decay)
         if self.batch_shape:
+            lam, lam_dot = new[0], new[1]
             code = np.select(
                 [
                     ~(np.isfinite(lam) & np.isfinite(lam_dot)),
@@ -319,9 +349,11 @@ class Plant:
             failed_before = self.failure_code > 0
             keep = failed_before | (code == 3)
             self.failure_code = np.where(failed_before, self.failure_code, code).astype(np.int8)
-            self.state = tuple(np.where(keep, o, n) for n, o in zip(new, self.state))
+            self.state = np.where(keep, self.state, new)
             self.voltage = np.where(keep, self.voltage, v)
+            self._x = self._displacement()
         else:
+            lam, lam_dot = float(new[0]), float(new[1])
             if not (math.isfinite(lam) and math.isfinite(lam_dot)):
                 self.failure, self.failure_code = "numerical", 3
                 return
@@ -330,7 +362,8 @@ class Plant:
             elif model.electric_field(v, lam, p) > self.config.breakdown_field:
                 self.failure, self.failure_code = "breakdown", 1
             self.state, self.voltage = new, v
-        self._past_x.append(self.x)
+            self._x = model.displacement(lam, p)
+        self._past_x.append(self._x)
 
     def measure(self):
         """One sensor reading of the displacement, m."""

@@ -1,6 +1,8 @@
 """Steps per second of dea-gym next to Gymnasium's Pendulum-v1, measured side by side in one run.
 
-Scalar envs go through ``gym.make`` and ``gymnasium.utils.performance.benchmark_step``; vector envs
+Scalar envs go through ``gym.make`` and ``gymnasium.utils.performance.benchmark_step``, in
+interleaved rounds (each line is its best round, so a burst of load elsewhere does not decide a
+ratio); vector envs
 through ``gym.make_vec`` and ``benchmark_vector_step`` (env-steps per second, autoreset steps not
 counted). Peak memory of each vector env is measured apart (``tracemalloc`` slows everything down):
 construction, reset and two reference chunks of steps. Where a target of issue 5 is missed, a
@@ -26,6 +28,7 @@ import numpy as np
 from gymnasium.utils.performance import benchmark_step, benchmark_vector_step
 
 import dea_gym  # noqa: F401  (registers DEAActuator-v0)
+from dea_gym.physics import jit
 
 TARGET_SCALAR = 1.0
 """Issue 5: the scalar twin step at least as fast as Pendulum-v1's (ratio)."""
@@ -34,6 +37,8 @@ TARGET_VECTOR_RATE = 5e6
 TARGET_VECTOR_RATIO = 50.0
 """Issue 5: the vector env at N = 4096 against SyncVectorEnv(Pendulum-v1) at N = 256 (ratio)."""
 VECTOR_SIZES = (256, 4096, 16384)
+SCALAR_ROUNDS = 3
+"""The scalar envs are measured in this many interleaved rounds; each line is its best round."""
 
 
 @dataclass
@@ -71,11 +76,20 @@ def measure(duration: float = 3.0, sizes: Sequence[int] = VECTOR_SIZES, memory: 
     d = duration
     figures: list[Figure] = []
 
-    pendulum = benchmark_step(gym.make("Pendulum-v1"), target_duration=d, seed=0)
-    figures.append(Figure("Pendulum-v1", "gym.make + benchmark_step", 1, pendulum, 1.0))
-    for label, kwargs in (("DEAActuator-v0 nominal", dict(plant="nominal", randomize=False)), ("DEAActuator-v0 twin", dict(plant="twin", randomize=True))):
-        rate = benchmark_step(gym.make("DEAActuator-v0", **kwargs), target_duration=d, seed=0)
-        figures.append(Figure(label, "gym.make + benchmark_step", 1, rate, rate / pendulum))
+    scalar = {
+        "Pendulum-v1": gym.make("Pendulum-v1"),
+        "DEAActuator-v0 nominal": gym.make("DEAActuator-v0", plant="nominal", randomize=False),
+        "DEAActuator-v0 twin": gym.make("DEAActuator-v0", plant="twin", randomize=True),
+    }
+    for env in scalar.values():  # warm up: the first step compiles the physics (with numba)
+        env.reset(seed=0)
+        env.step(env.action_space.sample())
+    best = dict.fromkeys(scalar, 0.0)
+    for _ in range(SCALAR_ROUNDS):  # interleaved, so a burst of load elsewhere hits every env alike
+        for name, env in scalar.items():
+            best[name] = max(best[name], benchmark_step(env, target_duration=d / SCALAR_ROUNDS, seed=0))
+    how = f"gym.make + benchmark_step, best of {SCALAR_ROUNDS}"
+    figures += [Figure(name, how, 1, rate, rate / best["Pendulum-v1"]) for name, rate in best.items()]
 
     sync = gym.make_vec("Pendulum-v1", num_envs=256, vectorization_mode="sync")
     sync_rate = benchmark_vector_step(sync, target_duration=d, seed=0)
@@ -102,7 +116,7 @@ def measure(duration: float = 3.0, sizes: Sequence[int] = VECTOR_SIZES, memory: 
         targets["vector N=4096 / SyncVectorEnv(Pendulum) N=256 >= 50"] = at_4096.ratio >= TARGET_VECTOR_RATIO
     return {
         "date": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
-        "machine": {"processor": platform.processor() or platform.machine(), "python": platform.python_version(), "numpy": np.__version__, "gymnasium": gym.__version__},
+        "machine": {"processor": platform.processor() or platform.machine(), "python": platform.python_version(), "numpy": np.__version__, "gymnasium": gym.__version__, "compiled_physics": jit.ENABLED},
         "duration_s": d,
         "figures": [asdict(f) for f in figures],
         "targets_met": targets,
@@ -157,6 +171,7 @@ def format_table(result: dict[str, Any]) -> str:
     lines.append("ratios: scalar lines to Pendulum-v1, vector lines to SyncVectorEnv(Pendulum-v1) at N=256")
     for name, met in result["targets_met"].items():
         lines.append(f"target {name}: {'met' if met else 'NOT met'}")
+    lines.append(f"physics: {'compiled (numba)' if result['machine'].get('compiled_physics') else 'Python/numpy (numba not installed)'}")
     lines.append(f"process peak RSS {result['peak_rss_mb']:.0f} MB; {result['duration_s']:g} s per line; {result['date']}")
     for name, rows in result.get("profiles", {}).items():
         lines.append(format_profile(name, rows))

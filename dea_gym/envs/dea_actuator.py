@@ -204,7 +204,7 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         self._k = 0
         self._action = -1.0
         self._x_meas = self._x_meas_prev = self.plant.measure()
-        self._refs = self.task.position(self.t + REFERENCE_OFFSETS)
+        self._next_references(0)
         self._history = []
         self._record()
         return self._observation(), self._info()
@@ -216,7 +216,11 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
             plant.step(V_MAX * 0.5 * (a + 1.0), self.dt)
             self._k += 1
             self._x_meas_prev, self._x_meas = self._x_meas, plant.measure()
-            self._refs = self.task.position(self._k * self.dt + REFERENCE_OFFSETS)
+            row = self._k - self._ref_start
+            if row == REFERENCE_CHUNK:
+                self._next_references(self._k)
+            else:
+                self._refs, self._ref_obs = self._ref_rows[row], self._ref_obs_rows[row]
             self._record()
         reward = tracking_reward(plant.x, float(self._refs[0]), a, self._action)
         self._action = a
@@ -252,8 +256,14 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         task = sample_training_task(rng) if self.train else self.task
         return config, task
 
+    def _next_references(self, k: int) -> None:
+        """The references of periods ``k`` to ``k + REFERENCE_CHUNK - 1``, as read (m) and as observed."""
+        self._ref_rows = reference_rows(self.task, k, REFERENCE_CHUNK, self.dt)
+        self._ref_obs_rows = scaled(self._ref_rows)
+        self._ref_start, self._refs, self._ref_obs = k, self._ref_rows[0], self._ref_obs_rows[0]
+
     def _observation(self) -> np.ndarray:
-        return observation(self._x_meas, self._x_meas_prev, self._refs, self._action)
+        return observation(self._x_meas, self._x_meas_prev, self._ref_obs, self._action)
 
     def _info(self) -> dict[str, Any]:
         return {
@@ -272,32 +282,46 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
 
 REFERENCE_OFFSETS = np.array([0.0, *PREVIEW])
 """Times (s) after the present at which the observation reads the reference: now, then ``PREVIEW``."""
+REFERENCE_CHUNK = 64
+"""How many control periods of references an env computes at once."""
 N_OBS = 4 + len(PREVIEW)
 """Length of the observation."""
 OBS_HIGH = np.array([OBS_LIMIT] * (N_OBS - 1) + [1.0])
 """Upper bounds of the observation (its lower bounds are their negatives)."""
 
 
-def observation(x_meas, x_meas_prev, refs, action) -> np.ndarray:
-    """The observation (float32) of one env, or of a batch (leading axes of ``x_meas``): the measured
-    displacements now and one period earlier, the references ``refs`` (m, last axis
-    ``REFERENCE_OFFSETS``) scaled as ``(x - X_CENTER) / X_SCALE``, and the previous action; clipped."""
-    x = np.empty(np.shape(x_meas) + (N_OBS,))
-    x[..., 0] = x_meas
-    x[..., 1] = x_meas_prev
-    x[..., 2:-1] = refs
-    x[..., :-1] -= X_CENTER
-    x[..., :-1] /= X_SCALE
+def reference_rows(task: Trajectory, start: int, n: int, dt: float) -> np.ndarray:
+    """The references (m) the observations of periods ``start`` to ``start + n - 1`` read: one row
+    per period, one column per ``REFERENCE_OFFSETS``."""
+    return task.position(np.arange(start, start + n)[:, None] * dt + REFERENCE_OFFSETS)
+
+
+def scaled(x):
+    """Displacements (m, a float or an array) as the observation shows them:
+    ``(x - X_CENTER) / X_SCALE``, clipped to ``+-OBS_LIMIT``."""
+    if type(x) is float:
+        return min(max((x - X_CENTER) / X_SCALE, -OBS_LIMIT), OBS_LIMIT)
+    return np.clip((x - X_CENTER) / X_SCALE, -OBS_LIMIT, OBS_LIMIT)
+
+
+def observation(x_meas, x_meas_prev, scaled_refs, action) -> np.ndarray:
+    """The observation (float32) of one env, or of a batch (leading axes of ``scaled_refs``): the
+    measured displacements now and one period earlier, the references (already :func:`scaled`,
+    last axis ``REFERENCE_OFFSETS``), all as :func:`scaled`, and the previous action (in [-1, 1])."""
+    x = np.empty((*scaled_refs.shape[:-1], N_OBS), dtype=np.float32)
+    x[..., 0] = scaled(x_meas)
+    x[..., 1] = scaled(x_meas_prev)
+    x[..., 2:-1] = scaled_refs
     x[..., -1] = action
-    np.clip(x, -OBS_HIGH, OBS_HIGH, out=x)
-    return x.astype(np.float32)
+    return x
 
 
 def tracking_reward(x, x_ref, action, prev_action):
     """The reward (see the env's docstring) for true displacement ``x`` and reference ``x_ref`` (m),
     on floats or arrays: ``-min((e / ERROR_SCALE)^2, ERROR_COST_CAP) - EFFORT_WEIGHT (a - a_prev)^2``."""
     error = (x - x_ref) / ERROR_SCALE
-    return -np.minimum(error * error, ERROR_COST_CAP) - EFFORT_WEIGHT * (action - prev_action) ** 2
+    cost = min(error * error, ERROR_COST_CAP) if type(error) is float else np.minimum(error * error, ERROR_COST_CAP)
+    return -cost - EFFORT_WEIGHT * (action - prev_action) ** 2
 
 
 def _as_task(task: Any) -> Trajectory:
@@ -318,6 +342,10 @@ def _as_task(task: Any) -> Trajectory:
 
 
 def _validate_action(action) -> float:
+    if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":  # the common case
+        a = float(action[0])
+        if math.isfinite(a):
+            return min(max(a, -1.0), 1.0)
     try:
         arr = np.asarray(action, dtype=np.float64)
     except (TypeError, ValueError):

@@ -33,9 +33,12 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from dea_gym.envs.dea_actuator import (
+    REFERENCE_CHUNK,
     REFERENCE_OFFSETS,
     DEAActuatorEnv,
     observation,
+    reference_rows,
+    scaled,
     tracking_reward,
 )
 from dea_gym.physics.params import MembraneParams
@@ -70,7 +73,7 @@ class DEAActuatorVectorEnv(VectorEnv):
         self,
         num_envs: int,
         max_episode_steps: int | None = None,
-        reference_chunk: int = 64,
+        reference_chunk: int = REFERENCE_CHUNK,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         **env_kwargs: Any,
     ) -> None:
@@ -151,7 +154,7 @@ class DEAActuatorVectorEnv(VectorEnv):
         self._autoreset[rows] = False
         self._started = self._started or bool(mask.all())
         refs = self._refs[self._rows, self._k - self._ref_start]
-        return observation(self._x_meas, self._x_meas_prev, refs, self._action), self._info(refs)
+        return observation(self._x_meas, self._x_meas_prev, scaled(refs), self._action), self._info(refs)
 
     def step(self, actions):
         if not self._started:
@@ -188,7 +191,7 @@ class DEAActuatorVectorEnv(VectorEnv):
         terminated[rows] = truncated[rows] = False
         if self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP:
             self._autoreset = terminated | truncated
-        obs = observation(self._x_meas, self._x_meas_prev, refs, self._action)
+        obs = observation(self._x_meas, self._x_meas_prev, scaled(refs), self._action)
         return obs, reward, terminated, truncated, self._info(refs)
 
     # -- internals ---------------------------------------------------------------------------
@@ -224,8 +227,7 @@ class DEAActuatorVectorEnv(VectorEnv):
         for i in np.flatnonzero(active & (self._k - self._ref_start >= self._ref_len)):
             k = int(self._k[i])
             n = max(1, min(self.chunk, self.max_episode_steps + 1 - k))
-            times = (np.arange(k, k + n)[:, None] * self.dt) + REFERENCE_OFFSETS
-            self._refs[i, :n] = self.tasks[i].position(times)
+            self._refs[i, :n] = reference_rows(self.tasks[i], k, n, self.dt)
             self._ref_start[i], self._ref_len[i] = k, n
         if not self._noisy:
             return

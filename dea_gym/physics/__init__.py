@@ -1,6 +1,6 @@
 """The physics of the actuator, once: Eq. (1), its inverse Eq. (2), the static curve, one integrator."""
 
-from dea_gym.physics.integrator import rk4
+from dea_gym.physics.integrator import advance
 from dea_gym.physics.model import (
     damping_ratio,
     derivatives,
@@ -18,6 +18,7 @@ from dea_gym.physics.model import (
 from dea_gym.physics.params import PAPER, MembraneParams, check_range
 
 __all__ = [
+    "advance",
     "PAPER",
     "MembraneParams",
     "check_range",
@@ -31,7 +32,6 @@ __all__ = [
     "linear_stiffness",
     "natural_frequency",
     "rest_state",
-    "rk4",
     "static_voltage",
     "stretch",
 ]

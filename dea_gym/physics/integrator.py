@@ -1,25 +1,120 @@
-"""One fixed-step integrator, shared by every plant: classical Runge-Kutta 4 with substeps."""
+"""One fixed-step integrator, shared by every plant: classical Runge-Kutta 4 with substeps, over
+Eq. (1) driven by the amplifier's output.
+
+:func:`advance` is plain Python over a list of floats (one plant) or arrays of shape
+``(n_state, batch)`` (a batch); with numba installed, ``advance_one`` and ``advance_batch`` run the
+same function compiled, over one plant's state array or every column of a batch (in parallel).
+"""
 
 from __future__ import annotations
 
-from typing import Callable
+from typing import NamedTuple
 
-State = tuple
-"""A tuple of floats or of numpy arrays of one shape (a batch of plants)."""
+import numpy as np
+
+from dea_gym.physics import model
+from dea_gym.physics.jit import ENABLED, jitable, numba
+from dea_gym.physics.params import MembraneParams
 
 
-def rk4(f: Callable[[State], State], state: State, dt: float, substeps: int) -> State:
-    """Advance ``state' = f(state)`` by ``dt`` in ``substeps`` classical RK4 steps.
+@jitable
+def lagged(start, demand, decay):
+    """The amplifier's output going from ``start`` towards ``demand``, once the gap has decayed by
+    ``decay`` (1: still at ``start``; 0: at the demand, which is the input of an ideal amplifier)."""
+    return demand + (start - demand) * decay
 
-    The input (e.g. the voltage) is whatever ``f`` closes over, so it is held over ``dt``:
-    the zero-order hold of a sampled controller.
-    """
+
+def stage_times(dt: float, substeps: int) -> list[tuple[float, float, float]]:
+    """The times into a period of ``dt`` at which the RK4 stages of each substep read the input:
+    ``(start, middle, end)``. Time advances by the same RK4 as the state, so these are its numbers."""
     h = dt / substeps
-    half, sixth = 0.5 * h, h / 6.0  # hoisted: the same products as written out in each stage
+    half, sixth = 0.5 * h, h / 6.0
+    times, t = [], 0.0
     for _ in range(substeps):
-        k1 = f(state)
-        k2 = f(tuple([s + half * k for s, k in zip(state, k1)]))
-        k3 = f(tuple([s + half * k for s, k in zip(state, k2)]))
-        k4 = f(tuple([s + h * k for s, k in zip(state, k3)]))
-        state = tuple([s + sixth * (a + 2.0 * b + 2.0 * c + d) for s, a, b, c, d in zip(state, k1, k2, k3, k4)])
+        times.append((t, t + half * 1.0, t + h * 1.0))
+        t = t + sixth * (1.0 + 2.0 * 1.0 + 2.0 * 1.0 + 1.0)
+    return times
+
+
+@jitable
+def advance(state, v0, u, decays, p, h, k1, k2, k3, k4, tmp):
+    """Advance ``state`` (see :func:`model.derivatives`) in place by one RK4 substep of length
+    ``h`` per row of ``decays``; each row holds the amplifier's decay (see :func:`lagged`) at the
+    substep's stage times (:func:`stage_times`), the output going from ``v0`` towards the demand
+    ``u``. ``k1`` ... ``tmp`` are work buffers shaped like ``state``."""
+    n = len(state)
+    half = 0.5 * h
+    sixth = h / 6.0
+    for i in range(len(decays)):
+        d = decays[i]
+        v_mid = lagged(v0, u, d[1])
+        model.derivatives(state, lagged(v0, u, d[0]), p, k1)
+        for j in range(n):
+            tmp[j] = state[j] + half * k1[j]
+        model.derivatives(tmp, v_mid, p, k2)
+        for j in range(n):
+            tmp[j] = state[j] + half * k2[j]
+        model.derivatives(tmp, v_mid, p, k3)
+        for j in range(n):
+            tmp[j] = state[j] + h * k3[j]
+        model.derivatives(tmp, lagged(v0, u, d[2]), p, k4)
+        for j in range(n):
+            state[j] = state[j] + sixth * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
     return state
+
+
+class Constants(NamedTuple):
+    """What :func:`model.derivatives` reads of :class:`MembraneParams`, in the compiled kernels."""
+
+    G: float
+    mu: float
+    eps: float
+    H: float
+    prestretch1: float
+    prestretch2: float
+    M: float
+    c: float
+    gent: bool
+    gent_jm: float
+    n_branches: int
+    visco_mu: np.ndarray
+    visco_tau: np.ndarray
+
+
+_SCALARS = ("G", "mu", "eps", "H", "prestretch1", "prestretch2", "M", "c", "gent", "gent_jm")
+
+
+def pack(p: MembraneParams, batch_shape: tuple[int, ...] = ()) -> np.ndarray:
+    """The parameters as one float array for the compiled kernels: shape ``(n,)`` for one plant,
+    ``(n, batch)`` for a batch (the fields of ``_SCALARS``, then the branches' moduli and times)."""
+    values = [getattr(p, f) for f in _SCALARS] + list(p.visco_mu) + list(p.visco_tau)
+    return np.array([np.broadcast_to(np.asarray(v, dtype=float), batch_shape) for v in values])
+
+
+@jitable
+def _unpack(c) -> Constants:
+    n = (len(c) - 10) // 2
+    return Constants(c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8] != 0.0, c[9], n, c[10 : 10 + n], c[10 + n :])
+
+
+if ENABLED:
+
+    @numba.njit(cache=False)
+    def advance_one(state: np.ndarray, v0: float, u: float, decays: np.ndarray, constants: np.ndarray, h: float, work: np.ndarray) -> None:
+        """:func:`advance` compiled, for one plant: ``state`` of shape ``(n,)``, ``decays``
+        ``(substeps, 3)``, ``constants`` from :func:`pack`, ``work`` ``(5, n)``."""
+        advance(state, v0, u, decays, _unpack(constants), h, work[0], work[1], work[2], work[3], work[4])
+
+    @numba.njit(parallel=True, cache=False)
+    def advance_batch(state: np.ndarray, v0: np.ndarray, u: np.ndarray, decays: np.ndarray, constants: np.ndarray, h: float) -> None:
+        """:func:`advance` compiled, for every column of a batch, in parallel: ``state`` of shape
+        ``(n, batch)``, ``v0`` and ``u`` ``(batch,)``, ``decays`` ``(substeps, 3, batch)``."""
+        n_state, n = state.shape
+        chunk = 64
+        for c in numba.prange((n + chunk - 1) // chunk):
+            work = np.empty((6, n_state))
+            s = work[5]
+            for i in range(c * chunk, min(n, (c + 1) * chunk)):
+                s[:] = state[:, i]
+                advance(s, v0[i], u[i], decays[:, :, i], _unpack(constants[:, i]), h, work[0], work[1], work[2], work[3], work[4])
+                state[:, i] = s

@@ -1,7 +1,8 @@
 """Eq. (1) of Gu et al. (APL 2015) and what follows from it, as pure functions.
 
 Every function takes Python floats or numpy arrays that broadcast together, so one plant, a batch
-of plants and the feedforward inverse share this code. Everything is SI; forces are those of
+of plants and the feedforward inverse share this code; those marked ``@jitable`` are also compiled
+into the integrator's kernels when numba is installed (:mod:`dea_gym.physics.jit`). Everything is SI; forces are those of
 Eq. (1), i.e. the force balance on the mass divided by L1A (N per unit stretch).
 
 The state of the membrane is the stretch ``lam`` of Part A (Part B has ``2 * prestretch1 - lam``,
@@ -14,6 +15,7 @@ import math
 
 import numpy as np
 
+from dea_gym.physics.jit import jitable
 from dea_gym.physics.params import MembraneParams
 
 
@@ -27,6 +29,7 @@ def displacement(lam, p: MembraneParams):
     return p.L1 * (lam - p.prestretch1)
 
 
+@jitable
 def nominal_stress(lam1, p: MembraneParams):
     """Nominal stress along direction 1 of a membrane held at width stretch ``prestretch2``,
     divided by its shear modulus: ``lam1 - lam1^-3 lam2p^-2`` (neo-Hookean, as in the paper),
@@ -40,6 +43,7 @@ def nominal_stress(lam1, p: MembraneParams):
     return s * p.gent_jm / (p.gent_jm - (i1 - 3.0))
 
 
+@jitable
 def spring_shape(lam, p: MembraneParams):
     """``s(lam_B) - s(lam_A)``: the shape of the net elastic force on the mass (dimensionless).
 
@@ -54,6 +58,7 @@ def elastic_force(lam, p: MembraneParams):
     return p.G * p.mu * spring_shape(lam, p)
 
 
+@jitable
 def branch_force(shape, q, mu_k, p: MembraneParams):
     """Force of one Maxwell branch of modulus ``mu_k`` whose relaxed stretch is ``q``, at a stretch
     whose :func:`spring_shape` is ``shape`` (computed once per stretch, shared by all branches).
@@ -65,6 +70,7 @@ def branch_force(shape, q, mu_k, p: MembraneParams):
     return p.G * mu_k * (shape - spring_shape(q, p))
 
 
+@jitable
 def electrostatic_factor(lam, p: MembraneParams):
     """Force per squared volt of the Maxwell stress on Part A, ``G eps lam lam2p^2 / H^2`` (N/V^2)."""
     return p.G * p.eps * lam * p.prestretch2 * p.prestretch2 / (p.H * p.H)
@@ -80,26 +86,32 @@ def part_b_tension(lam, p: MembraneParams):
     return nominal_stress(2.0 * p.prestretch1 - lam, p)
 
 
-def derivatives(state: tuple, voltage, p: MembraneParams) -> tuple:
-    """Right-hand side of Eq. (1) with the viscoelastic branches, for a voltage on Part A.
+@jitable
+def derivatives(state, voltage, p: MembraneParams, out):
+    """Right-hand side of Eq. (1) with the viscoelastic branches, for a voltage on Part A, written
+    into ``out`` (and returned).
 
-    ``state`` is ``(lam, lam_dot, q_1, ..., q_n)``; the branches relax as ``q_k' = (lam - q_k) / tau_k``.
+    ``state`` and ``out`` hold ``lam, lam_dot, q_1, ..., q_n``: a list of floats, or an array of
+    shape ``(2 + n,)`` or ``(2 + n, batch)``. The branches relax as ``q_k' = (lam - q_k) / tau_k``.
     """
-    lam, lam_dot, *q = state
+    lam = state[0]
+    lam_dot = state[1]
     shape = spring_shape(lam, p)
     force = p.G * p.mu * shape + electrostatic_factor(lam, p) * voltage * voltage - p.c * lam_dot
-    dq = []
-    for q_k, mu_k, tau_k in zip(q, p.visco_mu, p.visco_tau):
-        force = force + branch_force(shape, q_k, mu_k, p)
-        dq.append((lam - q_k) / tau_k)
-    return (lam_dot, force / p.M, *dq)
+    for k in range(p.n_branches):
+        q_k = state[2 + k]
+        force = force + branch_force(shape, q_k, p.visco_mu[k], p)
+        out[2 + k] = (lam - q_k) / p.visco_tau[k]
+    out[0] = lam_dot
+    out[1] = force / p.M
+    return out
 
 
-def rest_state(p: MembraneParams, lam=None) -> tuple:
+def rest_state(p: MembraneParams, lam=None) -> list:
     """The state at rest, with every branch relaxed, at stretch ``lam`` (default: the prestretch)."""
     lam = p.prestretch1 if lam is None else lam
     zero = 0.0 * np.asarray(lam) if np.ndim(lam) else 0.0
-    return (lam, zero, *([lam] * p.n_branches))
+    return [lam, zero, *([lam] * p.n_branches)]
 
 
 def static_voltage(x, p: MembraneParams):
