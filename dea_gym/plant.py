@@ -231,6 +231,7 @@ class Plant:
         """Back to rest at the prestretch, every branch relaxed, no voltage. ``rng`` draws the
         sensor noise (default: a fixed seed)."""
         self.rng = rng if rng is not None else np.random.default_rng(0)
+        self._compiled = jit.ENABLED and self.p.n_branches <= integrator.MAX_COMPILED_BRANCHES
         lam0 = np.full(self.batch_shape, self.p.prestretch1) if self.batch_shape else self.p.prestretch1
         self.state = self._as_state(model.rest_state(self.p, lam0))
         self._x = self._displacement()
@@ -244,15 +245,15 @@ class Plant:
     def _as_state(self, state: list):
         """The state as the integrator takes it: a list of floats for one plant in Python, an
         array (``(n,)`` or ``(n, batch)``) otherwise."""
-        return np.array(state, dtype=float) if (jit.ENABLED or self.batch_shape) else state
+        return np.array(state, dtype=float) if (self._compiled or self.batch_shape) else state
 
     def _parameters_changed(self) -> None:
         """Forget what was derived from the parameters (they may have been rewritten in place)."""
         self._periods: dict[float, tuple[Any, Any]] = {}
-        self._constants = integrator.pack(self.p, self.batch_shape) if jit.ENABLED else None
+        self._constants = integrator.pack(self.p, self.batch_shape) if self._compiled else None
         n = len(self.state)
         shape = (5, n, *self.batch_shape)
-        self._work = np.empty(shape) if (jit.ENABLED or self.batch_shape) else [[0.0] * n for _ in range(5)]
+        self._work = np.empty(shape) if (self._compiled or self.batch_shape) else [[0.0] * n for _ in range(5)]
 
     def _period(self, dt: float) -> tuple[Any, Any]:
         """The amplifier's decays at the RK4 stage times of a period ``dt`` (rows of
@@ -272,7 +273,7 @@ class Plant:
                 table = np.array([[np.broadcast_to(decay(t), self.batch_shape) for t in row] for row in times])
             else:
                 table = [tuple(decay(t) for t in row) for row in times]
-                table = np.array(table) if jit.ENABLED else table
+                table = np.array(table) if self._compiled else table
             period = self._periods[dt] = (table, decay(dt))
         return period
 
@@ -327,7 +328,7 @@ class Plant:
         decays, end_decay = self._period(dt)
         h = dt / self.config.substeps
         new = self.state.copy()
-        if not jit.ENABLED:
+        if not self._compiled:
             integrator.advance(new, v0, u, decays, p, h, *self._work)
         elif self.batch_shape:
             n = self.batch_shape[0]

@@ -3,7 +3,7 @@ Eq. (1) driven by the amplifier's output.
 
 :func:`advance` is plain Python over a list of floats (one plant) or arrays of shape
 ``(n_state, batch)`` (a batch); with numba installed, ``advance_one`` and ``advance_batch`` run the
-same function compiled, over one plant's state array or every column of a batch (in parallel).
+same function compiled, over one plant's state array or every column of a batch.
 """
 
 from __future__ import annotations
@@ -63,8 +63,13 @@ def advance(state, v0, u, decays, p, h, k1, k2, k3, k4, tmp):
     return state
 
 
+MAX_COMPILED_BRANCHES = 8
+"""The compiled kernels take up to this many Maxwell branches (a plant with more runs in Python)."""
+
+
 class Constants(NamedTuple):
-    """What :func:`model.derivatives` reads of :class:`MembraneParams`, in the compiled kernels."""
+    """What :func:`model.derivatives` reads of :class:`MembraneParams`, in the compiled kernels:
+    plain numbers and fixed-length tuples, passed by value (no array to reference-count)."""
 
     G: float
     mu: float
@@ -77,8 +82,8 @@ class Constants(NamedTuple):
     gent: bool
     gent_jm: float
     n_branches: int
-    visco_mu: np.ndarray
-    visco_tau: np.ndarray
+    visco_mu: tuple
+    visco_tau: tuple
 
 
 _SCALARS = ("G", "mu", "eps", "H", "prestretch1", "prestretch2", "M", "c", "gent", "gent_jm")
@@ -86,15 +91,22 @@ _SCALARS = ("G", "mu", "eps", "H", "prestretch1", "prestretch2", "M", "c", "gent
 
 def pack(p: MembraneParams, batch_shape: tuple[int, ...] = ()) -> np.ndarray:
     """The parameters as one float array for the compiled kernels: shape ``(n,)`` for one plant,
-    ``(n, batch)`` for a batch (the fields of ``_SCALARS``, then the branches' moduli and times)."""
-    values = [getattr(p, f) for f in _SCALARS] + list(p.visco_mu) + list(p.visco_tau)
+    ``(n, batch)`` for a batch: the fields of ``_SCALARS``, the number of branches, then the
+    branches' moduli and times, each padded to ``MAX_COMPILED_BRANCHES``."""
+    if p.n_branches > MAX_COMPILED_BRANCHES:
+        raise ValueError(f"the compiled kernels take at most {MAX_COMPILED_BRANCHES} branches; got {p.n_branches}")
+    pad = MAX_COMPILED_BRANCHES - p.n_branches
+    values = [getattr(p, f) for f in _SCALARS] + [p.n_branches] + list(p.visco_mu) + [0.0] * pad + list(p.visco_tau) + [1.0] * pad
     return np.array([np.broadcast_to(np.asarray(v, dtype=float), batch_shape) for v in values])
 
 
 @jitable
 def _unpack(c) -> Constants:
-    n = (len(c) - 10) // 2
-    return Constants(c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8] != 0.0, c[9], n, c[10 : 10 + n], c[10 + n :])
+    return Constants(
+        c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8] != 0.0, c[9], int(c[10]),
+        (c[11], c[12], c[13], c[14], c[15], c[16], c[17], c[18]),
+        (c[19], c[20], c[21], c[22], c[23], c[24], c[25], c[26]),
+    )
 
 
 if ENABLED:
@@ -105,16 +117,15 @@ if ENABLED:
         ``(substeps, 3)``, ``constants`` from :func:`pack`, ``work`` ``(5, n)``."""
         advance(state, v0, u, decays, _unpack(constants), h, work[0], work[1], work[2], work[3], work[4])
 
-    @numba.njit(parallel=True, cache=False)
+    @numba.njit(cache=False)
     def advance_batch(state: np.ndarray, v0: np.ndarray, u: np.ndarray, decays: np.ndarray, constants: np.ndarray, h: float) -> None:
-        """:func:`advance` compiled, for every column of a batch, in parallel: ``state`` of shape
-        ``(n, batch)``, ``v0`` and ``u`` ``(batch,)``, ``decays`` ``(substeps, 3, batch)``."""
+        """:func:`advance` compiled, for every column of a batch: ``state`` of shape ``(n, batch)``,
+        ``v0`` and ``u`` ``(batch,)``, ``decays`` ``(substeps, 3, batch)``. (One thread: numba's
+        ``prange`` made the loop body slower than two threads gain, measured on 2 cores.)"""
         n_state, n = state.shape
-        chunk = 64
-        for c in numba.prange((n + chunk - 1) // chunk):
-            work = np.empty((6, n_state))
-            s = work[5]
-            for i in range(c * chunk, min(n, (c + 1) * chunk)):
-                s[:] = state[:, i]
-                advance(s, v0[i], u[i], decays[:, :, i], _unpack(constants[:, i]), h, work[0], work[1], work[2], work[3], work[4])
-                state[:, i] = s
+        k1, k2, k3, k4, tmp, s = np.empty((6, n_state))  # one member's copies, contiguous
+        d, p = np.empty(decays.shape[:2]), np.empty(constants.shape[0])
+        for i in range(n):
+            s[:], d[:], p[:] = state[:, i], decays[:, :, i], constants[:, i]
+            advance(s, v0[i], u[i], d, _unpack(p), h, k1, k2, k3, k4, tmp)
+            state[:, i] = s
