@@ -112,9 +112,10 @@ def test_wrong_shaped_action_raises(bad):
 @pytest.mark.parametrize(
     "kwargs, message",
     [
-        ({"dt": 0.0}, r"dt must be a number of seconds in \(0, 0.01\]"),
-        ({"dt": -1e-3}, r"dt must be a number of seconds in \(0, 0.01\]"),
-        ({"dt": 0.02}, r"dt must be a number of seconds in \(0, 0.01\]"),
+        ({"dt": 0.0}, r"dt must be a number of seconds in \[1e-06, 0.01\]"),
+        ({"dt": -1e-3}, r"dt must be a number of seconds in \[1e-06, 0.01\]"),
+        ({"dt": 0.02}, r"dt must be a number of seconds in \[1e-06, 0.01\]"),
+        ({"dt": 5e-324}, r"dt must be a number of seconds in \[1e-06, 0.01\]"),
         ({"task": "circle"}, r"task must be one of \["),
         ({"plant": "steel"}, r"plant must be one of \["),
         ({"randomize": {"mass": (0.9, 1.1)}}, r"unknown field 'mass'"),

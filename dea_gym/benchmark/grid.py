@@ -21,6 +21,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from dea_gym.benchmark.seeds import MAX_EVALUATION_PLANTS, evaluation_seed
+from dea_gym.envs.dea_actuator import check_dt
 from dea_gym.plant import PROFILES
 from dea_gym.tasks import PAPER_TASKS
 
@@ -98,8 +99,7 @@ class BenchmarkSpec:
             raise ValueError(f"plants must be an integer in [0, {MAX_EVALUATION_PLANTS}]; got {self.plants!r}")
         if self.profile not in PROFILES:
             raise ValueError(f"plant must be one of {sorted(PROFILES)}; got {self.profile!r}")
-        if not 0.0 < self.dt <= 10e-3:
-            raise ValueError(f"dt must be in (0, 0.01] s; got {self.dt!r}")
+        object.__setattr__(self, "dt", check_dt(self.dt))
 
     def cells(self) -> list[Cell]:
         """All cells, agent by agent, task by task, plant by plant."""

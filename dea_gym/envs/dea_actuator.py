@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Mapping
 
 import gymnasium as gym
 import numpy as np
@@ -27,7 +27,21 @@ ERROR_COST_CAP = 100.0
 """Largest tracking cost per step (an error of 100 um), so a wild policy's returns stay bounded."""
 EFFORT_WEIGHT = 0.01
 """Weight of the squared action change in the reward."""
+MIN_DT = 1e-6
+"""Shortest control period, s (1 us: a thousand times the paper's rate; shorter ones are unit errors)."""
 MAX_DT = 10e-3
+"""Longest control period, s (the plant rings at 63 Hz: slower control cannot follow it)."""
+
+
+def check_dt(dt: Any) -> float:
+    """``dt`` as a float of seconds in ``[MIN_DT, MAX_DT]``; ``ValueError`` naming the range otherwise."""
+    try:
+        value = float(dt)
+    except (TypeError, ValueError):
+        value = math.nan
+    if isinstance(dt, (bool, str, bytes)) or not MIN_DT <= value <= MAX_DT:
+        raise ValueError(f"dt must be a number of seconds in [{MIN_DT:g}, {MAX_DT:g}]; got {dt!r:.80}")
+    return value
 
 
 class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -57,7 +71,8 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
 
     The action is an ``ndarray`` of shape ``(1,)``, mapped linearly to the voltage on Part A:
     ``Phi = V_max (a + 1) / 2`` with ``V_max = 10 kV`` (the paper's amplifier). Actions outside
-    ``[-1, 1]`` are clipped; a NaN or infinite action, or one of another shape, raises ``ValueError``.
+    ``[-1, 1]`` are clipped; a NaN or infinite action, one that is not a real number (a string, a
+    complex number) or one of another shape raises ``ValueError``.
     ``env.unwrapped.action_to_voltage`` and ``voltage_to_action`` convert both ways.
 
     | Num | Action            | Min  | Max |
@@ -112,7 +127,7 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
       array of shape ``(n, 2)`` of ``(time s, displacement m)`` samples. Default ``"train"``.
     - ``plant``: a profile name, ``"twin"`` (default: the calibrated digital twin) or ``"nominal"``
       (exactly Eq. (1), ideal hardware), or a ``dea_gym.plant.PlantConfig``.
-    - ``dt``: control period, s, in ``(0, 0.01]``. Default ``1e-3``.
+    - ``dt``: control period, s, in ``[1e-6, 0.01]``. Default ``1e-3``.
     - ``randomize``: ``True`` (default: the ranges of ``dea_gym.plant.DEFAULT_RANGES``), ``False``
       (the profile's calibrated instance), or a dict ``{field: (low, high)}`` of scale factors for
       ``mu, eps, M, c, H, L1, L2, prestretch1, prestretch2, visco_mu, visco_tau, sensor_noise,
@@ -144,12 +159,7 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         randomize: RandomizeArg = True,
         render_mode: str | None = None,
     ) -> None:
-        try:
-            dt = float(dt)
-        except (TypeError, ValueError):
-            raise ValueError(f"dt must be a number of seconds in (0, {MAX_DT}]; got {dt!r}") from None
-        if not 0.0 < dt <= MAX_DT:
-            raise ValueError(f"dt must be a number of seconds in (0, {MAX_DT}]; got {dt!r}")
+        dt = check_dt(dt)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}; got {render_mode!r}")
         self.dt = dt
@@ -161,7 +171,14 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ValueError(f"plant must be a profile name or a PlantConfig; got {plant!r}")
         self.plant_name = plant if isinstance(plant, str) else "custom"
         self.randomization = as_randomization(randomize)
+        if self.randomization is not None:
+            self.randomization.check(self.base_plant)
         self.plant = Plant(self.base_plant)
+        if self.plant.batch_shape:
+            raise ValueError(
+                f"plant must be one plant (scalar fields); got a batch of shape {self.plant.batch_shape} "
+                "(for a batch, use gymnasium.make_vec)"
+            )
         self.max_episode_steps = round(TRAIN_DURATION / dt) if self.train else self.task.steps(dt)
 
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
@@ -196,9 +213,14 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
 
     # -- Gymnasium API -----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        super().reset(seed=seed)
+        if options is not None and not isinstance(options, Mapping):
+            raise TypeError(f"reset options must be None or a dict; got {options!r:.80}")
         if options:
-            raise ValueError(f"reset options: DEAActuator-v0 takes none; got keys {sorted(options)}")
+            raise ValueError(f"reset options: DEAActuator-v0 takes none; got keys {[*options]!r:.200}")
+        try:
+            super().reset(seed=seed)
+        except gym.error.Error as e:  # Gymnasium's own seed check
+            raise ValueError(f"seed must be None or an integer >= 0 ({e})") from None
         config, self.task = self.draw_episode(self.np_random)
         self.plant = Plant(config, rng=self.np_random)
         self._k = 0
@@ -317,11 +339,21 @@ def _as_task(task: Any) -> Trajectory:
     return Sampled(times=samples[:, 0], positions=samples[:, 1])
 
 
-def _validate_action(action) -> float:
+def real_array(value) -> np.ndarray | None:
+    """``value`` as a float64 array, or ``None`` if it is not made of real numbers (strings, bytes
+    and complex numbers are refused, not converted; an integer beyond float range is refused too)."""
     try:
-        arr = np.asarray(action, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"action must be a number or an array of shape (1,); got {action!r}") from None
+        arr = np.asarray(value)
+        return arr.astype(np.float64) if arr.dtype.kind in "biufO" else None
+    except (TypeError, ValueError, OverflowError):
+        return None
+
+
+def _validate_action(action) -> float:
+    """The action as a float clipped to [-1, 1]; ``ValueError`` for anything but one finite real number."""
+    arr = real_array(action)
+    if arr is None:
+        raise ValueError(f"action must be a finite real number or an array of shape (1,); got {action!r:.80}")
     if arr.shape not in ((), (1,)):
         raise ValueError(f"action must have shape (1,); got shape {arr.shape}")
     a = float(arr.reshape(-1)[0])

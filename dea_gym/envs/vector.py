@@ -24,7 +24,7 @@ measures it), where a whole 3 s reference at 1 ms with its previews would be 168
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 from gymnasium.error import ResetNeeded
@@ -36,6 +36,7 @@ from dea_gym.envs.dea_actuator import (
     REFERENCE_OFFSETS,
     DEAActuatorEnv,
     observation,
+    real_array,
     tracking_reward,
 )
 from dea_gym.physics.params import MembraneParams
@@ -127,21 +128,30 @@ class DEAActuatorVectorEnv(VectorEnv):
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
         """Reset every sub-env (or those of ``options["reset_mask"]``); ``seed`` is an int (sub-env
         ``i`` gets ``seed + i``), a list of one seed per sub-env, or ``None``."""
+        if options is not None and not isinstance(options, Mapping):
+            raise TypeError(f"reset options must be None or a dict; got {options!r:.80}")
         options = dict(options or {})
         mask = np.asarray(options.pop("reset_mask", np.ones(self.num_envs, dtype=bool)))
         if options:
-            raise ValueError(f"reset options: only 'reset_mask' is accepted; got keys {sorted(options)}")
+            raise ValueError(f"reset options: only 'reset_mask' is accepted; got keys {[*options]!r:.200}")
         if mask.shape != (self.num_envs,) or mask.dtype != np.bool_:
             raise ValueError(f"reset_mask must be a boolean array of shape ({self.num_envs},); got {mask!r:.80}")
         if seed is None:
             seeds: list[int | None] = [None] * self.num_envs
         elif isinstance(seed, (int, np.integer)):
             seeds = [int(seed) + i for i in range(self.num_envs)]
-            self._np_random, self._np_random_seed = seeding.np_random(int(seed))
         else:
-            seeds = list(seed)
+            try:
+                seeds = list(seed)
+            except TypeError:
+                raise TypeError(f"seed must be None, an int or a list of {self.num_envs} seeds; got {seed!r:.80}") from None
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed must be None, an int or {self.num_envs} seeds; got {len(seeds)} seeds")
+        bad = [s for s in seeds if s is not None and not (isinstance(s, int) and s >= 0)]  # Gymnasium's rule
+        if bad:
+            raise ValueError(f"seed must be None or integers >= 0; got {bad[0]!r:.80}")
+        if isinstance(seed, (int, np.integer)):
+            self._np_random, self._np_random_seed = seeding.np_random(int(seed))
         rows = np.flatnonzero(mask)
         self._begin_episodes(rows, [seeds[i] for i in rows])
         self._prepare(mask)
@@ -156,10 +166,10 @@ class DEAActuatorVectorEnv(VectorEnv):
     def step(self, actions):
         if not self._started:
             raise ResetNeeded("DEAActuatorVectorEnv: call reset() (of every sub-env) before step()")
-        a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
-        if a.shape[1] != 1:
-            raise ValueError(f"actions must have shape ({self.num_envs}, 1); got {np.shape(actions)}")
-        a = a[:, 0]
+        a = real_array(actions)
+        if a is None or a.size != self.num_envs:
+            raise ValueError(f"actions must be real numbers of shape ({self.num_envs}, 1); got {actions!r:.80}")
+        a = a.reshape(self.num_envs)
         if not np.all(np.isfinite(a)):
             raise ValueError(f"actions must be finite; got non-finite values at sub-envs {np.flatnonzero(~np.isfinite(a))[:10]}")
         a = np.clip(a, -1.0, 1.0)
