@@ -19,6 +19,10 @@ from dea_gym.physics.params import check_range
 MAX_DISPLACEMENT = 1e-3
 """Largest reference displacement accepted, m: far beyond the paper's 110 um range, and about
 what 0-10 kV can reach on the paper's membrane. Catches references given in um instead of m."""
+MAX_DURATION = 3600.0
+"""Longest reference accepted, s."""
+MIN_SAMPLE_INTERVAL = 1e-6
+"""Shortest time step between a user's samples, s (the env's shortest control period)."""
 
 
 def _clip_time(t, duration: float) -> np.ndarray:
@@ -37,7 +41,7 @@ class Trajectory:
     voltage steps."""
 
     def __post_init__(self) -> None:
-        check_range(f"{type(self).__name__}.duration", self.duration, high=3600.0)
+        check_range(f"{type(self).__name__}.duration", self.duration, high=MAX_DURATION)
 
     def _eval(self, t: np.ndarray, order: int) -> np.ndarray:
         raise NotImplementedError
@@ -70,6 +74,14 @@ def _check_displacement(owner: str, name: str, value) -> None:
     check_range(f"{owner}.{name}", value, low=-MAX_DISPLACEMENT, high=MAX_DISPLACEMENT, low_inclusive=True)
 
 
+def _check_amplitude(owner: str, name: str, value) -> None:
+    check_range(f"{owner}.{name}", value, high=MAX_DISPLACEMENT, low_inclusive=True)
+
+
+def _check_phase(owner: str, name: str, value) -> None:
+    check_range(f"{owner}.{name} (rad)", value, low=-math.inf, low_inclusive=True)  # any finite angle
+
+
 @dataclass(frozen=True)
 class Triangle(Trajectory):
     """Symmetric triangle wave from ``low`` up to ``high`` and back, every ``period`` s, starting at ``low``."""
@@ -83,7 +95,7 @@ class Triangle(Trajectory):
         super().__post_init__()
         _check_displacement("Triangle", "low", self.low)
         _check_displacement("Triangle", "high", self.high)
-        check_range("Triangle.period", self.period, high=3600.0)
+        check_range("Triangle.period", self.period, high=MAX_DURATION)
 
     def _eval(self, t, order):
         phase = np.mod(t / self.period, 1.0)
@@ -110,8 +122,9 @@ class Sinusoid(Trajectory):
     def __post_init__(self) -> None:
         super().__post_init__()
         _check_displacement("Sinusoid", "mean", self.mean)
-        check_range("Sinusoid.amplitude", self.amplitude, high=MAX_DISPLACEMENT, low_inclusive=True)
+        _check_amplitude("Sinusoid", "amplitude", self.amplitude)
         check_range("Sinusoid.frequency", self.frequency, high=1000.0)
+        _check_phase("Sinusoid", "phase", self.phase)
 
     def _eval(self, t, order):
         w = 2.0 * math.pi * self.frequency
@@ -134,11 +147,15 @@ class Stair(Trajectory):
     steplike = True
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "levels", tuple(float(v) for v in self.levels))
+        try:
+            object.__setattr__(self, "levels", tuple(float(v) for v in self.levels))
+        except (TypeError, ValueError):
+            raise ValueError(f"Stair.levels must be a sequence of displacements (m); got {self.levels!r:.80}") from None
         if not self.levels:
             raise ValueError("Stair.levels must hold at least one level")
-        check_range("Stair.hold", self.hold, high=3600.0)
+        check_range("Stair.hold", self.hold, high=MAX_DURATION)
         object.__setattr__(self, "duration", self.hold * len(self.levels))
+        super().__post_init__()
         for i, level in enumerate(self.levels):
             _check_displacement("Stair", f"levels[{i}]", level)
 
@@ -169,6 +186,11 @@ class Multisine(Trajectory):
             raise ValueError("Multisine.amplitudes, frequencies and phases must have the same length")
         for f in self.frequencies:
             check_range("Multisine.frequencies", f, high=1000.0)
+        for a in self.amplitudes:
+            _check_amplitude("Multisine", "amplitudes", a)
+        _check_amplitude("Multisine", "amplitudes (their sum)", float(sum(self.amplitudes)))
+        for p in self.phases:
+            _check_phase("Multisine", "phases", p)
 
     def _eval(self, t, order):
         out = np.full_like(t, self.mean) if order == 0 else np.zeros_like(t)
@@ -196,6 +218,7 @@ class Chirp(Trajectory):
     def __post_init__(self) -> None:
         super().__post_init__()
         _check_displacement("Chirp", "mean", self.mean)
+        _check_amplitude("Chirp", "amplitude", self.amplitude)
         check_range("Chirp.f0", self.f0, high=1000.0)
         check_range("Chirp.f1", self.f1, high=1000.0)
 
@@ -212,8 +235,9 @@ class Chirp(Trajectory):
 
 @dataclass(frozen=True, eq=False)
 class Sampled(Trajectory):
-    """A user's trajectory given as samples ``times`` (s, strictly increasing) and ``positions`` (m),
-    interpolated by a cubic spline (derivatives from the spline)."""
+    """A user's trajectory given as samples ``times`` (s, from 0, increasing by at least
+    ``MIN_SAMPLE_INTERVAL``, not necessarily uniformly, up to ``MAX_DURATION``) and ``positions``
+    (m, within ``+-MAX_DISPLACEMENT``), interpolated by a cubic spline (derivatives from the spline)."""
 
     duration: float = field(init=False)
     times: np.ndarray = field(default_factory=lambda: np.array([0.0, 1.0]))
@@ -230,10 +254,16 @@ class Sampled(Trajectory):
             )
         if not (np.all(np.isfinite(t)) and np.all(np.isfinite(x))):
             raise ValueError("Sampled.times and positions must be finite (found NaN or inf)")
-        if np.any(np.diff(t) <= 0):
-            raise ValueError("Sampled.times must be strictly increasing")
+        too_close = np.diff(t) < MIN_SAMPLE_INTERVAL * (1.0 - 1e-6)  # 1 ppm: times computed as k * 1e-6 pass
+        if np.any(too_close):
+            i = int(np.argmax(too_close))
+            raise ValueError(
+                f"Sampled.times must be strictly increasing, by at least {MIN_SAMPLE_INTERVAL:g} s per sample; "
+                f"got {t[i]!r} then {t[i + 1]!r} at samples {i} and {i + 1}"
+            )
         if abs(t[0]) > 1e-12:
             raise ValueError(f"Sampled.times must start at 0 s; got {t[0]!r}")
+        check_range("Sampled.times (s), the last", t[-1], high=MAX_DURATION)
         check_range("Sampled.positions (m)", x, low=-MAX_DISPLACEMENT, high=MAX_DISPLACEMENT, low_inclusive=True)
         object.__setattr__(self, "times", t)
         object.__setattr__(self, "positions", x)
