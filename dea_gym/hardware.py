@@ -34,7 +34,7 @@ class Amplifier:
     """Largest change of the demanded output per second, V/s (inf: unlimited)."""
 
     def __post_init__(self) -> None:
-        check_range("Amplifier.gain", self.gain)
+        check_range("Amplifier.gain", self.gain, low=1e-3, high=1e6, low_inclusive=True)
         check_range("Amplifier.v_max", self.v_max, high=100e3)
         check_range("Amplifier.bandwidth", self.bandwidth, allow_inf=True)
         check_range("Amplifier.slew_rate", self.slew_rate, allow_inf=True)
@@ -73,7 +73,7 @@ class DAC:
     def __post_init__(self) -> None:
         if not isinstance(self.bits, (int, np.integer)) or not 1 <= self.bits <= 32:
             raise ValueError(f"DAC.bits must be an integer in [1, 32]; got {self.bits!r}")
-        check_range("DAC.span", self.span, high=1e3)
+        check_range("DAC.span", self.span, low=1e-3, high=1e3, low_inclusive=True)
 
     @property
     def lsb(self) -> float:
@@ -103,15 +103,17 @@ class Sensor:
             raise ValueError(f"Sensor.latency must be an integer number of samples in [0, 100]; got {self.latency!r}")
 
     def read(self, x, rng: np.random.Generator):
-        """One reading of the (already delayed) true displacement ``x``."""
+        """One reading of the (already delayed) true displacement ``x``. A displacement too large
+        to count in steps of ``resolution`` (beyond float range) is read unrounded."""
         if type(x) is float and type(self.noise) is float:  # one plant: the same numbers, in floats
             if self.noise > 0.0:
                 x = x + self.noise * rng.standard_normal()
-            if self.resolution > 0.0:
-                x = round(x / self.resolution) * self.resolution
+            if self.resolution > 0.0 and math.isfinite(steps := x / self.resolution):
+                x = round(steps) * self.resolution
             return float(x)
         if np.any(self.noise > 0.0):
             x = x + self.noise * (rng.standard_normal() if np.ndim(x) == 0 else rng.standard_normal(np.shape(x)))
         if np.any(self.resolution > 0.0):
-            x = np.round(x / self.resolution) * self.resolution
+            steps = x / self.resolution
+            x = np.where(np.isfinite(steps), np.round(steps) * self.resolution, x)
         return x if np.ndim(x) else float(x)

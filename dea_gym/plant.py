@@ -190,6 +190,28 @@ class Randomization:
         return replace(config, membrane=membrane, sensor=sensor, amplifier=amplifier)
 
 
+    def check(self, config: PlantConfig) -> None:
+        """``ValueError`` if a draw around ``config`` can be an invalid plant (e.g. a prestretch
+        scaled below 1). Builds the plants at every range's low end and at every range's high end:
+        each constraint on a plant is monotonic in each scaled field, so these are the extremes."""
+        for end, name in ((0, "low"), (1, "high")):
+            try:
+                self.sample(config, _RangeEnd(end))  # type: ignore[arg-type]
+            except ValueError as e:
+                raise ValueError(f"randomize: the plant at the {name} ends of the ranges {self.ranges} is invalid: {e}") from None
+
+
+class _RangeEnd:
+    """Stands in for the generator of :meth:`Randomization.sample`: every draw is a range's low
+    (``end = 0``) or high (``end = 1``) end."""
+
+    def __init__(self, end: int) -> None:
+        self.end = end
+
+    def uniform(self, low: float, high: float) -> float:
+        return (low, high)[self.end]
+
+
 RandomizeArg = Union[bool, None, Mapping[str, tuple[float, float]], Randomization]
 
 

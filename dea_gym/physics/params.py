@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
@@ -21,24 +22,30 @@ def check_range(
     """Raise ``ValueError`` naming ``name`` unless every element of ``value`` lies in the range.
 
     The range is ``(low, high]`` (``[low, high]`` with ``low_inclusive``); NaN is never allowed and
-    +inf only with ``allow_inf``. Works on Python numbers and numpy arrays alike (a batch of plants
-    has array fields).
+    +inf only with ``allow_inf``. Works on real numbers and numpy arrays of them alike (a batch of
+    plants has array fields); anything else (a bool, a string, a list) is refused.
     """
-    if type(value) is float or type(value) is int:  # the common case, decided without numpy
+    if type(value) is float or (type(value) is int and abs(value) < 2**1000):  # the common case, decided without numpy
         v = float(value)
         if (math.isfinite(v) or (allow_inf and v == math.inf)) and (v >= low if low_inclusive else v > low) and v <= high:
             return
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number; got {value!r}") from None
+    arr = None
+    if isinstance(value, (numbers.Real, np.ndarray)) and not isinstance(value, bool):
+        try:
+            arr = np.asarray(value, dtype=float)
+        except OverflowError:  # an integer beyond float range: as far out of range as +-inf
+            arr = np.asarray(math.inf if value > 0 else -math.inf)
+        except (TypeError, ValueError):
+            pass
+    if arr is None:
+        raise ValueError(f"{name} must be a real number; got {value!r:.80}")
     finite = np.isfinite(arr) | (allow_inf & (arr == math.inf))
     above = arr >= low if low_inclusive else arr > low
     if not np.all(finite & above & (arr <= high)):
         lo = "[" if low_inclusive else "("
         hi = ")" if high == math.inf else "]"
         shown = value if arr.ndim == 0 else f"an array with min {arr.min()!r}, max {arr.max()!r}"
-        raise ValueError(f"{name} must lie in {lo}{low:g}, {high:g}{hi}; got {shown!r}")
+        raise ValueError(f"{name} must lie in {lo}{low:g}, {high:g}{hi}; got {shown!r:.80}")
 
 
 @dataclass(frozen=True)
@@ -83,10 +90,14 @@ class MembraneParams:
             check_range(f"MembraneParams.{name}", getattr(self, name))
         for name in ("prestretch1", "prestretch2"):
             check_range(f"MembraneParams.{name}", getattr(self, name), low=1.0)
-        i1_prestretched = self.prestretch1**2 + self.prestretch2**2 + (self.prestretch1 * self.prestretch2) ** -2
-        check_range("MembraneParams.gent_jm", self.gent_jm, low=np.max(i1_prestretched) - 3.0, allow_inf=True)
-        object.__setattr__(self, "visco_mu", tuple(self.visco_mu))
-        object.__setattr__(self, "visco_tau", tuple(self.visco_tau))
+        try:
+            object.__setattr__(self, "visco_mu", tuple(self.visco_mu))
+            object.__setattr__(self, "visco_tau", tuple(self.visco_tau))
+        except TypeError:
+            raise ValueError(
+                "MembraneParams.visco_mu and visco_tau must be sequences of numbers, one per branch; "
+                f"got {self.visco_mu!r:.40} and {self.visco_tau!r:.40}"
+            ) from None
         if len(self.visco_mu) != len(self.visco_tau):
             raise ValueError(
                 "MembraneParams.visco_mu and visco_tau must have the same length; "
@@ -95,6 +106,14 @@ class MembraneParams:
         for i, (mu_k, tau_k) in enumerate(zip(self.visco_mu, self.visco_tau)):
             check_range(f"MembraneParams.visco_mu[{i}]", mu_k, low_inclusive=True)
             check_range(f"MembraneParams.visco_tau[{i}]", tau_k)
+        shapes = {n: np.shape(getattr(self, n)) for n in self.field_names() if not n.startswith("visco")}
+        shapes |= {f"{n}[{i}]": np.shape(v) for n in ("visco_mu", "visco_tau") for i, v in enumerate(getattr(self, n))}
+        try:
+            np.broadcast_shapes(*shapes.values())
+        except ValueError:
+            raise ValueError(f"MembraneParams fields must be numbers or arrays of one shape (a batch); got shapes {shapes}") from None
+        i1_prestretched = self.prestretch1**2 + self.prestretch2**2 + (self.prestretch1 * self.prestretch2) ** -2
+        check_range("MembraneParams.gent_jm", self.gent_jm, low=np.max(i1_prestretched) - 3.0, allow_inf=True)
         # Derived constants, cached because the integrator evaluates the model millions of times.
         object.__setattr__(self, "G", self.L2 * self.H / self.L1)
         object.__setattr__(self, "gent", bool(np.any(np.isfinite(self.gent_jm))))
