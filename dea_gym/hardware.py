@@ -114,6 +114,7 @@ class Sensor:
         if np.any(self.noise > 0.0):
             x = x + self.noise * (rng.standard_normal() if np.ndim(x) == 0 else rng.standard_normal(np.shape(x)))
         if np.any(self.resolution > 0.0):
-            steps = x / self.resolution
+            with np.errstate(over="ignore"):
+                steps = x / self.resolution
             x = np.where(np.isfinite(steps), np.round(steps) * self.resolution, x)
         return x if np.ndim(x) else float(x)

@@ -1,6 +1,18 @@
+import os
 import warnings
 
 import pytest
+from hypothesis import HealthCheck, settings
+
+# The fuzz tests' profile in the suite: derandomised (every run draws the same cases, so a failure
+# reproduces), no deadline (a shared machine's timings vary), no example database; each test sets
+# its max_examples. HYPOTHESIS_PROFILE=explore draws new random cases instead.
+settings.register_profile(
+    "ci", derandomize=True, deadline=None, database=None, print_blob=True,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much, HealthCheck.data_too_large],
+)
+settings.register_profile("explore", parent=settings.get_profile("ci"), derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
 @pytest.fixture
