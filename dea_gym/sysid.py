@@ -11,13 +11,13 @@ or from a user's CSV via :func:`load_record`.
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from dea_gym.csvfile import read_columns
 from dea_gym.physics import model
 from dea_gym.physics.params import MembraneParams
 from dea_gym.plant import PlantConfig, run_open_loop
@@ -62,22 +62,10 @@ class Record:
 
 def load_record(path: str | Path) -> Record:
     """Read a CSV with a header naming the columns ``time`` (s), ``voltage`` (V) and
-    ``displacement`` (m), in any order (other columns are ignored)."""
-    path = Path(path)
-    with path.open(newline="") as f:
-        reader = csv.DictReader(f)
-        needed = ("time", "voltage", "displacement")
-        missing = [c for c in needed if c not in (reader.fieldnames or [])]
-        if missing:
-            raise ValueError(f"{path}: missing column(s) {missing}; the header must name {list(needed)} (SI units)")
-        rows = list(reader)
-    try:
-        data = np.array([[float(r[c]) for c in needed] for r in rows])
-    except (TypeError, ValueError) as e:
-        raise ValueError(f"{path}: every value must be a number ({e})") from None
-    if data.ndim != 2 or len(data) < 3:
-        raise ValueError(f"{path}: needs at least 3 rows of data")
-    return Record(t=data[:, 0], voltage=data[:, 1], x=data[:, 2], source=str(path))
+    ``displacement`` (m), in any order (other columns are ignored). A file that cannot be a
+    :class:`Record` (see its checks) raises ``ValueError`` naming the file and the column."""
+    columns = read_columns(path, ("time", "voltage", "displacement"), "SI units: s, V, m")
+    return Record(t=columns["time"], voltage=columns["voltage"], x=columns["displacement"], source=str(path))
 
 
 def fit_shear_modulus(records: list[Record], p: MembraneParams, min_displacement: float = 5e-6) -> np.ndarray | float:

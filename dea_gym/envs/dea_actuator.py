@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 import math
+import os
+import warnings
 from typing import Any, Mapping
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from dea_gym.physics import model
 from dea_gym.physics.params import PAPER, MembraneParams
 from dea_gym.plant import V_MAX, Plant, PlantConfig, RandomizeArg, as_randomization, get_profile
-from dea_gym.tasks import TRAIN_DURATION, Sampled, Trajectory, get_task, sample_training_task
+from dea_gym.tasks import TRAIN_DURATION, Sampled, Trajectory, get_task, load_trajectory, sample_training_task
 
 X_CENTER = 55e-6
 """Displacement mapped to 0 in the observation, m (the middle of the paper's 110 um range)."""
@@ -27,6 +30,9 @@ ERROR_COST_CAP = 100.0
 """Largest tracking cost per step (an error of 100 um), so a wild policy's returns stay bounded."""
 EFFORT_WEIGHT = 0.01
 """Weight of the squared action change in the reward."""
+REACH_TOLERANCE = 1e-6
+"""How far (m) a reference may leave what the amplifier can hold before the env warns: 1 um, below
+the paper's smallest tracking error (2.7 um), so what it warns about shows in the metrics."""
 MIN_DT = 1e-6
 """Shortest control period, s (1 us: a thousand times the paper's rate; shorter ones are unit errors)."""
 MAX_DT = 10e-3
@@ -123,8 +129,13 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Arguments
 
     - ``task``: a paper task name (see ``dea_gym.tasks.PAPER_TASKS``), ``"train"`` (a new reference
-      from the training distribution at every reset), a :class:`dea_gym.tasks.Trajectory`, or an
-      array of shape ``(n, 2)`` of ``(time s, displacement m)`` samples. Default ``"train"``.
+      from the training distribution at every reset), a :class:`dea_gym.tasks.Trajectory`, an
+      array of shape ``(n, 2)`` of ``(time s, displacement m)`` samples (times from 0, increasing,
+      not necessarily uniform; a cubic spline joins them), or the ``pathlib.Path`` of a CSV of them
+      (``dea_gym.tasks.load_trajectory``: columns ``time``, ``displacement``). Default ``"train"``.
+      Samples with NaN, repeated or decreasing times, or displacements beyond 1 mm (a file in um)
+      raise ``ValueError``; a reference below 0 um or above what 10 kV holds on the plant's
+      calibrated instance gives a ``UserWarning`` (the episode runs with it as given).
     - ``plant``: a profile name, ``"twin"`` (default: the calibrated digital twin) or ``"nominal"``
       (exactly Eq. (1), ideal hardware), or a ``dea_gym.plant.PlantConfig``.
     - ``dt``: control period, s, in ``[1e-6, 0.01]``. Default ``1e-3``.
@@ -180,6 +191,8 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
                 "(for a batch, use gymnasium.make_vec)"
             )
         self.max_episode_steps = round(TRAIN_DURATION / dt) if self.train else self.task.steps(dt)
+        if not self.train:
+            warn_if_unreachable(self.task, self.base_plant, dt)
 
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         high = OBS_HIGH.astype(np.float32)
@@ -327,16 +340,43 @@ def _as_task(task: Any) -> Trajectory:
         return task
     if isinstance(task, str):
         return get_task(task)
+    if isinstance(task, os.PathLike):
+        return load_trajectory(task)
     try:
         samples = np.asarray(task, dtype=float)
     except (TypeError, ValueError):
         samples = None
     if samples is None or samples.ndim != 2 or samples.shape[1] != 2:
         raise ValueError(
-            "task must be a paper task name, 'train', a Trajectory, or an array of shape (n, 2) of "
-            f"(time s, displacement m) samples; got {task!r:.80}"
+            "task must be a paper task name, 'train', a Trajectory, an array of shape (n, 2) of "
+            f"(time s, displacement m) samples or the pathlib.Path of a CSV of them; got {task!r:.80}"
         )
     return Sampled(times=samples[:, 0], positions=samples[:, 1])
+
+
+def warn_if_unreachable(task: Trajectory, config: PlantConfig, dt: float) -> None:
+    """Warn (``UserWarning``) if ``task`` goes below the rest position (a voltage can only push)
+    or above what the amplifier's largest voltage holds at equilibrium on ``config`` (its
+    calibrated instance: randomised draws differ a little), by more than ``REACH_TOLERANCE``. The
+    reference is sampled every ``dt`` (at most 10^5 samples). The env runs the task as given; the
+    warning says where no policy can track it."""
+    low, high = task.value_range(max(dt, task.duration / 100_000))
+    v_max = min(V_MAX, float(np.max(config.amplifier.v_max)))
+    problems = []
+    if low < -REACH_TOLERANCE:
+        problems.append(f"goes down to {low * 1e6:.1f} um, below the rest position 0 um (a voltage can only push)")
+    if high > REACH_TOLERANCE:
+        needed = float(np.max(model.static_voltage(high, config.membrane)))
+        if not needed <= v_max:
+            holds = f"needs {needed / 1e3:.2f} kV" if math.isfinite(needed) else "no voltage holds"
+            problems.append(f"goes up to {high * 1e6:.1f} um, where equilibrium {holds}, beyond the amplifier's 0-{v_max / 1e3:g} kV")
+    if problems:
+        warnings.warn(
+            f"task {task.name!r}: the reference {' and '.join(problems)}; the episode runs with it as given, "
+            "and no policy can track it there",
+            UserWarning,
+            stacklevel=3,
+        )
 
 
 def real_array(value) -> np.ndarray | None:

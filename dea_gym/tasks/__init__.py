@@ -12,6 +12,7 @@ from dea_gym.tasks.trajectories import (
     Stair,
     Trajectory,
     Triangle,
+    load_trajectory,
 )
 
 __all__ = [
@@ -30,5 +31,6 @@ __all__ = [
     "VoltageRamp",
     "VoltageStep",
     "get_task",
+    "load_trajectory",
     "sample_training_task",
 ]

@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from dea_gym.csvfile import read_columns
 from dea_gym.physics.params import check_range
 
 MAX_DISPLACEMENT = 1e-3
@@ -272,3 +274,15 @@ class Sampled(Trajectory):
 
     def _eval(self, t, order):
         return self._spline(t, order)
+
+
+def load_trajectory(path: str | Path) -> Sampled:
+    """A user's reference from a CSV with a header naming the columns ``time`` (s) and
+    ``displacement`` (m), in any order (other columns are ignored): a :class:`Sampled` trajectory,
+    so the same checks apply (times from 0, increasing, not necessarily uniform; displacements
+    within ``+-MAX_DISPLACEMENT``, which catches a file in µm). Errors name the file."""
+    columns = read_columns(path, ("time", "displacement"), "SI units: s, m")
+    try:
+        return Sampled(times=columns["time"], positions=columns["displacement"])
+    except ValueError as e:
+        raise ValueError(f"{path}: {e}") from None
