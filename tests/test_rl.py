@@ -1,5 +1,7 @@
 """The stable-baselines3 agents: hyperparameter files, the residual arithmetic, training and loading."""
 
+import json
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -98,3 +100,53 @@ def test_ppo_training_smoke(tmp_path):
     agent = SB3Agent.from_package("ppo", folder=tmp_path / "models")
     metrics = run_episode(agent, SHORT, plant="nominal", seed=0).metrics
     assert metrics["steps"] == 300 and np.isfinite(metrics["e_rms"])
+
+
+def _packaged_copy(tmp_path, name: str = "ppo", versions: dict | None = None, model: bytes | None = None):
+    """A models folder holding the packaged ``name`` (its zip, or ``model`` bytes) and its manifest
+    entry (with ``versions`` changed)."""
+    from baselines.rl.agent import models_dir
+
+    entry = read_manifest()[name]
+    if versions is not None:
+        entry = entry | {"versions": entry["versions"] | versions}
+    (tmp_path / "manifest.json").write_text(json.dumps({name: entry}))
+    (tmp_path / f"{name}.zip").write_bytes(model if model is not None else (models_dir() / f"{name}.zip").read_bytes())
+    return tmp_path
+
+
+@pytest.mark.parametrize("damage", ["truncated", "bit flip", "garbage", "empty"])
+def test_corrupt_model_file_error_names_the_file(tmp_path, damage):
+    """A flipped bit inside the compressed weights fails the zip's CRC: no damaged model loads."""
+    from baselines.rl.agent import models_dir
+
+    good = (models_dir() / "ppo.zip").read_bytes()
+    middle = len(good) // 2
+    flipped = good[:middle] + bytes([good[middle] ^ 0x10]) + good[middle + 1:]
+    model = {"truncated": good[:middle], "bit flip": flipped, "garbage": bytes(range(256)) * 10, "empty": b""}[damage]
+    folder = _packaged_copy(tmp_path, model=model)
+    with pytest.raises(ValueError, match=r"RL agent 'ppo': .* is not a loadable PPO model") as err:
+        SB3Agent.from_package("ppo", folder=folder)
+    assert str(folder / "ppo.zip") in str(err.value)
+
+
+def test_corrupt_manifest_error_names_the_file(tmp_path):
+    folder = _packaged_copy(tmp_path)
+    (folder / "manifest.json").write_text('{"ppo": {"algorithm": "ppo", ')
+    with pytest.raises(ValueError, match="corrupt model manifest") as err:
+        SB3Agent.from_package("ppo", folder=folder)
+    assert str(folder / "manifest.json") in str(err.value)
+
+
+def test_model_trained_with_other_versions_loads_with_a_warning_naming_both(tmp_path):
+    import stable_baselines3
+    import torch
+
+    folder = _packaged_copy(tmp_path, versions={"torch": "2.1.0", "stable_baselines3": "2.3.0"})
+    with pytest.warns(UserWarning) as caught:
+        agent = SB3Agent.from_package("ppo", folder=folder)
+    (message,) = [str(w.message) for w in caught if "RL agent 'ppo'" in str(w.message)]
+    assert f"torch 2.1.0 (installed: {torch.__version__})" in message
+    assert f"stable_baselines3 2.3.0 (installed: {stable_baselines3.__version__})" in message
+    assert "numpy" not in message and str(folder / "ppo.zip") in message
+    assert np.all(np.isfinite(agent.act(np.zeros(10, dtype=np.float32))))

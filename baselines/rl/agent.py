@@ -8,6 +8,8 @@ wall-clock, library versions, validation score). ``dea-gym train --algo <name> -
 from __future__ import annotations
 
 import json
+import platform
+import warnings
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -30,9 +32,48 @@ def models_dir() -> Path:
 
 
 def read_manifest(folder: Path | None = None) -> dict[str, dict[str, Any]]:
-    """Model name -> its manifest entry (``{}`` when there is no manifest yet)."""
+    """Model name -> its manifest entry (``{}`` when there is no manifest yet); ``ValueError``
+    naming the file if it is not a JSON object."""
     path = (folder or models_dir()) / "manifest.json"
-    return json.loads(path.read_text()) if path.exists() else {}
+    if not path.exists():
+        return {}
+    try:
+        manifest = json.loads(path.read_text())
+    except (ValueError, UnicodeDecodeError) as e:
+        raise ValueError(f"{path}: corrupt model manifest ({e}); restore it (git checkout) or reinstall the models") from None
+    if not isinstance(manifest, dict):
+        raise ValueError(f"{path}: corrupt model manifest (not a JSON object); restore it (git checkout) or reinstall the models")
+    return manifest
+
+
+def library_versions() -> dict[str, str]:
+    """The versions of the libraries a model depends on, as the manifest records them."""
+    import gymnasium
+    import stable_baselines3
+    import torch
+
+    return {
+        "python": platform.python_version(),
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch": torch.__version__,
+        "gymnasium": gymnasium.__version__,
+        "numpy": np.__version__,
+    }
+
+
+def warn_if_other_versions(name: str, path: Path, recorded: dict[str, str]) -> None:
+    """A ``UserWarning`` naming each library whose version differs between ``recorded`` (the
+    manifest's, at training) and this installation: the model still loads, but its actions (and
+    so its scores) may differ from those recorded."""
+    installed = library_versions()
+    differ = [f"{lib} {recorded[lib]} (installed: {installed[lib]})" for lib in installed if lib in recorded and recorded[lib] != installed[lib]]
+    if differ:
+        warnings.warn(
+            f"RL agent {name!r}: {path} was trained with {', '.join(differ)}; it loads, but its actions may "
+            "differ from those its recorded scores came from",
+            UserWarning,
+            stacklevel=3,
+        )
 
 
 @lru_cache(maxsize=None)
@@ -68,7 +109,17 @@ class SB3Agent(Agent):
                 f"RL agent {name!r}: no trained model at {path} (or no entry {name!r} in {folder / 'manifest.json'}); "
                 f"make it with `dea-gym train --algo {name} --install`"
             )
-        return cls(name, _load(str(path), entry["algorithm"]), entry.get("residual_scale"))
+        if not isinstance(entry, dict) or entry.get("algorithm") not in ("ppo", "sac", "td3"):
+            raise ValueError(f"{folder / 'manifest.json'}: the entry of {name!r} must name its algorithm (ppo, sac or td3); got {entry!r:.80}")
+        warn_if_other_versions(name, path, entry.get("versions", {}))
+        try:
+            model = _load(str(path), entry["algorithm"])
+        except Exception as e:  # a damaged zip fails in zipfile, pickle, torch or SB3, each its own way
+            raise ValueError(
+                f"RL agent {name!r}: {path} is not a loadable {entry['algorithm'].upper()} model ({type(e).__name__}: {e}); "
+                f"restore it (git checkout) or retrain it with `dea-gym train --algo {name} --install`"
+            ) from e
+        return cls(name, model, entry.get("residual_scale"))
 
     def reset(self, task: Trajectory, context: AgentContext) -> None:
         if self._residual is not None:

@@ -11,7 +11,6 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import json
-import platform
 import shutil
 import sys
 import time
@@ -20,15 +19,13 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
-import stable_baselines3
 import torch
 from stable_baselines3.common.callbacks import CheckpointCallback
 from stable_baselines3.common.env_util import make_vec_env
 
 import dea_gym  # noqa: F401 - registers DEAActuator-v0
 from baselines.feedforward import Feedforward
-from baselines.rl.agent import models_dir, read_manifest
+from baselines.rl.agent import library_versions, models_dir, read_manifest
 from baselines.rl.hyperparams import ENV_ID, load_hyperparams
 from baselines.rl.options import TrainOptions
 from baselines.rl.residual import ResidualWrapper, start_at_feedforward
@@ -103,13 +100,7 @@ def train(opts: TrainOptions) -> dict[str, Any]:
             "seeds": validation_seeds(opts.val_episodes),
             "feedforward_e_rms_um": validation_score(Feedforward(), plant, opts.val_episodes),
         },
-        "versions": {
-            "python": platform.python_version(),
-            "stable_baselines3": stable_baselines3.__version__,
-            "torch": torch.__version__,
-            "gymnasium": gym.__version__,
-            "numpy": np.__version__,
-        },
+        "versions": library_versions(),
     }
     (run_dir / "manifest.json").write_text(json.dumps({opts.algo: entry}, indent=2) + "\n")
     if opts.install:
