@@ -5,20 +5,23 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from baselines import Feedforward
 from dea_gym import cli
 from dea_gym.benchmark import EVALUATION_SEED_BASE, BenchmarkSpec, OutputLocked, evaluation_seed, run_benchmark
-from dea_gym.benchmark.grid import default_profile, source_fingerprint
+from dea_gym.benchmark.executors import run_cells
+from dea_gym.benchmark.grid import default_profile, library_versions, run_cell, source_fingerprint
 from dea_gym.benchmark.leaderboard import TRIALS_MARK, aggregate, to_csv, to_markdown
-from dea_gym.benchmark.store import CellStore, output_lock, verify
+from dea_gym.benchmark.store import CellStore, atomic_write, git_commit, output_lock, verify
 from dea_gym.evaluation import run_episode
 
 TASK = "sine-5hz"
@@ -93,6 +96,9 @@ def test_a_killed_run_resumes_to_the_same_leaderboard(reference, tmp_path, capsy
     deadline = time.monotonic() + 120
     while not list((killed / "cells").glob("*.json")) and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.01)
+    # a second run on the folder, while the first one holds it, is refused and names the holder
+    assert cli.main(_cli_args(killed, PLANTS)) == 1
+    assert f"is in use by another dea-gym benchmark run (pid {proc.pid} " in capsys.readouterr().err
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     done_at_kill = len(list((killed / "cells").glob("*.json")))
@@ -130,6 +136,62 @@ def test_corrupt_cell_files_are_reported_and_recomputed(tmp_path):
     assert sorted(manifest["recomputed"]) == sorted(c.key for c in (c0, c1, c2)) and manifest["computed"] == 3
     assert _numbers(again) == _numbers(board)
     assert all(store.load(c, manifest["source"])[1] is None for c in SPEC.cells())
+
+
+def test_the_cli_reports_a_damaged_cell_and_recomputes_it(reference, tmp_path, capsys):
+    """What `dea-gym benchmark` prints (standard error) when it finds a truncated cell file."""
+    out = tmp_path / "out"
+    shutil.copytree(reference[0], out)
+    cell = SPEC.cells()[2]
+    path = CellStore(out).cell_path(cell)
+    path.write_bytes(path.read_bytes()[:-40])
+    assert cli.main(_cli_args(out, PLANTS)) == 0
+    err = capsys.readouterr().err
+    assert f"cell {path}: truncated or not a cell file; recomputing it" in err
+    assert f"1 cells computed, {PLANTS} reused" in err
+    assert json.loads((out / "manifest.json").read_text())["recomputed"] == {cell.key: "truncated or not a cell file"}
+    assert _leaderboard_numbers(out) == _leaderboard_numbers(reference[0])
+
+
+def test_an_interrupted_write_leaves_the_old_file_whole(tmp_path, monkeypatch):
+    """A writer killed before its rename leaves the previous file as it was (and a temporary file
+    that the next run removes): a reader never sees half a file."""
+    path = tmp_path / "cells" / "x.json"
+    atomic_write(path, b"old contents\n")
+
+    def killed(src, dst):
+        raise KeyboardInterrupt("killed before the rename")
+
+    monkeypatch.setattr(os, "replace", killed)
+    with pytest.raises(KeyboardInterrupt):
+        atomic_write(path, b"new contents, longer than the old\n")
+    monkeypatch.undo()
+    assert path.read_bytes() == b"old contents\n"
+    assert CellStore(tmp_path).remove_temporaries() == 1 and sorted(p.name for p in path.parent.iterdir()) == ["x.json"]
+
+
+def test_the_leaderboard_records_the_commit_and_library_versions(reference):
+    out, board = reference
+    commit, versions = git_commit(), library_versions()
+    assert [c["commit"] for c in board["provenance"]["commits"]] == [commit["commit"]]
+    assert board["provenance"]["versions"] == [versions]
+    assert {"numpy", "gymnasium", "dea-gym", "python"} <= set(versions)
+    md = (out / "leaderboard.md").read_text()
+    assert f"Commit `{commit['commit'] or 'unknown'}`" in md
+    assert "Libraries: " + ", ".join(f"{k} {v}" for k, v in sorted(versions.items())) + "." in md
+    assert json.loads((out / "manifest.json").read_text())["versions"] == versions
+
+
+def test_an_rl_cell_gives_the_same_numbers_in_a_worker_process_and_in_this_one():
+    """A torch policy (residual-ppo, one cell): bit-identical metrics and trace from the process
+    executor's fresh interpreter and from this one (the feedforward cells above use no torch)."""
+    pytest.importorskip("stable_baselines3")
+    cell = BenchmarkSpec(agents=("residual-ppo",), tasks=(TASK,), plants=0, profile=SPEC.profile).cells()[0]
+    here = run_cell(cell)
+    ((_, there),) = list(run_cells([cell], "process", workers=1))
+    assert there["metrics"] == here["metrics"]
+    for name, series in here["trace"].items():
+        np.testing.assert_array_equal(there["trace"][name], series)
 
 
 def test_a_cell_from_other_source_code_is_not_reused(tmp_path):
