@@ -101,7 +101,8 @@ def test_anti_windup_shortens_recovery_from_saturation():
     gains = load_gains("pid")
     errors = {}
     for tt in (gains.tt, np.inf):
-        ep = run_episode(PIDAgent(PIDGains(gains.kp, gains.ki, gains.kd, gains.tf, tt)), task, plant="nominal")
+        with pytest.warns(UserWarning, match="below the rest position"):  # the env says the first stair is out of reach
+            ep = run_episode(PIDAgent(PIDGains(gains.kp, gains.ki, gains.kd, gains.tf, tt)), task, plant="nominal")
         second = ep.t > task.hold
         errors[tt] = float(np.sqrt(np.mean((ep.x - ep.x_ref)[second] ** 2))) / UM
     assert errors[gains.tt] < 0.5 * errors[np.inf]

@@ -330,7 +330,10 @@ def test_constructor_arguments(case, use_gym_make, seed, action_list):
 @given(plant=valid_plants(), task=st.sampled_from(["sine-5hz", "stair", "train"]), seed=st.integers(0, 2**32), action_list=valid_actions)
 def test_plant_configurations(plant, task, seed, action_list):
     """A user's plant (membrane, amplifier, sensor, breakdown field drawn): sound steps, failures included."""
-    episode(DEAActuatorEnv(task=task, plant=plant(), randomize=False), seed, action_list)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a 1 kV amplifier cannot reach the task: a warning, allowed
+        env = DEAActuatorEnv(task=task, plant=plant(), randomize=False)
+    episode(env, seed, action_list)
 
 
 @pytest.fixture(scope="module")
