@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+import os
+import warnings
+from typing import Any, Mapping
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from dea_gym.physics import model
 from dea_gym.physics.params import PAPER, MembraneParams
 from dea_gym.plant import V_MAX, Plant, PlantConfig, RandomizeArg, as_randomization, get_profile
-from dea_gym.tasks import TRAIN_DURATION, Sampled, Trajectory, get_task, sample_training_task
+from dea_gym.tasks import TRAIN_DURATION, Sampled, Trajectory, get_task, load_trajectory, sample_training_task
 
 X_CENTER = 55e-6
 """Displacement mapped to 0 in the observation, m (the middle of the paper's 110 um range)."""
@@ -27,7 +30,24 @@ ERROR_COST_CAP = 100.0
 """Largest tracking cost per step (an error of 100 um), so a wild policy's returns stay bounded."""
 EFFORT_WEIGHT = 0.01
 """Weight of the squared action change in the reward."""
+REACH_TOLERANCE = 1e-6
+"""How far (m) a reference may leave what the amplifier can hold before the env warns: 1 um, below
+the paper's smallest tracking error (2.7 um), so what it warns about shows in the metrics."""
+MIN_DT = 1e-6
+"""Shortest control period, s (1 us: a thousand times the paper's rate; shorter ones are unit errors)."""
 MAX_DT = 10e-3
+"""Longest control period, s (the plant rings at 63 Hz: slower control cannot follow it)."""
+
+
+def check_dt(dt: Any) -> float:
+    """``dt`` as a float of seconds in ``[MIN_DT, MAX_DT]``; ``ValueError`` naming the range otherwise."""
+    try:
+        value = float(dt)
+    except (TypeError, ValueError):
+        value = math.nan
+    if isinstance(dt, (bool, str, bytes)) or not MIN_DT <= value <= MAX_DT:
+        raise ValueError(f"dt must be a number of seconds in [{MIN_DT:g}, {MAX_DT:g}]; got {dt!r:.80}")
+    return value
 
 
 class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -57,7 +77,8 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
 
     The action is an ``ndarray`` of shape ``(1,)``, mapped linearly to the voltage on Part A:
     ``Phi = V_max (a + 1) / 2`` with ``V_max = 10 kV`` (the paper's amplifier). Actions outside
-    ``[-1, 1]`` are clipped; a NaN or infinite action, or one of another shape, raises ``ValueError``.
+    ``[-1, 1]`` are clipped; a NaN or infinite action, one that is not a real number (a string, a
+    complex number) or one of another shape raises ``ValueError``.
     ``env.unwrapped.action_to_voltage`` and ``voltage_to_action`` convert both ways.
 
     | Num | Action            | Min  | Max |
@@ -108,11 +129,16 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Arguments
 
     - ``task``: a paper task name (see ``dea_gym.tasks.PAPER_TASKS``), ``"train"`` (a new reference
-      from the training distribution at every reset), a :class:`dea_gym.tasks.Trajectory`, or an
-      array of shape ``(n, 2)`` of ``(time s, displacement m)`` samples. Default ``"train"``.
+      from the training distribution at every reset), a :class:`dea_gym.tasks.Trajectory`, an
+      array of shape ``(n, 2)`` of ``(time s, displacement m)`` samples (times from 0, increasing,
+      not necessarily uniform; a cubic spline joins them), or the ``pathlib.Path`` of a CSV of them
+      (``dea_gym.tasks.load_trajectory``: columns ``time``, ``displacement``). Default ``"train"``.
+      Samples with NaN, repeated or decreasing times, or displacements beyond 1 mm (a file in um)
+      raise ``ValueError``; a reference below 0 um or above what 10 kV holds on the plant's
+      calibrated instance gives a ``UserWarning`` (the episode runs with it as given).
     - ``plant``: a profile name, ``"twin"`` (default: the calibrated digital twin) or ``"nominal"``
       (exactly Eq. (1), ideal hardware), or a ``dea_gym.plant.PlantConfig``.
-    - ``dt``: control period, s, in ``(0, 0.01]``. Default ``1e-3``.
+    - ``dt``: control period, s, in ``[1e-6, 0.01]``. Default ``1e-3``.
     - ``randomize``: ``True`` (default: the ranges of ``dea_gym.plant.DEFAULT_RANGES``), ``False``
       (the profile's calibrated instance), or a dict ``{field: (low, high)}`` of scale factors for
       ``mu, eps, M, c, H, L1, L2, prestretch1, prestretch2, visco_mu, visco_tau, sensor_noise,
@@ -144,12 +170,7 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         randomize: RandomizeArg = True,
         render_mode: str | None = None,
     ) -> None:
-        try:
-            dt = float(dt)
-        except (TypeError, ValueError):
-            raise ValueError(f"dt must be a number of seconds in (0, {MAX_DT}]; got {dt!r}") from None
-        if not 0.0 < dt <= MAX_DT:
-            raise ValueError(f"dt must be a number of seconds in (0, {MAX_DT}]; got {dt!r}")
+        dt = check_dt(dt)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}; got {render_mode!r}")
         self.dt = dt
@@ -161,8 +182,17 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ValueError(f"plant must be a profile name or a PlantConfig; got {plant!r}")
         self.plant_name = plant if isinstance(plant, str) else "custom"
         self.randomization = as_randomization(randomize)
+        if self.randomization is not None:
+            self.randomization.check(self.base_plant)
         self.plant = Plant(self.base_plant)
+        if self.plant.batch_shape:
+            raise ValueError(
+                f"plant must be one plant (scalar fields); got a batch of shape {self.plant.batch_shape} "
+                "(for a batch, use gymnasium.make_vec)"
+            )
         self.max_episode_steps = round(TRAIN_DURATION / dt) if self.train else self.task.steps(dt)
+        if not self.train:
+            warn_if_unreachable(self.task, self.base_plant, dt)
 
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         high = OBS_HIGH.astype(np.float32)
@@ -196,9 +226,14 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
 
     # -- Gymnasium API -----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        super().reset(seed=seed)
+        if options is not None and not isinstance(options, Mapping):
+            raise TypeError(f"reset options must be None or a dict; got {options!r:.80}")
         if options:
-            raise ValueError(f"reset options: DEAActuator-v0 takes none; got keys {sorted(options)}")
+            raise ValueError(f"reset options: DEAActuator-v0 takes none; got keys {[*options]!r:.200}")
+        try:
+            super().reset(seed=seed)
+        except gym.error.Error as e:  # Gymnasium's own seed check
+            raise ValueError(f"seed must be None or an integer >= 0 ({e})") from None
         config, self.task = self.draw_episode(self.np_random)
         self.plant = Plant(config, rng=self.np_random)
         self._k = 0
@@ -329,27 +364,64 @@ def _as_task(task: Any) -> Trajectory:
         return task
     if isinstance(task, str):
         return get_task(task)
+    if isinstance(task, os.PathLike):
+        return load_trajectory(task)
     try:
         samples = np.asarray(task, dtype=float)
     except (TypeError, ValueError):
         samples = None
     if samples is None or samples.ndim != 2 or samples.shape[1] != 2:
         raise ValueError(
-            "task must be a paper task name, 'train', a Trajectory, or an array of shape (n, 2) of "
-            f"(time s, displacement m) samples; got {task!r:.80}"
+            "task must be a paper task name, 'train', a Trajectory, an array of shape (n, 2) of "
+            f"(time s, displacement m) samples or the pathlib.Path of a CSV of them; got {task!r:.80}"
         )
     return Sampled(times=samples[:, 0], positions=samples[:, 1])
 
 
+def warn_if_unreachable(task: Trajectory, config: PlantConfig, dt: float) -> None:
+    """Warn (``UserWarning``) if ``task`` goes below the rest position (a voltage can only push)
+    or above what the amplifier's largest voltage holds at equilibrium on ``config`` (its
+    calibrated instance: randomised draws differ a little), by more than ``REACH_TOLERANCE``. The
+    reference is sampled every ``dt`` (at most 10^5 samples). The env runs the task as given; the
+    warning says where no policy can track it."""
+    low, high = task.value_range(max(dt, task.duration / 100_000))
+    v_max = min(V_MAX, float(np.max(config.amplifier.v_max)))
+    problems = []
+    if low < -REACH_TOLERANCE:
+        problems.append(f"goes down to {low * 1e6:.1f} um, below the rest position 0 um (a voltage can only push)")
+    if high > REACH_TOLERANCE:
+        needed = float(np.max(model.static_voltage(high, config.membrane)))
+        if not needed <= v_max:
+            holds = f"needs {needed / 1e3:.2f} kV" if math.isfinite(needed) else "no voltage holds"
+            problems.append(f"goes up to {high * 1e6:.1f} um, where equilibrium {holds}, beyond the amplifier's 0-{v_max / 1e3:g} kV")
+    if problems:
+        warnings.warn(
+            f"task {task.name!r}: the reference {' and '.join(problems)}; the episode runs with it as given, "
+            "and no policy can track it there",
+            UserWarning,
+            stacklevel=3,
+        )
+
+
+def real_array(value) -> np.ndarray | None:
+    """``value`` as a float64 array, or ``None`` if it is not made of real numbers (strings, bytes
+    and complex numbers are refused, not converted; an integer beyond float range is refused too)."""
+    try:
+        arr = np.asarray(value)
+        return arr.astype(np.float64) if arr.dtype.kind in "biufO" else None
+    except (TypeError, ValueError, OverflowError):
+        return None
+
+
 def _validate_action(action) -> float:
+    """The action as a float clipped to [-1, 1]; ``ValueError`` for anything but one finite real number."""
     if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":  # the common case
         a = float(action[0])
         if math.isfinite(a):
             return min(max(a, -1.0), 1.0)
-    try:
-        arr = np.asarray(action, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"action must be a number or an array of shape (1,); got {action!r}") from None
+    arr = real_array(action)
+    if arr is None:
+        raise ValueError(f"action must be a finite real number or an array of shape (1,); got {action!r:.80}")
     if arr.shape not in ((), (1,)):
         raise ValueError(f"action must have shape (1,); got shape {arr.shape}")
     a = float(arr.reshape(-1)[0])
