@@ -99,6 +99,8 @@ def measure(duration: float = 3.0, sizes: Sequence[int] = VECTOR_SIZES, memory: 
     for n in sizes:
         make = lambda n=n: gym.make_vec("DEAActuator-v0", num_envs=n, vectorization_mode="vector_entry_point", plant="twin", randomize=True)  # noqa: E731
         env = make()
+        env.reset(seed=0)
+        env.step(env.action_space.sample())  # warm up (compiles the batched physics once)
         rate = benchmark_vector_step(env, target_duration=d, seed=0)
         steps = 2 * env.unwrapped.chunk
         env.close()
