@@ -18,7 +18,7 @@ class FeedforwardPID(PIDAgent):
     like ``pid`` (see :mod:`baselines.pid`).
 
     Uses: the reference, the sensor's readings, the paper's identified parameters
-    (``context.model``) and the 50 ms latency experiment of ``pid``. No trials.
+    (``context.model``) and the latency experiment of ``pid`` (eight 30 ms steps). No trials.
     """
 
     name = "feedforward+pid"

@@ -42,7 +42,7 @@ class ILC(Agent):
     """Model-inverse ILC with a Q filter (module doc), learned over ``trials`` earlier trials.
 
     Uses: the reference, the paper's identified parameters (``context.model``: the linearised
-    model and the shaped feedforward), one 50 ms step experiment (the sensor's latency) and
+    model and the shaped feedforward), one step experiment (eight 30 ms steps: the sensor's latency) and
     ``trials`` open-loop attempts of the same task on the same plant instance (measured
     displacement only). The episode is open loop.
     ``stats["trial_e_rms_meas"]`` is the measured e_rms (um) of the last trial; the per-trial history

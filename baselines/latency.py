@@ -1,27 +1,49 @@
-"""How many control periods the sensor's reading lags the plant: one short step experiment.
+"""How many control periods the sensor's reading lags the plant: a short, repeated step experiment.
 
-A voltage step to the paper model's static voltage of ``STEP_TARGET`` is applied open loop for
-``STEP_DURATION`` s. The time at which the measured displacement first crosses half the target,
-interpolated between samples, is compared with the same crossing for the paper's model (simulated
-on the exact Eq. (1) plant); the difference, rounded to whole periods, is the latency. The first
-rise of a step is steep (about 30 um/ms at the crossing), so a few um of noise or a 25 % error in
-the mass move the crossing by well under half a period.
+A voltage step to the paper model's static voltage of ``STEP_TARGET`` is applied open loop from rest
+``STEP_REPEATS`` times for ``STEP_DURATION`` s, and the readings are averaged (the sensor noise
+falls by the square root of the repeats). The step's timing alone cannot give the latency: an
+amplifier that lags the demand and a mass heavier than the model's delay the response too, and
+they are the plant's own dynamics, which an agent must make up for, not realign away (on the twin,
+the half-way crossing of the step comes 4 periods after the paper model's, for a 2-period sensor
+latency). What tells them apart is the onset: a latency holds the reading at rest and then shifts
+the whole response, while a lag on the voltage rounds the start of the force (the square of the
+lagged voltage) and shifts the ringing that follows by other amounts.
+
+So for each candidate latency ``d`` the model - Eq. (1) with the paper's geometry and permittivity,
+free mass, damping and modulus, behind a first-order amplifier lag of free bandwidth - is fitted
+(least squares on the log-parameters, within ``FIT_BOUNDS`` of the paper's values) to the averaged
+reading taken ``d`` periods earlier; the latency is the candidate of least residual. Candidates run
+from 0 to one period past the shift of the half-way crossing from the paper model's (a lag and a
+heavier mass only delay the crossing; a lighter one advances it by well under a period).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+from scipy.optimize import least_squares
 
 from dea_gym.evaluation import AgentContext
+from dea_gym.hardware import Amplifier
 from dea_gym.physics import model
 from dea_gym.plant import PlantConfig, run_open_loop
 
-STEP_TARGET = 110e-6
-"""Displacement whose static voltage (paper model) the step demands, m."""
-STEP_DURATION = 0.05
-"""Length of the step experiment, s (the first peak comes at ~8 ms)."""
+STEP_TARGET = 300e-6
+"""Displacement whose static voltage (paper model) the step demands, m (6.3 kV: the first peak,
+near 0.6 mm, stays below 60 MV/m, far from breakdown)."""
+STEP_DURATION = 0.03
+"""Length of one step, s (the first peak comes at ~8 ms, the first trough at ~16 ms; later, creep
+that the fitted model leaves out would weigh as much as the onset)."""
+STEP_REPEATS = 8
+"""Steps averaged."""
 MAX_LATENCY = 20
 """Largest latency reported, periods."""
+START_BANDWIDTH = 300.0
+"""Amplifier bandwidth the fit starts from, Hz."""
+FIT_BOUNDS = {"M": (0.5, 2.0), "c": (0.2, 5.0), "mu": (0.5, 2.0), "bandwidth": (0.1, 30.0)}
+"""Range of each fitted value, as factors of the paper's (of ``START_BANDWIDTH`` for the bandwidth)."""
 
 
 def _crossing(x: np.ndarray, level: float) -> float:
@@ -34,13 +56,49 @@ def _crossing(x: np.ndarray, level: float) -> float:
     return k + (level - before) / (x[k] - before)
 
 
-def estimate_latency(context: AgentContext) -> int:
-    """The sensor's latency in control periods, from one step experiment on the plant (module doc)."""
+@dataclass(frozen=True)
+class StepFit:
+    """What the step experiment tells: the sensor's latency and the amplifier's bandwidth."""
+
+    latency: int
+    """Periods the reading lags the displacement."""
+    bandwidth: float
+    """-3 dB bandwidth of the amplifier's first-order lag fitted with that latency, Hz (the upper
+    bound of ``FIT_BOUNDS`` for an amplifier too fast to tell from the step)."""
+    residual: float
+    """Mean squared residual of the fit, m^2."""
+
+
+def fit_onset(context: AgentContext, volts: np.ndarray, reading: np.ndarray, latency: int) -> StepFit:
+    """The lagged-amplifier model fitted to ``reading`` taken ``latency`` periods late (module doc)."""
+    p = context.model
+    start = np.log([p.M, p.c, p.mu, START_BANDWIDTH])
+    factors = np.log(np.array(list(FIT_BOUNDS.values())))
+
+    def residual(theta: np.ndarray) -> np.ndarray:
+        mass, damping, mu, bandwidth = np.exp(theta)
+        config = PlantConfig(membrane=p.replace(M=mass, c=damping, mu=mu), amplifier=Amplifier(bandwidth=bandwidth))
+        x = run_open_loop(config, volts[: len(volts) - latency], context.dt).x
+        return (np.concatenate([np.zeros(latency), x]) - reading) / STEP_TARGET
+
+    fit = least_squares(residual, start, bounds=(start + factors[:, 0], start + factors[:, 1]), diff_step=1e-3)
+    return StepFit(latency, float(np.exp(fit.x[3])), float(np.mean(fit.fun**2)) * STEP_TARGET**2)
+
+
+def identify_step(context: AgentContext) -> StepFit:
+    """The sensor's latency and the amplifier's bandwidth, from the repeated step experiment (module doc)."""
     volts = np.full(round(STEP_DURATION / context.dt), float(model.static_voltage(STEP_TARGET, context.model)))
-    measured = context.run_open_loop(volts).x
+    reading = np.mean([context.run_open_loop(volts).x for _ in range(STEP_REPEATS)], axis=0)
     simulated = run_open_loop(PlantConfig(membrane=context.model), volts, context.dt).x
-    shift = _crossing(measured, 0.5 * STEP_TARGET) - _crossing(simulated, 0.5 * STEP_TARGET)
-    return int(min(max(round(shift), 0), MAX_LATENCY))
+    shift = _crossing(reading, 0.5 * STEP_TARGET) - _crossing(simulated, 0.5 * STEP_TARGET)
+    crossing = min(max(round(shift), 0), MAX_LATENCY)
+    candidates = range(min(crossing + 1, MAX_LATENCY, len(volts) - 1) + 1)
+    return min((fit_onset(context, volts, reading, d) for d in candidates), key=lambda fit: fit.residual)
+
+
+def estimate_latency(context: AgentContext) -> int:
+    """The sensor's latency in control periods (:func:`identify_step`)."""
+    return identify_step(context).latency
 
 
 def run_aligned(context: AgentContext, voltages: np.ndarray, latency: int) -> np.ndarray:

@@ -8,9 +8,9 @@ input: electrostatic force ``w``, N per unit stretch), augmented with a constant
 ``d`` that carries everything the model leaves out (creep, parameter error), so the loop has no
 steady-state offset. A steady-state Kalman filter estimates ``(dx, dx', d)`` from the sensor; its
 measurement noise is the standard deviation of the sensor measured in a 0.2 s experiment at 0 V
-before the episode (floored at ``noise_floor``). The sensor's latency, measured by a 50 ms step
-experiment (:mod:`baselines.latency`), is handled by correcting the estimate of the state that
-many periods ago and carrying it to the present with the forces applied since.
+before the episode (floored at ``noise_floor``). The sensor's latency, measured by a step
+experiment (eight 30 ms steps, :mod:`baselines.latency`), is handled by correcting the estimate of
+the state that many periods ago and carrying it to the present with the forces applied since.
 
 Every period it minimises over the next ``horizon`` forces ``z_i = dw_i + d``
 
@@ -61,7 +61,7 @@ class MPC(Agent):
 
     Uses: the reference, the paper's identified parameters (``context.model``), the sensor's
     readings, and two short open-loop experiments (``context.run_open_loop``): 0.2 s at 0 V (the
-    sensor's noise) and a 50 ms step (its latency). No trials. ``stats["constrained"]`` counts the periods in which a bound was active.
+    sensor's noise) and eight 30 ms steps (its latency). No trials. ``stats["constrained"]`` counts the periods in which a bound was active.
     """
 
     name = "mpc"

@@ -103,9 +103,9 @@ class PIDAgent(Agent):
 
     Uses: the reference and its analytic velocity, the sensor's readings, the paper's identified
     parameters (``context.model``) for the linearised model that sets the force scale and the
-    square-root linearisation ``Phi = sqrt(w / f(lam_ref))``, and one 50 ms step experiment that
-    measures the sensor's latency (:mod:`baselines.latency`): the reading is compared with the
-    reference of that many periods ago. No trials.
+    square-root linearisation ``Phi = sqrt(w / f(lam_ref))``, and one step experiment (eight 30 ms
+    steps) that measures the sensor's latency (:mod:`baselines.latency`): the reading is compared
+    with the reference of that many periods ago. No trials.
     ``stats["saturated"]`` counts the periods where the voltage hit 0 or ``v_max``.
     """
 

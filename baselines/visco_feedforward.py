@@ -18,24 +18,26 @@ A second experiment, a 6 s sweep of the force about mid-range (1 -> 90 Hz), then
 the damping and one fast branch (a few ms to 0.1 s, which the quasi-static fit cannot see) from the
 linearised model's dynamic stiffness (:func:`identify_dynamics`).
 
-The voltage is then Eq. (2) of the identified model: the paper's feedforward
+The squared voltage is then Eq. (2) of the identified model: the paper's feedforward
 (:func:`baselines.feedforward.feedforward_voltages`) with the identified equilibrium modulus, mass
 and damping, minus the identified branches' force along the desired trajectory (their stretches
 integrated along it, exactly as the plant would if it followed), divided by the electrostatic
-factor. Stairs get the
-minimum-time transitions of :mod:`baselines.shaped_feedforward`.
+factor. Stairs get the minimum-time transitions of :mod:`baselines.shaped_feedforward`. The
+amplifier's first-order lag, whose bandwidth the step experiment of :mod:`baselines.latency`
+fits, is inverted period by period (:func:`lag_inverse`), and taken out of the sweep's force.
 """
 
 from __future__ import annotations
 
 import itertools
+import math
 
 import numpy as np
 from scipy.optimize import nnls
 from scipy.signal import butter, filtfilt, lfilter
 
 from baselines.feedforward import Feedforward, feedforward_voltages
-from baselines.latency import estimate_latency, run_aligned
+from baselines.latency import identify_step, run_aligned
 from baselines.shaped_feedforward import ShapedFeedforward, smoothed_reference
 from dea_gym.evaluation import AgentContext
 from dea_gym.physics import model
@@ -139,7 +141,7 @@ def dynamic_stiffness_columns(omega: np.ndarray, x: np.ndarray, tau: float) -> n
     return np.column_stack([s * s * x, s * x, s * tau / (1.0 + s * tau) * x])
 
 
-def identify_dynamics(context: AgentContext, static: MembraneParams, latency: int = 0) -> MembraneParams:
+def identify_dynamics(context: AgentContext, static: MembraneParams, latency: int = 0, bandwidth: float = math.inf) -> MembraneParams:
     """``static`` (the staircase fit) with the mass, the damping and one fast Maxwell branch fitted to
     a force sweep about ``CHIRP_CENTRE``: the dynamic stiffness of the linearised model,
 
@@ -148,7 +150,9 @@ def identify_dynamics(context: AgentContext, static: MembraneParams, latency: in
     with the staircase's ``k_eq`` and slow branches known, is linear in ``(M, c, k_fast)`` for a
     given ``tau_fast``: a non-negative least squares on the swept band (equation error, so bins
     where the sensor noise dominates weigh little), on a grid of ``tau_fast``. The measured
-    spectrum is corrected for the zero-order hold (half a period and the hold's sinc)."""
+    spectrum is corrected for the zero-order hold (half a period and the hold's sinc), and the
+    demanded force for an amplifier with a first-order lag of ``bandwidth`` Hz (the force's
+    small-signal part follows the lagged voltage)."""
     p, dt = static, context.dt
     n = round(CHIRP_DURATION / dt)
     t = np.arange(n) * dt
@@ -166,8 +170,8 @@ def identify_dynamics(context: AgentContext, static: MembraneParams, latency: in
     omega = 2.0 * np.pi * freq
     band = (freq >= f0) & (freq <= f1)
     dlam = np.fft.rfft(lam - np.mean(lam))[band]
-    w_hat = np.fft.rfft(w_in - np.mean(w_in))[band]
     om = omega[band]
+    w_hat = np.fft.rfft(w_in - np.mean(w_in))[band] / (1.0 + 1j * om / (2.0 * np.pi * bandwidth))
     # The reading ends the period over which the force was held: half a period ahead of it.
     dlam = dlam * np.exp(-0.5j * om * dt) / np.sinc(om * dt / (2.0 * np.pi))
     known = k_eq + sum(
@@ -206,15 +210,38 @@ def visco_voltages(task: Trajectory, dt: float, n: int, p: MembraneParams) -> tu
     return np.sqrt(np.maximum(phi_sq, 0.0)), int(np.count_nonzero(phi_sq < 0.0))
 
 
+def lag_inverse(phi_sq: np.ndarray, bandwidth: float, dt: float, v_max: float) -> np.ndarray:
+    """Demanded voltage per period (V) whose output, through a first-order amplifier lag of
+    ``bandwidth`` Hz starting at 0 V, has the mean square ``phi_sq`` (V^2) over each period.
+
+    Over a period with demand ``u`` the output is ``u + (v0 - u) exp(-s / tau)``; its mean square is
+    ``alpha u^2 + beta u + gamma`` with the period-averages ``A`` of ``exp(-s / tau)`` and ``B`` of
+    its square: solved period by period (exact for the model), at 0 V where even 0 V leaves more
+    than wanted and within ``[0, v_max]``."""
+    if math.isinf(bandwidth):
+        return np.sqrt(np.clip(phi_sq, 0.0, v_max * v_max))
+    tau = 1.0 / (2.0 * math.pi * bandwidth)
+    a = math.exp(-dt / tau)
+    mean_decay, mean_decay_sq = tau * (1.0 - a) / dt, tau * (1.0 - a * a) / (2.0 * dt)
+    alpha = 1.0 - 2.0 * mean_decay + mean_decay_sq
+    out, v0 = np.empty(len(phi_sq)), 0.0
+    for k, target in enumerate(phi_sq):
+        beta, gamma = 2.0 * v0 * (mean_decay - mean_decay_sq), v0 * v0 * mean_decay_sq
+        u = 0.0 if target <= gamma else (-beta + math.sqrt(beta * beta + 4.0 * alpha * (target - gamma))) / (2.0 * alpha)
+        out[k] = u = min(u, v_max)
+        v0 = u + (v0 - u) * a
+    return out
+
+
 class ViscoFeedforward(Feedforward):
     """Eq. (2) with viscoelastic branches identified on the plant instance (module doc).
 
     Uses: the reference, the paper's identified parameters (``context.model``: eps, geometry, and
     the starting point of the identification: the staircase's static voltages and the sweep's
-    operating point) and three open-loop experiments on the plant (measured displacement only): a
-    50 ms step (the sensor's latency, :mod:`baselines.latency`, taken out of the other two), the
-    13 s staircase (equilibrium modulus, slow branches) and a 6 s force sweep (mass, damping, a fast
-    branch). No feedback, no trials. ``stats`` holds the identified values (moduli kPa, times s,
+    operating point) and three open-loop experiments on the plant (measured displacement only):
+    eight 30 ms steps (the sensor's latency, taken out of the other two, and the amplifier's
+    bandwidth, :mod:`baselines.latency`), the 13 s staircase (equilibrium modulus, slow branches)
+    and a 6 s force sweep (mass, damping, a fast branch). No feedback, no trials. ``stats`` holds the identified values (moduli kPa, times s,
     mass g, damping N s/m) and the staircase fit's rms residual.
     """
 
@@ -222,13 +249,17 @@ class ViscoFeedforward(Feedforward):
 
     def reset(self, task: Trajectory, context: AgentContext) -> None:
         self._context = context
-        latency = estimate_latency(context)
-        static, residual = identify(context, latency)
-        fitted = identify_dynamics(context, static, latency)
+        step = identify_step(context)
+        static, residual = identify(context, step.latency)
+        fitted = identify_dynamics(context, static, step.latency, step.bandwidth)
         self.identified = fitted
         reference = smoothed_reference(task, context, ShapedFeedforward.min_transition, ShapedFeedforward.voltage_margin)
-        self._voltages, clipped = visco_voltages(reference, context.dt, task.steps(context.dt), fitted)
-        self.stats = {"clipped": clipped, "latency": latency, "fit_residual": residual, "mu_kpa": fitted.mu / 1e3, "M_g": fitted.M * 1e3, "c": fitted.c}
+        volts, clipped = visco_voltages(reference, context.dt, task.steps(context.dt), fitted)
+        self._voltages = lag_inverse(volts * volts, step.bandwidth, context.dt, context.v_max)
+        self.stats = {
+            "clipped": clipped, "latency": step.latency, "amp_bandwidth_hz": step.bandwidth, "fit_residual": residual,
+            "mu_kpa": fitted.mu / 1e3, "M_g": fitted.M * 1e3, "c": fitted.c,
+        }
         for i, (mu_k, tau_k) in enumerate(zip(fitted.visco_mu, fitted.visco_tau)):
             self.stats[f"branch{i + 1}_kpa"] = mu_k / 1e3
             self.stats[f"branch{i + 1}_tau_s"] = tau_k

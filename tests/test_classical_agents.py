@@ -5,7 +5,7 @@ import pytest
 
 from baselines import AGENTS, make_agent
 from baselines.ilc import ILC
-from baselines.latency import STEP_DURATION, estimate_latency
+from baselines.latency import STEP_DURATION, STEP_REPEATS, estimate_latency, identify_step
 from baselines.mpc import MPC, box_qp
 from baselines.pid import PIDAgent, PIDGains, PIDLoop, load_gains
 from dea_gym.evaluation import run_episode
@@ -136,7 +136,7 @@ def test_ilc_error_decreases_over_trials():
     agent = ILC()
     m = run_episode(agent, SINE, plant=WRONG_MODEL).metrics
     h = agent.history
-    assert len(h) == ILC.trials and m["experiment_s"] == pytest.approx(ILC.trials * SINE.duration + STEP_DURATION)
+    assert len(h) == ILC.trials and m["experiment_s"] == pytest.approx(ILC.trials * SINE.duration + STEP_REPEATS * STEP_DURATION)
     assert h[1] < 0.3 * h[0]
     assert all(b <= a * 1.05 for a, b in zip(h, h[1:]))
     assert m["e_rms"] < 0.3 * h[0]
@@ -144,12 +144,48 @@ def test_ilc_error_decreases_over_trials():
 
 @pytest.mark.parametrize("latency", [0, 1, 3])
 def test_latency_is_measured_through_noise_and_a_wrong_mass(latency):
-    """The step's half-way crossing moves by whole periods with the latency, and by far less than
-    half a period for a 25 % heavier mass and 4 um of noise."""
+    """A 25 % heavier mass than the model's and 4 um of noise leave the latency as it is."""
     from dea_gym.evaluation import AgentContext
 
     plant = PlantConfig(membrane=PAPER.replace(M=1.25 * PAPER.M), sensor=Sensor(noise=4 * UM, latency=latency))
     assert [estimate_latency(AgentContext(dt=1e-3, plant_config=plant, seed=s)) for s in range(3)] == [latency] * 3
+
+
+@pytest.mark.parametrize("bandwidth", [100.0, 200.0])
+def test_latency_is_told_from_an_amplifier_lag(bandwidth):
+    """An amplifier lag of 0.8-1.6 ms and a heavier mass delay the step's half-way crossing by 1-2
+    periods more than the 2-period latency (the crossing alone reads 3-4); the fit of the onset
+    still finds 2, and the bandwidth within 10 %, through the twin's 2.5 um of noise."""
+    from dea_gym.evaluation import AgentContext
+    from dea_gym.hardware import Amplifier
+
+    plant = PlantConfig(
+        membrane=PAPER.replace(M=1.2 * PAPER.M), amplifier=Amplifier(bandwidth=bandwidth), sensor=Sensor(noise=2.5 * UM, latency=2)
+    )
+    for seed in range(2):
+        fit = identify_step(AgentContext(dt=1e-3, plant_config=plant, seed=seed))
+        assert fit.latency == 2
+        assert fit.bandwidth == pytest.approx(bandwidth, rel=0.1)
+
+
+def test_lag_inverse_gives_the_wanted_mean_square_through_the_lag():
+    """Through a first-order lag (integrated finely with the amplifier's own ``lagged``), each
+    period's mean squared output is the one asked for, except where even 0 V leaves more."""
+    from baselines.visco_feedforward import lag_inverse
+    from dea_gym.hardware import Amplifier
+
+    amp, dt, fine = Amplifier(bandwidth=150.0), 1e-3, 2000
+    wanted = (4e3 * np.clip(np.sin(np.linspace(0.0, 3.0 * np.pi, 60)), 0.0, None)) ** 2
+    demand = lag_inverse(wanted, amp.bandwidth, dt, amp.v_max)
+    v0, got = 0.0, []
+    for u in demand:
+        out = amp.lagged(v0, u, amp.decay((np.arange(fine) + 0.5) * dt / fine))
+        got.append(np.mean(out * out))
+        v0 = amp.lagged(v0, u, amp.decay(dt))
+    got = np.array(got)
+    reachable = demand > 0.0
+    np.testing.assert_allclose(got[reachable], wanted[reachable], rtol=1e-6)
+    assert np.all(got[~reachable] >= wanted[~reachable]) and reachable.sum() > 30
 
 
 def test_ilc_and_mpc_take_the_latency_out():
