@@ -3,15 +3,19 @@
 Before the episode the agent runs ``trials`` open-loop attempts of the task on the same plant
 instance (``context.run_open_loop``) and after each one corrects the force it will apply,
 
-    w_{j+1} = clip(w_j + gamma_j Q G^-1 e_j),
+    w_{j+1} = w_j + gamma_j d_j,   d_j = argmin |Q e_j - G d|^2 + rho |d / s|^2  over  0 <= w_j + d <= w_max,
 
 where ``w`` is the electrostatic force (N per unit stretch) of the voltage per period (square-root
 linearised with :class:`baselines.linear_model.LinearModel`), ``e_j`` the measured error of trial
-``j``, ``G`` the zero-order-hold model of Eq. (1) linearised with the paper's parameters (inverted in
-the frequency domain, over the whole trial, so non-causally), and ``Q`` a zero-phase Butterworth
-low-pass that keeps the learning away from the 63 Hz resonance, where the model's error is largest,
-and from the sensor noise. The learning gain ``gamma_j = 1 / (1 + j * decay)`` starts at 1 and
-falls, so later trials average the sensor noise rather than learn it. Trial 0 is the shaped
+``j``, ``G`` the zero-order-hold model of Eq. (1) linearised with the paper's parameters (a
+convolution over the whole trial), ``Q`` a zero-phase Butterworth low-pass that keeps the learning
+away from the 63 Hz resonance, where the model's error is largest, and from the sensor noise, and
+``s`` the force that holds the mass 1 m away (so ``rho`` weighs the correction against the error
+in metres of static displacement). The bounds are the amplifier's 0-10 kV: where the reference
+needs a pull (the bottoms of a fast sine, where the plant's creep pushes the mass up), the
+correction is the best one within them, not an unconstrained one clipped afterwards (which spreads
+the unreachable error onto its neighbours). The learning gain ``gamma_j = 1 / (1 + j * decay)``
+starts at 1 and falls, so later trials average the sensor noise rather than learn it. Trial 0 is the shaped
 feedforward (:mod:`baselines.shaped_feedforward`); the target is its reference (for a stair the
 smoothed one). A short step experiment first measures the sensor's latency
 (:mod:`baselines.latency`), and each trial's reading is realigned by it, so the learning puts the
@@ -21,7 +25,10 @@ loop with the learned voltages.
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
+from scipy.optimize import minimize
 
 from baselines.base import Agent
 from baselines.feedforward import feedforward_voltages
@@ -32,14 +39,38 @@ from dea_gym.evaluation import AgentContext
 from dea_gym.physics import model
 from dea_gym.tasks import Trajectory
 
+UM = 1e-6
+
 
 def zero_phase_lowpass(f: np.ndarray, cutoff: float, order: int) -> np.ndarray:
     """Magnitude of a Butterworth low-pass of ``order`` at ``f`` (Hz): applied with zero phase."""
     return 1.0 / np.sqrt(1.0 + (f / cutoff) ** (2 * order))
 
 
+def bounded_least_squares(
+    forward: Callable[[np.ndarray], np.ndarray],
+    adjoint: Callable[[np.ndarray], np.ndarray],
+    b: np.ndarray,
+    low: np.ndarray,
+    high: np.ndarray,
+    rho: float = 0.0,
+    iterations: int = 2000,
+) -> np.ndarray:
+    """``argmin |A d - b|^2 + rho |d|^2`` over ``low <= d <= high``, given ``A`` as the products
+    ``forward(d) = A d`` and ``adjoint(r) = A' r``: L-BFGS-B (one product of each per iteration, so
+    long trials need no matrix). Scale ``A`` and ``b`` to order one: the stopping tests are absolute."""
+
+    def cost(d: np.ndarray) -> tuple[float, np.ndarray]:
+        r = forward(d) - b
+        return float(r @ r + rho * (d @ d)), 2.0 * (adjoint(r) + rho * d)
+
+    bounds = np.column_stack([low, high])
+    return minimize(cost, np.zeros(len(low)), jac=True, method="L-BFGS-B", bounds=bounds, options={"maxiter": iterations}).x
+
+
 class ILC(Agent):
-    """Model-inverse ILC with a Q filter (module doc), learned over ``trials`` earlier trials.
+    """Norm-optimal ILC within the amplifier's range, with a Q filter (module doc), learned over
+    ``trials`` earlier trials.
 
     Uses: the reference, the paper's identified parameters (``context.model``: the linearised
     model and the shaped feedforward), one step experiment (eight 30 ms steps: the sensor's latency) and
@@ -57,6 +88,8 @@ class ILC(Agent):
     """Order of the Q filter."""
     decay = 0.5
     """Learning-gain decay per trial: ``gamma_j = 1 / (1 + j * decay)``."""
+    rho = 0.1
+    """Weight of the correction's size against the error (module doc)."""
 
     def reset(self, task: Trajectory, context: AgentContext) -> None:
         self._context = context
@@ -67,24 +100,30 @@ class ILC(Agent):
         lam = model.stretch(target, p)
         linear = LinearModel(p)
         top = linear.force(context.v_max, lam)
-        learn = self.learning_filter(linear, dt, 2 * n)
         w = linear.force(volts, lam)
+        q = zero_phase_lowpass(np.fft.rfftfreq(2 * n, dt), self.cutoff, self.order)
+        # G in um of displacement per um of static displacement's force, zero-padded to 2n periods
+        # (the response has died out long before n periods, so the circular convolution is G's).
+        unit = linear.stiffness_per_m * UM
+        response = linear.frequency_response(dt, 2 * n) * linear.stiffness_per_m
+
+        def forward(d: np.ndarray) -> np.ndarray:
+            return np.fft.irfft(np.fft.rfft(d, 2 * n) * response, 2 * n)[:n]
+
+        def adjoint(r: np.ndarray) -> np.ndarray:
+            return np.fft.irfft(np.fft.rfft(r, 2 * n) * np.conj(response), 2 * n)[:n]
+
         self.latency = estimate_latency(context)
         self.history: list[float] = []
         for j in range(self.trials):
             e = target - run_aligned(context, linear.voltage(w, lam, context.v_max), self.latency)
-            self.history.append(float(np.sqrt(np.mean(e * e))) / 1e-6)
-            padded = np.pad(e, (0, n), mode="reflect")
-            correction = np.fft.irfft(np.fft.rfft(padded) * learn, 2 * n)[:n]
-            w = np.clip(w + correction / (1.0 + j * self.decay), 0.0, top)
+            self.history.append(float(np.sqrt(np.mean(e * e))) / UM)
+            filtered = np.fft.irfft(np.fft.rfft(np.pad(e, (0, n), mode="reflect")) * q, 2 * n)[:n] / UM
+            d = bounded_least_squares(forward, adjoint, filtered, -w / unit, (top - w) / unit, self.rho)
+            w = w + d * unit / (1.0 + j * self.decay)
         self._voltages = linear.voltage(w, lam, context.v_max)
         self.stats = {"trial_e_rms_meas": self.history[-1] if self.history else float("nan"), "latency": self.latency}
         self._k = 0
-
-    def learning_filter(self, linear: LinearModel, dt: float, n: int) -> np.ndarray:
-        """``Q / G`` on the ``n``-point rFFT grid (N per unit stretch per m)."""
-        f = np.fft.rfftfreq(n, dt)
-        return zero_phase_lowpass(f, self.cutoff, self.order) / linear.frequency_response(dt, n)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         v = self._voltages[min(self._k, len(self._voltages) - 1)]

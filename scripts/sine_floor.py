@@ -13,8 +13,8 @@ amplifier's ``[0, v_max]``):
 - Gauss-Newton: the Jacobian of the displacement record with respect to every period's squared
   voltage is a forward difference, all columns simulated in one batch of the true plant
   (``dea_gym.plant.run_open_loop``), with the DAC off (its 0.3 V steps would drown the difference);
-  each step is a bounded linear least squares (:func:`bounded_least_squares`), halved until the
-  true cost falls;
+  each step is a bounded linear least squares (:func:`baselines.ilc.bounded_least_squares`),
+  halved until the true cost falls;
 - it starts from Eq. (2) of the true membrane with its Maxwell branches
   (:func:`baselines.visco_feedforward.visco_voltages`, amplifier lag not inverted).
 
@@ -37,8 +37,8 @@ import argparse
 from dataclasses import replace
 
 import numpy as np
-from scipy.optimize import minimize
 
+from baselines.ilc import bounded_least_squares
 from baselines.visco_feedforward import visco_voltages
 from dea_gym.benchmark.seeds import evaluation_seed
 from dea_gym.envs.dea_actuator import DEAActuatorEnv
@@ -87,20 +87,6 @@ def jacobian(batch: PlantConfig, w: np.ndarray, dt: float) -> tuple[np.ndarray, 
     return x[:, -1], (x[:, :-1] - x[:, -1:]) / STEP_KV2
 
 
-def bounded_least_squares(a: np.ndarray, b: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
-    """``argmin |a d - b|^2`` over ``low <= d <= high``: L-BFGS-B on the normal equations' quadratic
-    (a matrix-vector product per iteration; an active-set solver on the dense 2000 x 2000 is far slower)."""
-    gram, moment = a.T @ a, a.T @ b
-
-    def quadratic(d: np.ndarray) -> tuple[float, np.ndarray]:
-        g = gram @ d
-        return float(d @ g - 2.0 * moment @ d), 2.0 * (g - moment)
-
-    result = minimize(quadratic, np.zeros(len(b)), jac=True, method="L-BFGS-B", bounds=np.column_stack([low, high]),
-                      options={"maxiter": 5000, "ftol": 1e-12, "gtol": 1e-10})
-    return result.x
-
-
 def optimise(config: PlantConfig, target: np.ndarray, w: np.ndarray, dt: float, iterations: int, w_max: float) -> np.ndarray:
     """Gauss-Newton on the squared voltages ``w`` (kV^2) within ``[0, w_max]`` (module doc)."""
     batch = batched(config, len(w) + 1)
@@ -113,7 +99,7 @@ def optimise(config: PlantConfig, target: np.ndarray, w: np.ndarray, dt: float, 
     print(f"    start: e_rms {np.sqrt(current / len(w)):.4f} um")
     for it in range(iterations):
         x, jac = jacobian(batch, w, dt)
-        step = bounded_least_squares(jac, target - x, -w, w_max - w)
+        step = bounded_least_squares(lambda d: jac @ d, lambda r: jac.T @ r, target - x, -w, w_max - w, iterations=5000)
         scale = 1.0
         for _ in range(20):
             trial = np.clip(w + step, 0.0, w_max)

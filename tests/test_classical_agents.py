@@ -197,6 +197,20 @@ def test_ilc_and_mpc_take_the_latency_out():
         assert m["latency"] == 2 and m["e_rms"] < 0.5
 
 
+def test_bounded_least_squares_matches_a_reference_solver():
+    from scipy.optimize import lsq_linear
+
+    from baselines.ilc import bounded_least_squares
+
+    rng = np.random.default_rng(4)
+    a, b = rng.standard_normal((12, 8)), rng.standard_normal(12)
+    lo, hi, rho = -0.3 * np.ones(8), 0.2 * np.ones(8), 0.1
+    d = bounded_least_squares(lambda x: a @ x, lambda r: a.T @ r, b, lo, hi, rho)
+    ref = lsq_linear(np.vstack([a, np.sqrt(rho) * np.eye(8)]), np.concatenate([b, np.zeros(8)]), bounds=(lo, hi), tol=1e-12)
+    assert np.any(ref.active_mask != 0)  # the bounds matter
+    np.testing.assert_allclose(d, ref.x, atol=1e-5)
+
+
 def test_box_qp_matches_a_reference_solver():
     from scipy.optimize import minimize
 
@@ -249,6 +263,17 @@ def test_visco_identification_recovers_the_plant():
     assert full.M == pytest.approx(20e-3, rel=0.03)
     assert full.visco_tau[0] == pytest.approx(0.03, rel=0.3)
     assert full.visco_mu[0] == pytest.approx(80e3, rel=0.15)
+
+
+def test_ilc_keeps_what_a_pull_would_need_at_the_bottoms():
+    """On the creeping plant a fast sine's bottoms need a pull the actuator cannot give. The ILC's
+    bounded correction leaves that error where it is: 0.29 um rms where the reference is above
+    10 um (clipping an unbounded correction instead spread it there: 0.76 um)."""
+    task = Sinusoid(duration=1.0, mean=50 * UM, amplitude=50 * UM, frequency=5.0)
+    episode = run_episode(ILC(), task, plant=VISCO)
+    reachable = episode.x_ref >= 10 * UM
+    e = episode.x[reachable] - episode.x_ref[reachable]
+    assert np.sqrt(np.mean(e * e)) < 0.45 * UM
 
 
 def test_visco_feedforward_removes_most_of_the_creep_error():
