@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from baselines.base import Agent
@@ -41,6 +43,29 @@ def feedforward_voltages(task: Trajectory, dt: float, n_steps: int, p: MembraneP
     phi_sq = force / factor
     clipped = int(np.count_nonzero(phi_sq < 0.0))
     return np.sqrt(np.maximum(phi_sq, 0.0)), clipped
+
+
+def lag_inverse(phi_sq: np.ndarray, bandwidth: float, dt: float, v_max: float) -> np.ndarray:
+    """Demanded voltage per period (V) whose output, through a first-order amplifier lag of
+    ``bandwidth`` Hz starting at 0 V, has the mean square ``phi_sq`` (V^2) over each period.
+
+    Over a period with demand ``u`` the output is ``u + (v0 - u) exp(-s / tau)``; its mean square is
+    ``alpha u^2 + beta u + gamma`` with the period-averages ``A`` of ``exp(-s / tau)`` and ``B`` of
+    its square: solved period by period (exact for the model), at 0 V where even 0 V leaves more
+    than wanted and within ``[0, v_max]``."""
+    if math.isinf(bandwidth):
+        return np.sqrt(np.clip(phi_sq, 0.0, v_max * v_max))
+    tau = 1.0 / (2.0 * math.pi * bandwidth)
+    a = math.exp(-dt / tau)
+    mean_decay, mean_decay_sq = tau * (1.0 - a) / dt, tau * (1.0 - a * a) / (2.0 * dt)
+    alpha = 1.0 - 2.0 * mean_decay + mean_decay_sq
+    out, v0 = np.empty(len(phi_sq)), 0.0
+    for k, target in enumerate(phi_sq):
+        beta, gamma = 2.0 * v0 * (mean_decay - mean_decay_sq), v0 * v0 * mean_decay_sq
+        u = 0.0 if target <= gamma else (-beta + math.sqrt(beta * beta + 4.0 * alpha * (target - gamma))) / (2.0 * alpha)
+        out[k] = u = min(u, v_max)
+        v0 = u + (v0 - u) * a
+    return out
 
 
 class Feedforward(Agent):

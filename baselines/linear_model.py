@@ -49,20 +49,26 @@ class LinearModel:
         """Damping ratio."""
         return float(model.damping_ratio(self.p))
 
-    def continuous(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(A, B)`` of the state ``(x m, x' m/s)`` driven by ``w`` (N per unit stretch)."""
+    def continuous(self, bandwidth: float = math.inf) -> tuple[np.ndarray, np.ndarray]:
+        """``(A, B)`` of the state ``(x m, x' m/s)`` driven by ``w`` (N per unit stretch); with a
+        finite ``bandwidth`` (Hz) the force reaches the mass through a first-order lag, whose output
+        (N per unit stretch) is a third state: the amplifier's lag, linearised in the force."""
         p, k = self.p, self.stiffness
-        a = np.array([[0.0, 1.0], [-k / p.M, -p.c / p.M]])
-        b = np.array([[0.0], [p.L1 / p.M]])
-        return a, b
+        if math.isinf(bandwidth):
+            return np.array([[0.0, 1.0], [-k / p.M, -p.c / p.M]]), np.array([[0.0], [p.L1 / p.M]])
+        rate = 2.0 * math.pi * bandwidth
+        a = np.array([[0.0, 1.0, 0.0], [-k / p.M, -p.c / p.M, p.L1 / p.M], [0.0, 0.0, -rate]])
+        return a, np.array([[0.0], [0.0], [rate]])
 
-    def discrete(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """``(Ad, Bd)`` of the zero-order-hold discretisation over one control period ``dt``."""
-        a, b = self.continuous()
-        aug = np.zeros((3, 3))
-        aug[:2, :2], aug[:2, 2:] = a, b
+    def discrete(self, dt: float, bandwidth: float = math.inf) -> tuple[np.ndarray, np.ndarray]:
+        """``(Ad, Bd)`` of the zero-order-hold discretisation over one control period ``dt`` (of
+        :meth:`continuous` with ``bandwidth``)."""
+        a, b = self.continuous(bandwidth)
+        m = len(a)
+        aug = np.zeros((m + 1, m + 1))
+        aug[:m, :m], aug[:m, m:] = a, b
         e = expm(aug * dt)
-        return e[:2, :2], e[:2, 2:]
+        return e[:m, :m], e[:m, m:]
 
     def frequency_response(self, dt: float, n: int) -> np.ndarray:
         """``X(z) / W(z)`` of the discretised model (m per N per unit stretch) on the ``n``-point rFFT grid:

@@ -6,11 +6,14 @@ reference, stairs with minimum-time transitions), which makes the paper's model 
 model of Eq. (1) linearised with the paper's parameters (:class:`baselines.linear_model.LinearModel`,
 input: electrostatic force ``w``, N per unit stretch), augmented with a constant input disturbance
 ``d`` that carries everything the model leaves out (creep, parameter error), so the loop has no
-steady-state offset. A steady-state Kalman filter estimates ``(dx, dx', d)`` from the sensor; its
-measurement noise is the standard deviation of the sensor measured in a 0.2 s experiment at 0 V
-before the episode (floored at ``noise_floor``). The sensor's latency, measured by a step
-experiment (eight 30 ms steps, :mod:`baselines.latency`), is handled by correcting the estimate of
-the state that many periods ago and carrying it to the present with the forces applied since.
+steady-state offset. A steady-state Kalman filter estimates ``(dx, dx', d)`` (and the lagged
+force, below) from the sensor; its measurement noise is the standard deviation of the sensor
+measured in a 0.2 s experiment at 0 V before the episode (floored at ``noise_floor``). The
+sensor's latency, measured by a step experiment (eight 30 ms steps, :mod:`baselines.latency`), is
+handled by correcting the estimate of the state that many periods ago and carrying it to the
+present with the forces applied since. The same experiment fits the amplifier's first-order lag: the feedforward is inverted through it
+(:func:`baselines.feedforward.lag_inverse`) and the model carries it as a third state (the lagged
+force), so the loop is not unstable where the amplifier delays its forces.
 
 Every period it minimises over the next ``horizon`` forces ``z_i = dw_i + d``
 
@@ -30,8 +33,8 @@ import numpy as np
 from scipy.linalg import solve_discrete_are
 
 from baselines.base import Agent
-from baselines.feedforward import feedforward_voltages
-from baselines.latency import estimate_latency
+from baselines.feedforward import feedforward_voltages, lag_inverse
+from baselines.latency import identify_step
 from baselines.linear_model import LinearModel
 from baselines.observation import measured_displacement
 from baselines.shaped_feedforward import ShapedFeedforward, smoothed_reference
@@ -61,7 +64,8 @@ class MPC(Agent):
 
     Uses: the reference, the paper's identified parameters (``context.model``), the sensor's
     readings, and two short open-loop experiments (``context.run_open_loop``): 0.2 s at 0 V (the
-    sensor's noise) and eight 30 ms steps (its latency). No trials. ``stats["constrained"]`` counts the periods in which a bound was active.
+    sensor's noise) and eight 30 ms steps (its latency and amplifier lag). No trials.
+    ``stats["constrained"]`` counts the periods in which a bound was active.
     """
 
     name = "mpc"
@@ -82,6 +86,8 @@ class MPC(Agent):
         linear = LinearModel(p)
         reference = smoothed_reference(task, context, ShapedFeedforward.min_transition, ShapedFeedforward.voltage_margin)
         volts, clipped = feedforward_voltages(reference, dt, n, p)
+        step = identify_step(context)
+        volts = lag_inverse(volts * volts, step.bandwidth, dt, context.v_max)
         self._nominal_x = reference.position(np.arange(n + self.horizon) * dt)
         self._lam = model.stretch(self._nominal_x, p)
         w_nom = np.concatenate([linear.force(volts, self._lam[:n]), np.full(self.horizon, linear.force(volts[-1], self._lam[n - 1]))])
@@ -89,16 +95,18 @@ class MPC(Agent):
         self._top = linear.force(context.v_max, self._lam)
         self._linear = linear
 
-        ad, bd = linear.discrete(dt)
+        ad, bd = linear.discrete(dt, step.bandwidth)
+        m = self._order = len(ad)
         scale = linear.stiffness_per_m
-        # Augmented model of (dx, dx', d): the disturbance adds to the force and stays constant.
-        a = np.zeros((3, 3))
-        a[:2, :2], a[:2, 2:] = ad, bd
-        a[2, 2] = 1.0
-        self._a, self._b, c = a, np.vstack([bd, [[0.0]]]), np.array([[1.0, 0.0, 0.0]])
+        # Augmented model of (dx, dx', lagged force, d): the disturbance adds to the force and stays constant.
+        a = np.zeros((m + 1, m + 1))
+        a[:m, :m], a[:m, m:] = ad, bd
+        a[m, m] = 1.0
+        c = np.eye(1, m + 1)
+        self._a, self._b = a, np.vstack([bd, [[0.0]]])
         noise = np.std(context.run_open_loop(np.zeros(round(NOISE_EXPERIMENT / dt))).x)
         r = max(float(noise), self.noise_floor) ** 2
-        q = np.diag([1e-18, 1e-18, (scale * self.disturbance_rate) ** 2 * dt])
+        q = np.diag([1e-18] * m + [(scale * self.disturbance_rate) ** 2 * dt])
         cov = solve_discrete_are(a.T, c.T, q, np.array([[r]]))
         self._kalman = (cov @ c.T / (c @ cov @ c.T + r)).ravel()
 
@@ -108,11 +116,14 @@ class MPC(Agent):
         gamma = np.array([[(powers[i - j] @ bd)[0, 0] if j <= i else 0.0 for j in range(self.horizon)] for i in range(self.horizon)])
         self._phi, self._gamma = phi, gamma
         self._h = gamma.T @ gamma + self.rho * np.eye(self.horizon) / scale**2
-        self.latency = estimate_latency(context)
-        self._state = np.zeros(3)
+        self.latency = step.latency
+        self._state = np.zeros(m + 1)
         self._pending: deque[float] = deque([0.0] * self.latency)
         self._k = 0
-        self.stats = {"clipped": clipped, "constrained": 0, "sensor_noise_um": float(noise) / 1e-6, "latency": self.latency}
+        self.stats = {
+            "clipped": clipped, "constrained": 0, "sensor_noise_um": float(noise) / 1e-6, "latency": self.latency,
+            "amp_bandwidth_hz": step.bandwidth,
+        }
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         k = min(self._k, len(self._nominal_x) - self.horizon - 1)
@@ -125,11 +136,11 @@ class MPC(Agent):
         now = s
         for dw_past in self._pending:
             now = self._a @ now + self._b.ravel() * dw_past
-        d = now[2]
+        d = now[self._order]
         window = slice(k, k + self.horizon)
         lo = -self._w_nom[window] + d
         hi = self._top[window] - self._w_nom[window] + d
-        g = self._gamma.T @ (self._phi @ now[:2])
+        g = self._gamma.T @ (self._phi @ now[: self._order])
         z = box_qp(self._h, g, lo, hi, self.iterations)
         if not np.all((z > lo) & (z < hi)):
             self.stats["constrained"] += 1

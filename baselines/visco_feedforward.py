@@ -24,7 +24,8 @@ and damping, minus the identified branches' force along the desired trajectory (
 integrated along it, exactly as the plant would if it followed), divided by the electrostatic
 factor. Stairs get the minimum-time transitions of :mod:`baselines.shaped_feedforward`. The
 amplifier's first-order lag, whose bandwidth the step experiment of :mod:`baselines.latency`
-fits, is inverted period by period (:func:`lag_inverse`), and taken out of the sweep's force.
+fits, is inverted period by period (:func:`baselines.feedforward.lag_inverse`), and taken out of
+the sweep's force.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ import numpy as np
 from scipy.optimize import nnls
 from scipy.signal import butter, filtfilt, lfilter
 
-from baselines.feedforward import Feedforward, feedforward_voltages
+from baselines.feedforward import Feedforward, feedforward_voltages, lag_inverse
 from baselines.latency import identify_step, run_aligned
 from baselines.shaped_feedforward import ShapedFeedforward, smoothed_reference
 from dea_gym.evaluation import AgentContext
@@ -208,29 +209,6 @@ def visco_voltages(task: Trajectory, dt: float, n: int, p: MembraneParams) -> tu
     )
     phi_sq = volts * volts - branches / model.electrostatic_factor(lam, p)
     return np.sqrt(np.maximum(phi_sq, 0.0)), int(np.count_nonzero(phi_sq < 0.0))
-
-
-def lag_inverse(phi_sq: np.ndarray, bandwidth: float, dt: float, v_max: float) -> np.ndarray:
-    """Demanded voltage per period (V) whose output, through a first-order amplifier lag of
-    ``bandwidth`` Hz starting at 0 V, has the mean square ``phi_sq`` (V^2) over each period.
-
-    Over a period with demand ``u`` the output is ``u + (v0 - u) exp(-s / tau)``; its mean square is
-    ``alpha u^2 + beta u + gamma`` with the period-averages ``A`` of ``exp(-s / tau)`` and ``B`` of
-    its square: solved period by period (exact for the model), at 0 V where even 0 V leaves more
-    than wanted and within ``[0, v_max]``."""
-    if math.isinf(bandwidth):
-        return np.sqrt(np.clip(phi_sq, 0.0, v_max * v_max))
-    tau = 1.0 / (2.0 * math.pi * bandwidth)
-    a = math.exp(-dt / tau)
-    mean_decay, mean_decay_sq = tau * (1.0 - a) / dt, tau * (1.0 - a * a) / (2.0 * dt)
-    alpha = 1.0 - 2.0 * mean_decay + mean_decay_sq
-    out, v0 = np.empty(len(phi_sq)), 0.0
-    for k, target in enumerate(phi_sq):
-        beta, gamma = 2.0 * v0 * (mean_decay - mean_decay_sq), v0 * v0 * mean_decay_sq
-        u = 0.0 if target <= gamma else (-beta + math.sqrt(beta * beta + 4.0 * alpha * (target - gamma))) / (2.0 * alpha)
-        out[k] = u = min(u, v_max)
-        v0 = u + (v0 - u) * a
-    return out
 
 
 class ViscoFeedforward(Feedforward):

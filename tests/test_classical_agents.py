@@ -171,7 +171,7 @@ def test_latency_is_told_from_an_amplifier_lag(bandwidth):
 def test_lag_inverse_gives_the_wanted_mean_square_through_the_lag():
     """Through a first-order lag (integrated finely with the amplifier's own ``lagged``), each
     period's mean squared output is the one asked for, except where even 0 V leaves more."""
-    from baselines.visco_feedforward import lag_inverse
+    from baselines.feedforward import lag_inverse
     from dea_gym.hardware import Amplifier
 
     amp, dt, fine = Amplifier(bandwidth=150.0), 1e-3, 2000
@@ -189,9 +189,13 @@ def test_lag_inverse_gives_the_wanted_mean_square_through_the_lag():
 
 
 def test_ilc_and_mpc_take_the_latency_out():
-    """With a 2-period sensor lag on the wrong-model plant, both still put the true displacement on a
-    5 Hz sine (learning or feeding back the late reading as it is would leave ~1.8 um rms of lag)."""
-    late = PlantConfig(membrane=WRONG_MODEL.membrane, sensor=Sensor(latency=2))
+    """With a 2-period sensor lag and a 150 Hz amplifier on the wrong-model plant, both still put the
+    true displacement on a 5 Hz sine (learning or feeding back the late reading as it is would leave
+    ~1.8 um rms of lag). The MPC models the fitted amplifier lag: 0.18 um here; without it the loop
+    is unstable (over 80 um)."""
+    from dea_gym.hardware import Amplifier
+
+    late = PlantConfig(membrane=WRONG_MODEL.membrane, amplifier=Amplifier(bandwidth=150.0), sensor=Sensor(latency=2))
     for agent in (ILC(), MPC()):
         m = run_episode(agent, SINE, plant=late).metrics
         assert m["latency"] == 2 and m["e_rms"] < 0.5
