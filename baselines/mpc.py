@@ -11,9 +11,10 @@ force, below) from the sensor; its measurement noise is the standard deviation o
 measured in a 0.2 s experiment at 0 V before the episode (floored at ``noise_floor``). The
 sensor's latency, measured by a step experiment (eight 30 ms steps, :mod:`baselines.latency`), is
 handled by correcting the estimate of the state that many periods ago and carrying it to the
-present with the forces applied since. The same experiment fits the amplifier's first-order lag: the feedforward is inverted through it
-(:func:`baselines.feedforward.lag_inverse`) and the model carries it as a third state (the lagged
-force), so the loop is not unstable where the amplifier delays its forces.
+present with the forces applied since. The same experiment fits the amplifier's first-order lag:
+the feedforward is inverted through it (:func:`baselines.feedforward.lag_inverse`) and the model
+carries it as a third state (the lagged force), so the loop is not unstable where the amplifier
+delays its forces.
 
 Every period it minimises over the next ``horizon`` forces ``z_i = dw_i + d``
 
