@@ -5,7 +5,7 @@ import pytest
 
 from baselines import AGENTS, make_agent
 from baselines.ilc import ILC
-from baselines.latency import STEP_DURATION, estimate_latency
+from baselines.latency import STEP_DURATION, STEP_REPEATS, estimate_latency, identify_step
 from baselines.mpc import MPC, box_qp
 from baselines.pid import PIDAgent, PIDGains, PIDLoop, load_gains
 from dea_gym.evaluation import run_episode
@@ -137,7 +137,7 @@ def test_ilc_error_decreases_over_trials():
     agent = ILC()
     m = run_episode(agent, SINE, plant=WRONG_MODEL).metrics
     h = agent.history
-    assert len(h) == ILC.trials and m["experiment_s"] == pytest.approx(ILC.trials * SINE.duration + STEP_DURATION)
+    assert len(h) == ILC.trials and m["experiment_s"] == pytest.approx(ILC.trials * SINE.duration + STEP_REPEATS * STEP_DURATION)
     assert h[1] < 0.3 * h[0]
     assert all(b <= a * 1.05 for a, b in zip(h, h[1:]))
     assert m["e_rms"] < 0.3 * h[0]
@@ -145,21 +145,75 @@ def test_ilc_error_decreases_over_trials():
 
 @pytest.mark.parametrize("latency", [0, 1, 3])
 def test_latency_is_measured_through_noise_and_a_wrong_mass(latency):
-    """The step's half-way crossing moves by whole periods with the latency, and by far less than
-    half a period for a 25 % heavier mass and 4 um of noise."""
+    """A 25 % heavier mass than the model's and 4 um of noise leave the latency as it is."""
     from dea_gym.evaluation import AgentContext
 
     plant = PlantConfig(membrane=PAPER.replace(M=1.25 * PAPER.M), sensor=Sensor(noise=4 * UM, latency=latency))
     assert [estimate_latency(AgentContext(dt=1e-3, plant_config=plant, seed=s)) for s in range(3)] == [latency] * 3
 
 
+@pytest.mark.parametrize("bandwidth", [100.0, 200.0])
+def test_latency_is_told_from_an_amplifier_lag(bandwidth):
+    """An amplifier lag of 0.8-1.6 ms and a heavier mass delay the step's half-way crossing by 1-2
+    periods more than the 2-period latency (the crossing alone reads 3-4); the fit of the onset
+    still finds 2, and the bandwidth within 10 %, through the twin's 2.5 um of noise."""
+    from dea_gym.evaluation import AgentContext
+    from dea_gym.hardware import Amplifier
+
+    plant = PlantConfig(
+        membrane=PAPER.replace(M=1.2 * PAPER.M), amplifier=Amplifier(bandwidth=bandwidth), sensor=Sensor(noise=2.5 * UM, latency=2)
+    )
+    for seed in range(2):
+        fit = identify_step(AgentContext(dt=1e-3, plant_config=plant, seed=seed))
+        assert fit.latency == 2
+        assert fit.bandwidth == pytest.approx(bandwidth, rel=0.1)
+
+
+def test_lag_inverse_gives_the_wanted_mean_square_through_the_lag():
+    """Through a first-order lag (integrated finely with the amplifier's own ``lagged``), each
+    period's mean squared output is the one asked for, except where even 0 V leaves more."""
+    from baselines.feedforward import lag_inverse
+    from dea_gym.hardware import Amplifier
+
+    amp, dt, fine = Amplifier(bandwidth=150.0), 1e-3, 2000
+    wanted = (4e3 * np.clip(np.sin(np.linspace(0.0, 3.0 * np.pi, 60)), 0.0, None)) ** 2
+    demand = lag_inverse(wanted, amp.bandwidth, dt, amp.v_max)
+    v0, got = 0.0, []
+    for u in demand:
+        out = amp.lagged(v0, u, amp.decay((np.arange(fine) + 0.5) * dt / fine))
+        got.append(np.mean(out * out))
+        v0 = amp.lagged(v0, u, amp.decay(dt))
+    got = np.array(got)
+    reachable = demand > 0.0
+    np.testing.assert_allclose(got[reachable], wanted[reachable], rtol=1e-6)
+    assert np.all(got[~reachable] >= wanted[~reachable]) and reachable.sum() > 30
+
+
 def test_ilc_and_mpc_take_the_latency_out():
-    """With a 2-period sensor lag on the wrong-model plant, both still put the true displacement on a
-    5 Hz sine (learning or feeding back the late reading as it is would leave ~1.8 um rms of lag)."""
-    late = PlantConfig(membrane=WRONG_MODEL.membrane, sensor=Sensor(latency=2))
+    """With a 2-period sensor lag and a 150 Hz amplifier on the wrong-model plant, both still put the
+    true displacement on a 5 Hz sine (learning or feeding back the late reading as it is would leave
+    ~1.8 um rms of lag). The MPC models the fitted amplifier lag: 0.18 um here; without it the loop
+    is unstable (over 80 um)."""
+    from dea_gym.hardware import Amplifier
+
+    late = PlantConfig(membrane=WRONG_MODEL.membrane, amplifier=Amplifier(bandwidth=150.0), sensor=Sensor(latency=2))
     for agent in (ILC(), MPC()):
         m = run_episode(agent, SINE, plant=late).metrics
         assert m["latency"] == 2 and m["e_rms"] < 0.5
+
+
+def test_bounded_least_squares_matches_a_reference_solver():
+    from scipy.optimize import lsq_linear
+
+    from baselines.ilc import bounded_least_squares
+
+    rng = np.random.default_rng(4)
+    a, b = rng.standard_normal((12, 8)), rng.standard_normal(12)
+    lo, hi, rho = -0.3 * np.ones(8), 0.2 * np.ones(8), 0.1
+    d = bounded_least_squares(lambda x: a @ x, lambda r: a.T @ r, b, lo, hi, rho)
+    ref = lsq_linear(np.vstack([a, np.sqrt(rho) * np.eye(8)]), np.concatenate([b, np.zeros(8)]), bounds=(lo, hi), tol=1e-12)
+    assert np.any(ref.active_mask != 0)  # the bounds matter
+    np.testing.assert_allclose(d, ref.x, atol=1e-5)
 
 
 def test_box_qp_matches_a_reference_solver():
@@ -214,6 +268,17 @@ def test_visco_identification_recovers_the_plant():
     assert full.M == pytest.approx(20e-3, rel=0.03)
     assert full.visco_tau[0] == pytest.approx(0.03, rel=0.3)
     assert full.visco_mu[0] == pytest.approx(80e3, rel=0.15)
+
+
+def test_ilc_keeps_what_a_pull_would_need_at_the_bottoms():
+    """On the creeping plant a fast sine's bottoms need a pull the actuator cannot give. The ILC's
+    bounded correction leaves that error where it is: 0.29 um rms where the reference is above
+    10 um (clipping an unbounded correction instead spread it there: 0.76 um)."""
+    task = Sinusoid(duration=1.0, mean=50 * UM, amplitude=50 * UM, frequency=5.0)
+    episode = run_episode(ILC(), task, plant=VISCO)
+    reachable = episode.x_ref >= 10 * UM
+    e = episode.x[reachable] - episode.x_ref[reachable]
+    assert np.sqrt(np.mean(e * e)) < 0.45 * UM
 
 
 def test_visco_feedforward_removes_most_of_the_creep_error():
