@@ -11,6 +11,7 @@ from baselines.pid import PIDAgent, PIDGains, PIDLoop, load_gains
 from dea_gym.evaluation import run_episode
 from dea_gym.hardware import Sensor
 from dea_gym.physics import PAPER
+from dea_gym.physics.integrator import lagged
 from dea_gym.plant import PlantConfig
 from dea_gym.tasks import Sinusoid, Stair, Triangle
 
@@ -180,9 +181,9 @@ def test_lag_inverse_gives_the_wanted_mean_square_through_the_lag():
     demand = lag_inverse(wanted, amp.bandwidth, dt, amp.v_max)
     v0, got = 0.0, []
     for u in demand:
-        out = amp.lagged(v0, u, amp.decay((np.arange(fine) + 0.5) * dt / fine))
+        out = lagged(v0, u, amp.decay((np.arange(fine) + 0.5) * dt / fine))
         got.append(np.mean(out * out))
-        v0 = amp.lagged(v0, u, amp.decay(dt))
+        v0 = lagged(v0, u, amp.decay(dt))
     got = np.array(got)
     reachable = demand > 0.0
     np.testing.assert_allclose(got[reachable], wanted[reachable], rtol=1e-6)
