@@ -255,9 +255,9 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
             if row == REFERENCE_CHUNK:
                 self._next_references(self._k)
             else:
-                self._refs, self._ref_obs = self._ref_rows[row], self._ref_obs_rows[row]
+                self._x_ref, self._ref_obs = self._x_ref_rows[row], self._ref_obs_rows[row]
             self._record()
-        reward = tracking_reward(plant.x, float(self._refs[0]), a, self._action)
+        reward = tracking_reward(plant.x, self._x_ref, a, self._action)
         self._action = a
         if self.render_mode == "human":
             self.render()
@@ -293,9 +293,10 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def _next_references(self, k: int) -> None:
         """The references of periods ``k`` to ``k + REFERENCE_CHUNK - 1``, as read (m) and as observed."""
-        self._ref_rows = reference_rows(self.task, k, REFERENCE_CHUNK, self.dt)
-        self._ref_obs_rows = scaled(self._ref_rows)
-        self._ref_start, self._refs, self._ref_obs = k, self._ref_rows[0], self._ref_obs_rows[0]
+        rows = reference_rows(self.task, k, REFERENCE_CHUNK, self.dt)
+        self._x_ref_rows = rows[:, 0].tolist()  # Python floats: one env reads one row per step
+        self._ref_obs_rows = scaled(rows).tolist()
+        self._ref_start, self._x_ref, self._ref_obs = k, self._x_ref_rows[0], self._ref_obs_rows[0]
 
     def _observation(self) -> np.ndarray:
         return observation(self._x_meas, self._x_meas_prev, self._ref_obs, self._action)
@@ -305,14 +306,14 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
             "t": self.t,
             "x": float(self.plant.x),
             "x_meas": float(self._x_meas),
-            "x_ref": float(self._refs[0]),
+            "x_ref": self._x_ref,
             "voltage": float(self.plant.voltage),
             "failure": self.plant.failure,
         }
 
     def _record(self) -> None:
         if self.render_mode is not None:
-            self._history.append((self.t, float(self._refs[0]), float(self.plant.x), self.plant.voltage))
+            self._history.append((self.t, self._x_ref, float(self.plant.x), self.plant.voltage))
 
 
 REFERENCE_OFFSETS = np.array([0.0, *PREVIEW])
@@ -340,9 +341,12 @@ def scaled(x):
 
 
 def observation(x_meas, x_meas_prev, scaled_refs, action) -> np.ndarray:
-    """The observation (float32) of one env, or of a batch (leading axes of ``scaled_refs``): the
+    """The observation (float32) of one env (``scaled_refs`` a sequence of floats), or of a batch
+    (``scaled_refs`` an array, its leading axes those of the batch): the
     measured displacements now and one period earlier, the references (already :func:`scaled`,
     last axis ``REFERENCE_OFFSETS``), all as :func:`scaled`, and the previous action (in [-1, 1])."""
+    if not isinstance(scaled_refs, np.ndarray):  # one env: one array made from the numbers, cheaper than writes
+        return np.array((scaled(x_meas), scaled(x_meas_prev), *scaled_refs, action), dtype=np.float32)
     x = np.empty((*scaled_refs.shape[:-1], N_OBS), dtype=np.float32)
     x[..., 0] = scaled(x_meas)
     x[..., 1] = scaled(x_meas_prev)
