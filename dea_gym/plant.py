@@ -9,7 +9,9 @@ profiles give the configurations users refer to:
 each listed field is multiplied by a factor drawn uniformly from its range.
 
 :class:`Plant` holds the state of one instance (or of a batch, when the configuration's fields are
-arrays) and advances it one control period at a time with the voltage held (zero-order hold).
+arrays) and advances it one control period at a time with the voltage held (zero-order hold),
+through :func:`dea_gym.physics.integrator.advance`: compiled when numba is installed, in Python
+otherwise, with the same numbers.
 """
 
 from __future__ import annotations

@@ -2,8 +2,9 @@
 
 Every function takes Python floats or numpy arrays that broadcast together, so one plant, a batch
 of plants and the feedforward inverse share this code; those marked ``@jitable`` are also compiled
-into the integrator's kernels when numba is installed (:mod:`dea_gym.physics.jit`). Everything is SI; forces are those of
-Eq. (1), i.e. the force balance on the mass divided by L1A (N per unit stretch).
+into the integrator's kernels when numba is installed (:mod:`dea_gym.physics.jit`). Everything is
+SI; forces are those of Eq. (1), i.e. the force balance on the mass divided by L1A (N per unit
+stretch).
 
 The state of the membrane is the stretch ``lam`` of Part A (Part B has ``2 * prestretch1 - lam``,
 since the frames are fixed), its rate, and one internal stretch ``q_k`` per viscoelastic branch.
