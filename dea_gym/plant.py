@@ -190,7 +190,6 @@ class Randomization:
         amplifier = replace(config.amplifier, bandwidth=scale("amp_bandwidth", config.amplifier.bandwidth))
         return replace(config, membrane=membrane, sensor=sensor, amplifier=amplifier)
 
-
     def check(self, config: PlantConfig) -> None:
         """``ValueError`` if a draw around ``config`` can be an invalid plant (e.g. a prestretch
         scaled below 1). Builds the plants at every range's low end and at every range's high end:
@@ -249,13 +248,14 @@ class Plant:
             *(np.shape(v) for v in (*self.p.visco_mu, *self.p.visco_tau)),
             np.shape(config.sensor.noise),
         )
+        self._compiled = jit.ENABLED and self.p.n_branches <= integrator.MAX_COMPILED_BRANCHES
+        self._dynamic = config.amplifier.dynamic
         self.reset(rng)
 
     def reset(self, rng: np.random.Generator | None = None) -> None:
         """Back to rest at the prestretch, every branch relaxed, no voltage. ``rng`` draws the
         sensor noise (default: a fixed seed)."""
         self.rng = rng if rng is not None else np.random.default_rng(0)
-        self._compiled = jit.ENABLED and self.p.n_branches <= integrator.MAX_COMPILED_BRANCHES
         lam0 = np.full(self.batch_shape, self.p.prestretch1) if self.batch_shape else self.p.prestretch1
         self.state = self._as_state(model.rest_state(self.p, lam0))
         self._x = self._displacement()
@@ -263,7 +263,6 @@ class Plant:
         self.failure: str | None = None
         self.failure_code = np.zeros(self.batch_shape, dtype=np.int8) if self.batch_shape else 0
         self._past_x = deque([self.x] * (self.config.sensor.latency + 1), maxlen=self.config.sensor.latency + 1)
-        self._dynamic = self.config.amplifier.dynamic
         self._parameters_changed()
 
     def _as_state(self, state: list):
