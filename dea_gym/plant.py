@@ -248,7 +248,7 @@ class Plant:
             *(np.shape(v) for v in (*self.p.visco_mu, *self.p.visco_tau)),
             np.shape(config.sensor.noise),
         )
-        self._compiled = jit.ENABLED and self.p.n_branches <= integrator.MAX_COMPILED_BRANCHES
+        self._compiled = jit.ENABLED and self.p.n_branches <= integrator.MAX_COMPILED_BRANCHES and not self.p.gent
         self._dynamic = config.amplifier.dynamic
         self.reset(rng)
 
@@ -265,18 +265,17 @@ class Plant:
         self._past_x = deque([self.x] * (self.config.sensor.latency + 1), maxlen=self.config.sensor.latency + 1)
         self._parameters_changed()
 
-    def _as_state(self, state: list):
-        """The state as the integrator takes it: a list of floats for one plant in Python, an
-        array (``(n,)`` or ``(n, batch)``) otherwise."""
-        return np.array(state, dtype=float) if (self._compiled or self.batch_shape) else state
+    def _as_state(self, state: tuple):
+        """The state as the plant keeps it: a tuple of floats for one plant, an array of shape
+        ``(n, batch)`` for a batch."""
+        return np.array(state, dtype=float) if self.batch_shape else tuple(float(v) for v in state)
 
     def _parameters_changed(self) -> None:
         """Forget what was derived from the parameters (they may have been rewritten in place)."""
         self._periods: dict[float, tuple[Any, Any]] = {}
-        self._constants = integrator.pack(self.p, self.batch_shape) if self._compiled else None
-        n = len(self.state)
-        shape = (5, n, *self.batch_shape)
-        self._work = np.empty(shape) if (self._compiled or self.batch_shape) else [[0.0] * n for _ in range(5)]
+        size = self.batch_shape[0] if self.batch_shape else 1
+        self._constants = integrator.pack(self.p, size) if self._compiled else None
+        self._zeros = (0.0,) * len(self.state)  # the state's length, as the batch kernel compiles for it
 
     def _period(self, dt: float) -> tuple[Any, Any]:
         """The amplifier's decays at the RK4 stage times of a period ``dt`` (rows of
@@ -350,14 +349,15 @@ class Plant:
             v0 = u
         decays, end_decay = self._period(dt)
         h = dt / self.config.substeps
-        new = self.state.copy()
         if not self._compiled:
-            integrator.advance(new, v0, u, decays, p, h, *self._work)
+            new = integrator.advance(tuple(self.state), v0, u, decays, p, h)
+            new = np.array(new) if self.batch_shape else new
         elif self.batch_shape:
-            n = self.batch_shape[0]
-            integrator.advance_batch(new, np.broadcast_to(v0, n), np.broadcast_to(u, n), decays, self._constants, h)
+            new, n = self.state.copy(), self.batch_shape[0]
+            v0, u = (np.ascontiguousarray(np.broadcast_to(v, n), dtype=float) for v in (v0, u))
+            integrator.advance_batch(new, v0, u, decays, self._constants, h, self._zeros)
         else:
-            integrator.advance_one(new, v0, u, decays, self._constants, h, self._work)
+            new = integrator.advance_one(self.state, v0, u, decays, self._constants, h)
         v = integrator.lagged(v0, u, end_decay)
         if self.batch_shape:
             lam, lam_dot = new[0], new[1]

@@ -36,14 +36,14 @@ def test_derived_facts_of_the_design_card():
 def test_static_voltage_is_an_equilibrium_of_eq1():
     x = 80e-6
     lam = model.stretch(x, PAPER)
-    acc = model.derivatives([lam, 0.0], model.static_voltage(x, PAPER), PAPER, [0.0, 0.0])[1]
+    acc = model.derivatives((lam, 0.0), model.static_voltage(x, PAPER), PAPER)[1]
     assert abs(acc) < 1e-9 * model.linear_stiffness(PAPER) / PAPER.M
 
 
 def test_inverse_is_exact_inverse_of_eq1():
     lam, lam_dot, lam_ddot = 2.006, 0.03, 40.0
     phi = np.sqrt(model.inverse_voltage_squared(lam, lam_dot, lam_ddot, PAPER))
-    assert model.derivatives([lam, lam_dot], phi, PAPER, [0.0, 0.0])[1] == pytest.approx(lam_ddot, rel=1e-12)
+    assert model.derivatives((lam, lam_dot), phi, PAPER)[1] == pytest.approx(lam_ddot, rel=1e-12)
 
 
 def test_static_voltage_of_a_pull_is_nan():
@@ -60,7 +60,7 @@ def test_integrator_matches_solve_ivp_under_random_held_voltage():
     ref = np.array(model.rest_state(PAPER), dtype=float)
     worst = 0.0
     for v in volts:
-        sol = solve_ivp(lambda t, y: model.derivatives(y, v, PAPER, np.empty_like(y)), (0.0, dt), ref, method="DOP853", rtol=1e-10, atol=1e-14)
+        sol = solve_ivp(lambda t, y: model.derivatives(tuple(y), v, PAPER), (0.0, dt), ref, method="DOP853", rtol=1e-10, atol=1e-14)
         ref = sol.y[:, -1]
         plant.step(v, dt)
         worst = max(worst, abs(model.displacement(ref[0], PAPER) - plant.x))
@@ -70,10 +70,9 @@ def test_integrator_matches_solve_ivp_under_random_held_voltage():
 
 def _advance(state, voltage, p, dt, substeps, periods):
     """``periods`` periods of RK4 (in Python) with ``voltage`` held by an ideal amplifier."""
-    work = [np.empty_like(np.asarray(state)) for _ in range(5)] if np.ndim(state) > 1 else [[0.0] * len(state) for _ in range(5)]
     decays = [(0.0, 0.0, 0.0)] * substeps
     for _ in range(periods):
-        integrator.advance(state, voltage, voltage, decays, p, dt / substeps, *work)
+        state = integrator.advance(state, voltage, voltage, decays, p, dt / substeps)
     return state
 
 
@@ -81,18 +80,21 @@ def test_rk4_is_fourth_order():
     """Halving the step divides the error by ~16: the largest error at the ends of 40 periods of
     1 ms under a held 4 kV, at 2 and 4 substeps, against DOP853 at rtol 1e-13."""
     ends = np.arange(1, 41) * 1e-3
-    sol = solve_ivp(lambda t, y: model.derivatives(y, 4000.0, PAPER, np.empty_like(y)), (0.0, ends[-1]), model.rest_state(PAPER), method="DOP853", rtol=1e-13, atol=1e-15, t_eval=ends)
+    sol = solve_ivp(lambda t, y: model.derivatives(tuple(y), 4000.0, PAPER), (0.0, ends[-1]), model.rest_state(PAPER), method="DOP853", rtol=1e-13, atol=1e-15, t_eval=ends)
     errors = []
     for substeps in (2, 4):
-        state = model.rest_state(PAPER)
-        errors.append(max(abs(_advance(state, 4000.0, PAPER, 1e-3, substeps, 1)[0] - lam) for lam in sol.y[0]))
+        state, worst = model.rest_state(PAPER), 0.0
+        for lam in sol.y[0]:
+            state = _advance(state, 4000.0, PAPER, 1e-3, substeps, 1)
+            worst = max(worst, abs(state[0] - lam))
+        errors.append(worst)
     assert 14 < errors[0] / errors[1] < 18
 
 
 def test_batch_of_plants_runs_through_the_same_code():
     mus = np.array([500e3, 562.01e3, 620e3])
     p = PAPER.replace(mu=mus)
-    batch = _advance(np.array(model.rest_state(p, np.full(3, 2.0))), 3000.0, p, 1e-3, 8, 1)
+    batch = _advance(model.rest_state(p, np.full(3, 2.0)), 3000.0, p, 1e-3, 8, 1)
     for i, mu in enumerate(mus):
         single = _advance(model.rest_state(PAPER), 3000.0, PAPER.replace(mu=mu), 1e-3, 8, 1)
         assert batch[0][i] == single[0]
@@ -106,16 +108,15 @@ def test_compiled_kernel_gives_the_python_numbers_bit_for_bit():
     p = get_profile("twin").membrane
     batch = p.replace(mu=p.mu * rng.uniform(0.9, 1.1, 5), visco_tau=tuple(t * rng.uniform(0.8, 1.2, 5) for t in p.visco_tau))
     decays = np.exp(-np.array(integrator.stage_times(1e-3, 4)) * 1500.0)
-    python_state = [np.array(model.rest_state(batch, np.full(5, 2.0))), model.rest_state(p)]
-    compiled_state = [np.array(s) for s in python_state]
-    work = [[np.empty((5, 5)) for _ in range(5)], [[0.0] * 5 for _ in range(5)]]
+    python_state = [model.rest_state(batch, np.full(5, 2.0)), model.rest_state(p)]
+    compiled_state = [np.array(python_state[0]), python_state[1]]
     for v0, u in rng.uniform(0.0, 8000.0, (200, 2)):
         for k, params in enumerate((batch, p)):
-            integrator.advance(python_state[k], v0, u, decays if k else decays[..., None] * np.ones(5), params, 2.5e-4, *work[k])
-        integrator.advance_batch(compiled_state[0], np.full(5, v0), np.full(5, u), np.repeat(decays[..., None], 5, axis=2), integrator.pack(batch, (5,)), 2.5e-4)
-        integrator.advance_one(compiled_state[1], v0, u, decays, integrator.pack(p), 2.5e-4, np.empty((5, 5)))
-    assert np.array_equal(compiled_state[0], python_state[0])
-    assert np.array_equal(compiled_state[1], np.array(python_state[1]))
+            python_state[k] = integrator.advance(python_state[k], v0, u, decays if k else decays[..., None] * np.ones(5), params, 2.5e-4)
+        integrator.advance_batch(compiled_state[0], np.full(5, v0), np.full(5, u), np.repeat(decays[..., None], 5, axis=2), integrator.pack(batch, 5), 2.5e-4, (0.0,) * 5)
+        compiled_state[1] = integrator.advance_one(compiled_state[1], v0, u, decays, integrator.pack(p), 2.5e-4)
+    assert np.array_equal(compiled_state[0], np.array(python_state[0]))
+    assert compiled_state[1] == python_state[1]
     assert abs(model.displacement(python_state[1][0], p)) > 10e-6  # the run moved the mass
 
 
@@ -179,3 +180,19 @@ def test_the_python_fallback_gives_the_compiled_numbers(tmp_path):
     assert set(runs) == {"False", "True"}
     assert np.array_equal(runs["False"], runs["True"])
     assert np.ptp(runs["True"][:, -1]) > 10e-6  # the episode moved the mass
+
+
+def test_gent_membrane_is_stiffer_and_tends_to_neo_hookean():
+    """A Gent membrane (which the compiled kernels leave to Python) holds the mass lower under the
+    same voltage, and its response approaches Eq. (1)'s as J_m grows (the factor tends to 1)."""
+
+    def x_after(p):
+        plant = Plant(PlantConfig(membrane=p))
+        for _ in range(300):
+            plant.step(6000.0, 1e-3)
+        return plant.x
+
+    neo = x_after(PAPER)
+    gent = [x_after(PAPER.replace(gent_jm=jm)) for jm in (30.0, 300.0, 3000.0)]
+    assert gent[0] < gent[1] < gent[2] < neo
+    assert abs(gent[2] - neo) < 0.02 * neo

@@ -25,7 +25,7 @@ def test_measure_reports_every_line_with_ratios_to_pendulum():
 
 
 def test_profile_names_the_physics(capsys):
-    rows = speed.profile("scalar", 50)
+    rows = speed.profile("scalar", 50, top=100)
     assert any("advance" in r["function"] for r in rows)  # the integrator, compiled or not
     assert all(0.0 <= r["own_share"] <= 1.0 for r in rows)
 

@@ -1,9 +1,11 @@
 """One fixed-step integrator, shared by every plant: classical Runge-Kutta 4 with substeps, over
 Eq. (1) driven by the amplifier's output.
 
-:func:`advance` is plain Python over a list of floats (one plant) or arrays of shape
-``(n_state, batch)`` (a batch); with numba installed, ``advance_one`` and ``advance_batch`` run the
-same function compiled, over one plant's state array or every column of a batch.
+:func:`rk4_substep` is plain Python over a state tuple of floats (one plant) or of arrays (a
+batch, numpy evaluating every member at once); :func:`advance` chains it over a control period.
+With numba installed, ``advance_one`` runs the same functions compiled for one plant, and
+``advance_batch`` for every member of a batch: there the loop over members is the innermost, each
+member's state a tuple held in registers, so it vectorises (SIMD), and it is split over the cores.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ from typing import NamedTuple
 import numpy as np
 
 from dea_gym.physics import model
-from dea_gym.physics.jit import ENABLED, jitable, numba
+from dea_gym.physics.jit import ENABLED, jitable, numba, replaced
 from dea_gym.physics.params import MembraneParams
 
 
@@ -37,29 +39,37 @@ def stage_times(dt: float, substeps: int) -> list[tuple[float, float, float]]:
 
 
 @jitable
-def advance(state, v0, u, decays, p, h, k1, k2, k3, k4, tmp):
-    """Advance ``state`` (see :func:`model.derivatives`) in place by one RK4 substep of length
-    ``h`` per row of ``decays``; each row holds the amplifier's decay (see :func:`lagged`) at the
-    substep's stage times (:func:`stage_times`), the output going from ``v0`` towards the demand
-    ``u``. ``k1`` ... ``tmp`` are work buffers shaped like ``state``."""
-    n = len(state)
-    half = 0.5 * h
+def _moved(state: tuple, a, rates: tuple) -> tuple:
+    """``state + a * rates``, item by item."""
+    out = state
+    for j in range(len(state)):
+        out = replaced(out, j, state[j] + a * rates[j])
+    return out
+
+
+@jitable(inline=True)
+def rk4_substep(state: tuple, v_start, v_mid, v_end, p, h: float) -> tuple:
+    """``state`` (see :func:`model.derivatives`) after one RK4 substep of length ``h``, the input
+    being ``v_start``, ``v_mid`` and ``v_end`` at its start, middle and end."""
+    k1 = model.derivatives(state, v_start, p)
+    k2 = model.derivatives(_moved(state, 0.5 * h, k1), v_mid, p)
+    k3 = model.derivatives(_moved(state, 0.5 * h, k2), v_mid, p)
+    k4 = model.derivatives(_moved(state, h, k3), v_end, p)
+    out = state
     sixth = h / 6.0
+    for j in range(len(state)):
+        out = replaced(out, j, state[j] + sixth * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]))
+    return out
+
+
+@jitable
+def advance(state: tuple, v0, u, decays, p, h: float) -> tuple:
+    """``state`` after one RK4 substep of length ``h`` per row of ``decays``; each row holds the
+    amplifier's decay (see :func:`lagged`) at the substep's stage times (:func:`stage_times`), the
+    output going from ``v0`` towards the demand ``u``."""
     for i in range(len(decays)):
         d = decays[i]
-        v_mid = lagged(v0, u, d[1])
-        model.derivatives(state, lagged(v0, u, d[0]), p, k1)
-        for j in range(n):
-            tmp[j] = state[j] + half * k1[j]
-        model.derivatives(tmp, v_mid, p, k2)
-        for j in range(n):
-            tmp[j] = state[j] + half * k2[j]
-        model.derivatives(tmp, v_mid, p, k3)
-        for j in range(n):
-            tmp[j] = state[j] + h * k3[j]
-        model.derivatives(tmp, lagged(v0, u, d[2]), p, k4)
-        for j in range(n):
-            state[j] = state[j] + sixth * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        state = rk4_substep(state, lagged(v0, u, d[0]), lagged(v0, u, d[1]), lagged(v0, u, d[2]), p, h)
     return state
 
 
@@ -79,53 +89,67 @@ class Constants(NamedTuple):
     prestretch2: float
     M: float
     c: float
-    gent: bool
     gent_jm: float
-    n_branches: int
     visco_mu: tuple
     visco_tau: tuple
 
 
-_SCALARS = ("G", "mu", "eps", "H", "prestretch1", "prestretch2", "M", "c", "gent", "gent_jm")
+_SCALARS = ("G", "mu", "eps", "H", "prestretch1", "prestretch2", "M", "c", "gent_jm")
 
 
-def pack(p: MembraneParams, batch_shape: tuple[int, ...] = ()) -> np.ndarray:
-    """The parameters as one float array for the compiled kernels: shape ``(n,)`` for one plant,
-    ``(n, batch)`` for a batch: the fields of ``_SCALARS``, the number of branches, then the
-    branches' moduli and times, each padded to ``MAX_COMPILED_BRANCHES``."""
+def pack(p: MembraneParams, size: int = 1) -> np.ndarray:
+    """The parameters of a plant (``size`` 1) or of a batch of ``size`` members as one float array
+    of shape ``(25, size)`` (a neo-Hookean membrane: see :func:`model.gent`) for the compiled kernels: the fields of ``_SCALARS``, then the branches'
+    moduli and times, each padded to ``MAX_COMPILED_BRANCHES`` (the state's length says how many
+    are real)."""
     if p.n_branches > MAX_COMPILED_BRANCHES:
         raise ValueError(f"the compiled kernels take at most {MAX_COMPILED_BRANCHES} branches; got {p.n_branches}")
     pad = MAX_COMPILED_BRANCHES - p.n_branches
-    values = [getattr(p, f) for f in _SCALARS] + [p.n_branches] + list(p.visco_mu) + [0.0] * pad + list(p.visco_tau) + [1.0] * pad
-    return np.array([np.broadcast_to(np.asarray(v, dtype=float), batch_shape) for v in values])
+    values = [getattr(p, f) for f in _SCALARS] + list(p.visco_mu) + [0.0] * pad + list(p.visco_tau) + [1.0] * pad
+    return np.array([np.broadcast_to(np.asarray(v, dtype=float), (size,)) for v in values])
 
 
 @jitable
-def _unpack(c) -> Constants:
+def _unpack(c, i) -> Constants:
+    """Member ``i`` of an array from :func:`pack`."""
     return Constants(
-        c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8] != 0.0, c[9], int(c[10]),
-        (c[11], c[12], c[13], c[14], c[15], c[16], c[17], c[18]),
-        (c[19], c[20], c[21], c[22], c[23], c[24], c[25], c[26]),
+        c[0, i], c[1, i], c[2, i], c[3, i], c[4, i], c[5, i], c[6, i], c[7, i], c[8, i],
+        (c[9, i], c[10, i], c[11, i], c[12, i], c[13, i], c[14, i], c[15, i], c[16, i]),
+        (c[17, i], c[18, i], c[19, i], c[20, i], c[21, i], c[22, i], c[23, i], c[24, i]),
     )
 
 
 if ENABLED:
 
-    @numba.njit(cache=False)
-    def advance_one(state: np.ndarray, v0: float, u: float, decays: np.ndarray, constants: np.ndarray, h: float, work: np.ndarray) -> None:
-        """:func:`advance` compiled, for one plant: ``state`` of shape ``(n,)``, ``decays``
-        ``(substeps, 3)``, ``constants`` from :func:`pack`, ``work`` ``(5, n)``."""
-        advance(state, v0, u, decays, _unpack(constants), h, work[0], work[1], work[2], work[3], work[4])
+    @numba.njit(cache=False, error_model="numpy")
+    def advance_one(state: tuple, v0: float, u: float, decays: np.ndarray, constants: np.ndarray, h: float) -> tuple:
+        """:func:`advance` compiled, for one plant: ``state`` a tuple of floats, ``decays`` of shape
+        ``(substeps, 3)``, ``constants`` from :func:`pack`."""
+        return advance(state, v0, u, decays, _unpack(constants, 0), h)
 
-    @numba.njit(cache=False)
-    def advance_batch(state: np.ndarray, v0: np.ndarray, u: np.ndarray, decays: np.ndarray, constants: np.ndarray, h: float) -> None:
-        """:func:`advance` compiled, for every column of a batch: ``state`` of shape ``(n, batch)``,
-        ``v0`` and ``u`` ``(batch,)``, ``decays`` ``(substeps, 3, batch)``. (One thread: numba's
-        ``prange`` made the loop body slower than two threads gain, measured on 2 cores.)"""
-        n_state, n = state.shape
-        k1, k2, k3, k4, tmp, s = np.empty((6, n_state))  # one member's copies, contiguous
-        d, p = np.empty(decays.shape[:2]), np.empty(constants.shape[0])
-        for i in range(n):
-            s[:], d[:], p[:] = state[:, i], decays[:, :, i], constants[:, i]
-            advance(s, v0[i], u[i], d, _unpack(p), h, k1, k2, k3, k4, tmp)
-            state[:, i] = s
+    @numba.njit(cache=False, error_model="numpy", nogil=True)
+    def _advance_members(state, v0, u, decays, constants, h, zeros, lo, hi) -> None:
+        # lo and hi are unsigned, so the indices need no wrap-around of negative values: with that,
+        # and each member's state a tuple, LLVM vectorises the loop over members.
+        for s in range(decays.shape[0]):
+            for i in range(lo, hi):
+                x = zeros
+                for j in range(len(zeros)):
+                    x = replaced(x, j, state[j, i])
+                a, b = v0[i], u[i]
+                x = rk4_substep(
+                    x, lagged(a, b, decays[s, 0, i]), lagged(a, b, decays[s, 1, i]), lagged(a, b, decays[s, 2, i]), _unpack(constants, i), h
+                )
+                for j in range(len(zeros)):
+                    state[j, i] = x[j]
+
+    @numba.njit(cache=False, parallel=True)
+    def advance_batch(state: np.ndarray, v0: np.ndarray, u: np.ndarray, decays: np.ndarray, constants: np.ndarray, h: float, zeros: tuple) -> None:
+        """:func:`advance` compiled, for every column of a batch, in place: ``state`` of shape
+        ``(n, batch)``, ``v0`` and ``u`` ``(batch,)``, ``decays`` ``(substeps, 3, batch)``,
+        ``constants`` from :func:`pack`, ``zeros`` a tuple of ``n`` zeros (it fixes the state's
+        length when compiling). The members are split into one contiguous share per thread."""
+        n = state.shape[1]
+        shares = numba.get_num_threads()
+        for k in numba.prange(shares):
+            _advance_members(state, v0, u, decays, constants, h, zeros, np.uint64(k * n // shares), np.uint64((k + 1) * n // shares))

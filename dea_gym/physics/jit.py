@@ -10,22 +10,47 @@ tests compare them bit for bit). Without numba, or with the environment variable
 from __future__ import annotations
 
 import os
-from typing import Callable, TypeVar
+from typing import Any, Callable, TypeVar
 
 F = TypeVar("F", bound=Callable)
+T = TypeVar("T", bound=tuple)
 
 try:
     if os.environ.get("DEA_GYM_JIT", "1") == "0":
         raise ImportError("disabled by DEA_GYM_JIT=0")
     import numba
-    from numba.extending import register_jitable
+    from numba.cpython.unsafe.tuple import tuple_setitem
+    from numba.extending import overload, register_jitable
 except ImportError:
-    numba = None
+    numba = overload = None
 
 ENABLED: bool = numba is not None
 """Whether the compiled path is in use."""
 
 
-def jitable(f: F) -> F:
-    """Mark ``f`` as callable from compiled kernels; it stays the same Python function."""
-    return register_jitable(f) if ENABLED else f
+def jitable(f: F | None = None, *, inline: bool = False) -> Any:
+    """Mark ``f`` as callable from compiled kernels; it stays the same Python function. With
+    ``inline``, numba copies it into its callers (LLVM alone would not inline a function as
+    large as an RK4 substep into the batch loop, which then would not vectorise).
+
+    Compiled, a division by zero gives inf or NaN as in numpy (``error_model="numpy"``), which the
+    plant reports as a numerical failure; Python's exception check would keep loops from vectorising."""
+    def mark(f: F) -> F:
+        return register_jitable(error_model="numpy", inline="always" if inline else "never")(f) if ENABLED else f
+
+    return mark if f is None else mark(f)
+
+
+def replaced(t: T, i: int, value: Any) -> T:
+    """``t`` with item ``i`` replaced by ``value``: how the physics updates its state tuples (in
+    compiled code the tuple stays in registers, which is what lets a batch loop vectorise)."""
+    return t[:i] + (value,) + t[i + 1 :]  # type: ignore[return-value]
+
+
+if ENABLED:
+
+    @overload(replaced)
+    def _replaced_compiled(t, i, value):
+        if len(t) == 0:  # typed inside a loop that never runs (no Gent factor)
+            return lambda t, i, value: t
+        return lambda t, i, value: tuple_setitem(t, i, value)

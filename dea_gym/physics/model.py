@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from dea_gym.physics.jit import jitable
+from dea_gym.physics.jit import ENABLED, jitable, overload, replaced
 from dea_gym.physics.params import MembraneParams
 
 
@@ -30,6 +30,19 @@ def displacement(lam, p: MembraneParams):
     return p.L1 * (lam - p.prestretch1)
 
 
+def gent(p: MembraneParams) -> bool:
+    """Whether the Gent factor is on. The compiled kernels take neo-Hookean membranes only (a Gent
+    one runs in Python), so there this is the constant ``False``: no branch is left in their loops."""
+    return p.gent
+
+
+if ENABLED:
+
+    @overload(gent)
+    def _gent_compiled(p):
+        return lambda p: False
+
+
 @jitable
 def nominal_stress(lam1, p: MembraneParams):
     """Nominal stress along direction 1 of a membrane held at width stretch ``prestretch2``,
@@ -38,7 +51,7 @@ def nominal_stress(lam1, p: MembraneParams):
     lam2 = p.prestretch2
     inv = 1.0 / (lam1 * lam2)
     s = lam1 - lam1 * inv * inv * inv * inv * lam2 * lam2
-    if not p.gent:
+    if not gent(p):
         return s
     i1 = lam1 * lam1 + lam2 * lam2 + inv * inv
     return s * p.gent_jm / (p.gent_jm - (i1 - 3.0))
@@ -88,31 +101,29 @@ def part_b_tension(lam, p: MembraneParams):
 
 
 @jitable
-def derivatives(state, voltage, p: MembraneParams, out):
-    """Right-hand side of Eq. (1) with the viscoelastic branches, for a voltage on Part A, written
-    into ``out`` (and returned).
+def derivatives(state: tuple, voltage, p: MembraneParams) -> tuple:
+    """Right-hand side of Eq. (1) with the viscoelastic branches, for a voltage on Part A.
 
-    ``state`` and ``out`` hold ``lam, lam_dot, q_1, ..., q_n``: a list of floats, or an array of
-    shape ``(2 + n,)`` or ``(2 + n, batch)``. The branches relax as ``q_k' = (lam - q_k) / tau_k``.
+    ``state`` is the tuple ``(lam, lam_dot, q_1, ..., q_n)``, of floats (one plant) or of arrays (a
+    batch); the result is the tuple of their rates. The branches relax as ``q_k' = (lam - q_k) / tau_k``.
     """
     lam = state[0]
     lam_dot = state[1]
     shape = spring_shape(lam, p)
     force = p.G * p.mu * shape + electrostatic_factor(lam, p) * voltage * voltage - p.c * lam_dot
-    for k in range(p.n_branches):
+    rates = state
+    for k in range(len(state) - 2):
         q_k = state[2 + k]
         force = force + branch_force(shape, q_k, p.visco_mu[k], p)
-        out[2 + k] = (lam - q_k) / p.visco_tau[k]
-    out[0] = lam_dot
-    out[1] = force / p.M
-    return out
+        rates = replaced(rates, 2 + k, (lam - q_k) / p.visco_tau[k])
+    return replaced(replaced(rates, 0, lam_dot), 1, force / p.M)
 
 
-def rest_state(p: MembraneParams, lam=None) -> list:
+def rest_state(p: MembraneParams, lam=None) -> tuple:
     """The state at rest, with every branch relaxed, at stretch ``lam`` (default: the prestretch)."""
     lam = p.prestretch1 if lam is None else lam
     zero = 0.0 * np.asarray(lam) if np.ndim(lam) else 0.0
-    return [lam, zero, *([lam] * p.n_branches)]
+    return (lam, zero, *([lam] * p.n_branches))
 
 
 def static_voltage(x, p: MembraneParams):
