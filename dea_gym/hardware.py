@@ -52,7 +52,7 @@ class Amplifier:
         step = self.slew_rate * dt
         if type(demand) is float and type(output) is float:  # one plant: np.clip's numbers, in floats
             return min(max(demand, output - step), output + step)
-        return np.clip(demand, output - step, output + step)
+        return np.minimum(np.maximum(demand, output - step), output + step)
 
     def decay(self, elapsed):
         """The part of the initial gap to the demand left after ``elapsed`` s of the lag (the

@@ -270,12 +270,22 @@ class Plant:
         ``(n, batch)`` for a batch."""
         return np.array(state, dtype=float) if self.batch_shape else tuple(float(v) for v in state)
 
-    def _parameters_changed(self) -> None:
-        """Forget what was derived from the parameters (they may have been rewritten in place)."""
-        self._periods: dict[float, tuple[Any, Any]] = {}
+    def _parameters_changed(self, rows: np.ndarray | None = None) -> None:
+        """Update what was derived from the parameters, which may have been rewritten in place: for
+        every member, or only for the members ``rows`` of a batch."""
         size = self.batch_shape[0] if self.batch_shape else 1
-        self._constants = integrator.pack(self.p, size) if self._compiled else None
-        self._zeros = (0.0,) * len(self.state)  # the state's length, as the batch kernel compiles for it
+        if rows is None:
+            self._periods: dict[float, tuple[Any, Any]] = {}
+            self._constants = integrator.pack(self.p, size) if self._compiled else None
+            self._zeros = (0.0,) * len(self.state)  # the state's length, as the batch kernel compiles for it
+            return
+        if self._compiled:
+            self._constants[:, rows] = integrator.pack(self.p, size, rows)
+        if self._dynamic:
+            amp = self.config.amplifier
+            amp = replace(amp, bandwidth=np.broadcast_to(amp.bandwidth, self.batch_shape)[rows])
+            for dt, (table, end) in self._periods.items():
+                table[..., rows], end[rows] = self._decays(dt, amp, (len(rows),))
 
     def _period(self, dt: float) -> tuple[Any, Any]:
         """The amplifier's decays at the RK4 stage times of a period ``dt`` (rows of
@@ -283,21 +293,18 @@ class Plant:
         the exponential is the costliest part of a stage."""
         period = self._periods.get(dt)
         if period is None:
-            amp = self.config.amplifier
-            times = integrator.stage_times(dt, self.config.substeps)
-            if not self._dynamic:
-                decay = lambda t: 0.0 * self.voltage  # noqa: E731  an ideal amplifier: at the demand
-            elif self.batch_shape:
-                decay = amp.decay
-            else:
-                decay = lambda t: float(amp.decay(t))  # noqa: E731
-            if self.batch_shape:  # one column per member, whichever fields are arrays
-                table = np.array([[np.broadcast_to(decay(t), self.batch_shape) for t in row] for row in times])
-            else:
-                table = [tuple(decay(t) for t in row) for row in times]
-                table = np.array(table) if self._compiled else table
-            period = self._periods[dt] = (table, decay(dt))
+            period = self._periods[dt] = self._decays(dt, self.config.amplifier, self.batch_shape)
         return period
+
+    def _decays(self, dt: float, amp: Amplifier, shape: tuple[int, ...]) -> tuple[Any, Any]:
+        """:meth:`_period` for ``amp`` (one plant, or a batch of ``shape``: one column per member)."""
+        times = integrator.stage_times(dt, self.config.substeps)
+        if shape:
+            decay = lambda t: np.zeros(shape) if not self._dynamic else np.array(np.broadcast_to(amp.decay(t), shape))  # noqa: E731
+            return np.array([[decay(t) for t in row] for row in times]), decay(dt)
+        decay = lambda t: float(amp.decay(t)) if self._dynamic else 0.0  # noqa: E731  ideal: at the demand
+        table = [tuple(decay(t) for t in row) for row in times]
+        return (np.array(table) if self._compiled else table), decay(dt)
 
     def reset_members(self, mask: np.ndarray) -> None:
         """Back to rest for the members of a batch where ``mask`` is true, as :meth:`reset` does for
@@ -308,7 +315,7 @@ class Plant:
         self.failure_code = np.where(mask, 0, self.failure_code).astype(np.int8)
         x = self._x = self._displacement()
         self._past_x = deque((np.where(mask, x, past) for past in self._past_x), maxlen=self._past_x.maxlen)
-        self._parameters_changed()
+        self._parameters_changed(np.flatnonzero(mask))
 
     @property
     def x(self):
@@ -327,7 +334,7 @@ class Plant:
             volts = np.asarray(command) if self.batch_shape else float(command)
             command = dac.quantize(volts / amp.gain) * amp.gain
         if self.batch_shape:
-            return np.clip(command, 0.0, amp.v_max)
+            return np.minimum(np.maximum(command, 0.0), amp.v_max)  # np.clip's numbers, cheaper
         return min(max(float(command), 0.0), amp.v_max)
 
     def step(self, command, dt: float) -> None:

@@ -17,6 +17,7 @@ from dea_gym.tasks import (
     get_task,
     sample_training_task,
 )
+from dea_gym.tasks.training import COARSE, _matches_paper_task
 
 UM = 1e-6
 
@@ -87,6 +88,18 @@ def test_training_draws_never_reproduce_an_evaluation_trajectory():
         x = sample_training_task(rng).position(t)
         for task in PAPER_TASKS.values():
             assert np.max(np.abs(x - task.position(t))) >= 1 * UM
+
+
+def test_paper_task_match_checks_every_sample_not_only_the_coarse_ones():
+    """The rejection test of the training draws: a paper task (cut to 3 s) matches itself; the same
+    with one sample between the coarse ones moved by 5 um does not."""
+    t = np.arange(0.0, 3.0, 1e-3)
+    x = PAPER_TASKS["sine-5hz"].position(t)
+    assert _matches_paper_task(Sampled(times=t, positions=x))
+    bumped = x.copy()
+    bumped[COARSE * 7 + COARSE // 2] += 5 * UM
+    assert not _matches_paper_task(Sampled(times=t, positions=bumped))
+    assert not _matches_paper_task(Sampled(times=t, positions=x + 2 * UM))
 
 
 def test_unknown_task_lists_the_names():

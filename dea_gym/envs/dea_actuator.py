@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import os
 import warnings
+from functools import lru_cache
 from typing import Any, Mapping
 
 import gymnasium as gym
@@ -326,10 +327,37 @@ OBS_HIGH = np.array([OBS_LIMIT] * (N_OBS - 1) + [1.0])
 """Upper bounds of the observation (its lower bounds are their negatives)."""
 
 
+@lru_cache(maxsize=64)
+def reference_layout(dt: float) -> tuple[int, np.ndarray]:
+    """Where the references of a period lie in a window from :func:`reference_window`: period
+    ``j`` of the window reads items ``j * stride + columns`` (one per ``REFERENCE_OFFSETS``).
+
+    When every offset is a whole number of periods (as for the default ``dt``), the window is the
+    trajectory sampled once per period and the previews are later samples (stride 1); otherwise it
+    holds each period's references in a row of their own (stride ``len(REFERENCE_OFFSETS)``)."""
+    periods = REFERENCE_OFFSETS / dt
+    if np.all(np.abs(periods - np.round(periods)) < 1e-6):
+        return 1, np.round(periods).astype(np.int64)
+    return len(REFERENCE_OFFSETS), np.arange(len(REFERENCE_OFFSETS))
+
+
+def reference_window(task: Trajectory, start, n: int, dt: float) -> np.ndarray:
+    """The references (m) that the observations of periods ``start`` to ``start + n - 1`` read,
+    laid out as :func:`reference_layout` says. ``start`` may also be an integer array of shape
+    ``(m, 1)`` with ``task`` a :func:`dea_gym.tasks.trajectories.stack` of ``m`` trajectories:
+    then one window per row."""
+    stride, columns = reference_layout(dt)
+    if stride == 1:
+        return task.position((start + np.arange(n + columns[-1])) * dt)
+    periods = start + np.arange(n)
+    return task.position(periods[..., None] * dt + REFERENCE_OFFSETS).reshape(*np.shape(periods)[:-1], -1)
+
+
 def reference_rows(task: Trajectory, start: int, n: int, dt: float) -> np.ndarray:
-    """The references (m) the observations of periods ``start`` to ``start + n - 1`` read: one row
-    per period, one column per ``REFERENCE_OFFSETS``."""
-    return task.position(np.arange(start, start + n)[:, None] * dt + REFERENCE_OFFSETS)
+    """The references of periods ``start`` to ``start + n - 1``: one row per period, one column per
+    ``REFERENCE_OFFSETS``."""
+    stride, columns = reference_layout(dt)
+    return reference_window(task, start, n, dt)[np.arange(n)[:, None] * stride + columns]
 
 
 def scaled(x):
@@ -337,7 +365,7 @@ def scaled(x):
     ``(x - X_CENTER) / X_SCALE``, clipped to ``+-OBS_LIMIT``."""
     if type(x) is float:
         return min(max((x - X_CENTER) / X_SCALE, -OBS_LIMIT), OBS_LIMIT)
-    return np.clip((x - X_CENTER) / X_SCALE, -OBS_LIMIT, OBS_LIMIT)
+    return np.minimum(np.maximum((x - X_CENTER) / X_SCALE, -OBS_LIMIT), OBS_LIMIT)  # np.clip's numbers, cheaper
 
 
 def observation(x_meas, x_meas_prev, scaled_refs, action) -> np.ndarray:

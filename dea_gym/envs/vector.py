@@ -33,19 +33,23 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from dea_gym.envs.dea_actuator import (
-    REFERENCE_CHUNK,
     REFERENCE_OFFSETS,
     DEAActuatorEnv,
     observation,
     real_array,
-    reference_rows,
+    reference_layout,
+    reference_window,
     scaled,
     tracking_reward,
 )
 from dea_gym.physics.params import MembraneParams
 from dea_gym.plant import FAILURES, V_MAX, Plant, PlantConfig
 from dea_gym.tasks import Trajectory
+from dea_gym.tasks.trajectories import stack, stack_key
 
+VECTOR_REFERENCE_CHUNK = 512
+"""How many control periods of references and noise a sub-env computes at once (more than the
+scalar env's 64: a chunk costs a Python call per sub-env, which a batch of thousands feels)."""
 _FAILURE_NAMES = np.array([None, *FAILURES], dtype=object)
 """``info["failure"]`` for each failure code of a batch plant (0: none)."""
 
@@ -74,7 +78,7 @@ class DEAActuatorVectorEnv(VectorEnv):
         self,
         num_envs: int,
         max_episode_steps: int | None = None,
-        reference_chunk: int = REFERENCE_CHUNK,
+        reference_chunk: int = VECTOR_REFERENCE_CHUNK,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         **env_kwargs: Any,
     ) -> None:
@@ -118,9 +122,19 @@ class DEAActuatorVectorEnv(VectorEnv):
         self._x_meas = np.zeros(n)
         self._x_meas_prev = np.zeros(n)
         self._autoreset = np.zeros(n, dtype=bool)
-        self._ref_start = np.zeros(n, dtype=np.int64)
-        self._ref_len = np.zeros(n, dtype=np.int64)
-        self._refs = np.zeros((n, self.chunk, len(REFERENCE_OFFSETS)))
+        self._layout = reference_layout(self.dt)
+        stride, columns = self._layout
+        length = self.chunk * stride if stride > 1 else self.chunk + columns[-1]
+        self._window = np.zeros((length, n))
+        """Column ``i``: sub-env ``i``'s references (m), a :func:`reference_window` whose period
+        ``phase - lag[i]`` is the current one. Every sub-env's window is refilled together, when the
+        phase reaches ``chunk``, so that a step reads the same rows of all of them."""
+        self._seen = np.zeros((length, n), dtype=np.float32)
+        """The same as the observation shows them (:func:`scaled`)."""
+        self._phase = self.chunk  # the first _prepare fills every window
+        self._lag = np.zeros(n, dtype=np.int64)
+        """Periods that a failed sub-env (which holds still) has fallen behind the phase."""
+        self._keys: list[tuple | None] = [None] * n
         self._noise_used = np.zeros(n, dtype=np.int64)
         self._noise_len = np.zeros(n, dtype=np.int64)
         self._noise_buf = np.zeros((n, self.chunk if self._noisy else 1))
@@ -157,14 +171,14 @@ class DEAActuatorVectorEnv(VectorEnv):
             self._np_random, self._np_random_seed = seeding.np_random(int(seed))
         rows = np.flatnonzero(mask)
         self._begin_episodes(rows, [seeds[i] for i in rows])
-        self._prepare(mask)
+        self._prepare(mask, rows)
         x_meas = self._measure()
         self._x_meas[rows] = self._x_meas_prev[rows] = x_meas[rows]
         self._noise_used[rows] += 1
         self._autoreset[rows] = False
         self._started = self._started or bool(mask.all())
-        refs = self._refs[self._rows, self._k - self._ref_start]
-        return observation(self._x_meas, self._x_meas_prev, scaled(refs), self._action), self._info(refs)
+        x_ref, refs_seen = self._references()
+        return observation(self._x_meas, self._x_meas_prev, refs_seen, self._action), self._info(x_ref)
 
     def step(self, actions):
         if not self._started:
@@ -175,25 +189,27 @@ class DEAActuatorVectorEnv(VectorEnv):
         a = a.reshape(self.num_envs)
         if not np.all(np.isfinite(a)):
             raise ValueError(f"actions must be finite; got non-finite values at sub-envs {np.flatnonzero(~np.isfinite(a))[:10]}")
-        a = np.clip(a, -1.0, 1.0)
+        a = np.minimum(np.maximum(a, -1.0), 1.0)
         plant = self.plant
         alive = plant.failure_code == 0
         plant.step(V_MAX * 0.5 * (a + 1.0), self.dt)
         self._k += alive
         self._elapsed += 1
+        self._phase += 1
+        self._lag += ~alive
         reset = self._autoreset
         rows = np.flatnonzero(reset)
         if rows.size:
             self._begin_episodes(rows, [None] * rows.size)
-        self._prepare(alive | reset)
+        self._prepare(alive | reset, rows)
         x_meas = self._measure()
         moved = alive & ~reset
         self._x_meas_prev = np.where(moved, self._x_meas, self._x_meas_prev)
         self._x_meas = np.where(moved, x_meas, self._x_meas)
         self._x_meas_prev[rows] = self._x_meas[rows] = x_meas[rows]
         self._noise_used += alive | reset
-        refs = self._refs[self._rows, self._k - self._ref_start]
-        reward = tracking_reward(plant.x, refs[:, 0], a, self._action)
+        x_ref, refs_seen = self._references()
+        reward = tracking_reward(plant.x, x_ref, a, self._action)
         self._action = np.where(reset, -1.0, a)
         reward[rows] = 0.0
         terminated = plant.failure_code > 0
@@ -201,8 +217,8 @@ class DEAActuatorVectorEnv(VectorEnv):
         terminated[rows] = truncated[rows] = False
         if self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP:
             self._autoreset = terminated | truncated
-        obs = observation(self._x_meas, self._x_meas_prev, scaled(refs), self._action)
-        return obs, reward, terminated, truncated, self._info(refs)
+        obs = observation(self._x_meas, self._x_meas_prev, refs_seen, self._action)
+        return obs, reward, terminated, truncated, self._info(x_ref)
 
     # -- internals ---------------------------------------------------------------------------
     def _begin_episodes(self, rows: np.ndarray, seeds: Sequence[int | None]) -> None:
@@ -214,13 +230,13 @@ class DEAActuatorVectorEnv(VectorEnv):
             else:
                 self._rewind_noise(i)
             self.configs[i], self.tasks[i] = self.template.draw_episode(self.rngs[i])
+            self._keys[i] = stack_key(self.tasks[i])
             self._noise_used[i] = self._noise_len[i] = 0
         _write_rows(self.plant.config, rows, [self.configs[i] for i in rows])
         mask = np.zeros(self.num_envs, dtype=bool)
         mask[rows] = True
         self.plant.reset_members(mask)
-        self._k[rows] = self._elapsed[rows] = 0
-        self._ref_start[rows] = self._ref_len[rows] = 0
+        self._k[rows] = self._elapsed[rows] = self._lag[rows] = 0
         self._action[rows] = -1.0
 
     def _rewind_noise(self, i: int) -> None:
@@ -231,14 +247,16 @@ class DEAActuatorVectorEnv(VectorEnv):
             rng.bit_generator.state = self._noise_state[i]
             rng.standard_normal(int(self._noise_used[i]))
 
-    def _prepare(self, active: np.ndarray) -> None:
-        """Compute the next chunk of references and noise of the ``active`` sub-envs (a boolean
-        mask) where they ran out."""
-        for i in np.flatnonzero(active & (self._k - self._ref_start >= self._ref_len)):
-            k = int(self._k[i])
-            n = max(1, min(self.chunk, self.max_episode_steps + 1 - k))
-            self._refs[i, :n] = reference_rows(self.tasks[i], k, n, self.dt)
-            self._ref_start[i], self._ref_len[i] = k, n
+    def _prepare(self, active: np.ndarray, new: np.ndarray) -> None:
+        """Fill the reference windows: every one when the phase has run through them, else those
+        of the sub-envs ``new`` that began an episode; and draw the next chunk of noise of the
+        ``active`` sub-envs (a boolean mask) where theirs ran out."""
+        if self._phase >= self.chunk:
+            self._phase = 0
+            self._lag[:] = 0
+            self._fill(self._rows, 0)
+        elif new.size:
+            self._fill(new, self._phase)
         if not self._noisy:
             return
         for i in np.flatnonzero(active & (self._noise_used >= self._noise_len)):
@@ -249,18 +267,51 @@ class DEAActuatorVectorEnv(VectorEnv):
             self._noise_buf[i, :n] = rng.standard_normal(n)
             self._noise_used[i], self._noise_len[i] = 0, n
 
+    def _fill(self, rows: np.ndarray, phase: int) -> None:
+        """Write the references of sub-envs ``rows`` from their current period on into their
+        windows, from period ``phase`` of the window to its end. Sub-envs whose trajectories stack
+        (:func:`dea_gym.tasks.trajectories.stack`) are evaluated together, with the same numbers."""
+        groups: dict[tuple | None, list[int]] = {}
+        for j, i in enumerate(rows):
+            groups.setdefault(self._keys[i], []).append(j)
+        n = self.chunk - phase
+        windows = np.empty((len(rows), self._window.shape[0] - phase * self._layout[0]))  # one row per sub-env
+        for key, members in groups.items():
+            if key is None or len(members) == 1:
+                for j in members:
+                    windows[j] = reference_window(self.tasks[rows[j]], int(self._k[rows[j]]), n, self.dt)
+            else:
+                tasks = stack([self.tasks[rows[j]] for j in members])
+                windows[members] = reference_window(tasks, self._k[rows[members]][:, None], n, self.dt)
+        columns = slice(None) if len(rows) == self.num_envs else rows  # all of them: a plain transposed copy
+        self._window[phase * self._layout[0] :, columns] = windows.T
+        self._seen[phase * self._layout[0] :, columns] = scaled(windows).T
+
+    def _references(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every sub-env's reference now (m, shape ``(num_envs,)``) and the references its
+        observation shows (``(num_envs, len(REFERENCE_OFFSETS))``, as :func:`scaled`)."""
+        stride, columns = self._layout
+        now = self._phase * stride
+        x_ref, seen = self._window[now].copy(), self._seen[now + columns]
+        behind = np.flatnonzero(self._lag)
+        if behind.size:
+            then = (self._phase - self._lag[behind]) * stride
+            x_ref[behind] = self._window[then, behind]
+            seen[:, behind] = self._seen[then + columns[:, None], behind]
+        return x_ref, seen.T
+
     def _measure(self) -> np.ndarray:
         if self._noisy:
             self._noise.values = self._noise_buf[self._rows, np.minimum(self._noise_used, self.chunk - 1)]
         return np.asarray(self.plant.measure(), dtype=np.float64)
 
-    def _info(self, refs: np.ndarray) -> dict[str, Any]:
+    def _info(self, x_ref: np.ndarray) -> dict[str, Any]:
         plant = self.plant
         info = {
             "t": self._k * self.dt,
             "x": np.asarray(plant.x, dtype=np.float64),
             "x_meas": self._x_meas.copy(),
-            "x_ref": refs[:, 0].copy(),
+            "x_ref": x_ref,
             "voltage": np.asarray(plant.voltage, dtype=np.float64) + 0.0,
             "failure": _FAILURE_NAMES[plant.failure_code],
         }

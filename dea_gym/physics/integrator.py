@@ -97,16 +97,18 @@ class Constants(NamedTuple):
 _SCALARS = ("G", "mu", "eps", "H", "prestretch1", "prestretch2", "M", "c", "gent_jm")
 
 
-def pack(p: MembraneParams, size: int = 1) -> np.ndarray:
-    """The parameters of a plant (``size`` 1) or of a batch of ``size`` members as one float array
-    of shape ``(25, size)`` (a neo-Hookean membrane: see :func:`model.gent`) for the compiled kernels: the fields of ``_SCALARS``, then the branches'
+def pack(p: MembraneParams, size: int = 1, rows: np.ndarray | None = None) -> np.ndarray:
+    """The parameters of a plant (``size`` 1) or of a batch of ``size`` members (or of its members
+    ``rows``) as one float array of shape ``(25, members)`` for the compiled kernels (which take a
+    neo-Hookean membrane: see :func:`model.gent`): the fields of ``_SCALARS``, then the branches'
     moduli and times, each padded to ``MAX_COMPILED_BRANCHES`` (the state's length says how many
     are real)."""
     if p.n_branches > MAX_COMPILED_BRANCHES:
         raise ValueError(f"the compiled kernels take at most {MAX_COMPILED_BRANCHES} branches; got {p.n_branches}")
     pad = MAX_COMPILED_BRANCHES - p.n_branches
     values = [getattr(p, f) for f in _SCALARS] + list(p.visco_mu) + [0.0] * pad + list(p.visco_tau) + [1.0] * pad
-    return np.array([np.broadcast_to(np.asarray(v, dtype=float), (size,)) for v in values])
+    columns = [np.broadcast_to(np.asarray(v, dtype=float), (size,)) for v in values]
+    return np.array(columns if rows is None else [c[rows] for c in columns])
 
 
 @jitable

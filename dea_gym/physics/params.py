@@ -106,14 +106,17 @@ class MembraneParams:
         for i, (mu_k, tau_k) in enumerate(zip(self.visco_mu, self.visco_tau)):
             check_range(f"MembraneParams.visco_mu[{i}]", mu_k, low_inclusive=True)
             check_range(f"MembraneParams.visco_tau[{i}]", tau_k)
-        shapes = {n: np.shape(getattr(self, n)) for n in self.field_names() if not n.startswith("visco")}
-        shapes |= {f"{n}[{i}]": np.shape(v) for n in ("visco_mu", "visco_tau") for i, v in enumerate(getattr(self, n))}
-        try:
-            np.broadcast_shapes(*shapes.values())
-        except ValueError:
-            raise ValueError(f"MembraneParams fields must be numbers or arrays of one shape (a batch); got shapes {shapes}") from None
+        names = [n for n in self.field_names() if not n.startswith("visco")]
+        values = [getattr(self, n) for n in names] + [*self.visco_mu, *self.visco_tau]
+        if not all(type(v) is float or type(v) is int for v in values):  # a batch: arrays of one shape
+            shapes = {n: np.shape(v) for n, v in zip(names, values)}
+            shapes |= {f"{n}[{i}]": np.shape(v) for n in ("visco_mu", "visco_tau") for i, v in enumerate(getattr(self, n))}
+            try:
+                np.broadcast_shapes(*shapes.values())
+            except ValueError:
+                raise ValueError(f"MembraneParams fields must be numbers or arrays of one shape (a batch); got shapes {shapes}") from None
         i1_prestretched = self.prestretch1**2 + self.prestretch2**2 + (self.prestretch1 * self.prestretch2) ** -2
-        check_range("MembraneParams.gent_jm", self.gent_jm, low=np.max(i1_prestretched) - 3.0, allow_inf=True)
+        check_range("MembraneParams.gent_jm", self.gent_jm, low=float(np.max(i1_prestretched)) - 3.0, allow_inf=True)
         # Derived constants, cached because the integrator evaluates the model millions of times.
         object.__setattr__(self, "G", self.L2 * self.H / self.L1)
         object.__setattr__(self, "gent", bool(np.any(np.isfinite(self.gent_jm))))

@@ -7,6 +7,7 @@ do) is rejected and drawn again, so training never sees an evaluation trajectory
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import numpy as np
@@ -53,16 +54,29 @@ def _draw(rng: np.random.Generator, kind: str) -> Trajectory:
     raise ValueError(f"kind must be one of {KINDS}; got {kind!r}")
 
 
+COARSE = 50
+""":func:`_matches_paper_task` compares every ``COARSE``-th sample first."""
+
+
 @lru_cache(maxsize=8)
-def _paper_grid(duration: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Sample times over ``duration`` and the paper tasks on them, shape ``(n_tasks, n)``."""
-    t = np.arange(0.0, duration, dt)
+def _paper_grid(dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Sample times from 0 by ``dt`` over the longest training draw, and the paper tasks on them,
+    shape ``(n_tasks, n)``: a draw of duration ``d`` is compared on the prefix ``arange(0, d, dt)``."""
+    t = np.arange(0.0, TRAIN_DURATION + 1.0, dt)  # a stair can last up to one hold (<= 1 s) longer
     return t, np.array([task.position(t) for task in PAPER_TASKS.values()])
 
 
 def _matches_paper_task(traj: Trajectory, dt: float = 1e-3, tol: float = 1 * UM) -> bool:
-    t, paper = _paper_grid(traj.duration, dt)
-    return bool(np.any(np.max(np.abs(traj.position(t) - paper), axis=1) < tol))
+    t, paper = _paper_grid(dt)
+    n = math.ceil(traj.duration / dt)  # the length of arange(0, duration, dt)
+    if n > len(t):
+        raise ValueError(f"a training draw of {traj.duration} s is longer than the paper grid of {t[-1]:.3f} s")
+    t, paper = t[:n], paper[:, :n]
+    # A match needs every sample within tol: one sample of a coarse subset beyond it rules a task out.
+    coarse = np.max(np.abs(traj.position(t[::COARSE]) - paper[:, ::COARSE]), axis=1) < tol
+    if not np.any(coarse):
+        return False
+    return bool(np.any(np.max(np.abs(traj.position(t) - paper[coarse]), axis=1) < tol))
 
 
 def sample_training_task(rng: np.random.Generator) -> Trajectory:

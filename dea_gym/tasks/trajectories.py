@@ -4,13 +4,18 @@ Each trajectory is a small frozen dataclass: it knows its duration, its range an
 its position, velocity and acceleration at an array of times (s). Beyond ``duration`` a trajectory
 holds its last value. Velocities and accelerations are right-continuous and omit the impulses at
 corners and jumps (the feedforward averages forces over a sample and handles corners itself).
+
+The analytic trajectories (``stackable``) can also hold a column of values in every field:
+:func:`stack` makes one from several of a kind, and its ``position`` at times of shape ``(m, n)``
+evaluates all ``m`` at once, with the same numbers (the vector env fills its references so).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -28,7 +33,7 @@ MIN_SAMPLE_INTERVAL = 1e-6
 
 
 def _clip_time(t, duration: float) -> np.ndarray:
-    return np.clip(np.asarray(t, dtype=float), 0.0, duration)
+    return np.minimum(np.maximum(np.asarray(t, dtype=float), 0.0), duration)  # np.clip's numbers, cheaper
 
 
 @dataclass(frozen=True)
@@ -38,6 +43,9 @@ class Trajectory:
     duration: float
 
     name = "trajectory"
+    stackable = False
+    """Whether :func:`stack` takes this kind (its fields are numbers or tuples of numbers, and its
+    formulas broadcast them)."""
     steplike = False
     """True for references made of jumps (stairs), which the paper's feedforward treats as
     voltage steps."""
@@ -92,6 +100,7 @@ class Triangle(Trajectory):
     high: float = 110e-6
     period: float = 4.0
     name = "triangle"
+    stackable = True
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -120,6 +129,7 @@ class Sinusoid(Trajectory):
     frequency: float = 0.5
     phase: float = 0.0
     name = "sinusoid"
+    stackable = True
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -146,11 +156,12 @@ class Stair(Trajectory):
     levels: tuple[float, ...] = (30e-6, 90e-6, 110e-6, 90e-6, 30e-6)
     hold: float = 1.0
     name = "stair"
+    stackable = True
     steplike = True
 
     def __post_init__(self) -> None:
         try:
-            object.__setattr__(self, "levels", tuple(float(v) for v in self.levels))
+            object.__setattr__(self, "levels", tuple(v if isinstance(v, np.ndarray) else float(v) for v in self.levels))
         except (TypeError, ValueError):
             raise ValueError(f"Stair.levels must be a sequence of displacements (m); got {self.levels!r:.80}") from None
         if not self.levels:
@@ -166,9 +177,15 @@ class Stair(Trajectory):
         return np.clip(np.floor(np.asarray(t) / self.hold + 1e-9).astype(int), 0, len(self.levels) - 1)
 
     def _eval(self, t, order):
-        if order == 0:
-            return np.asarray(self.levels)[self.stair_index(t)]
-        return np.zeros_like(t)
+        if order != 0:
+            return np.zeros_like(t)
+        index = self.stair_index(t)
+        if not isinstance(self.levels[0], np.ndarray):
+            return np.asarray(self.levels)[index]
+        x = np.zeros(np.broadcast_shapes(index.shape, self.levels[0].shape))  # a stack: one level per row
+        for i, level in enumerate(self.levels):
+            x = np.where(index == i, level, x)
+        return x
 
 
 @dataclass(frozen=True)
@@ -180,6 +197,7 @@ class Multisine(Trajectory):
     frequencies: tuple[float, ...] = (1.0,)
     phases: tuple[float, ...] = (0.0,)
     name = "multisine"
+    stackable = True
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -190,7 +208,7 @@ class Multisine(Trajectory):
             check_range("Multisine.frequencies", f, high=1000.0)
         for a in self.amplitudes:
             _check_amplitude("Multisine", "amplitudes", a)
-        _check_amplitude("Multisine", "amplitudes (their sum)", float(sum(self.amplitudes)))
+        _check_amplitude("Multisine", "amplitudes (their sum)", sum(self.amplitudes, 0.0))
         for p in self.phases:
             _check_phase("Multisine", "phases", p)
 
@@ -216,6 +234,7 @@ class Chirp(Trajectory):
     f0: float = 0.2
     f1: float = 10.0
     name = "chirp"
+    stackable = True
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -274,6 +293,41 @@ class Sampled(Trajectory):
 
     def _eval(self, t, order):
         return self._spline(t, order)
+
+
+def stack_key(trajectory: Trajectory) -> tuple | None:
+    """Which trajectories :func:`stack` can put together with this one (same kind, same number of
+    levels or components), or ``None`` if it takes none (a user's samples or own kind)."""
+    if not type(trajectory).stackable:
+        return None
+    return (type(trajectory), *(len(v) for v in _init_values(trajectory) if isinstance(v, tuple)))
+
+
+def stack(trajectories: Sequence[Trajectory]) -> Trajectory:
+    """One trajectory of the kind of ``trajectories`` (which share a :func:`stack_key`) whose fields
+    hold theirs in a column, shape ``(m, 1)``; its ``position`` at times of shape ``(m, n)`` gives
+    row ``i`` as ``trajectories[i].position`` would."""
+    keys = {stack_key(t) for t in trajectories}
+    if len(keys) != 1 or None in keys:
+        raise ValueError(f"stack takes trajectories of one stackable kind and shape; got keys {keys}")
+    first = trajectories[0]
+    values = [_init_values(t) for t in trajectories]
+
+    def column(j: int, k: int | None = None) -> np.ndarray:
+        return np.array([v[j] if k is None else v[j][k] for v in values], dtype=float)[:, None]
+
+    fields_ = {}
+    for j, (name, value) in enumerate(zip(_init_names(first), values[0])):
+        fields_[name] = tuple(column(j, k) for k in range(len(value))) if isinstance(value, tuple) else column(j)
+    return type(first)(**fields_)
+
+
+def _init_names(trajectory: Trajectory) -> list[str]:
+    return [f.name for f in fields(trajectory) if f.init]
+
+
+def _init_values(trajectory: Trajectory) -> list:
+    return [getattr(trajectory, name) for name in _init_names(trajectory)]
 
 
 def load_trajectory(path: str | Path) -> Sampled:
