@@ -27,6 +27,7 @@ import numpy as np
 
 from dea_gym.hardware import DAC, Amplifier, Sensor
 from dea_gym.physics import integrator, jit, model
+from dea_gym.physics.model import FAILURES
 from dea_gym.physics.params import PAPER, MembraneParams, check_range
 
 V_MAX = 10e3
@@ -229,8 +230,6 @@ def as_randomization(randomize: RandomizeArg) -> Randomization | None:
     raise ValueError(f"randomize must be a bool, a dict of ranges or a Randomization; got {randomize!r}")
 
 
-FAILURES = ("breakdown", "loss_of_tension", "numerical")
-"""Physical failures that end an episode; a batch reports them as codes 1, 2, 3 (0: none)."""
 
 
 class Plant:
@@ -278,6 +277,8 @@ class Plant:
             self._periods: dict[float, tuple[Any, Any]] = {}
             self._constants = integrator.pack(self.p, size) if self._compiled else None
             self._zeros = (0.0,) * len(self.state)  # the state's length, as the batch kernel compiles for it
+            self._next = np.empty_like(self.state) if self.batch_shape else None  # the batch kernels' outputs
+            self._codes = np.zeros(self.batch_shape, dtype=np.int8) if self.batch_shape else None
             return
         if self._compiled:
             self._constants[:, rows] = integrator.pack(self.p, size, rows)
@@ -309,13 +310,13 @@ class Plant:
     def reset_members(self, mask: np.ndarray) -> None:
         """Back to rest for the members of a batch where ``mask`` is true, as :meth:`reset` does for
         all (their parameters, arrays of the configuration, may have been rewritten in place)."""
-        rest = np.array(model.rest_state(self.p, np.broadcast_to(self.p.prestretch1, self.batch_shape)))
-        self.state = np.where(mask, rest, self.state)
+        rows = np.flatnonzero(mask)
+        self.state[:, rows] = np.array(model.rest_state(self.p, np.broadcast_to(self.p.prestretch1, self.batch_shape)[rows]))
         self.voltage = np.where(mask, 0.0, self.voltage)
         self.failure_code = np.where(mask, 0, self.failure_code).astype(np.int8)
         x = self._x = self._displacement()
         self._past_x = deque((np.where(mask, x, past) for past in self._past_x), maxlen=self._past_x.maxlen)
-        self._parameters_changed(np.flatnonzero(mask))
+        self._parameters_changed(rows)
 
     @property
     def x(self):
@@ -356,49 +357,47 @@ class Plant:
             v0 = u
         decays, end_decay = self._period(dt)
         h = dt / self.config.substeps
+        v = integrator.lagged(v0, u, end_decay)
+        limit = self.config.breakdown_field
         if not self._compiled:
             new = integrator.advance(tuple(self.state), v0, u, decays, p, h)
-            new = np.array(new) if self.batch_shape else new
+            code = model.failure_code(new[0], new[1], v, p, limit)
+            new, code = (np.array(new), code) if self.batch_shape else (new, int(code))
         elif self.batch_shape:
-            new, n = self.state.copy(), self.batch_shape[0]
-            v0, u = (np.ascontiguousarray(np.broadcast_to(v, n), dtype=float) for v in (v0, u))
+            new, code, n = self._next, self._codes, self.batch_shape[0]
+            np.copyto(new, self.state)
+            v0, u, v = (_members(w, n) for w in (v0, u, v))
             integrator.advance_batch(new, v0, u, decays, self._constants, h, self._zeros)
+            integrator.failure_codes(new, v, self._constants, limit, code)
         else:
-            new = integrator.advance_one(self.state, v0, u, decays, self._constants, h)
-        v = integrator.lagged(v0, u, end_decay)
+            new, code = integrator.advance_one(self.state, v0, u, decays, self._constants, h, v, limit)
         if self.batch_shape:
-            lam, lam_dot = new[0], new[1]
-            code = np.select(
-                [
-                    ~(np.isfinite(lam) & np.isfinite(lam_dot)),
-                    (lam <= 0.0) | (model.part_b_tension(lam, p) <= 0.0),
-                    model.electric_field(v, lam, p) > self.config.breakdown_field,
-                ],
-                [3, 2, 1],
-                0,
-            ).astype(np.int8)
             failed_before = self.failure_code > 0
             keep = failed_before | (code == 3)
             self.failure_code = np.where(failed_before, self.failure_code, code).astype(np.int8)
-            self.state = np.where(keep, self.state, new)
+            np.copyto(self.state, new, where=~keep)  # in place: a new (n, batch) array costs page faults
             self.voltage = np.where(keep, self.voltage, v)
             self._x = self._displacement()
         else:
-            lam, lam_dot = float(new[0]), float(new[1])
-            if not (math.isfinite(lam) and math.isfinite(lam_dot)):
+            if code == 3:
                 self.failure, self.failure_code = "numerical", 3
                 return
-            if lam <= 0.0 or model.part_b_tension(lam, p) <= 0.0:
-                self.failure, self.failure_code = "loss_of_tension", 2
-            elif model.electric_field(v, lam, p) > self.config.breakdown_field:
-                self.failure, self.failure_code = "breakdown", 1
+            if code:
+                self.failure, self.failure_code = FAILURES[code - 1], code
             self.state, self.voltage = new, v
-            self._x = model.displacement(lam, p)
+            self._x = model.displacement(new[0], p)
         self._past_x.append(self._x)
 
     def measure(self):
         """One sensor reading of the displacement, m."""
         return self.config.sensor.read(self._past_x[0], self.rng)
+
+
+def _members(values, n: int) -> np.ndarray:
+    """``values`` as a contiguous float array of one value per member, as the kernels take them."""
+    if type(values) is np.ndarray and values.shape == (n,) and values.dtype == np.float64 and values.flags.c_contiguous:
+        return values
+    return np.ascontiguousarray(np.broadcast_to(values, (n,)), dtype=float)
 
 
 @dataclass

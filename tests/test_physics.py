@@ -1,5 +1,6 @@
 """Eq. (1) against the paper's numbers, closed forms and SciPy's solve_ivp."""
 
+import math
 import os
 import subprocess
 import sys
@@ -109,14 +110,20 @@ def test_compiled_kernel_gives_the_python_numbers_bit_for_bit():
     batch = p.replace(mu=p.mu * rng.uniform(0.9, 1.1, 5), visco_tau=tuple(t * rng.uniform(0.8, 1.2, 5) for t in p.visco_tau))
     decays = np.exp(-np.array(integrator.stage_times(1e-3, 4)) * 1500.0)
     python_state = [model.rest_state(batch, np.full(5, 2.0)), model.rest_state(p)]
-    compiled_state = [np.array(python_state[0]), python_state[1]]
+    compiled_state, codes = [np.array(python_state[0]), python_state[1]], []
     for v0, u in rng.uniform(0.0, 8000.0, (200, 2)):
         for k, params in enumerate((batch, p)):
             python_state[k] = integrator.advance(python_state[k], v0, u, decays if k else decays[..., None] * np.ones(5), params, 2.5e-4)
         integrator.advance_batch(compiled_state[0], np.full(5, v0), np.full(5, u), np.repeat(decays[..., None], 5, axis=2), integrator.pack(batch, 5), 2.5e-4, (0.0,) * 5)
-        compiled_state[1] = integrator.advance_one(compiled_state[1], v0, u, decays, integrator.pack(p), 2.5e-4)
+        compiled_state[1], code = integrator.advance_one(compiled_state[1], v0, u, decays, integrator.pack(p), 2.5e-4, u, 60e6)
+        assert code == int(model.failure_code(python_state[1][0], python_state[1][1], u, p, 60e6))
+        codes.append(code)
     assert np.array_equal(compiled_state[0], np.array(python_state[0]))
     assert compiled_state[1] == python_state[1]
+    assert 0 in codes and 1 in codes  # the check saw both a sound membrane and a breakdown (60 MV/m)
+    batch_codes = np.zeros(5, dtype=np.int8)
+    integrator.failure_codes(compiled_state[0], np.full(5, 8000.0), integrator.pack(batch, 5), 60e6, batch_codes)
+    assert np.array_equal(batch_codes, model.failure_code(python_state[0][0], python_state[0][1], 8000.0, batch, 60e6))
     assert abs(model.displacement(python_state[1][0], p)) > 10e-6  # the run moved the mass
 
 
@@ -196,3 +203,23 @@ def test_gent_membrane_is_stiffer_and_tends_to_neo_hookean():
     gent = [x_after(PAPER.replace(gent_jm=jm)) for jm in (30.0, 300.0, 3000.0)]
     assert gent[0] < gent[1] < gent[2] < neo
     assert abs(gent[2] - neo) < 0.02 * neo
+
+
+def test_failure_code_names_the_first_failure_on_numbers_and_arrays():
+    """Codes as FAILURES numbers them: a non-finite state before a slack Part B before breakdown;
+    the field threshold is the closed form Phi lam lam2p / H."""
+    lam = model.stretch(100e-6, PAPER)
+    field = 5000.0 * lam * PAPER.prestretch2 / PAPER.H
+    cases = [  # lam, lam_dot, voltage, breakdown field, code
+        (lam, 0.0, 5000.0, field * 1.001, 0),
+        (lam, 0.0, 5000.0, field * 0.999, 1),
+        (2.0 * PAPER.prestretch1 - 0.5, 0.0, 0.0, math.inf, 2),  # Part B at a stretch below 1: slack
+        (-0.1, 0.0, 0.0, math.inf, 2),
+        (math.nan, 0.0, 5000.0, 1.0, 3),
+        (lam, math.inf, 0.0, math.inf, 3),
+    ]
+    for lam_, lam_dot, v, limit, code in cases:
+        assert int(model.failure_code(lam_, lam_dot, v, PAPER, limit)) == code, (lam_, lam_dot, v, limit)
+    columns = [np.array(c) for c in zip(*cases)]
+    p = PAPER.replace(mu=np.full(len(cases), PAPER.mu))
+    assert list(model.failure_code(columns[0], columns[1], columns[2], p, columns[3])) == [c[-1] for c in cases]

@@ -50,6 +50,8 @@ from dea_gym.tasks.trajectories import stack, stack_key
 VECTOR_REFERENCE_CHUNK = 512
 """How many control periods of references and noise a sub-env computes at once (more than the
 scalar env's 64: a chunk costs a Python call per sub-env, which a batch of thousands feels)."""
+_FILL_BLOCK = 256
+"""Sub-envs whose references are evaluated in one stacked call (a block's arrays stay in cache)."""
 _FAILURE_NAMES = np.array([None, *FAILURES], dtype=object)
 """``info["failure"]`` for each failure code of a batch plant (0: none)."""
 
@@ -281,8 +283,9 @@ class DEAActuatorVectorEnv(VectorEnv):
                 for j in members:
                     windows[j] = reference_window(self.tasks[rows[j]], int(self._k[rows[j]]), n, self.dt)
             else:
-                tasks = stack([self.tasks[rows[j]] for j in members])
-                windows[members] = reference_window(tasks, self._k[rows[members]][:, None], n, self.dt)
+                for block in (members[b : b + _FILL_BLOCK] for b in range(0, len(members), _FILL_BLOCK)):
+                    tasks = stack([self.tasks[rows[j]] for j in block])
+                    windows[block] = reference_window(tasks, self._k[rows[block]][:, None], n, self.dt)
         columns = slice(None) if len(rows) == self.num_envs else rows  # all of them: a plain transposed copy
         self._window[phase * self._layout[0] :, columns] = windows.T
         self._seen[phase * self._layout[0] :, columns] = scaled(windows).T

@@ -107,8 +107,9 @@ def pack(p: MembraneParams, size: int = 1, rows: np.ndarray | None = None) -> np
         raise ValueError(f"the compiled kernels take at most {MAX_COMPILED_BRANCHES} branches; got {p.n_branches}")
     pad = MAX_COMPILED_BRANCHES - p.n_branches
     values = [getattr(p, f) for f in _SCALARS] + list(p.visco_mu) + [0.0] * pad + list(p.visco_tau) + [1.0] * pad
-    columns = [np.broadcast_to(np.asarray(v, dtype=float), (size,)) for v in values]
-    return np.array(columns if rows is None else [c[rows] for c in columns])
+    if rows is None:
+        return np.array([np.broadcast_to(np.asarray(v, dtype=float), (size,)) for v in values])
+    return np.array([np.asarray(v, dtype=float)[rows] if np.ndim(v) else np.full(len(rows), float(v)) for v in values])
 
 
 @jitable
@@ -124,10 +125,21 @@ def _unpack(c, i) -> Constants:
 if ENABLED:
 
     @numba.njit(cache=False, error_model="numpy")
-    def advance_one(state: tuple, v0: float, u: float, decays: np.ndarray, constants: np.ndarray, h: float) -> tuple:
-        """:func:`advance` compiled, for one plant: ``state`` a tuple of floats, ``decays`` of shape
-        ``(substeps, 3)``, ``constants`` from :func:`pack`."""
-        return advance(state, v0, u, decays, _unpack(constants, 0), h)
+    def advance_one(
+        state: tuple, v0: float, u: float, decays: np.ndarray, constants: np.ndarray, h: float, v_end: float, breakdown_field: float
+    ) -> tuple[tuple, int]:
+        """:func:`advance` compiled, for one plant (``state`` a tuple of floats, ``decays`` of shape
+        ``(substeps, 3)``, ``constants`` from :func:`pack`), with the new state's
+        :func:`model.failure_code` at the amplifier's output ``v_end``."""
+        p = _unpack(constants, 0)
+        new = advance(state, v0, u, decays, p, h)
+        return new, model.failure_code(new[0], new[1], v_end, p, breakdown_field)
+
+    @numba.njit(cache=False, error_model="numpy")
+    def failure_codes(state: np.ndarray, voltage: np.ndarray, constants: np.ndarray, breakdown_field: float, out: np.ndarray) -> None:
+        """:func:`model.failure_code` of every column of a batch's ``state``, into ``out``."""
+        for i in range(np.uint64(state.shape[1])):
+            out[i] = model.failure_code(state[0, i], state[1, i], voltage[i], _unpack(constants, i), breakdown_field)
 
     @numba.njit(cache=False, error_model="numpy", nogil=True)
     def _advance_members(state, v0, u, decays, constants, h, zeros, lo, hi) -> None:

@@ -12,6 +12,8 @@ from __future__ import annotations
 import os
 from typing import Any, Callable, TypeVar
 
+import numpy as np
+
 F = TypeVar("F", bound=Callable)
 T = TypeVar("T", bound=tuple)
 
@@ -19,6 +21,7 @@ try:
     if os.environ.get("DEA_GYM_JIT", "1") == "0":
         raise ImportError("disabled by DEA_GYM_JIT=0")
     import numba
+    from numba import types
     from numba.cpython.unsafe.tuple import tuple_setitem
     from numba.extending import overload, register_jitable
 except ImportError:
@@ -54,3 +57,18 @@ if ENABLED:
         if len(t) == 0:  # typed inside a loop that never runs (no Gent factor)
             return lambda t, i, value: t
         return lambda t, i, value: tuple_setitem(t, i, value)
+
+
+def select(condition, a, b):
+    """``a`` where ``condition`` holds, else ``b``: ``np.where`` for arrays (a 0-d array for
+    numbers); compiled, a plain conditional on numbers (nothing allocated in a kernel's loop)."""
+    return np.where(condition, a, b)
+
+
+if ENABLED:
+
+    @overload(select)
+    def _select_compiled(condition, a, b):
+        if isinstance(condition, types.Boolean):
+            return lambda condition, a, b: a if condition else b
+        return lambda condition, a, b: np.where(condition, a, b)

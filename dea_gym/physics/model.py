@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from dea_gym.physics.jit import ENABLED, jitable, overload, replaced
+from dea_gym.physics.jit import ENABLED, jitable, overload, replaced, select
 from dea_gym.physics.params import MembraneParams
 
 
@@ -90,14 +90,30 @@ def electrostatic_factor(lam, p: MembraneParams):
     return p.G * p.eps * lam * p.prestretch2 * p.prestretch2 / (p.H * p.H)
 
 
+@jitable
 def electric_field(voltage, lam, p: MembraneParams):
     """True electric field in Part A, ``voltage * lam * lam2p / H`` (V/m)."""
     return voltage * lam * p.prestretch2 / p.H
 
 
+@jitable
 def part_b_tension(lam, p: MembraneParams):
     """Nominal stress (over mu) of Part B; it goes slack (loss of tension) where this is <= 0."""
     return nominal_stress(2.0 * p.prestretch1 - lam, p)
+
+
+FAILURES = ("breakdown", "loss_of_tension", "numerical")
+"""Physical failures that end an episode, as :func:`failure_code` numbers them (from 1; 0: none)."""
+
+
+@jitable
+def failure_code(lam, lam_dot, voltage, p: MembraneParams, breakdown_field):
+    """Which of ``FAILURES`` the membrane is in (its number from 1; 0: none) at stretch ``lam``, rate
+    ``lam_dot`` and ``voltage``: a non-finite state (3) before Part B slack or the stretch of Part A
+    at or below 0 (2), before a true field in Part A above ``breakdown_field`` (1). Numbers or arrays."""
+    code = select(electric_field(voltage, lam, p) > breakdown_field, 1, 0)
+    code = select((lam <= 0.0) | (part_b_tension(lam, p) <= 0.0), 2, code)
+    return select(np.isfinite(lam) & np.isfinite(lam_dot), code, 3)
 
 
 @jitable

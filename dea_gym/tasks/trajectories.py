@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
+from functools import lru_cache
 from pathlib import Path
 from typing import Sequence
 
@@ -317,17 +318,18 @@ def stack(trajectories: Sequence[Trajectory]) -> Trajectory:
         return np.array([v[j] if k is None else v[j][k] for v in values], dtype=float)[:, None]
 
     fields_ = {}
-    for j, (name, value) in enumerate(zip(_init_names(first), values[0])):
+    for j, (name, value) in enumerate(zip(_init_names(type(first)), values[0])):
         fields_[name] = tuple(column(j, k) for k in range(len(value))) if isinstance(value, tuple) else column(j)
     return type(first)(**fields_)
 
 
-def _init_names(trajectory: Trajectory) -> list[str]:
-    return [f.name for f in fields(trajectory) if f.init]
+@lru_cache(maxsize=None)
+def _init_names(kind: type) -> tuple[str, ...]:
+    return tuple(f.name for f in fields(kind) if f.init)
 
 
 def _init_values(trajectory: Trajectory) -> list:
-    return [getattr(trajectory, name) for name in _init_names(trajectory)]
+    return [getattr(trajectory, name) for name in _init_names(type(trajectory))]
 
 
 def load_trajectory(path: str | Path) -> Sampled:
