@@ -230,8 +230,6 @@ def as_randomization(randomize: RandomizeArg) -> Randomization | None:
     raise ValueError(f"randomize must be a bool, a dict of ranges or a Randomization; got {randomize!r}")
 
 
-
-
 class Plant:
     """The state of one plant instance, or of a batch when the configuration has array fields.
 
@@ -375,7 +373,7 @@ class Plant:
             failed_before = self.failure_code > 0
             keep = failed_before | (code == 3)
             self.failure_code = np.where(failed_before, self.failure_code, code).astype(np.int8)
-            np.copyto(self.state, new, where=~keep)  # in place: a new (n, batch) array costs page faults
+            np.copyto(self.state, new, where=~keep)  # in place: no new (n, batch) array each step
             self.voltage = np.where(keep, self.voltage, v)
             self._x = self._displacement()
         else:

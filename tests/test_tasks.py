@@ -18,6 +18,7 @@ from dea_gym.tasks import (
     sample_training_task,
 )
 from dea_gym.tasks.training import COARSE, _matches_paper_task
+from dea_gym.tasks.trajectories import stack, stack_key
 
 UM = 1e-6
 
@@ -100,6 +101,28 @@ def test_paper_task_match_checks_every_sample_not_only_the_coarse_ones():
     bumped[COARSE * 7 + COARSE // 2] += 5 * UM
     assert not _matches_paper_task(Sampled(times=t, positions=bumped))
     assert not _matches_paper_task(Sampled(times=t, positions=x + 2 * UM))
+
+
+def test_stacked_trajectories_evaluate_as_each_one_does():
+    """stack() of training draws of one kind and shape, at a different window of times per row,
+    gives each row bit for bit; it refuses mixed kinds and a user's samples."""
+    rng = np.random.default_rng(4)
+    draws = [sample_training_task(rng) for _ in range(120)]
+    groups: dict = {}
+    for d in draws:
+        groups.setdefault(stack_key(d), []).append(d)
+    assert len(groups) >= 5
+    for members in groups.values():
+        start = rng.integers(0, 3500, size=(len(members), 1))
+        t = (start + np.arange(80)) * 1e-3
+        x = stack(members).position(t)
+        for row, d in enumerate(members):
+            assert np.array_equal(x[row], d.position(t[row]))
+    with pytest.raises(ValueError, match="one stackable kind"):
+        stack([Triangle(duration=1.0), Sinusoid(duration=1.0)])
+    with pytest.raises(ValueError, match="one stackable kind"):
+        stack([Sampled(), Sampled()])
+    assert stack_key(Stair(levels=(1e-6, 2e-6))) != stack_key(Stair(levels=(1e-6, 2e-6, 3e-6)))
 
 
 def test_unknown_task_lists_the_names():

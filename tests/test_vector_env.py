@@ -21,11 +21,12 @@ SHORT = Sinusoid(duration=0.2, frequency=5.0)
 INFO_KEYS = ("t", "x", "x_meas", "x_ref", "voltage")
 
 
-def _actions(rng: np.random.Generator, k: int, n: int) -> np.ndarray:
-    """Random actions, except that sub-env 0 is driven bang-bang near the 63 Hz resonance, which
-    breaks the twin's membrane down within some 20 steps (a termination mid-episode)."""
+def _actions(rng: np.random.Generator, k: int, n: int, dt: float = 1e-3) -> np.ndarray:
+    """Random actions, except that sub-env 0 is driven bang-bang near the 63 Hz resonance (8 ms
+    half-periods of ``dt``), which breaks the twin's membrane down within some 20 steps (a
+    termination mid-episode)."""
     a = rng.uniform(-1.0, 1.0, size=(n, 1)).astype(np.float32)
-    a[0] = 1.0 if (k // 8) % 2 == 0 else -1.0
+    a[0] = 1.0 if (k // round(8e-3 / dt)) % 2 == 0 else -1.0
     return a
 
 
@@ -40,8 +41,9 @@ def _relative(a, b) -> float:
         dict(task=SHORT, plant="twin", randomize=True),
         dict(task="train", plant="twin", randomize=True, max_episode_steps=120),
         dict(task=SHORT, plant="nominal", randomize=False),
+        dict(task=SHORT, plant="twin", randomize=True, dt=7e-4),
     ],
-    ids=["twin-randomized-short", "twin-train", "nominal"],
+    ids=["twin-randomized-short", "twin-train", "nominal", "previews-off-the-period-grid"],
 )
 def test_vector_env_reproduces_scalar_envs_across_autoresets(kwargs):
     # Same seeds (seed + i) -> the same plant, reference and noise draws in every sub-env, so the
@@ -57,7 +59,7 @@ def test_vector_env_reproduces_scalar_envs_across_autoresets(kwargs):
     autoreset = [False] * n
     resets = terminations = 0
     for k in range(steps):
-        actions = _actions(rng, k, n)
+        actions = _actions(rng, k, n, kwargs.get("dt", 1e-3))
         obs, rewards, terminated, truncated, info = venv.step(actions)
         assert venv.observation_space.contains(obs)
         for i, env in enumerate(envs):
@@ -76,6 +78,30 @@ def test_vector_env_reproduces_scalar_envs_across_autoresets(kwargs):
             assert info["failure"][i] == i_info["failure"] and info["_failure"][i]
     assert resets >= n
     assert terminations >= 2 or kwargs["plant"] == "nominal"  # nominal never breaks down
+
+
+def test_failed_sub_env_holds_still_as_a_scalar_env_does_without_autoreset():
+    """With autoreset disabled, a broken-down sub-env keeps its last state and reference while the
+    others go on (its reference window falls behind the shared phase, across several refills of
+    16 periods): it matches a scalar env stepped on after its termination."""
+    kwargs = dict(task=SHORT, plant="twin", randomize=True)
+    n, seed = 3, 5
+    venv = DEAActuatorVectorEnv(n, reference_chunk=16, autoreset_mode=AutoresetMode.DISABLED, **kwargs)
+    envs = [gym.make("DEAActuator-v0", **kwargs) for _ in range(n)]
+    venv.reset(seed=seed)
+    for i, env in enumerate(envs):
+        env.reset(seed=seed + i)
+    rng = np.random.default_rng(1)
+    held = 0
+    for k in range(150):
+        actions = _actions(rng, k, n)
+        obs, rewards, terminated, truncated, info = venv.step(actions)
+        for i, env in enumerate(envs):
+            o, r, te, tr, _ = env.step(actions[i])
+            assert (terminated[i], truncated[i]) == (te, tr), (k, i)
+            assert _relative(obs[i], o) <= 1e-12 and _relative(rewards[i], r) <= 1e-12, (k, i)
+        held += bool(terminated[0])
+    assert held > 100 and not terminated[1:].any()  # sub-env 0 broke down early and stayed so
 
 
 def test_reset_mask_and_seed_lists_reset_only_the_given_sub_envs():

@@ -350,7 +350,7 @@ def reference_window(task: Trajectory, start, n: int, dt: float) -> np.ndarray:
     if stride == 1:
         return task.position((start + np.arange(n + columns[-1])) * dt)
     periods = start + np.arange(n)
-    return task.position(periods[..., None] * dt + REFERENCE_OFFSETS).reshape(*np.shape(periods)[:-1], -1)
+    return task.position((periods[..., None] * dt + REFERENCE_OFFSETS).reshape(*np.shape(periods)[:-1], -1))
 
 
 def reference_rows(task: Trajectory, start: int, n: int, dt: float) -> np.ndarray:

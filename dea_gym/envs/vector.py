@@ -13,12 +13,20 @@ mode (``autoreset_mode=AutoresetMode.DISABLED``) leaves resets to ``reset(option
 ``info`` is batched as Gymnasium batches it: each key of the scalar env's info maps to an array over
 sub-envs, with a boolean ``_key`` array beside it.
 
-Memory: a sub-env does not store its reference. The references the observation needs (now and the
-six previews) and the sensor noise are computed ``reference_chunk`` control periods at a time, from
-the trajectory's own ``position`` and the sub-env's generator; per sub-env that is
-``reference_chunk * (7 + 1) * 8`` bytes (4 KiB at the default 64) plus the trajectory's parameters,
-the generator, the plant's parameters and state: about 7.5 KiB in all (``dea-gym bench-speed``
-measures it), where a whole 3 s reference at 1 ms with its previews would be 168 KiB.
+References: a sub-env does not store its whole reference. Each keeps a window of the references
+its observations read over the next ``reference_chunk`` control periods (at the default ``dt``, the
+trajectory sampled once per period: the previews are later samples); every window is refilled at
+once when the shared phase has run through them, so a step reads one row of all of them. Sub-envs
+whose trajectories are of one kind and shape are evaluated together
+(:func:`dea_gym.tasks.trajectories.stack`, same numbers); a sub-env that begins an episode fills its
+window from the current phase on; one that failed and holds still (autoreset disabled) falls behind
+the phase and is read apart. Sensor noise is drawn ``reference_chunk`` periods ahead from each
+sub-env's generator, which is put back at the end of an episode.
+
+Memory per sub-env at the default ``reference_chunk`` of 512: the window (562 references, 12 bytes
+each with their float32 scaled copy) and the noise (4 KiB), plus the trajectory, the generator, the
+plant's parameters and state: ``dea-gym bench-speed`` measures it (about 14 KiB), where a whole 3 s
+reference with its previews would be 168 KiB.
 """
 
 from __future__ import annotations
@@ -33,7 +41,6 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from dea_gym.envs.dea_actuator import (
-    REFERENCE_OFFSETS,
     DEAActuatorEnv,
     observation,
     real_array,
@@ -48,8 +55,8 @@ from dea_gym.tasks import Trajectory
 from dea_gym.tasks.trajectories import stack, stack_key
 
 VECTOR_REFERENCE_CHUNK = 512
-"""How many control periods of references and noise a sub-env computes at once (more than the
-scalar env's 64: a chunk costs a Python call per sub-env, which a batch of thousands feels)."""
+"""How many control periods of references and noise a sub-env holds: memory against how often
+the windows are refilled and each sub-env's noise drawn (a call of its own generator)."""
 _FILL_BLOCK = 256
 """Sub-envs whose references are evaluated in one stacked call (a block's arrays stay in cache)."""
 _FAILURE_NAMES = np.array([None, *FAILURES], dtype=object)
@@ -292,7 +299,7 @@ class DEAActuatorVectorEnv(VectorEnv):
 
     def _references(self) -> tuple[np.ndarray, np.ndarray]:
         """Every sub-env's reference now (m, shape ``(num_envs,)``) and the references its
-        observation shows (``(num_envs, len(REFERENCE_OFFSETS))``, as :func:`scaled`)."""
+        observation shows (``(num_envs, 7)``: now and the six previews, as :func:`scaled`)."""
         stride, columns = self._layout
         now = self._phase * stride
         x_ref, seen = self._window[now].copy(), self._seen[now + columns]
@@ -305,7 +312,8 @@ class DEAActuatorVectorEnv(VectorEnv):
 
     def _measure(self) -> np.ndarray:
         if self._noisy:
-            self._noise.values = self._noise_buf[self._rows, np.minimum(self._noise_used, self.chunk - 1)]
+            used = self._rows * self._noise_buf.shape[1] + np.minimum(self._noise_used, self.chunk - 1)
+            self._noise.values = np.take(self._noise_buf, used)  # cheaper than indexing two axes
         return np.asarray(self.plant.measure(), dtype=np.float64)
 
     def _info(self, x_ref: np.ndarray) -> dict[str, Any]:

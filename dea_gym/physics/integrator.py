@@ -105,6 +105,8 @@ def pack(p: MembraneParams, size: int = 1, rows: np.ndarray | None = None) -> np
     are real)."""
     if p.n_branches > MAX_COMPILED_BRANCHES:
         raise ValueError(f"the compiled kernels take at most {MAX_COMPILED_BRANCHES} branches; got {p.n_branches}")
+    if p.gent:
+        raise ValueError("the compiled kernels take a neo-Hookean membrane (gent_jm = inf); a Gent one runs in Python")
     pad = MAX_COMPILED_BRANCHES - p.n_branches
     values = [getattr(p, f) for f in _SCALARS] + list(p.visco_mu) + [0.0] * pad + list(p.visco_tau) + [1.0] * pad
     if rows is None:

@@ -54,8 +54,6 @@ if ENABLED:
 
     @overload(replaced)
     def _replaced_compiled(t, i, value):
-        if len(t) == 0:  # typed inside a loop that never runs (no Gent factor)
-            return lambda t, i, value: t
         return lambda t, i, value: tuple_setitem(t, i, value)
 
 
