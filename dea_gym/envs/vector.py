@@ -31,6 +31,8 @@ reference with its previews would be 168 KiB.
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from typing import Any, Mapping, Sequence
 
@@ -59,6 +61,9 @@ VECTOR_REFERENCE_CHUNK = 512
 the windows are refilled and each sub-env's noise drawn (a call of its own generator)."""
 _FILL_BLOCK = 256
 """Sub-envs whose references are evaluated in one stacked call (a block's arrays stay in cache)."""
+_FILL_THREADS = min(4, os.cpu_count() or 1)
+"""Threads that evaluate the blocks of a refill of many windows (each block writes its own rows,
+so the result does not depend on their number or order; a pool lives for one refill only)."""
 _FAILURE_NAMES = np.array([None, *FAILURES], dtype=object)
 """``info["failure"]`` for each failure code of a batch plant (0: none)."""
 
@@ -285,14 +290,27 @@ class DEAActuatorVectorEnv(VectorEnv):
             groups.setdefault(self._keys[i], []).append(j)
         n = self.chunk - phase
         windows = np.empty((len(rows), self._window.shape[0] - phase * self._layout[0]))  # one row per sub-env
+        blocks = []
         for key, members in groups.items():
             if key is None or len(members) == 1:
-                for j in members:
-                    windows[j] = reference_window(self.tasks[rows[j]], int(self._k[rows[j]]), n, self.dt)
+                blocks += [[j] for j in members]
             else:
-                for block in (members[b : b + _FILL_BLOCK] for b in range(0, len(members), _FILL_BLOCK)):
-                    tasks = stack([self.tasks[rows[j]] for j in block])
-                    windows[block] = reference_window(tasks, self._k[rows[block]][:, None], n, self.dt)
+                blocks += [members[b : b + _FILL_BLOCK] for b in range(0, len(members), _FILL_BLOCK)]
+
+        def evaluate(block: list[int]) -> None:
+            if len(block) == 1:
+                j = block[0]
+                windows[j] = reference_window(self.tasks[rows[j]], int(self._k[rows[j]]), n, self.dt)
+            else:
+                tasks = stack([self.tasks[rows[j]] for j in block])
+                windows[block] = reference_window(tasks, self._k[rows[block]][:, None], n, self.dt)
+
+        if len(rows) >= _FILL_BLOCK and _FILL_THREADS > 1:  # numpy lets go of the GIL on large arrays
+            with ThreadPoolExecutor(_FILL_THREADS) as pool:
+                list(pool.map(evaluate, blocks))
+        else:
+            for block in blocks:
+                evaluate(block)
         columns = slice(None) if len(rows) == self.num_envs else rows  # all of them: a plain transposed copy
         self._window[phase * self._layout[0] :, columns] = windows.T
         self._seen[phase * self._layout[0] :, columns] = scaled(windows).T

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass, field, fields, replace
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -116,10 +117,12 @@ class MembraneParams:
             except ValueError:
                 raise ValueError(f"MembraneParams fields must be numbers or arrays of one shape (a batch); got shapes {shapes}") from None
         i1_prestretched = self.prestretch1**2 + self.prestretch2**2 + (self.prestretch1 * self.prestretch2) ** -2
-        check_range("MembraneParams.gent_jm", self.gent_jm, low=float(np.max(i1_prestretched)) - 3.0, allow_inf=True)
+        i1_max = float(np.max(i1_prestretched)) if np.ndim(i1_prestretched) else i1_prestretched
+        check_range("MembraneParams.gent_jm", self.gent_jm, low=i1_max - 3.0, allow_inf=True)
         # Derived constants, cached because the integrator evaluates the model millions of times.
         object.__setattr__(self, "G", self.L2 * self.H / self.L1)
-        object.__setattr__(self, "gent", bool(np.any(np.isfinite(self.gent_jm))))
+        gent = math.isfinite(self.gent_jm) if type(self.gent_jm) is float else bool(np.any(np.isfinite(self.gent_jm)))
+        object.__setattr__(self, "gent", gent)
 
     G: float = field(init=False, repr=False, compare=False)
     """Geometric factor L2 H / L1A of Eq. (1), m."""
@@ -137,7 +140,12 @@ class MembraneParams:
 
     @classmethod
     def field_names(cls) -> tuple[str, ...]:
-        return tuple(f.name for f in fields(cls) if f.init)
+        return _init_fields(cls)
+
+
+@lru_cache(maxsize=None)
+def _init_fields(cls: type) -> tuple[str, ...]:
+    return tuple(f.name for f in fields(cls) if f.init)
 
 
 PAPER = MembraneParams()
