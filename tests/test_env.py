@@ -190,3 +190,21 @@ def test_observation_is_finite_and_clipped_under_full_voltage():
         obs, reward, terminated, truncated, info = env.step(np.array([1.0], dtype=np.float32))
         assert np.all(np.isfinite(obs)) and env.observation_space.contains(obs)
         assert np.isfinite(reward) and -101.0 <= reward <= 0.0
+
+
+@pytest.mark.parametrize("dt", [1e-3, 5e-4, 7e-4])
+def test_observed_references_are_the_trajectory_at_now_and_the_preview_times(dt):
+    """The rows the observations read, whichever layout their window has (previews as later samples
+    of one sequence when they fall on the period grid, as at 1 and 0.5 ms; a row of their own at
+    0.7 ms), against the trajectory evaluated at k dt + offset directly. The grid layout computes
+    (k + j) dt instead of k dt + j dt: the times differ by an ulp (~1e-19 s here), so the positions
+    by far less than 1e-15 m at these slopes (< 0.01 m/s)."""
+    from dea_gym.envs.dea_actuator import REFERENCE_OFFSETS, reference_layout, reference_rows
+
+    task = PAPER_TASKS["sine-5hz"]
+    start, n = 1234, 300
+    direct = task.position((start + np.arange(n))[:, None] * dt + REFERENCE_OFFSETS)
+    rows = reference_rows(task, start, n, dt)
+    assert reference_layout(dt)[0] == (7 if dt == 7e-4 else 1)
+    np.testing.assert_allclose(rows, direct, rtol=0, atol=1e-15)
+    assert np.array_equal(rows[:, 0], direct[:, 0])  # the reference now is the same number
