@@ -5,6 +5,10 @@ floats or numpy arrays; the compiled kernels of :mod:`dea_gym.physics.integrator
 same source by numba. So there is one implementation, and the two paths give the same numbers (the
 tests compare them bit for bit). Without numba, or with the environment variable
 ``DEA_GYM_JIT=0``, everything runs in Python and numpy.
+
+Two helpers let one source serve both: :func:`replaced` updates a state tuple (in compiled code it
+stays in registers) and :func:`select` chooses between two values (``np.where`` on arrays, a plain
+conditional on compiled numbers).
 """
 
 from __future__ import annotations
