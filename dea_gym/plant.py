@@ -298,9 +298,11 @@ class Plant:
     def _decays(self, dt: float, amp: Amplifier, shape: tuple[int, ...]) -> tuple[Any, Any]:
         """:meth:`_period` for ``amp`` (one plant, or a batch of ``shape``: one column per member)."""
         times = integrator.stage_times(dt, self.config.substeps)
-        if shape:
-            decay = lambda t: np.zeros(shape) if not self._dynamic else np.array(np.broadcast_to(amp.decay(t), shape))  # noqa: E731
-            return np.array([[decay(t) for t in row] for row in times]), decay(dt)
+        if shape:  # every stage time at once: shape (substeps, 3, *shape)
+            if not self._dynamic:
+                return np.zeros((len(times), 3, *shape)), np.zeros(shape)
+            table = amp.decay(np.array(times).reshape(len(times), 3, *([1] * len(shape))))
+            return np.array(np.broadcast_to(table, (len(times), 3, *shape))), np.array(np.broadcast_to(amp.decay(dt), shape))
         decay = lambda t: float(amp.decay(t)) if self._dynamic else 0.0  # noqa: E731  ideal: at the demand
         table = [tuple(decay(t) for t in row) for row in times]
         return (np.array(table) if self._compiled else table), decay(dt)

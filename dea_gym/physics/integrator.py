@@ -111,7 +111,7 @@ def pack(p: MembraneParams, size: int = 1, rows: np.ndarray | None = None) -> np
     values = [getattr(p, f) for f in _SCALARS] + list(p.visco_mu) + [0.0] * pad + list(p.visco_tau) + [1.0] * pad
     if rows is None:
         return np.array([np.broadcast_to(np.asarray(v, dtype=float), (size,)) for v in values])
-    return np.array([np.asarray(v, dtype=float)[rows] if np.ndim(v) else np.full(len(rows), float(v)) for v in values])
+    return np.array([v[rows] if type(v) is np.ndarray else np.full(len(rows), float(v)) for v in values])
 
 
 @jitable
