@@ -385,7 +385,7 @@ class Plant:
             if code:
                 self.failure, self.failure_code = FAILURES[code - 1], code
             self.state, self.voltage = new, v
-            self._x = model.displacement(new[0], p)
+            self._x = self._displacement()
         self._past_x.append(self._x)
 
     def measure(self):

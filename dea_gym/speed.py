@@ -3,9 +3,10 @@
 Scalar envs go through ``gym.make`` and ``gymnasium.utils.performance.benchmark_step``, in
 interleaved rounds (each line is its best round, so a burst of load elsewhere does not decide a
 ratio); vector envs through ``gym.make_vec`` and ``benchmark_vector_step`` (env-steps per second,
-autoreset steps not counted). Peak memory of each vector env is measured apart (``tracemalloc`` slows everything down):
-construction, reset and two reference chunks of steps. Where a target of issue 5 is missed, a
-closing note profiles the scalar twin step and the vector step (cProfile: share of own time).
+autoreset steps not counted). Peak memory of each vector env is measured apart (``tracemalloc``
+slows everything down): construction, reset and two reference chunks of steps. Where a target of
+issue 5 is missed, a closing note profiles the scalar twin step and the vector step (cProfile:
+share of own time).
 """
 
 from __future__ import annotations

@@ -370,9 +370,9 @@ def scaled(x):
 
 def observation(x_meas, x_meas_prev, scaled_refs, action) -> np.ndarray:
     """The observation (float32) of one env (``scaled_refs`` a sequence of floats), or of a batch
-    (``scaled_refs`` an array, its leading axes those of the batch): the
-    measured displacements now and one period earlier, the references (already :func:`scaled`,
-    last axis ``REFERENCE_OFFSETS``), all as :func:`scaled`, and the previous action (in [-1, 1])."""
+    (``scaled_refs`` an array, its leading axes those of the batch): the measured displacements now
+    and one period earlier (as :func:`scaled`), the references (already :func:`scaled`, last axis
+    ``REFERENCE_OFFSETS``) and the previous action (in [-1, 1])."""
     if not isinstance(scaled_refs, np.ndarray):  # one env: one array made from the numbers, cheaper than writes
         return np.array((scaled(x_meas), scaled(x_meas_prev), *scaled_refs, action), dtype=np.float32)
     x = np.empty((*scaled_refs.shape[:-1], N_OBS), dtype=np.float32)

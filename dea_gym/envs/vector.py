@@ -25,8 +25,8 @@ sub-env's generator, which is put back at the end of an episode.
 
 Memory per sub-env at the default ``reference_chunk`` of 512: the window (562 references, 12 bytes
 each with their float32 scaled copy) and the noise (4 KiB), plus the trajectory, the generator, the
-plant's parameters and state: ``dea-gym bench-speed`` measures it (about 14 KiB), where a whole 3 s
-reference with its previews would be 168 KiB.
+plant's parameters and state: about 14 KiB in all, 27 KiB at the peak of a refill (``dea-gym
+bench-speed`` measures the peak), where a whole 3 s reference with its previews would be 168 KiB.
 """
 
 from __future__ import annotations
@@ -292,7 +292,7 @@ class DEAActuatorVectorEnv(VectorEnv):
         windows = np.empty((len(rows), self._window.shape[0] - phase * self._layout[0]))  # one row per sub-env
         blocks = []
         for key, members in groups.items():
-            if key is None or len(members) == 1:
+            if key is None:  # not stackable: one by one
                 blocks += [[j] for j in members]
             else:
                 blocks += [members[b : b + _FILL_BLOCK] for b in range(0, len(members), _FILL_BLOCK)]
