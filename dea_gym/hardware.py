@@ -5,6 +5,10 @@ amplifier (x1000, 0-10 kV) and a Micro-Epsilon ILD1700 laser sensor. The paper g
 bandwidths or noise levels; the defaults here are ideal (every effect off), and the ``twin``
 profile sets the calibrated values. Each effect switches off on its own: ``bandwidth=inf``,
 ``slew_rate=inf``, ``DAC`` absent, ``noise=0``, ``resolution=0``, ``latency=0``.
+
+What each device does to a signal is a function marked ``@jitable`` (:func:`quantized`,
+:func:`slewed`, :func:`reading`): the classes' methods call them, and so do the compiled steps of
+:mod:`dea_gym.kernels`.
 """
 
 from __future__ import annotations
@@ -15,7 +19,32 @@ from functools import cached_property
 
 import numpy as np
 
+from dea_gym.physics.jit import clip, isfinite, jitable, rint, select
 from dea_gym.physics.params import check_range
+
+
+@jitable
+def quantized(volts, lsb):
+    """The output level nearest to ``volts`` of a DAC whose step is ``lsb`` (halves to even)."""
+    return rint(volts / lsb) * lsb
+
+
+@jitable
+def slewed(output, demand, step):
+    """The demand moved at most ``step`` from the present ``output`` (``inf``: unlimited)."""
+    return clip(demand, output - step, output + step)
+
+
+@jitable
+def reading(x, z, noise, resolution):
+    """A sensor's reading of the (already delayed) displacement ``x`` given a standard normal draw
+    ``z``: ``x + noise z``, rounded to ``resolution`` (0: not rounded). A displacement too large to
+    count in steps of ``resolution`` (beyond float range) is read unrounded."""
+    x = x + noise * z
+    if resolution > 0.0:
+        steps = x / resolution
+        x = select(isfinite(steps), rint(steps) * resolution, x)
+    return x
 
 
 @dataclass(frozen=True)
@@ -47,12 +76,7 @@ class Amplifier:
 
     def slew(self, output, demand, dt: float):
         """The demand after the slew limit, given the present output."""
-        if self.slew_rate == math.inf:
-            return demand
-        step = self.slew_rate * dt
-        if type(demand) is float and type(output) is float:  # one plant: np.clip's numbers, in floats
-            return min(max(demand, output - step), output + step)
-        return np.minimum(np.maximum(demand, output - step), output + step)
+        return slewed(output, demand, self.slew_rate * dt)
 
     def decay(self, elapsed):
         """The part of the initial gap to the demand left after ``elapsed`` s of the lag (the
@@ -79,9 +103,7 @@ class DAC:
 
     def quantize(self, volts):
         """The nearest output level to ``volts`` (V at the DAC)."""
-        if type(volts) is float:  # the same rounding (half to even) without numpy's scalar overhead
-            return round(volts / self.lsb) * self.lsb
-        return np.round(np.asarray(volts) / self.lsb) * self.lsb
+        return quantized(volts if type(volts) is float else np.asarray(volts), self.lsb)
 
 
 @dataclass(frozen=True)
@@ -100,18 +122,13 @@ class Sensor:
             raise ValueError(f"Sensor.latency must be an integer number of samples in [0, 100]; got {self.latency!r}")
 
     def read(self, x, rng: np.random.Generator):
-        """One reading of the (already delayed) true displacement ``x``. A displacement too large
-        to count in steps of ``resolution`` (beyond float range) is read unrounded."""
-        if type(x) is float and type(self.noise) is float:  # one plant: the same numbers, in floats
-            if self.noise > 0.0:
-                x = x + self.noise * rng.standard_normal()
-            if self.resolution > 0.0 and math.isfinite(steps := x / self.resolution):
-                x = round(steps) * self.resolution
-            return float(x)
+        """One :func:`reading` of the (already delayed) true displacement ``x``, drawing the noise
+        from ``rng`` (nothing is drawn when there is none)."""
+        if type(x) is float and type(self.noise) is float:  # one plant: Python floats, cheaper
+            return reading(x, rng.standard_normal() if self.noise > 0.0 else 0.0, self.noise, self.resolution)
+        z = 0.0
         if np.any(self.noise > 0.0):
-            x = x + self.noise * (rng.standard_normal() if np.ndim(x) == 0 else rng.standard_normal(np.shape(x)))
-        if np.any(self.resolution > 0.0):
-            with np.errstate(over="ignore"):
-                steps = x / self.resolution
-            x = np.where(np.isfinite(steps), np.round(steps) * self.resolution, x)
+            z = rng.standard_normal() if np.ndim(x) == 0 else rng.standard_normal(np.shape(x))
+        with np.errstate(over="ignore"):
+            x = reading(x, z, self.noise, self.resolution)
         return x if np.ndim(x) else float(x)

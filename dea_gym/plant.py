@@ -10,15 +10,14 @@ each listed field is multiplied by a factor drawn uniformly from its range.
 
 :class:`Plant` holds the state of one instance (or of a batch, when the configuration's fields are
 arrays) and advances it one control period at a time with the voltage held (zero-order hold),
-through :func:`dea_gym.physics.integrator.advance`: compiled when numba is installed, in Python
-otherwise, with the same numbers.
+through :mod:`dea_gym.kernels`: compiled when numba is installed, in Python otherwise, with the same
+numbers.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from collections import deque
 from dataclasses import dataclass, field, replace
 from importlib.resources import files
 from typing import Any, Mapping, Union
@@ -26,6 +25,7 @@ from typing import Any, Mapping, Union
 import numpy as np
 
 from dea_gym.hardware import DAC, Amplifier, Sensor
+from dea_gym import kernels
 from dea_gym.physics import integrator, jit, model
 from dea_gym.physics.model import FAILURES
 from dea_gym.physics.params import PAPER, MembraneParams, check_range
@@ -245,7 +245,7 @@ class Plant:
             *(np.shape(v) for v in (*self.p.visco_mu, *self.p.visco_tau)),
             np.shape(config.sensor.noise),
         )
-        self._compiled = jit.ENABLED and self.p.n_branches <= integrator.MAX_COMPILED_BRANCHES and not self.p.gent
+        self._compiled = jit.ENABLED and self.p.n_branches <= kernels.MAX_COMPILED_BRANCHES and not self.p.gent
         self._dynamic = config.amplifier.dynamic
         self.reset(rng)
 
@@ -259,7 +259,12 @@ class Plant:
         self.voltage = 0.0 * lam0
         self.failure: str | None = None
         self.failure_code = np.zeros(self.batch_shape, dtype=np.int8) if self.batch_shape else 0
-        self._past_x = deque([self.x] * (self.config.sensor.latency + 1), maxlen=self.config.sensor.latency + 1)
+        self._past = [self._x] * (self.config.sensor.latency + 1)
+        """The sensor's delay line: the displacements of the last ``latency + 1`` periods, the
+        oldest at ``_head``, where the next one is written (for a batch, an array of one row each)."""
+        if self.batch_shape:
+            self._past = np.array(self._past)
+        self._head = 0
         self._parameters_changed()
 
     def _as_state(self, state: tuple):
@@ -272,27 +277,36 @@ class Plant:
         every member, or only for the members ``rows`` of a batch."""
         size = self.batch_shape[0] if self.batch_shape else 1
         if rows is None:
-            self._periods: dict[float, tuple[Any, Any]] = {}
-            self._constants = integrator.pack(self.p, size) if self._compiled else None
+            self._periods: dict[float, tuple[Any, Any, kernels.Rig]] = {}
+            self._constants = kernels.pack(self.p, size) if self._compiled else None
             self._zeros = (0.0,) * len(self.state)  # the state's length, as the batch kernel compiles for it
-            self._next = np.empty_like(self.state) if self.batch_shape else None  # the batch kernels' outputs
-            self._codes = np.zeros(self.batch_shape, dtype=np.int8) if self.batch_shape else None
+            self._next = np.empty_like(self.state) if self.batch_shape else None  # the batch kernel's scratch
+            self._drives = np.empty((3, *self.batch_shape)) if self.batch_shape else None
             return
         if self._compiled:
-            self._constants[:, rows] = integrator.pack(self.p, size, rows)
+            self._constants[:, rows] = kernels.pack(self.p, size, rows)
         if self._dynamic:
             amp = self.config.amplifier
             amp = replace(amp, bandwidth=np.broadcast_to(amp.bandwidth, self.batch_shape)[rows])
-            for dt, (table, end) in self._periods.items():
+            for dt, (table, end, _) in self._periods.items():
                 table[..., rows], end[rows] = self._decays(dt, amp, (len(rows),))
 
-    def _period(self, dt: float) -> tuple[Any, Any]:
+    def _period(self, dt: float) -> tuple[Any, Any, kernels.Rig]:
         """The amplifier's decays at the RK4 stage times of a period ``dt`` (rows of
-        :func:`integrator.stage_times`) and at its end, remembered: every period has the same, and
-        the exponential is the costliest part of a stage."""
+        :func:`integrator.stage_times`) and at its end, and the rig's numbers for such a period,
+        remembered: every period has the same, and the exponential is the costliest part of a stage."""
         period = self._periods.get(dt)
         if period is None:
-            period = self._periods[dt] = self._decays(dt, self.config.amplifier, self.batch_shape)
+            amp, dac = self.config.amplifier, self.config.dac
+            rig = kernels.Rig(
+                gain=float(amp.gain),
+                lsb=0.0 if dac is None else float(dac.lsb),
+                v_max=float(amp.v_max),
+                slew=float(amp.slew_rate * dt),
+                dynamic=self._dynamic,
+                breakdown_field=float(self.config.breakdown_field),
+            )
+            period = self._periods[dt] = (*self._decays(dt, amp, self.batch_shape), rig)
         return period
 
     def _decays(self, dt: float, amp: Amplifier, shape: tuple[int, ...]) -> tuple[Any, Any]:
@@ -315,7 +329,7 @@ class Plant:
         self.voltage = np.where(mask, 0.0, self.voltage)
         self.failure_code = np.where(mask, 0, self.failure_code).astype(np.int8)
         x = self._x = self._displacement()
-        self._past_x = deque((np.where(mask, x, past) for past in self._past_x), maxlen=self._past_x.maxlen)
+        self._past[:, rows] = x[rows]
         self._parameters_changed(rows)
 
     @property
@@ -327,19 +341,9 @@ class Plant:
         x = model.displacement(self.state[0], self.p)
         return x if self.batch_shape else float(x)
 
-    def demand(self, command):
-        """The amplifier's demanded output for a commanded voltage: limited to ``[0, v_max]`` and
-        quantised by the DAC at the amplifier's input."""
-        amp, dac = self.config.amplifier, self.config.dac
-        if dac is not None:
-            volts = np.asarray(command) if self.batch_shape else float(command)
-            command = dac.quantize(volts / amp.gain) * amp.gain
-        if self.batch_shape:
-            return np.minimum(np.maximum(command, 0.0), amp.v_max)  # np.clip's numbers, cheaper
-        return min(max(float(command), 0.0), amp.v_max)
-
     def step(self, command, dt: float) -> None:
-        """Demand ``command`` volts from the amplifier, held for ``dt`` s (zero-order hold).
+        """Demand ``command`` volts from the amplifier, held for ``dt`` s (zero-order hold): the DAC
+        quantises it and the amplifier limits it to ``[0, v_max]`` (:func:`kernels.drive`).
 
         A step that ends in a failure (field above ``breakdown_field``, Part B slack or a
         non-finite state) sets ``failure`` (``failure_code`` for a batch); a failed plant no
@@ -347,50 +351,54 @@ class Plant:
         """
         if self.failure is not None:
             return
-        p, amp = self.p, self.config.amplifier
-        u = self.demand(command)
-        if self._dynamic:
-            v0, u = self.voltage, amp.slew(self.voltage, u, dt)
-            if not self.batch_shape:  # one plant: Python floats, much faster than numpy scalars
-                v0, u = float(v0), float(u)
-        else:
-            v0 = u
-        decays, end_decay = self._period(dt)
+        decays, end_decay, rig = self._period(dt)
         h = dt / self.config.substeps
-        v = integrator.lagged(v0, u, end_decay)
-        limit = self.config.breakdown_field
-        if not self._compiled:
-            new = integrator.advance(tuple(self.state), v0, u, decays, p, h)
-            code = model.failure_code(new[0], new[1], v, p, limit)
-            new, code = (np.array(new), code) if self.batch_shape else (new, int(code))
+        if self.batch_shape and self._compiled:
+            n = self.batch_shape[0]
+            x = self._x = np.empty(n)  # a new array: the last step's may still be read
+            kernels.step_batch(
+                self.state, self.voltage, self.failure_code, _members(command, n), decays, end_decay,
+                self._constants, rig, h, self._zeros, self._past, self._head, x, self._drives, self._next,
+            )
         elif self.batch_shape:
-            new, code, n = self._next, self._codes, self.batch_shape[0]
-            np.copyto(new, self.state)
-            v0, u, v = (_members(w, n) for w in (v0, u, v))
-            integrator.advance_batch(new, v0, u, decays, self._constants, h, self._zeros)
-            integrator.failure_codes(new, v, self._constants, limit, code)
-        else:
-            new, code = integrator.advance_one(self.state, v0, u, decays, self._constants, h, v, limit)
-        if self.batch_shape:
+            v0, u = kernels.drive(np.asarray(command, dtype=float), self.voltage, rig)
+            v = integrator.lagged(v0, u, end_decay)
+            new = integrator.advance(tuple(self.state), v0, u, decays, self.p, h)
+            code = model.failure_code(new[0], new[1], v, self.p, rig.breakdown_field)
             failed_before = self.failure_code > 0
             keep = failed_before | (code == 3)
             self.failure_code = np.where(failed_before, self.failure_code, code).astype(np.int8)
-            np.copyto(self.state, new, where=~keep)  # in place: no new (n, batch) array each step
+            np.copyto(self.state, np.array(new), where=~keep)
             self.voltage = np.where(keep, self.voltage, v)
-            self._x = self._displacement()
+            x = self._x = self._displacement()
+            self._past[self._head] = x
         else:
+            if self._compiled:
+                new, v, code = kernels.step_one(self.state, self.voltage, float(command), decays, end_decay, self._constants, rig, h)
+            else:
+                v0, u = kernels.drive(float(command), self.voltage, rig)
+                v = integrator.lagged(v0, u, end_decay)
+                new = integrator.advance(self.state, v0, u, decays, self.p, h)
+                code = int(model.failure_code(new[0], new[1], v, self.p, rig.breakdown_field))
             if code == 3:
                 self.failure, self.failure_code = "numerical", 3
                 return
             if code:
                 self.failure, self.failure_code = FAILURES[code - 1], code
             self.state, self.voltage = new, v
-            self._x = self._displacement()
-        self._past_x.append(self._x)
+            self._x = self._past[self._head] = self._displacement()
+        self._head = (self._head + 1) % len(self._past)
 
     def measure(self):
         """One sensor reading of the displacement, m."""
-        return self.config.sensor.read(self._past_x[0], self.rng)
+        sensor, delayed = self.config.sensor, self._past[self._head]
+        if not (self.batch_shape and self._compiled):
+            return sensor.read(delayed, self.rng)
+        n = self.batch_shape[0]
+        z = self.rng.standard_normal(self.batch_shape) if np.any(sensor.noise > 0.0) else np.zeros(n)
+        out = np.empty(n)
+        kernels.readings(delayed, _members(z, n), _members(sensor.noise, n), float(sensor.resolution), out)
+        return out
 
 
 def _members(values, n: int) -> np.ndarray:

@@ -136,6 +136,7 @@ def profile(what: str, steps: int, top: int = 8) -> list[dict[str, Any]]:
     env.reset(seed=0)
     env.action_space.seed(0)
     actions = [env.action_space.sample() for _ in range(steps)]
+    env.step(actions[0])  # warm up: the first step compiles the physics (with numba)
     profiler = cProfile.Profile()
     profiler.enable()
     for a in actions:

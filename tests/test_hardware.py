@@ -14,7 +14,8 @@ def test_dac_quantises_to_305_uV_steps_times_the_gain():
     dac = DAC()
     assert dac.lsb == pytest.approx(20.0 / 65536)
     plant = Plant(PlantConfig(dac=dac))
-    demanded = plant.demand(1234.5678)
+    plant.step(1234.5678, 1e-3)
+    demanded = plant.voltage  # an ideal amplifier applies the demand
     assert demanded / 1000.0 / dac.lsb == pytest.approx(round(demanded / 1000.0 / dac.lsb), abs=1e-9)
     assert abs(demanded - 1234.5678) <= 0.5 * dac.lsb * 1000.0 + 1e-9
 
@@ -40,8 +41,12 @@ def test_slew_limit_bounds_the_change_per_period():
 
 
 def test_amplifier_output_is_limited_to_0_10_kV():
-    plant = Plant(PlantConfig())
-    assert plant.demand(-50.0) == 0.0 and plant.demand(12e3) == 10e3
+    applied = []
+    for command in (-50.0, 12e3):
+        plant = Plant(PlantConfig())
+        plant.step(command, 1e-3)
+        applied.append(plant.voltage)
+    assert applied == [0.0, 10e3]
 
 
 def test_sensor_latency_noise_and_resolution():

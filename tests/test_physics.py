@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from dea_gym import kernels
 from dea_gym.physics import PAPER, MembraneParams, integrator, jit, model
 from dea_gym.plant import Plant, PlantConfig, get_profile
 from dea_gym.sysid import chirp_resonance
@@ -102,29 +103,39 @@ def test_batch_of_plants_runs_through_the_same_code():
 
 
 @pytest.mark.skipif(not jit.ENABLED, reason="numba is not installed (the `fast` extra)")
-def test_compiled_kernel_gives_the_python_numbers_bit_for_bit():
-    """The numba kernels (one plant, a batch) against the same function run by Python, on twin
-    plants (three branches, amplifier lag) over 200 periods of random voltages."""
+def test_compiled_steps_give_the_python_numbers_bit_for_bit():
+    """The numba steps (one plant, a batch of 5) against the same functions run by Python on
+    floats, on twin plants (three branches, DAC, amplifier lag and slew limit) over 200 periods of
+    random commands, through breakdowns (60 MV/m) of the members driven hardest: a failed member holds still."""
     rng = np.random.default_rng(3)
     p = get_profile("twin").membrane
-    batch = p.replace(mu=p.mu * rng.uniform(0.9, 1.1, 5), visco_tau=tuple(t * rng.uniform(0.8, 1.2, 5) for t in p.visco_tau))
-    decays = np.exp(-np.array(integrator.stage_times(1e-3, 4)) * 1500.0)
-    python_state = [model.rest_state(batch, np.full(5, 2.0)), model.rest_state(p)]
-    compiled_state, codes = [np.array(python_state[0]), python_state[1]], []
-    for v0, u in rng.uniform(0.0, 8000.0, (200, 2)):
-        for k, params in enumerate((batch, p)):
-            python_state[k] = integrator.advance(python_state[k], v0, u, decays if k else decays[..., None] * np.ones(5), params, 2.5e-4)
-        integrator.advance_batch(compiled_state[0], np.full(5, v0), np.full(5, u), np.repeat(decays[..., None], 5, axis=2), integrator.pack(batch, 5), 2.5e-4, (0.0,) * 5)
-        compiled_state[1], code = integrator.advance_one(compiled_state[1], v0, u, decays, integrator.pack(p), 2.5e-4, u, 60e6)
-        assert code == int(model.failure_code(python_state[1][0], python_state[1][1], u, p, 60e6))
-        codes.append(code)
-    assert np.array_equal(compiled_state[0], np.array(python_state[0]))
-    assert compiled_state[1] == python_state[1]
-    assert 0 in codes and 1 in codes  # the check saw both a sound membrane and a breakdown (60 MV/m)
-    batch_codes = np.zeros(5, dtype=np.int8)
-    integrator.failure_codes(compiled_state[0], np.full(5, 8000.0), integrator.pack(batch, 5), 60e6, batch_codes)
-    assert np.array_equal(batch_codes, model.failure_code(python_state[0][0], python_state[0][1], 8000.0, batch, 60e6))
-    assert abs(model.displacement(python_state[1][0], p)) > 10e-6  # the run moved the mass
+    mu, tau = p.mu * rng.uniform(0.9, 1.1, 5), [t * rng.uniform(0.8, 1.2, 5) for t in p.visco_tau]
+    members = [p.replace(mu=mu[i], visco_tau=tuple(t[i] for t in tau)) for i in range(5)]
+    batch = p.replace(mu=mu, visco_tau=tuple(tau))
+    decays = np.exp(-np.array(integrator.stage_times(1e-3, 4)) * rng.uniform(1000.0, 2000.0, 5)[:, None, None])
+    end = np.exp(-1e-3 * 1500.0 * np.ones(5))
+    rig = kernels.Rig(gain=1000.0, lsb=20.0 / 2**16, v_max=10e3, slew=3000.0, dynamic=True, breakdown_field=60e6)
+    python = [[model.rest_state(m), 0.0, 0] for m in members]  # state, voltage, failure code
+    state = np.array(model.rest_state(batch, np.full(5, p.prestretch1)))
+    voltage, codes, x = np.zeros(5), np.zeros(5, dtype=np.int8), np.empty(5)
+    past, drives, scratch = np.zeros((2, 5)), np.empty((3, 5)), np.empty_like(state)
+    for k, commands in enumerate(rng.uniform(0.0, [4000.0, 4000.0, 10e3, 10e3, 10e3], (200, 5))):
+        for i, m in enumerate(members):
+            s, v, code = python[i]
+            v0, u = kernels.drive(float(commands[i]), v, rig)
+            new = integrator.advance(s, v0, u, decays[i], m, 2.5e-4)
+            v_end = integrator.lagged(v0, u, float(end[i]))
+            new_code = int(model.failure_code(new[0], new[1], v_end, m, rig.breakdown_field))
+            assert kernels.step_one(s, v, float(commands[i]), decays[i], float(end[i]), kernels.pack(m), rig, 2.5e-4) == (new, v_end, new_code)
+            if code == 0:
+                python[i] = [s, v, new_code] if new_code == 3 else [new, v_end, new_code]
+        table = np.ascontiguousarray(np.moveaxis(decays, 0, -1))
+        kernels.step_batch(state, voltage, codes, commands, table, end, kernels.pack(batch, 5), rig, 2.5e-4, (0.0,) * 5, past, k % 2, x, drives, scratch)
+        assert np.array_equal(state, np.array([list(py[0]) for py in python]).T)
+        assert np.array_equal(voltage, [py[1] for py in python]) and list(codes) == [py[2] for py in python]
+        assert np.array_equal(x, model.displacement(state[0], batch)) and np.array_equal(past[k % 2], x)
+    assert 0 in codes and 1 in codes  # some members broke down, others did not
+    assert np.ptp(x) > 10e-6  # the run moved the masses
 
 
 def test_linear_and_chirp_resonance_agree_with_the_paper():
@@ -169,24 +180,33 @@ env = gym.make("DEAActuator-v0")  # the randomised twin, a training reference
 obs, _ = env.reset(seed=7)
 actions = np.random.default_rng(7).uniform(-1.0, 1.0, (300, 1)).astype(np.float32)
 rows = [np.concatenate([env.step(a)[0], [env.unwrapped.plant.x]]) for a in actions]
-np.save(sys.argv[1], np.array(rows))
+vec = gym.make_vec("DEAActuator-v0", num_envs=8, vectorization_mode="vector_entry_point")
+vec.reset(seed=7)
+actions = np.random.default_rng(8).uniform(-1.0, 1.0, (400, 8, 1)).astype(np.float32)
+actions[:, :2] = 1.0  # 10 kV held: the overshoot breaks the membrane down
+steps = [vec.step(a) for a in actions]
+batch = [np.column_stack([o, r, te, tr, info["x"], info["voltage"]]) for o, r, te, tr, info in steps]
+np.savez(sys.argv[1], scalar=np.array(rows), vector=np.array(batch))
 print(jit.ENABLED)
 """
 
 
 @pytest.mark.skipif(not jit.ENABLED, reason="numba is not installed (the `fast` extra)")
 def test_the_python_fallback_gives_the_compiled_numbers(tmp_path):
-    """A twin episode in a process with ``DEA_GYM_JIT=0`` (plain Python and numpy, as without numba)
-    matches one with the compiled kernels bit for bit."""
+    """A twin episode and 400 steps of a vector env of 8 twins (through breakdowns and autoresets)
+    in a process with ``DEA_GYM_JIT=0`` (plain Python and numpy, as without numba) match those with
+    the compiled kernels bit for bit."""
     runs = {}
     for flag in ("0", "1"):
-        out = tmp_path / f"jit{flag}.npy"
+        out = tmp_path / f"jit{flag}.npz"
         env = {**os.environ, "DEA_GYM_JIT": flag}
         done = subprocess.run([sys.executable, "-c", _EPISODE, str(out)], env=env, capture_output=True, text=True, check=True)
         runs[done.stdout.strip()] = np.load(out)
     assert set(runs) == {"False", "True"}
-    assert np.array_equal(runs["False"], runs["True"])
-    assert np.ptp(runs["True"][:, -1]) > 10e-6  # the episode moved the mass
+    for part in ("scalar", "vector"):
+        assert np.array_equal(runs["False"][part], runs["True"][part]), part
+    assert np.ptp(runs["True"]["scalar"][:, -1]) > 10e-6  # the episode moved the mass
+    assert runs["True"]["vector"][..., 11].any()  # some sub-env terminated (a breakdown)
 
 
 def test_gent_membrane_is_stiffer_and_tends_to_neo_hookean():

@@ -26,7 +26,7 @@ def test_measure_reports_every_line_with_ratios_to_pendulum():
 
 def test_profile_names_the_physics(capsys):
     rows = speed.profile("scalar", 50, top=100)
-    assert any("advance" in r["function"] for r in rows)  # the integrator, compiled or not
+    assert any(r["function"].endswith(("(advance)", "(step_one)")) for r in rows)  # the physics, in Python or compiled
     assert all(0.0 <= r["own_share"] <= 1.0 for r in rows)
 
 

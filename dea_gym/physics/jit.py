@@ -6,13 +6,15 @@ same source by numba. So there is one implementation, and the two paths give the
 tests compare them bit for bit). Without numba, or with the environment variable
 ``DEA_GYM_JIT=0``, everything runs in Python and numpy.
 
-Two helpers let one source serve both: :func:`replaced` updates a state tuple (in compiled code it
-stays in registers) and :func:`select` chooses between two values (``np.where`` on arrays, a plain
-conditional on compiled numbers).
+Helpers let one source serve both: :func:`replaced` updates a state tuple (in compiled code it
+stays in registers); :func:`select`, :func:`clip`, :func:`rint` and :func:`isfinite` are numpy's
+functions on arrays and plain arithmetic on numbers (Python floats, or compiled numbers: nothing is
+allocated in a kernel's loop).
 """
 
 from __future__ import annotations
 
+import math
 import os
 from typing import Any, Callable, TypeVar
 
@@ -54,23 +56,60 @@ def replaced(t: T, i: int, value: Any) -> T:
     return t[:i] + (value,) + t[i + 1 :]  # type: ignore[return-value]
 
 
+def select(condition, a, b):
+    """``a`` where ``condition`` holds, else ``b`` (``np.where`` for arrays)."""
+    if type(condition) is bool:
+        return a if condition else b
+    return np.where(condition, a, b)
+
+
+def clip(x, low, high):
+    """``x`` limited to ``[low, high]``: ``np.clip``'s numbers (``np.minimum(np.maximum(...))``, a
+    third of its cost on arrays)."""
+    if type(x) is float and type(low) is float and type(high) is float:
+        return min(max(x, low), high)
+    return np.minimum(np.maximum(x, low), high)
+
+
+def rint(x):
+    """The nearest whole number to ``x``, halves to even (``np.rint``); a non-finite ``x`` as it is."""
+    if type(x) is float:
+        return float(round(x)) if math.isfinite(x) else x
+    return np.rint(x)
+
+
+def isfinite(x):
+    """Whether ``x`` is neither infinite nor NaN (``np.isfinite`` for arrays)."""
+    if type(x) is float:
+        return math.isfinite(x)
+    return np.isfinite(x)
+
+
 if ENABLED:
+
+    def _on_numbers(arg) -> bool:
+        return isinstance(arg, (types.Number, types.Boolean))
 
     @overload(replaced)
     def _replaced_compiled(t, i, value):
         return lambda t, i, value: tuple_setitem(t, i, value)
 
-
-def select(condition, a, b):
-    """``a`` where ``condition`` holds, else ``b``: ``np.where`` for arrays (a 0-d array for
-    numbers); compiled, a plain conditional on numbers (nothing allocated in a kernel's loop)."""
-    return np.where(condition, a, b)
-
-
-if ENABLED:
-
     @overload(select)
     def _select_compiled(condition, a, b):
-        if isinstance(condition, types.Boolean):
+        if _on_numbers(condition):
             return lambda condition, a, b: a if condition else b
         return lambda condition, a, b: np.where(condition, a, b)
+
+    @overload(clip)
+    def _clip_compiled(x, low, high):
+        if _on_numbers(x):
+            return lambda x, low, high: min(max(x, low), high)
+        return lambda x, low, high: np.minimum(np.maximum(x, low), high)
+
+    @overload(rint)
+    def _rint_compiled(x):
+        return lambda x: np.rint(x)
+
+    @overload(isfinite)
+    def _isfinite_compiled(x):
+        return lambda x: np.isfinite(x)

@@ -25,6 +25,7 @@ def stretch(x, p: MembraneParams):
     return p.prestretch1 + x / p.L1
 
 
+@jitable
 def displacement(lam, p: MembraneParams):
     """Displacement of the mass (m) for a stretch ``lam`` of Part A."""
     return p.L1 * (lam - p.prestretch1)
