@@ -173,17 +173,36 @@ class Randomization:
             check_range(f"randomize[{name!r}] high", high, low=low, high=10.0, low_inclusive=True)
             ranges[name] = (low, high)
         object.__setattr__(self, "ranges", ranges)
+        object.__setattr__(self, "_bounds", {})  # the lows and spans of a draw, by number of branches
 
     def sample(self, config: PlantConfig, rng: np.random.Generator) -> PlantConfig:
-        """A configuration drawn around ``config``. Fields are drawn in a fixed order, so one seed
-        gives one plant whatever the order of the ranges."""
+        """A configuration drawn around ``config``: :meth:`apply` of :meth:`draw`."""
+        return self.apply(config, self.draw(config, rng))
+
+    def draw(self, config: PlantConfig, rng: np.random.Generator) -> np.ndarray:
+        """The scale factors of one draw around ``config``, one per scaled value in a fixed order
+        (``RANDOMIZABLE``'s, each branch on its own), so one seed gives one plant whatever the
+        order of the ranges."""
+        n_branches = config.membrane.n_branches
+        bounds = self._bounds.get(n_branches)
+        if bounds is None:
+            counts = {name: n_branches if name.startswith("visco") else 1 for name in RANDOMIZABLE if name in self.ranges}
+            low, high = (np.repeat([self.ranges[n][end] for n in counts], list(counts.values())) for end in (0, 1))
+            bounds = self._bounds[n_branches] = (low, high - low)
+        low, span = bounds
+        return low + span * rng.random(len(low))  # rng.uniform's numbers, without its broadcasting cost
+
+    def apply(self, config: PlantConfig, factors: np.ndarray) -> PlantConfig:
+        """``config`` with its values scaled by ``factors`` from :meth:`draw`; with factors of
+        shape ``(len, n)`` (a column per draw), the batch of ``n`` configurations."""
+        factors = iter(factors.tolist() if factors.ndim == 1 else factors)  # one draw: Python floats, as the scalar paths take
+
         def scale(name: str, value):
             if name not in self.ranges:
                 return value
-            low, high = self.ranges[name]
             if isinstance(value, tuple):
-                return tuple(v * float(rng.uniform(low, high)) for v in value)
-            return value * float(rng.uniform(low, high))
+                return tuple(v * next(factors) for v in value)
+            return value * next(factors)
 
         m = config.membrane
         membrane = m.replace(**{n: scale(n, getattr(m, n)) for n in RANDOMIZABLE if hasattr(m, n)})
@@ -209,8 +228,8 @@ class _RangeEnd:
     def __init__(self, end: int) -> None:
         self.end = end
 
-    def uniform(self, low: float, high: float) -> float:
-        return (low, high)[self.end]
+    def random(self, size: int) -> np.ndarray:
+        return np.full(size, float(self.end))
 
 
 RandomizeArg = Union[bool, None, Mapping[str, tuple[float, float]], Randomization]
@@ -389,9 +408,14 @@ class Plant:
             self._x = self._past[self._head] = self._displacement()
         self._head = (self._head + 1) % len(self._past)
 
+    @property
+    def delayed(self):
+        """The displacement that the sensor reads now, ``latency`` periods old, m."""
+        return self._past[self._head]
+
     def measure(self):
         """One sensor reading of the displacement, m."""
-        sensor, delayed = self.config.sensor, self._past[self._head]
+        sensor, delayed = self.config.sensor, self.delayed
         if not (self.batch_shape and self._compiled):
             return sensor.read(delayed, self.rng)
         n = self.batch_shape[0]

@@ -172,6 +172,32 @@ def test_randomized_plant_is_drawn_from_np_random():
     assert DEAActuatorEnv(plant="nominal", randomize=False).plant.p.mu == 562.01e3
 
 
+def test_a_plant_draw_scales_each_value_by_one_uniform_draw_in_a_fixed_order():
+    """``Randomization.sample`` against a draw typed out: one ``rng.uniform(low, high)`` per scaled
+    value, in ``RANDOMIZABLE``'s order (each branch on its own), the value times its factor; and
+    the batch form (a column per draw) gives each draw's values."""
+    from dea_gym.plant import RANDOMIZABLE, Randomization, get_profile
+
+    twin, randomization = get_profile("twin"), Randomization()
+    drawn = randomization.sample(twin, np.random.default_rng(11))
+    rng, expected = np.random.default_rng(11), {}
+    for name in RANDOMIZABLE:
+        if name in randomization.ranges:
+            low, high = randomization.ranges[name]
+            count = twin.membrane.n_branches if name.startswith("visco") else 1
+            expected[name] = [rng.uniform(low, high) for _ in range(count)]
+    m = twin.membrane
+    assert drawn.membrane.mu == m.mu * expected["mu"][0] and drawn.membrane.c == m.c * expected["c"][0]
+    assert drawn.membrane.visco_tau == tuple(t * f for t, f in zip(m.visco_tau, expected["visco_tau"]))
+    assert drawn.sensor.noise == twin.sensor.noise * expected["sensor_noise"][0]
+    assert drawn.amplifier.bandwidth == twin.amplifier.bandwidth * expected["amp_bandwidth"][0]
+    assert type(drawn.membrane.mu) is float  # one plant keeps Python floats
+    columns = np.column_stack([randomization.draw(twin, np.random.default_rng(s)) for s in (11, 12)])
+    batch = randomization.apply(twin, columns)
+    assert batch.membrane.mu[0] == drawn.membrane.mu and batch.membrane.visco_mu[2][0] == drawn.membrane.visco_mu[2]
+    assert batch.membrane.mu[1] == randomization.sample(twin, np.random.default_rng(12)).membrane.mu
+
+
 def test_rgb_array_render_shows_a_plot():
     env = gym.make("DEAActuator-v0", task=Sinusoid(duration=0.2, frequency=5.0), render_mode="rgb_array")
     env.reset(seed=0)

@@ -13,6 +13,7 @@ import numpy as np
 from gymnasium import spaces
 
 from dea_gym.physics import model
+from dea_gym.physics.jit import clip, jitable
 from dea_gym.physics.params import PAPER, MembraneParams
 from dea_gym.plant import V_MAX, Plant, PlantConfig, RandomizeArg, as_randomization, get_profile
 from dea_gym.tasks import TRAIN_DURATION, Sampled, Trajectory, get_task, load_trajectory, sample_training_task
@@ -235,7 +236,8 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
             super().reset(seed=seed)
         except gym.error.Error as e:  # Gymnasium's own seed check
             raise ValueError(f"seed must be None or an integer >= 0 ({e})") from None
-        config, self.task = self.draw_episode(self.np_random)
+        factors, self.task = self.draw_episode(self.np_random)
+        config = self.base_plant if factors is None else self.randomization.apply(self.base_plant, factors)
         self.plant = Plant(config, rng=self.np_random)
         self._k = 0
         self._action = -1.0
@@ -283,14 +285,13 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
             self._fig = None
 
     # -- internals ---------------------------------------------------------------------------
-    def draw_episode(self, rng: np.random.Generator) -> tuple[PlantConfig, Trajectory]:
-        """What a reset draws from ``rng``, in order: the plant (with ``randomize``), then the
-        reference (with ``task="train"``). The vector env draws its sub-envs' episodes here too."""
-        config = self.base_plant
-        if self.randomization is not None:
-            config = self.randomization.sample(config, rng)
+    def draw_episode(self, rng: np.random.Generator) -> tuple[np.ndarray | None, Trajectory]:
+        """What a reset draws from ``rng``, in order: the plant's scale factors (with ``randomize``:
+        :meth:`dea_gym.plant.Randomization.draw`; ``None`` without), then the reference (with
+        ``task="train"``). The vector env draws its sub-envs' episodes here too."""
+        factors = self.randomization.draw(self.base_plant, rng) if self.randomization is not None else None
         task = sample_training_task(rng) if self.train else self.task
-        return config, task
+        return factors, task
 
     def _next_references(self, k: int) -> None:
         """The references of periods ``k`` to ``k + REFERENCE_CHUNK - 1``, as read (m) and as observed."""
@@ -360,12 +361,11 @@ def reference_rows(task: Trajectory, start: int, n: int, dt: float) -> np.ndarra
     return reference_window(task, start, n, dt)[np.arange(n)[:, None] * stride + columns]
 
 
+@jitable
 def scaled(x):
     """Displacements (m, a float or an array) as the observation shows them:
     ``(x - X_CENTER) / X_SCALE``, clipped to ``+-OBS_LIMIT``."""
-    if type(x) is float:
-        return min(max((x - X_CENTER) / X_SCALE, -OBS_LIMIT), OBS_LIMIT)
-    return np.minimum(np.maximum((x - X_CENTER) / X_SCALE, -OBS_LIMIT), OBS_LIMIT)  # np.clip's numbers, cheaper
+    return clip((x - X_CENTER) / X_SCALE, -OBS_LIMIT, OBS_LIMIT)
 
 
 def observation(x_meas, x_meas_prev, scaled_refs, action) -> np.ndarray:
@@ -383,12 +383,12 @@ def observation(x_meas, x_meas_prev, scaled_refs, action) -> np.ndarray:
     return x
 
 
+@jitable
 def tracking_reward(x, x_ref, action, prev_action):
     """The reward (see the env's docstring) for true displacement ``x`` and reference ``x_ref`` (m),
     on floats or arrays: ``-min((e / ERROR_SCALE)^2, ERROR_COST_CAP) - EFFORT_WEIGHT (a - a_prev)^2``."""
     error = (x - x_ref) / ERROR_SCALE
-    cost = min(error * error, ERROR_COST_CAP) if type(error) is float else np.minimum(error * error, ERROR_COST_CAP)
-    return -cost - EFFORT_WEIGHT * (action - prev_action) ** 2
+    return -clip(error * error, 0.0, ERROR_COST_CAP) - EFFORT_WEIGHT * (action - prev_action) ** 2
 
 
 def _as_task(task: Any) -> Trajectory:

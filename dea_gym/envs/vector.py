@@ -34,7 +34,7 @@ from __future__ import annotations
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping, NamedTuple, Sequence
 
 import numpy as np
 from gymnasium.error import ResetNeeded
@@ -51,6 +51,8 @@ from dea_gym.envs.dea_actuator import (
     scaled,
     tracking_reward,
 )
+from dea_gym.hardware import reading
+from dea_gym.physics.jit import ENABLED, jitable, numba, select
 from dea_gym.physics.params import MembraneParams
 from dea_gym.plant import FAILURES, V_MAX, Plant, PlantConfig
 from dea_gym.tasks import Trajectory
@@ -123,12 +125,13 @@ class DEAActuatorVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
 
         n, base = self.num_envs, self.template.base_plant
-        self.configs: list[PlantConfig] = [base] * n
         self.tasks: list[Trajectory] = [self.template.task] * n
         self.rngs: list[np.random.Generator | None] = [None] * n
         self._noise = _DrawnNoise()
-        self.plant = Plant(_stack(self.configs), rng=self._noise)  # type: ignore[arg-type]
+        self.plant = Plant(_batch(base, n), rng=self._noise)  # type: ignore[arg-type]
         self._noisy = bool(np.any(base.sensor.noise > 0.0))
+        self._sensor_noise = self.plant.config.sensor.noise  # the batch's array, rewritten in place
+        self._resolution = float(base.sensor.resolution)
         self._rows = np.arange(n)
         self._k = np.zeros(n, dtype=np.int64)
         self._elapsed = np.zeros(n, dtype=np.int64)
@@ -211,42 +214,46 @@ class DEAActuatorVectorEnv(VectorEnv):
         self._elapsed += 1
         self._phase += 1
         self._lag += ~alive
-        reset = self._autoreset
-        rows = np.flatnonzero(reset)
+        new = self._autoreset
+        rows = np.flatnonzero(new)
         if rows.size:
             self._begin_episodes(rows, [None] * rows.size)
-        self._prepare(alive | reset, rows)
-        x_meas = self._measure()
-        moved = alive & ~reset
-        self._x_meas_prev = np.where(moved, self._x_meas, self._x_meas_prev)
-        self._x_meas = np.where(moved, x_meas, self._x_meas)
-        self._x_meas_prev[rows] = self._x_meas[rows] = x_meas[rows]
-        self._noise_used += alive | reset
-        x_ref, refs_seen = self._references()
-        reward = tracking_reward(plant.x, x_ref, a, self._action)
-        self._action = np.where(reset, -1.0, a)
-        reward[rows] = 0.0
-        terminated = plant.failure_code > 0
-        truncated = self._elapsed >= self.max_episode_steps
-        terminated[rows] = truncated[rows] = False
+        self._prepare(alive | new, rows)
+        n = self.num_envs
+        out = _Members(
+            x=plant.x, delayed=plant.delayed, noise=self._sensor_noise, noise_buf=self._noise_buf, noise_used=self._noise_used,
+            alive=alive, new=new, codes=plant.failure_code, elapsed=self._elapsed, lag=self._lag, a=a,
+            x_meas=self._x_meas, x_meas_prev=self._x_meas_prev, action=self._action, window=self._window, seen=self._seen,
+            obs=np.empty((n, self.single_observation_space.shape[0]), dtype=np.float32), reward=np.empty(n), x_ref=np.empty(n),
+            terminated=np.empty(n, dtype=bool), truncated=np.empty(n, dtype=bool),
+        )
+        stride, columns = self._layout
+        period = (self._resolution, self._phase, stride, columns, self.max_episode_steps)
+        if ENABLED:
+            _settle_all(out, *period)
+        else:
+            _settle(self._rows, out, *period)
         if self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP:
-            self._autoreset = terminated | truncated
-        obs = observation(self._x_meas, self._x_meas_prev, refs_seen, self._action)
-        return obs, reward, terminated, truncated, self._info(x_ref)
+            self._autoreset = out.terminated | out.truncated
+        return out.obs, out.reward, out.terminated, out.truncated, self._info(out.x_ref)
 
     # -- internals ---------------------------------------------------------------------------
     def _begin_episodes(self, rows: np.ndarray, seeds: Sequence[int | None]) -> None:
         """New episodes for sub-envs ``rows``: each draws its plant and reference from its own
         generator (a fresh one for a given seed), as the scalar env's reset does."""
+        factors = []
         for i, seed in zip(rows, seeds):
             if seed is not None or self.rngs[i] is None:
                 self.rngs[i], _ = seeding.np_random(seed)
             else:
                 self._rewind_noise(i)
-            self.configs[i], self.tasks[i] = self.template.draw_episode(self.rngs[i])
+            drawn, self.tasks[i] = self.template.draw_episode(self.rngs[i])
+            factors.append(drawn)
             self._keys[i] = stack_key(self.tasks[i])
             self._noise_used[i] = self._noise_len[i] = 0
-        _write_rows(self.plant.config, rows, [self.configs[i] for i in rows])
+        randomization = self.template.randomization
+        if randomization is not None and factors:  # the plants of every row at once, a batch configuration
+            _write_rows(self.plant.config, rows, randomization.apply(self.template.base_plant, np.array(factors).T))
         mask = np.zeros(self.num_envs, dtype=bool)
         mask[rows] = True
         self.plant.reset_members(mask)
@@ -288,22 +295,20 @@ class DEAActuatorVectorEnv(VectorEnv):
         groups: dict[tuple | None, list[int]] = {}
         for j, i in enumerate(rows):
             groups.setdefault(self._keys[i], []).append(j)
-        n = self.chunk - phase
-        windows = np.empty((len(rows), self._window.shape[0] - phase * self._layout[0]))  # one row per sub-env
+        n, start = self.chunk - phase, phase * self._layout[0]
         blocks = []
         for key, members in groups.items():
             if key is None:  # not stackable: one by one
-                blocks += [[j] for j in members]
+                blocks += [rows[[j]] for j in members]
             else:
-                blocks += [members[b : b + _FILL_BLOCK] for b in range(0, len(members), _FILL_BLOCK)]
+                blocks += [rows[members[b : b + _FILL_BLOCK]] for b in range(0, len(members), _FILL_BLOCK)]
 
-        def evaluate(block: list[int]) -> None:
+        def evaluate(block: np.ndarray) -> None:
             if len(block) == 1:
-                j = block[0]
-                windows[j] = reference_window(self.tasks[rows[j]], int(self._k[rows[j]]), n, self.dt)
+                windows = reference_window(self.tasks[block[0]], int(self._k[block[0]]), n, self.dt)[None]
             else:
-                tasks = stack([self.tasks[rows[j]] for j in block])
-                windows[block] = reference_window(tasks, self._k[rows[block]][:, None], n, self.dt)
+                windows = reference_window(stack([self.tasks[i] for i in block]), self._k[block][:, None], n, self.dt)
+            _store(self._window, self._seen, windows, block, start)  # each block writes its own columns
 
         if len(rows) >= _FILL_BLOCK and _FILL_THREADS > 1:  # numpy lets go of the GIL on large arrays
             with ThreadPoolExecutor(_FILL_THREADS) as pool:
@@ -311,9 +316,6 @@ class DEAActuatorVectorEnv(VectorEnv):
         else:
             for block in blocks:
                 evaluate(block)
-        columns = slice(None) if len(rows) == self.num_envs else rows  # all of them: a plain transposed copy
-        self._window[phase * self._layout[0] :, columns] = windows.T
-        self._seen[phase * self._layout[0] :, columns] = scaled(windows).T
 
     def _references(self) -> tuple[np.ndarray, np.ndarray]:
         """Every sub-env's reference now (m, shape ``(num_envs,)``) and the references its
@@ -348,39 +350,145 @@ class DEAActuatorVectorEnv(VectorEnv):
         return {**info, **{f"_{key}": every for key in info}}
 
 
-def _stack(configs: Sequence[PlantConfig]) -> PlantConfig:
-    """One batch configuration from per-sub-env configurations that differ only where a
-    :class:`dea_gym.plant.Randomization` draws (membrane, sensor noise, amplifier bandwidth)."""
-    base = configs[0]
-    m = base.membrane
-    col = lambda get: np.array([get(c) for c in configs], dtype=np.float64)  # noqa: E731
+class _Members(NamedTuple):
+    """What :func:`_settle` reads and writes of a vector env's step: arrays of one entry per sub-env."""
+
+    x: np.ndarray
+    """True displacement at the end of the period, m."""
+    delayed: np.ndarray
+    """What the sensor reads now (:attr:`dea_gym.plant.Plant.delayed`), m."""
+    noise: np.ndarray
+    """The sensor's noise, m (standard deviation)."""
+    noise_buf: np.ndarray
+    """Standard normals drawn ahead, ``(num_envs, chunk)``."""
+    noise_used: np.ndarray
+    """How many of them were used."""
+    alive: np.ndarray
+    """Whether the plant had not failed before the period."""
+    new: np.ndarray
+    """Whether the sub-env began an episode at this step."""
+    codes: np.ndarray
+    """Failure codes after the period."""
+    elapsed: np.ndarray
+    """Periods since the episode began."""
+    lag: np.ndarray
+    """Periods that a failed sub-env has fallen behind the phase of the reference windows."""
+    a: np.ndarray
+    """The actions, clipped to [-1, 1]."""
+    x_meas: np.ndarray
+    """Measured displacement now, m (updated)."""
+    x_meas_prev: np.ndarray
+    """Measured displacement one period earlier, m (updated)."""
+    action: np.ndarray
+    """The previous action (updated to this one)."""
+    window: np.ndarray
+    """The reference windows, m."""
+    seen: np.ndarray
+    """The same, scaled as the observation shows them."""
+    obs: np.ndarray
+    """Out: the observations."""
+    reward: np.ndarray
+    """Out: the rewards."""
+    x_ref: np.ndarray
+    """Out: the references now, m."""
+    terminated: np.ndarray
+    """Out: whether the episode terminated (a failure)."""
+    truncated: np.ndarray
+    """Out: whether it was truncated (the time limit)."""
+
+
+@jitable
+def _settle(i, m: _Members, resolution, phase, stride, columns, max_steps) -> None:
+    """Sub-env ``i`` (an index, or an array of them) after the plant's period, as the scalar env
+    computes it: the sensor's reading, the measured displacements, the reward, the flags and the
+    observation. A sub-env that began an episode (``m.new``) shows its first reading, reward 0 and
+    both flags false; one that had failed (not ``m.alive``) holds its readings. Its references
+    are in row ``(phase - lag) * stride`` of the windows, laid out as ``(stride, columns)`` say
+    (:func:`reference_layout`)."""
+    new = m.new[i]
+    moved = select(new, False, m.alive[i])
+    z = m.noise_buf[i, np.minimum(m.noise_used[i], m.noise_buf.shape[1] - 1)]
+    now = reading(m.delayed[i], z, m.noise[i], resolution)
+    prev = select(new, now, select(moved, m.x_meas[i], m.x_meas_prev[i]))
+    now = select(new | moved, now, m.x_meas[i])
+    m.x_meas_prev[i] = prev
+    m.x_meas[i] = now
+    m.noise_used[i] += select(new | moved, 1, 0)
+    t = (phase - m.lag[i]) * stride
+    x_ref = m.window[t, i]
+    m.x_ref[i] = x_ref
+    m.reward[i] = select(new, 0.0, tracking_reward(m.x[i], x_ref, m.a[i], m.action[i]))
+    action = select(new, -1.0, m.a[i])
+    m.action[i] = action
+    m.terminated[i] = select(new, False, m.codes[i] > 0)
+    m.truncated[i] = select(new, False, m.elapsed[i] >= max_steps)
+    m.obs[i, 0] = scaled(now)
+    m.obs[i, 1] = scaled(prev)
+    for j in range(len(columns)):
+        m.obs[i, 2 + j] = m.seen[t + columns[j], i]
+    m.obs[i, 2 + len(columns)] = action
+
+
+if ENABLED:
+
+    @numba.njit(cache=False, error_model="numpy", parallel=True)
+    def _settle_all(m: _Members, resolution: float, phase: int, stride: int, columns: np.ndarray, max_steps: int) -> None:
+        """:func:`_settle` of every sub-env, compiled."""
+        for i in numba.prange(len(m.x)):
+            _settle(i, m, resolution, phase, stride, columns, max_steps)
+
+
+def _store(window: np.ndarray, seen: np.ndarray, windows: np.ndarray, columns: np.ndarray, start: int) -> None:
+    """Write ``windows`` (one row per sub-env) into ``columns`` of the vector env's windows from
+    row ``start`` on, and their :func:`scaled` values into ``seen``."""
+    window[start:, columns] = windows.T
+    seen[start:, columns] = scaled(windows).T
+
+
+if ENABLED:
+
+    @numba.njit(cache=False, nogil=True)
+    def _store(window: np.ndarray, seen: np.ndarray, windows: np.ndarray, columns: np.ndarray, start: int) -> None:  # noqa: F811
+        for row in range(windows.shape[1]):
+            for j in range(len(columns)):
+                window[start + row, columns[j]] = windows[j, row]
+                seen[start + row, columns[j]] = scaled(windows[j, row])
+
+
+def _batch(config: PlantConfig, n: int) -> PlantConfig:
+    """A batch configuration of ``n`` copies of ``config``, with an array of its own (one value per
+    sub-env) wherever a :class:`dea_gym.plant.Randomization` draws (membrane, sensor noise,
+    amplifier bandwidth)."""
+    m = config.membrane
+    col = lambda value: np.full(n, value, dtype=np.float64)  # noqa: E731
     membrane = m.replace(
-        **{f: col(lambda c, f=f: getattr(c.membrane, f)) for f in _SCALAR_FIELDS},
-        visco_mu=tuple(col(lambda c, b=b: c.membrane.visco_mu[b]) for b in range(m.n_branches)),
-        visco_tau=tuple(col(lambda c, b=b: c.membrane.visco_tau[b]) for b in range(m.n_branches)),
+        **{f: col(getattr(m, f)) for f in _SCALAR_FIELDS},
+        visco_mu=tuple(col(v) for v in m.visco_mu),
+        visco_tau=tuple(col(v) for v in m.visco_tau),
     )
     return replace(
-        base,
+        config,
         membrane=membrane,
-        sensor=replace(base.sensor, noise=col(lambda c: c.sensor.noise)),
-        amplifier=replace(base.amplifier, bandwidth=col(lambda c: c.amplifier.bandwidth)),
+        sensor=replace(config.sensor, noise=col(config.sensor.noise)),
+        amplifier=replace(config.amplifier, bandwidth=col(config.amplifier.bandwidth)),
     )
 
 
 _SCALAR_FIELDS = tuple(f for f in MembraneParams.field_names() if not f.startswith("visco"))
 
 
-def _write_rows(batch: PlantConfig, rows: np.ndarray, configs: Sequence[PlantConfig]) -> None:
-    """Write the parameters of ``configs`` into rows ``rows`` of the batch configuration's arrays
-    (in place: the batch plant reads the same arrays)."""
-    m = batch.membrane
+def _write_rows(batch: PlantConfig, rows: np.ndarray, drawn: PlantConfig) -> None:
+    """Write the parameters of ``drawn`` (a configuration whose arrays hold one value per row) into
+    rows ``rows`` of the batch configuration's arrays (in place: the batch plant reads the same
+    arrays)."""
+    m, d = batch.membrane, drawn.membrane
     for f in (*_SCALAR_FIELDS, "G"):
-        getattr(m, f)[rows] = [getattr(c.membrane, f) for c in configs]
+        getattr(m, f)[rows] = getattr(d, f)
     for b in range(m.n_branches):
-        m.visco_mu[b][rows] = [c.membrane.visco_mu[b] for c in configs]
-        m.visco_tau[b][rows] = [c.membrane.visco_tau[b] for c in configs]
-    batch.sensor.noise[rows] = [c.sensor.noise for c in configs]
-    batch.amplifier.bandwidth[rows] = [c.amplifier.bandwidth for c in configs]
+        m.visco_mu[b][rows] = d.visco_mu[b]
+        m.visco_tau[b][rows] = d.visco_tau[b]
+    batch.sensor.noise[rows] = drawn.sensor.noise
+    batch.amplifier.bandwidth[rows] = drawn.amplifier.bandwidth
 
 
 def make_dea_actuator_vector(num_envs: int = 1, **kwargs: Any) -> DEAActuatorVectorEnv:
