@@ -295,20 +295,22 @@ class DEAActuatorVectorEnv(VectorEnv):
         groups: dict[tuple | None, list[int]] = {}
         for j, i in enumerate(rows):
             groups.setdefault(self._keys[i], []).append(j)
-        n, start = self.chunk - phase, phase * self._layout[0]
+        n = self.chunk - phase
+        windows = np.empty((len(rows), self._window.shape[0] - phase * self._layout[0]))  # one row per sub-env
         blocks = []
         for key, members in groups.items():
             if key is None:  # not stackable: one by one
-                blocks += [rows[[j]] for j in members]
+                blocks += [[j] for j in members]
             else:
-                blocks += [rows[members[b : b + _FILL_BLOCK]] for b in range(0, len(members), _FILL_BLOCK)]
+                blocks += [members[b : b + _FILL_BLOCK] for b in range(0, len(members), _FILL_BLOCK)]
 
-        def evaluate(block: np.ndarray) -> None:
+        def evaluate(block: list[int]) -> None:
             if len(block) == 1:
-                windows = reference_window(self.tasks[block[0]], int(self._k[block[0]]), n, self.dt)[None]
+                j = block[0]
+                windows[j] = reference_window(self.tasks[rows[j]], int(self._k[rows[j]]), n, self.dt)
             else:
-                windows = reference_window(stack([self.tasks[i] for i in block]), self._k[block][:, None], n, self.dt)
-            _store(self._window, self._seen, windows, block, start)  # each block writes its own columns
+                tasks = stack([self.tasks[rows[j]] for j in block])
+                windows[block] = reference_window(tasks, self._k[rows[block]][:, None], n, self.dt)
 
         if len(rows) >= _FILL_BLOCK and _FILL_THREADS > 1:  # numpy lets go of the GIL on large arrays
             with ThreadPoolExecutor(_FILL_THREADS) as pool:
@@ -316,6 +318,9 @@ class DEAActuatorVectorEnv(VectorEnv):
         else:
             for block in blocks:
                 evaluate(block)
+        columns = slice(None) if len(rows) == self.num_envs else rows  # all of them: a plain transposed copy
+        self._window[phase * self._layout[0] :, columns] = windows.T
+        self._seen[phase * self._layout[0] :, columns] = scaled(windows).T
 
     def _references(self) -> tuple[np.ndarray, np.ndarray]:
         """Every sub-env's reference now (m, shape ``(num_envs,)``) and the references its
@@ -436,23 +441,6 @@ if ENABLED:
         """:func:`_settle` of every sub-env, compiled."""
         for i in numba.prange(len(m.x)):
             _settle(i, m, resolution, phase, stride, columns, max_steps)
-
-
-def _store(window: np.ndarray, seen: np.ndarray, windows: np.ndarray, columns: np.ndarray, start: int) -> None:
-    """Write ``windows`` (one row per sub-env) into ``columns`` of the vector env's windows from
-    row ``start`` on, and their :func:`scaled` values into ``seen``."""
-    window[start:, columns] = windows.T
-    seen[start:, columns] = scaled(windows).T
-
-
-if ENABLED:
-
-    @numba.njit(cache=False, nogil=True)
-    def _store(window: np.ndarray, seen: np.ndarray, windows: np.ndarray, columns: np.ndarray, start: int) -> None:  # noqa: F811
-        for row in range(windows.shape[1]):
-            for j in range(len(columns)):
-                window[start + row, columns[j]] = windows[j, row]
-                seen[start + row, columns[j]] = scaled(windows[j, row])
 
 
 def _batch(config: PlantConfig, n: int) -> PlantConfig:
