@@ -52,7 +52,7 @@ from dea_gym.envs.dea_actuator import (
     tracking_reward,
 )
 from dea_gym.hardware import reading
-from dea_gym.physics.jit import ENABLED, jitable, numba, select
+from dea_gym.physics.jit import ENABLED, clip, jitable, numba, select
 from dea_gym.physics.params import MembraneParams
 from dea_gym.plant import FAILURES, V_MAX, Plant, PlantConfig
 from dea_gym.tasks import Trajectory
@@ -146,8 +146,6 @@ class DEAActuatorVectorEnv(VectorEnv):
         """Column ``i``: sub-env ``i``'s references (m), a :func:`reference_window` whose period
         ``phase - lag[i]`` is the current one. Every sub-env's window is refilled together, when the
         phase reaches ``chunk``, so that a step reads the same rows of all of them."""
-        self._seen = np.zeros((length, n), dtype=np.float32)
-        """The same as the observation shows them (:func:`scaled`)."""
         self._phase = self.chunk  # the first _prepare fills every window
         self._lag = np.zeros(n, dtype=np.int64)
         """Periods that a failed sub-env (which holds still) has fallen behind the phase."""
@@ -223,7 +221,7 @@ class DEAActuatorVectorEnv(VectorEnv):
         out = _Members(
             x=plant.x, delayed=plant.delayed, noise=self._sensor_noise, noise_buf=self._noise_buf, noise_used=self._noise_used,
             alive=alive, new=new, codes=plant.failure_code, elapsed=self._elapsed, lag=self._lag, a=a,
-            x_meas=self._x_meas, x_meas_prev=self._x_meas_prev, action=self._action, window=self._window, seen=self._seen,
+            x_meas=self._x_meas, x_meas_prev=self._x_meas_prev, action=self._action, window=self._window,
             obs=np.empty((n, self.single_observation_space.shape[0]), dtype=np.float32), reward=np.empty(n), x_ref=np.empty(n),
             terminated=np.empty(n, dtype=bool), truncated=np.empty(n, dtype=bool),
         )
@@ -320,20 +318,19 @@ class DEAActuatorVectorEnv(VectorEnv):
                 evaluate(block)
         columns = slice(None) if len(rows) == self.num_envs else rows  # all of them: a plain transposed copy
         self._window[phase * self._layout[0] :, columns] = windows.T
-        self._seen[phase * self._layout[0] :, columns] = scaled(windows).T
 
     def _references(self) -> tuple[np.ndarray, np.ndarray]:
         """Every sub-env's reference now (m, shape ``(num_envs,)``) and the references its
         observation shows (``(num_envs, 7)``: now and the six previews, as :func:`scaled`)."""
         stride, columns = self._layout
         now = self._phase * stride
-        x_ref, seen = self._window[now].copy(), self._seen[now + columns]
+        x_ref, seen = self._window[now].copy(), self._window[now + columns]
         behind = np.flatnonzero(self._lag)
         if behind.size:
             then = (self._phase - self._lag[behind]) * stride
             x_ref[behind] = self._window[then, behind]
-            seen[:, behind] = self._seen[then + columns[:, None], behind]
-        return x_ref, seen.T
+            seen[:, behind] = self._window[then + columns[:, None], behind]
+        return x_ref, scaled(seen.T)
 
     def _measure(self) -> np.ndarray:
         if self._noisy:
@@ -388,8 +385,6 @@ class _Members(NamedTuple):
     """The previous action (updated to this one)."""
     window: np.ndarray
     """The reference windows, m."""
-    seen: np.ndarray
-    """The same, scaled as the observation shows them."""
     obs: np.ndarray
     """Out: the observations."""
     reward: np.ndarray
@@ -402,7 +397,7 @@ class _Members(NamedTuple):
     """Out: whether it was truncated (the time limit)."""
 
 
-@jitable
+@jitable(inline=True)  # not inlined, each call would pass (and count references to) every array
 def _settle(i, m: _Members, resolution, phase, stride, columns, max_steps) -> None:
     """Sub-env ``i`` (an index, or an array of them) after the plant's period, as the scalar env
     computes it: the sensor's reading, the measured displacements, the reward, the flags and the
@@ -412,7 +407,7 @@ def _settle(i, m: _Members, resolution, phase, stride, columns, max_steps) -> No
     (:func:`reference_layout`)."""
     new = m.new[i]
     moved = select(new, False, m.alive[i])
-    z = m.noise_buf[i, np.minimum(m.noise_used[i], m.noise_buf.shape[1] - 1)]
+    z = m.noise_buf[i, clip(m.noise_used[i], 0, m.noise_buf.shape[1] - 1)]
     now = reading(m.delayed[i], z, m.noise[i], resolution)
     prev = select(new, now, select(moved, m.x_meas[i], m.x_meas_prev[i]))
     now = select(new | moved, now, m.x_meas[i])
@@ -430,17 +425,23 @@ def _settle(i, m: _Members, resolution, phase, stride, columns, max_steps) -> No
     m.obs[i, 0] = scaled(now)
     m.obs[i, 1] = scaled(prev)
     for j in range(len(columns)):
-        m.obs[i, 2 + j] = m.seen[t + columns[j], i]
+        m.obs[i, 2 + j] = scaled(m.window[t + columns[j], i])
     m.obs[i, 2 + len(columns)] = action
 
 
 if ENABLED:
 
-    @numba.njit(cache=False, error_model="numpy", parallel=True)
-    def _settle_all(m: _Members, resolution: float, phase: int, stride: int, columns: np.ndarray, max_steps: int) -> None:
-        """:func:`_settle` of every sub-env, compiled."""
-        for i in numba.prange(len(m.x)):
+    @numba.njit(cache=False, error_model="numpy", nogil=True)
+    def _settle_members(m: _Members, resolution: float, phase: int, stride: int, columns: np.ndarray, max_steps: int, lo: int, hi: int) -> None:
+        for i in range(lo, hi):
             _settle(i, m, resolution, phase, stride, columns, max_steps)
+
+    @numba.njit(cache=False, parallel=True)
+    def _settle_all(m: _Members, resolution: float, phase: int, stride: int, columns: np.ndarray, max_steps: int) -> None:
+        """:func:`_settle` of every sub-env, compiled: one contiguous share of them per thread."""
+        n, shares = len(m.x), numba.get_num_threads()
+        for k in numba.prange(shares):
+            _settle_members(m, resolution, phase, stride, columns, max_steps, k * n // shares, (k + 1) * n // shares)
 
 
 def _batch(config: PlantConfig, n: int) -> PlantConfig:
