@@ -278,13 +278,13 @@ class DEAActuatorVectorEnv(VectorEnv):
             self._fill(new, self._phase)
         if not self._noisy:
             return
-        for i in np.flatnonzero(active & (self._noise_used >= self._noise_len)):
-            k = int(self._k[i])
-            n = max(1, min(self.chunk, self.max_episode_steps + 1 - k))
+        rows = np.flatnonzero(active & (self._noise_used >= self._noise_len))
+        lengths = np.clip(self.max_episode_steps + 1 - self._k[rows], 1, self.chunk)  # no more than the episode can use
+        for i, n in zip(rows.tolist(), lengths.tolist()):
             rng = self.rngs[i]
             self._noise_state[i] = rng.bit_generator.state
-            self._noise_buf[i, :n] = rng.standard_normal(n)
-            self._noise_used[i], self._noise_len[i] = 0, n
+            rng.standard_normal(out=self._noise_buf[i, :n])
+        self._noise_used[rows], self._noise_len[rows] = 0, lengths
 
     def _fill(self, rows: np.ndarray, phase: int) -> None:
         """Write the references of sub-envs ``rows`` from their current period on into their
@@ -346,7 +346,7 @@ class DEAActuatorVectorEnv(VectorEnv):
             "x_meas": self._x_meas.copy(),
             "x_ref": x_ref,
             "voltage": np.asarray(plant.voltage, dtype=np.float64) + 0.0,
-            "failure": _FAILURE_NAMES[plant.failure_code],
+            "failure": _FAILURE_NAMES.take(plant.failure_code) if plant.failure_code.any() else np.full(self.num_envs, None),
         }
         every = np.ones(self.num_envs, dtype=bool)
         return {**info, **{f"_{key}": every for key in info}}
