@@ -34,7 +34,7 @@ from __future__ import annotations
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
-from typing import Any, Mapping, NamedTuple, Sequence
+from typing import Any, Callable, Mapping, NamedTuple, Sequence
 
 import numpy as np
 from gymnasium.error import ResetNeeded
@@ -66,6 +66,8 @@ _FILL_BLOCK = 256
 _FILL_THREADS = min(4, os.cpu_count() or 1)
 """Threads that evaluate the blocks of a refill of many windows (each block writes its own rows,
 so the result does not depend on their number or order; a pool lives for one refill only)."""
+_COPY_BLOCK = 64
+"""Columns that :func:`_put_columns` copies at a time."""
 _FAILURE_NAMES = np.array([None, *FAILURES], dtype=object)
 """``info["failure"]`` for each failure code of a batch plant (0: none)."""
 
@@ -127,8 +129,8 @@ class DEAActuatorVectorEnv(VectorEnv):
         n, base = self.num_envs, self.template.base_plant
         self.tasks: list[Trajectory] = [self.template.task] * n
         self.rngs: list[np.random.Generator | None] = [None] * n
-        self._noise = _DrawnNoise()
-        self.plant = Plant(_batch(base, n), rng=self._noise)  # type: ignore[arg-type]
+        self._drawn = _DrawnNoise()
+        self.plant = Plant(_batch(base, n), rng=self._drawn)  # type: ignore[arg-type]
         self._noisy = bool(np.any(base.sensor.noise > 0.0))
         self._sensor_noise = self.plant.config.sensor.noise  # the batch's array, rewritten in place
         self._resolution = float(base.sensor.resolution)
@@ -150,9 +152,13 @@ class DEAActuatorVectorEnv(VectorEnv):
         self._lag = np.zeros(n, dtype=np.int64)
         """Periods that a failed sub-env (which holds still) has fallen behind the phase."""
         self._keys: list[tuple | None] = [None] * n
+        self._normals = np.zeros((self.chunk if self._noisy else 1, n))
+        """Column ``i``: sub-env ``i``'s sensor noise (standard normals from its generator), drawn
+        for its measurements from period ``_noise_start[i]`` of the windows on: every active
+        sub-env's when the windows are refilled, a sub-env's own when it begins an episode."""
+        self._noise_start = np.zeros(n, dtype=np.int64)
         self._noise_used = np.zeros(n, dtype=np.int64)
         self._noise_len = np.zeros(n, dtype=np.int64)
-        self._noise_buf = np.zeros((n, self.chunk if self._noisy else 1))
         self._noise_state: list[dict | None] = [None] * n
         self._started = False
 
@@ -219,7 +225,7 @@ class DEAActuatorVectorEnv(VectorEnv):
         self._prepare(alive | new, rows)
         n = self.num_envs
         out = _Members(
-            x=plant.x, delayed=plant.delayed, noise=self._sensor_noise, noise_buf=self._noise_buf, noise_used=self._noise_used,
+            x=plant.x, delayed=plant.delayed, noise=self._sensor_noise, normals=self._normals, noise_start=self._noise_start, noise_used=self._noise_used,
             alive=alive, new=new, codes=plant.failure_code, elapsed=self._elapsed, lag=self._lag, a=a,
             x_meas=self._x_meas, x_meas_prev=self._x_meas_prev, action=self._action, window=self._window,
             obs=np.empty((n, self.single_observation_space.shape[0]), dtype=np.float32), reward=np.empty(n), x_ref=np.empty(n),
@@ -267,24 +273,31 @@ class DEAActuatorVectorEnv(VectorEnv):
             rng.standard_normal(int(self._noise_used[i]))
 
     def _prepare(self, active: np.ndarray, new: np.ndarray) -> None:
-        """Fill the reference windows: every one when the phase has run through them, else those
-        of the sub-envs ``new`` that began an episode; and draw the next chunk of noise of the
-        ``active`` sub-envs (a boolean mask) where theirs ran out."""
+        """Fill the reference windows and draw the noise: of every ``active`` sub-env (a boolean
+        mask) when the phase has run through the windows, else of the sub-envs ``new`` that began
+        an episode."""
         if self._phase >= self.chunk:
             self._phase = 0
             self._lag[:] = 0
             self._fill(self._rows, 0)
+            new = np.flatnonzero(active)
         elif new.size:
             self._fill(new, self._phase)
-        if not self._noisy:
-            return
-        rows = np.flatnonzero(active & (self._noise_used >= self._noise_len))
-        lengths = np.clip(self.max_episode_steps + 1 - self._k[rows], 1, self.chunk)  # no more than the episode can use
-        for i, n in zip(rows.tolist(), lengths.tolist()):
+        if self._noisy and new.size:
+            self._draw_noise(new)
+
+    def _draw_noise(self, rows: np.ndarray) -> None:
+        """Draw the noise of sub-envs ``rows`` for their measurements from the current phase to the
+        end of the windows, or to the end of their episode if it comes first."""
+        phase = self._phase
+        lengths = np.minimum(np.maximum(self.max_episode_steps + 1 - self._k[rows], 1), self.chunk - phase)
+        drawn = np.empty((len(rows), self.chunk - phase))  # one row per sub-env
+        for j, (i, n) in enumerate(zip(rows.tolist(), lengths.tolist())):
             rng = self.rngs[i]
             self._noise_state[i] = rng.bit_generator.state
-            rng.standard_normal(out=self._noise_buf[i, :n])
-        self._noise_used[rows], self._noise_len[rows] = 0, lengths
+            rng.standard_normal(out=drawn[j, :n])
+        _put_columns(self._normals, phase, rows, drawn)
+        self._noise_start[rows], self._noise_used[rows], self._noise_len[rows] = phase, 0, lengths
 
     def _fill(self, rows: np.ndarray, phase: int) -> None:
         """Write the references of sub-envs ``rows`` from their current period on into their
@@ -310,14 +323,8 @@ class DEAActuatorVectorEnv(VectorEnv):
                 tasks = stack([self.tasks[rows[j]] for j in block])
                 windows[block] = reference_window(tasks, self._k[rows[block]][:, None], n, self.dt)
 
-        if len(rows) >= _FILL_BLOCK and _FILL_THREADS > 1:  # numpy lets go of the GIL on large arrays
-            with ThreadPoolExecutor(_FILL_THREADS) as pool:
-                list(pool.map(evaluate, blocks))
-        else:
-            for block in blocks:
-                evaluate(block)
-        columns = slice(None) if len(rows) == self.num_envs else rows  # all of them: a plain transposed copy
-        self._window[phase * self._layout[0] :, columns] = windows.T
+        _in_threads(evaluate, blocks)
+        _put_columns(self._window, phase * self._layout[0], rows, windows)
 
     def _references(self) -> tuple[np.ndarray, np.ndarray]:
         """Every sub-env's reference now (m, shape ``(num_envs,)``) and the references its
@@ -334,8 +341,7 @@ class DEAActuatorVectorEnv(VectorEnv):
 
     def _measure(self) -> np.ndarray:
         if self._noisy:
-            used = self._rows * self._noise_buf.shape[1] + np.minimum(self._noise_used, self.chunk - 1)
-            self._noise.values = np.take(self._noise_buf, used)  # cheaper than indexing two axes
+            self._drawn.values = self._normals[np.minimum(self._noise_start + self._noise_used, self.chunk - 1), self._rows]
         return np.asarray(self.plant.measure(), dtype=np.float64)
 
     def _info(self, x_ref: np.ndarray) -> dict[str, Any]:
@@ -352,6 +358,28 @@ class DEAActuatorVectorEnv(VectorEnv):
         return {**info, **{f"_{key}": every for key in info}}
 
 
+def _in_threads(work: Callable[[Any], None], parts: Sequence[Any]) -> None:
+    """``work`` of every part, on ``_FILL_THREADS`` threads when there are several parts (numpy and
+    the generators let go of the GIL on large arrays; each part writes its own rows, so the result
+    does not depend on the order; a pool lives for one call only)."""
+    if len(parts) > 1 and _FILL_THREADS > 1:
+        with ThreadPoolExecutor(_FILL_THREADS) as pool:
+            list(pool.map(work, parts))
+    else:
+        for part in parts:
+            work(part)
+
+
+def _put_columns(target: np.ndarray, start: int, rows: np.ndarray, values: np.ndarray) -> None:
+    """``target[start:, rows] = values.T``; when ``rows`` are all the columns, a few at a time (a
+    transposed copy that stays in cache: twice as fast)."""
+    if len(rows) < target.shape[1]:
+        target[start:, rows] = values.T
+        return
+    for b in range(0, len(rows), _COPY_BLOCK):
+        target[start:, b : b + _COPY_BLOCK] = values[b : b + _COPY_BLOCK].T
+
+
 class _Members(NamedTuple):
     """What :func:`_settle` reads and writes of a vector env's step: arrays of one entry per sub-env."""
 
@@ -361,10 +389,12 @@ class _Members(NamedTuple):
     """What the sensor reads now (:attr:`dea_gym.plant.Plant.delayed`), m."""
     noise: np.ndarray
     """The sensor's noise, m (standard deviation)."""
-    noise_buf: np.ndarray
-    """Standard normals drawn ahead, ``(num_envs, chunk)``."""
+    normals: np.ndarray
+    """Standard normals drawn ahead, ``(chunk, num_envs)``."""
+    noise_start: np.ndarray
+    """The row of each sub-env's first one."""
     noise_used: np.ndarray
-    """How many of them were used."""
+    """How many of them it used."""
     alive: np.ndarray
     """Whether the plant had not failed before the period."""
     new: np.ndarray
@@ -407,7 +437,7 @@ def _settle(i, m: _Members, resolution, phase, stride, columns, max_steps) -> No
     (:func:`reference_layout`)."""
     new = m.new[i]
     moved = select(new, False, m.alive[i])
-    z = m.noise_buf[i, clip(m.noise_used[i], 0, m.noise_buf.shape[1] - 1)]
+    z = m.normals[clip(m.noise_start[i] + m.noise_used[i], 0, m.normals.shape[0] - 1), i]
     now = reading(m.delayed[i], z, m.noise[i], resolution)
     prev = select(new, now, select(moved, m.x_meas[i], m.x_meas_prev[i]))
     now = select(new | moved, now, m.x_meas[i])
