@@ -1,12 +1,14 @@
 """Steps per second of dea-gym next to Gymnasium's Pendulum-v1, measured side by side in one run.
 
-Scalar envs go through ``gym.make`` and ``gymnasium.utils.performance.benchmark_step``, in
-interleaved rounds (each line is its best round, so a burst of load elsewhere does not decide a
-ratio); vector envs through ``gym.make_vec`` and ``benchmark_vector_step`` (env-steps per second,
-autoreset steps not counted). Peak memory of each vector env is measured apart (``tracemalloc``
-slows everything down): construction, reset and two reference chunks of steps. Where a target of
-issue 5 is missed, a closing note profiles the scalar twin step and the vector step (cProfile:
-share of own time).
+Scalar envs go through ``gym.make`` and ``gymnasium.utils.performance.benchmark_step``; vector envs
+through ``gym.make_vec`` and ``benchmark_vector_step`` (env-steps per second, autoreset steps not
+counted). Each kind runs in interleaved rounds of ``duration`` s, and each line is its best round,
+so a burst of load elsewhere (a shared virtual machine) hits every env alike and does not decide a
+ratio. A round of a vector env starts from a reset, so one of 3 s at more than 1000 steps per
+second holds the wave of resets that ends the 3 s training episodes. Peak memory of each vector env
+is measured apart (``tracemalloc`` slows everything down): construction, reset and two reference
+chunks of steps. Where a target of issue 5 is missed, a closing note profiles the scalar twin step
+and the vector step (cProfile: share of own time).
 """
 
 from __future__ import annotations
@@ -37,8 +39,8 @@ TARGET_VECTOR_RATE = 5e6
 TARGET_VECTOR_RATIO = 50.0
 """Issue 5: the vector env at N = 4096 against SyncVectorEnv(Pendulum-v1) at N = 256 (ratio)."""
 VECTOR_SIZES = (256, 4096, 16384)
-SCALAR_ROUNDS = 3
-"""The scalar envs are measured in this many interleaved rounds; each line is its best round."""
+ROUNDS = 3
+"""The envs are measured in this many interleaved rounds; each line is its best round."""
 
 
 @dataclass
@@ -72,7 +74,8 @@ def _vector_memory(make: Callable[[], Any], steps: int) -> float:
 
 
 def measure(duration: float = 3.0, sizes: Sequence[int] = VECTOR_SIZES, memory: bool = True) -> dict[str, Any]:
-    """Run every benchmark for ``duration`` s each and return the figures (``to_json`` layout)."""
+    """Run every benchmark in ``ROUNDS`` rounds of ``duration`` s and return the figures (``to_json``
+    layout)."""
     d = duration
     figures: list[Figure] = []
 
@@ -85,28 +88,31 @@ def measure(duration: float = 3.0, sizes: Sequence[int] = VECTOR_SIZES, memory: 
         env.reset(seed=0)
         env.step(env.action_space.sample())
     best = dict.fromkeys(scalar, 0.0)
-    for _ in range(SCALAR_ROUNDS):  # interleaved, so a burst of load elsewhere hits every env alike
+    for _ in range(ROUNDS):  # interleaved, so a burst of load elsewhere hits every env alike
         for name, env in scalar.items():
-            best[name] = max(best[name], benchmark_step(env, target_duration=d / SCALAR_ROUNDS, seed=0))
-    how = f"gym.make + benchmark_step, best of {SCALAR_ROUNDS}"
+            best[name] = max(best[name], benchmark_step(env, target_duration=d, seed=0))
+    how = f"gym.make + benchmark_step, best of {ROUNDS}"
     figures += [Figure(name, how, 1, rate, rate / best["Pendulum-v1"]) for name, rate in best.items()]
 
-    sync = gym.make_vec("Pendulum-v1", num_envs=256, vectorization_mode="sync")
-    sync_rate = benchmark_vector_step(sync, target_duration=d, seed=0)
-    sync.close()
-    figures.append(Figure("SyncVectorEnv(Pendulum-v1)", "gym.make_vec sync + benchmark_vector_step", 256, sync_rate, 1.0))
-
-    for n in sizes:
-        make = lambda n=n: gym.make_vec("DEAActuator-v0", num_envs=n, vectorization_mode="vector_entry_point", plant="twin", randomize=True)  # noqa: E731
-        env = make()
+    make = lambda n: gym.make_vec("DEAActuator-v0", num_envs=n, vectorization_mode="vector_entry_point", plant="twin", randomize=True)  # noqa: E731
+    vector = {"sync": gym.make_vec("Pendulum-v1", num_envs=256, vectorization_mode="sync"), **{n: make(n) for n in sizes}}
+    for env in vector.values():  # warm up (compiles the batched physics once)
         env.reset(seed=0)
-        env.step(env.action_space.sample())  # warm up (compiles the batched physics once)
-        rate = benchmark_vector_step(env, target_duration=d, seed=0)
-        steps = 2 * env.unwrapped.chunk
+        env.step(env.action_space.sample())
+    rates = dict.fromkeys(vector, 0.0)
+    for _ in range(ROUNDS):
+        for key, env in vector.items():
+            rates[key] = max(rates[key], benchmark_vector_step(env, target_duration=d, seed=0))
+    steps = 2 * vector[sizes[0]].unwrapped.chunk if sizes else 0
+    for env in vector.values():
         env.close()
-        fig = Figure("DEAActuator-v0 twin vector", "gym.make_vec vector_entry_point + benchmark_vector_step", n, rate, rate / sync_rate)
+    sync_rate = rates["sync"]
+    figures.append(Figure("SyncVectorEnv(Pendulum-v1)", f"gym.make_vec sync + benchmark_vector_step, best of {ROUNDS}", 256, sync_rate, 1.0))
+    for n in sizes:
+        how = f"gym.make_vec vector_entry_point + benchmark_vector_step, best of {ROUNDS}"
+        fig = Figure("DEAActuator-v0 twin vector", how, n, rates[n], rates[n] / sync_rate)
         if memory:
-            peak = _vector_memory(make, steps)
+            peak = _vector_memory(lambda n=n: make(n), steps)
             fig.peak_memory_mb, fig.memory_per_env_kb = peak / 2**20, peak / n / 2**10
         figures.append(fig)
 
@@ -175,7 +181,7 @@ def format_table(result: dict[str, Any]) -> str:
     for name, met in result["targets_met"].items():
         lines.append(f"target {name}: {'met' if met else 'NOT met'}")
     lines.append(f"physics: {'compiled (numba)' if result['machine'].get('compiled_physics') else 'Python/numpy (numba not installed)'}")
-    lines.append(f"process peak RSS {result['peak_rss_mb']:.0f} MB; {result['duration_s']:g} s per line; {result['date']}")
+    lines.append(f"process peak RSS {result['peak_rss_mb']:.0f} MB; best of {ROUNDS} rounds of {result['duration_s']:g} s per line; {result['date']}")
     for name, rows in result.get("profiles", {}).items():
         lines.append(format_profile(name, rows))
     return "\n".join(lines)
@@ -190,7 +196,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
     """Arguments of ``scripts/bench_speed.py`` and ``dea-gym bench-speed``."""
     parser = parser or argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=3.0, help="seconds per benchmark line (default 3)")
+    parser.add_argument("--duration", type=float, default=3.0, help=f"seconds per round of a line, {ROUNDS} rounds (default 3)")
     parser.add_argument("--sizes", type=int, nargs="+", default=list(VECTOR_SIZES), help="vector env sizes (default 256 4096 16384)")
     parser.add_argument("--no-memory", action="store_true", help="skip the peak-memory runs")
     parser.add_argument("--no-profile", action="store_true", help="skip the closing profiles (run when a target is missed)")

@@ -5,7 +5,8 @@ builds :class:`DEAActuatorVectorEnv`. Sub-env ``i`` is the scalar env (same argu
 defaults) seeded with ``seed + i``: it draws its own plant (``randomize``), reference
 (``task="train"``) and sensor noise from its own generator, in the scalar env's order, so N sub-envs
 reproduce N scalar envs. The physics is :class:`dea_gym.plant.Plant` on a batch configuration (its
-array fields hold one value per sub-env); observation and reward are the scalar env's functions.
+array fields hold one value per sub-env); sensor reading, observation scaling and reward are the
+functions the scalar env calls.
 
 Autoreset follows Gymnasium's default ``NEXT_STEP`` mode: the step after a sub-env terminated or
 truncated resets it and returns its first observation, reward 0 and both flags false. ``DISABLED``
@@ -15,18 +16,23 @@ sub-envs, with a boolean ``_key`` array beside it.
 
 References: a sub-env does not store its whole reference. Each keeps a window of the references
 its observations read over the next ``reference_chunk`` control periods (at the default ``dt``, the
-trajectory sampled once per period: the previews are later samples); every window is refilled at
-once when the shared phase has run through them, so a step reads one row of all of them. Sub-envs
-whose trajectories are of one kind and shape are evaluated together
-(:func:`dea_gym.tasks.trajectories.stack`, same numbers); a sub-env that begins an episode fills its
-window from the current phase on; one that failed and holds still (autoreset disabled) falls behind
-the phase and is read apart. Sensor noise is drawn ``reference_chunk`` periods ahead from each
-sub-env's generator, which is put back at the end of an episode.
+trajectory sampled once per period: the previews are later samples), and the standard normals of
+its sensor noise for them, drawn from its generator, which is put back where the scalar env's would
+be at the end of an episode. Every window is refilled at once when the shared phase has run
+through them, so a step reads one row of all of them. Sub-envs whose trajectories are of one kind
+and shape are evaluated together (:func:`dea_gym.tasks.trajectories.stack`, same numbers); a
+sub-env that begins an episode fills its window from the current phase on; one that failed and
+holds still (autoreset disabled) falls behind the phase and is read apart.
 
-Memory per sub-env at the default ``reference_chunk`` of 512: the window (562 references, 12 bytes
-each with their float32 scaled copy) and the noise (4 KiB), plus the trajectory, the generator, the
-plant's parameters and state: about 14 KiB in all, 27 KiB at the peak of a refill (``dea-gym
-bench-speed`` measures the peak), where a whole 3 s reference with its previews would be 168 KiB.
+A step is two compiled calls when numba is installed: the plant's period
+(:func:`dea_gym.kernels.step_batch`) and :func:`_settle` of every sub-env (sensor reading,
+reward, flags, observation), a function that Python runs on index arrays without numba, with the
+same numbers.
+
+Memory per sub-env at the default ``reference_chunk`` of 512: the window (562 references, 4.4 KiB)
+and the noise (4 KiB), plus the trajectory, the generator, the plant's parameters and state: about
+11 KiB in all, 19 KiB at the peak of a refill (``dea-gym bench-speed`` measures the peak), where a
+whole 3 s reference with its previews would be 168 KiB.
 """
 
 from __future__ import annotations
