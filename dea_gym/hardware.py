@@ -19,7 +19,7 @@ from functools import cached_property
 
 import numpy as np
 
-from dea_gym.physics.jit import clip, isfinite, jitable, rint, select
+from dea_gym.physics.jit import ENABLED, clip, isfinite, jitable, numba, rint, select
 from dea_gym.physics.params import check_range
 
 
@@ -45,6 +45,10 @@ def reading(x, z, noise, resolution):
         steps = x / resolution
         x = select(isfinite(steps), rint(steps) * resolution, x)
     return x
+
+
+_read_one = numba.njit(cache=False, error_model="numpy")(reading) if ENABLED else reading
+""":func:`reading` of one displacement, compiled when numba is installed (a third of the cost)."""
 
 
 @dataclass(frozen=True)
@@ -125,7 +129,7 @@ class Sensor:
         """One :func:`reading` of the (already delayed) true displacement ``x``, drawing the noise
         from ``rng`` (nothing is drawn when there is none)."""
         if type(x) is float and type(self.noise) is float:  # one plant: Python floats, cheaper
-            return reading(x, rng.standard_normal() if self.noise > 0.0 else 0.0, self.noise, self.resolution)
+            return _read_one(x, rng.standard_normal() if self.noise > 0.0 else 0.0, self.noise, self.resolution)
         z = 0.0
         if np.any(self.noise > 0.0):
             z = rng.standard_normal() if np.ndim(x) == 0 else rng.standard_normal(np.shape(x))

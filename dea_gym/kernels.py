@@ -110,11 +110,13 @@ if ENABLED:
 
     @numba.njit(cache=False, error_model="numpy")
     def step_one(
-        state: tuple, voltage: float, command: float, decays: np.ndarray, end_decay: float, constants: np.ndarray, rig: Rig, h: float
+        state: tuple, voltage: float, command: float, decays: np.ndarray, end_decay: float, constants: np.ndarray, rig: tuple, h: float
     ) -> tuple[tuple, float, int]:
         """One period of one plant (``state`` a tuple of floats, ``voltage`` the amplifier's output,
-        ``decays`` of shape ``(substeps, 3)``, ``constants`` from :func:`pack`): the new state, the
+        ``decays`` of shape ``(substeps, 3)``, ``constants`` from :func:`pack`, ``rig`` the values of
+        a :class:`Rig` as a plain tuple: numba types a named one much slower): the new state, the
         output at the period's end and the new state's :func:`model.failure_code`."""
+        rig = Rig(*rig)
         p = _unpack(constants, 0)
         v0, u = drive(command, voltage, rig)
         new = advance(state, v0, u, decays, p, h)
@@ -162,10 +164,11 @@ if ENABLED:
         """One period of every member of a batch, in place: ``state`` of shape ``(n, batch)``,
         ``voltage`` (the amplifier's outputs), ``codes`` (failure codes: a member that failed
         holds still), ``command`` ``(batch,)``, ``decays`` ``(substeps, 3, batch)``, ``end_decay``
-        ``(batch,)``, ``constants`` from :func:`pack`, ``zeros`` a tuple of ``n`` zeros (it fixes
+        ``(batch,)``, ``constants`` from :func:`pack`, ``rig`` as for :func:`step_one`, ``zeros`` a tuple of ``n`` zeros (it fixes
         the state's length when compiling). The new displacements go into ``x`` and row ``head``
         of the sensor's delay line ``past``; ``drives`` ``(3, batch)`` and ``new`` (like ``state``)
         are scratch. The members are split into one contiguous share per thread."""
+        rig = Rig(*rig)
         n = state.shape[1]
         shares = numba.get_num_threads()
         for k in numba.prange(shares):

@@ -24,8 +24,8 @@ from typing import Any, Mapping, Union
 
 import numpy as np
 
-from dea_gym.hardware import DAC, Amplifier, Sensor
 from dea_gym import kernels
+from dea_gym.hardware import DAC, Amplifier, Sensor
 from dea_gym.physics import integrator, jit, model
 from dea_gym.physics.model import FAILURES
 from dea_gym.physics.params import PAPER, MembraneParams, check_range
@@ -296,7 +296,7 @@ class Plant:
         every member, or only for the members ``rows`` of a batch."""
         size = self.batch_shape[0] if self.batch_shape else 1
         if rows is None:
-            self._periods: dict[float, tuple[Any, Any, kernels.Rig]] = {}
+            self._periods: dict[float, tuple[Any, Any, kernels.Rig, tuple]] = {}
             self._constants = kernels.pack(self.p, size) if self._compiled else None
             self._zeros = (0.0,) * len(self.state)  # the state's length, as the batch kernel compiles for it
             self._next = np.empty_like(self.state) if self.batch_shape else None  # the batch kernel's scratch
@@ -307,13 +307,14 @@ class Plant:
         if self._dynamic:
             amp = self.config.amplifier
             amp = replace(amp, bandwidth=np.broadcast_to(amp.bandwidth, self.batch_shape)[rows])
-            for dt, (table, end, _) in self._periods.items():
+            for dt, (table, end, *_) in self._periods.items():
                 table[..., rows], end[rows] = self._decays(dt, amp, (len(rows),))
 
-    def _period(self, dt: float) -> tuple[Any, Any, kernels.Rig]:
+    def _period(self, dt: float) -> tuple[Any, Any, kernels.Rig, tuple]:
         """The amplifier's decays at the RK4 stage times of a period ``dt`` (rows of
-        :func:`integrator.stage_times`) and at its end, and the rig's numbers for such a period,
-        remembered: every period has the same, and the exponential is the costliest part of a stage."""
+        :func:`integrator.stage_times`) and at its end, and the rig's numbers for such a period (also
+        as a plain tuple, as the kernels take them), remembered: every period has the same, and the
+        exponential is the costliest part of a stage."""
         period = self._periods.get(dt)
         if period is None:
             amp, dac = self.config.amplifier, self.config.dac
@@ -325,7 +326,7 @@ class Plant:
                 dynamic=self._dynamic,
                 breakdown_field=float(self.config.breakdown_field),
             )
-            period = self._periods[dt] = (*self._decays(dt, amp, self.batch_shape), rig)
+            period = self._periods[dt] = (*self._decays(dt, amp, self.batch_shape), rig, tuple(rig))
         return period
 
     def _decays(self, dt: float, amp: Amplifier, shape: tuple[int, ...]) -> tuple[Any, Any]:
@@ -370,14 +371,14 @@ class Plant:
         """
         if self.failure is not None:
             return
-        decays, end_decay, rig = self._period(dt)
+        decays, end_decay, rig, rig_values = self._period(dt)
         h = dt / self.config.substeps
         if self.batch_shape and self._compiled:
             n = self.batch_shape[0]
             x = self._x = np.empty(n)  # a new array: the last step's may still be read
             kernels.step_batch(
                 self.state, self.voltage, self.failure_code, _members(command, n), decays, end_decay,
-                self._constants, rig, h, self._zeros, self._past, self._head, x, self._drives, self._next,
+                self._constants, rig_values, h, self._zeros, self._past, self._head, x, self._drives, self._next,
             )
         elif self.batch_shape:
             v0, u = kernels.drive(np.asarray(command, dtype=float), self.voltage, rig)
@@ -393,7 +394,7 @@ class Plant:
             self._past[self._head] = x
         else:
             if self._compiled:
-                new, v, code = kernels.step_one(self.state, self.voltage, float(command), decays, end_decay, self._constants, rig, h)
+                new, v, code = kernels.step_one(self.state, self.voltage, float(command), decays, end_decay, self._constants, rig_values, h)
             else:
                 v0, u = kernels.drive(float(command), self.voltage, rig)
                 v = integrator.lagged(v0, u, end_decay)
@@ -415,10 +416,9 @@ class Plant:
 
     def measure(self):
         """One sensor reading of the displacement, m."""
-        sensor, delayed = self.config.sensor, self.delayed
         if not (self.batch_shape and self._compiled):
-            return sensor.read(delayed, self.rng)
-        n = self.batch_shape[0]
+            return self.config.sensor.read(self._past[self._head], self.rng)
+        sensor, delayed, n = self.config.sensor, self.delayed, self.batch_shape[0]
         z = self.rng.standard_normal(self.batch_shape) if np.any(sensor.noise > 0.0) else np.zeros(n)
         out = np.empty(n)
         kernels.readings(delayed, _members(z, n), _members(sensor.noise, n), float(sensor.resolution), out)

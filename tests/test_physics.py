@@ -126,11 +126,11 @@ def test_compiled_steps_give_the_python_numbers_bit_for_bit():
             new = integrator.advance(s, v0, u, decays[i], m, 2.5e-4)
             v_end = integrator.lagged(v0, u, float(end[i]))
             new_code = int(model.failure_code(new[0], new[1], v_end, m, rig.breakdown_field))
-            assert kernels.step_one(s, v, float(commands[i]), decays[i], float(end[i]), kernels.pack(m), rig, 2.5e-4) == (new, v_end, new_code)
+            assert kernels.step_one(s, v, float(commands[i]), decays[i], float(end[i]), kernels.pack(m), tuple(rig), 2.5e-4) == (new, v_end, new_code)
             if code == 0:
                 python[i] = [s, v, new_code] if new_code == 3 else [new, v_end, new_code]
         table = np.ascontiguousarray(np.moveaxis(decays, 0, -1))
-        kernels.step_batch(state, voltage, codes, commands, table, end, kernels.pack(batch, 5), rig, 2.5e-4, (0.0,) * 5, past, k % 2, x, drives, scratch)
+        kernels.step_batch(state, voltage, codes, commands, table, end, kernels.pack(batch, 5), tuple(rig), 2.5e-4, (0.0,) * 5, past, k % 2, x, drives, scratch)
         assert np.array_equal(state, np.array([list(py[0]) for py in python]).T)
         assert np.array_equal(voltage, [py[1] for py in python]) and list(codes) == [py[2] for py in python]
         assert np.array_equal(x, model.displacement(state[0], batch)) and np.array_equal(past[k % 2], x)

@@ -365,9 +365,9 @@ class DEAActuatorVectorEnv(VectorEnv):
 
 
 def _in_threads(work: Callable[[Any], None], parts: Sequence[Any]) -> None:
-    """``work`` of every part, on ``_FILL_THREADS`` threads when there are several parts (numpy and
-    the generators let go of the GIL on large arrays; each part writes its own rows, so the result
-    does not depend on the order; a pool lives for one call only)."""
+    """``work`` of every part, on ``_FILL_THREADS`` threads when there are several parts (numpy lets
+    go of the GIL on large arrays; each part writes its own rows, so the result does not depend on
+    the order; a pool lives for one call only)."""
     if len(parts) > 1 and _FILL_THREADS > 1:
         with ThreadPoolExecutor(_FILL_THREADS) as pool:
             list(pool.map(work, parts))

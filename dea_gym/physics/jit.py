@@ -64,9 +64,9 @@ def select(condition, a, b):
 
 
 def clip(x, low, high):
-    """``x`` limited to ``[low, high]``: ``np.clip``'s numbers (``np.minimum(np.maximum(...))``, a
-    third of its cost on arrays)."""
-    if type(x) is float and type(low) is float and type(high) is float:
+    """``x`` limited to ``[low, high]`` (numbers when ``x`` is a float): ``np.clip``'s numbers
+    (``np.minimum(np.maximum(...))``, a third of its cost on arrays)."""
+    if type(x) is float:
         return min(max(x, low), high)
     return np.minimum(np.maximum(x, low), high)
 
