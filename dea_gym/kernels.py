@@ -2,12 +2,12 @@
 
 The demanded voltage goes through the DAC and the amplifier (:func:`drive`), RK4 integrates Eq. (1)
 over the period (:func:`dea_gym.physics.integrator.advance`), the failure check classifies the new
-state (:func:`dea_gym.physics.model.failure_code`) and the sensor reads the displacement
-(:func:`dea_gym.hardware.reading`). Python runs these functions as they are, on floats or arrays.
-With numba installed, :func:`step_one` runs them compiled for one plant and :func:`step_batch` for
+state (:func:`dea_gym.physics.model.failure_code`) and the sensor's delay line takes the new
+displacement (the sensor reads it with :func:`dea_gym.hardware.reading`). Python runs these
+functions as they are, on floats or arrays. With numba installed, :func:`step_one` runs them compiled for one plant and :func:`step_batch` for
 every member of a batch, with the same numbers: there the loop over members is the innermost, each
 member's state a tuple held in registers, so it vectorises (SIMD), and the members are split over
-the cores. :func:`readings` reads a batch's sensors.
+the cores.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from dea_gym.hardware import quantized, reading, slewed
+from dea_gym.hardware import quantized, slewed
 from dea_gym.physics import model
 from dea_gym.physics.integrator import advance, lagged, rk4_substep
 from dea_gym.physics.jit import ENABLED, clip, jitable, numba, replaced
@@ -176,9 +176,3 @@ if ENABLED:
             _drive_members(state, new, voltage, command, end_decay, rig, drives, lo, hi)
             _advance_members(new, drives[0], drives[1], decays, constants, h, zeros, lo, hi)
             _settle_members(state, new, voltage, codes, drives, constants, rig, past, head, x, lo, hi)
-
-    @numba.njit(cache=False, error_model="numpy")
-    def readings(x: np.ndarray, z: np.ndarray, noise: np.ndarray, resolution: float, out: np.ndarray) -> None:
-        """:func:`reading` of every member of a batch, into ``out``."""
-        for i in range(np.uint64(len(out))):
-            out[i] = reading(x[i], z[i], noise[i], resolution)

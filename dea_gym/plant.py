@@ -416,13 +416,7 @@ class Plant:
 
     def measure(self):
         """One sensor reading of the displacement, m."""
-        if not (self.batch_shape and self._compiled):
-            return self.config.sensor.read(self._past[self._head], self.rng)
-        sensor, delayed, n = self.config.sensor, self.delayed, self.batch_shape[0]
-        z = self.rng.standard_normal(self.batch_shape) if np.any(sensor.noise > 0.0) else np.zeros(n)
-        out = np.empty(n)
-        kernels.readings(delayed, _members(z, n), _members(sensor.noise, n), float(sensor.resolution), out)
-        return out
+        return self.config.sensor.read(self._past[self._head], self.rng)
 
 
 def _members(values, n: int) -> np.ndarray:

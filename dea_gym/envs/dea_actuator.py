@@ -368,19 +368,12 @@ def scaled(x):
     return clip((x - X_CENTER) / X_SCALE, -OBS_LIMIT, OBS_LIMIT)
 
 
-def observation(x_meas, x_meas_prev, scaled_refs, action) -> np.ndarray:
-    """The observation (float32) of one env (``scaled_refs`` a sequence of floats), or of a batch
-    (``scaled_refs`` an array, its leading axes those of the batch): the measured displacements now
-    and one period earlier (as :func:`scaled`), the references (already :func:`scaled`, last axis
-    ``REFERENCE_OFFSETS``) and the previous action (in [-1, 1])."""
-    if not isinstance(scaled_refs, np.ndarray):  # one env: one array made from the numbers, cheaper than writes
-        return np.array((scaled(x_meas), scaled(x_meas_prev), *scaled_refs, action), dtype=np.float32)
-    x = np.empty((*scaled_refs.shape[:-1], N_OBS), dtype=np.float32)
-    x[..., 0] = scaled(x_meas)
-    x[..., 1] = scaled(x_meas_prev)
-    x[..., 2:-1] = scaled_refs
-    x[..., -1] = action
-    return x
+def observation(x_meas: float, x_meas_prev: float, scaled_refs, action: float) -> np.ndarray:
+    """The observation (float32): the measured displacements now and one period earlier (as
+    :func:`scaled`), the references (a sequence of floats, already :func:`scaled`, one per
+    ``REFERENCE_OFFSETS``) and the previous action (in [-1, 1]). The vector env writes the same
+    entries in its compiled step."""
+    return np.array((scaled(x_meas), scaled(x_meas_prev), *scaled_refs, action), dtype=np.float32)
 
 
 @jitable

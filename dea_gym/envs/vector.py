@@ -50,7 +50,6 @@ from gymnasium.vector.utils import batch_space
 
 from dea_gym.envs.dea_actuator import (
     DEAActuatorEnv,
-    observation,
     real_array,
     reference_layout,
     reference_window,
@@ -76,16 +75,6 @@ _COPY_BLOCK = 64
 """Columns that :func:`_put_columns` copies at a time."""
 _FAILURE_NAMES = np.array([None, *FAILURES], dtype=object)
 """``info["failure"]`` for each failure code of a batch plant (0: none)."""
-
-
-class _DrawnNoise:
-    """Stands in for the generator of a batch plant's sensor: the standard normals of the current
-    period, one per sub-env, drawn beforehand from each sub-env's own generator."""
-
-    values: np.ndarray
-
-    def standard_normal(self, size: Any = None) -> np.ndarray:
-        return self.values
 
 
 class DEAActuatorVectorEnv(VectorEnv):
@@ -135,8 +124,7 @@ class DEAActuatorVectorEnv(VectorEnv):
         n, base = self.num_envs, self.template.base_plant
         self.tasks: list[Trajectory] = [self.template.task] * n
         self.rngs: list[np.random.Generator | None] = [None] * n
-        self._drawn = _DrawnNoise()
-        self.plant = Plant(_batch(base, n), rng=self._drawn)  # type: ignore[arg-type]
+        self.plant = Plant(_batch(base, n))  # its sensor is read by _settle, with each sub-env's noise
         self._noisy = bool(np.any(base.sensor.noise > 0.0))
         self._sensor_noise = self.plant.config.sensor.noise  # the batch's array, rewritten in place
         self._resolution = float(base.sensor.resolution)
@@ -199,13 +187,11 @@ class DEAActuatorVectorEnv(VectorEnv):
         rows = np.flatnonzero(mask)
         self._begin_episodes(rows, [seeds[i] for i in rows])
         self._prepare(mask, rows)
-        x_meas = self._measure()
-        self._x_meas[rows] = self._x_meas_prev[rows] = x_meas[rows]
-        self._noise_used[rows] += 1
+        # The other sub-envs show what they showed: held (not alive), with their previous action.
+        out = self._observe(self._action.copy(), alive=np.zeros(self.num_envs, dtype=bool), new=mask)
         self._autoreset[rows] = False
         self._started = self._started or bool(mask.all())
-        x_ref, refs_seen = self._references()
-        return observation(self._x_meas, self._x_meas_prev, refs_seen, self._action), self._info(x_ref)
+        return out.obs, self._info(out.x_ref)
 
     def step(self, actions):
         if not self._started:
@@ -229,7 +215,16 @@ class DEAActuatorVectorEnv(VectorEnv):
         if rows.size:
             self._begin_episodes(rows, [None] * rows.size)
         self._prepare(alive | new, rows)
-        n = self.num_envs
+        out = self._observe(a, alive, new)
+        if self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP:
+            self._autoreset = out.terminated | out.truncated
+        return out.obs, out.reward, out.terminated, out.truncated, self._info(out.x_ref)
+
+    # -- internals ---------------------------------------------------------------------------
+    def _observe(self, a: np.ndarray, alive: np.ndarray, new: np.ndarray) -> _Members:
+        """Every sub-env's reading, reward, flags and observation after the plant's period
+        (:func:`_settle`), for actions ``a``; ``alive`` and ``new`` as :class:`_Members` says."""
+        n, plant = self.num_envs, self.plant
         out = _Members(
             x=plant.x, delayed=plant.delayed, noise=self._sensor_noise, normals=self._normals, noise_start=self._noise_start, noise_used=self._noise_used,
             alive=alive, new=new, codes=plant.failure_code, elapsed=self._elapsed, lag=self._lag, a=a,
@@ -243,11 +238,8 @@ class DEAActuatorVectorEnv(VectorEnv):
             _settle_all(out, *period)
         else:
             _settle(self._rows, out, *period)
-        if self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP:
-            self._autoreset = out.terminated | out.truncated
-        return out.obs, out.reward, out.terminated, out.truncated, self._info(out.x_ref)
+        return out
 
-    # -- internals ---------------------------------------------------------------------------
     def _begin_episodes(self, rows: np.ndarray, seeds: Sequence[int | None]) -> None:
         """New episodes for sub-envs ``rows``: each draws its plant and reference from its own
         generator (a fresh one for a given seed), as the scalar env's reset does."""
@@ -331,24 +323,6 @@ class DEAActuatorVectorEnv(VectorEnv):
 
         _in_threads(evaluate, blocks)
         _put_columns(self._window, phase * self._layout[0], rows, windows)
-
-    def _references(self) -> tuple[np.ndarray, np.ndarray]:
-        """Every sub-env's reference now (m, shape ``(num_envs,)``) and the references its
-        observation shows (``(num_envs, 7)``: now and the six previews, as :func:`scaled`)."""
-        stride, columns = self._layout
-        now = self._phase * stride
-        x_ref, seen = self._window[now].copy(), self._window[now + columns]
-        behind = np.flatnonzero(self._lag)
-        if behind.size:
-            then = (self._phase - self._lag[behind]) * stride
-            x_ref[behind] = self._window[then, behind]
-            seen[:, behind] = self._window[then + columns[:, None], behind]
-        return x_ref, scaled(seen.T)
-
-    def _measure(self) -> np.ndarray:
-        if self._noisy:
-            self._drawn.values = self._normals[np.minimum(self._noise_start + self._noise_used, self.chunk - 1), self._rows]
-        return np.asarray(self.plant.measure(), dtype=np.float64)
 
     def _info(self, x_ref: np.ndarray) -> dict[str, Any]:
         plant = self.plant
