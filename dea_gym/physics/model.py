@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from dea_gym.physics.jit import ENABLED, jitable, overload, replaced, select
+from dea_gym.physics.jit import ENABLED, isfinite, jitable, overload, replaced, select
 from dea_gym.physics.params import MembraneParams
 
 
@@ -114,7 +114,7 @@ def failure_code(lam, lam_dot, voltage, p: MembraneParams, breakdown_field):
     at or below 0 (2), before a true field in Part A above ``breakdown_field`` (1). Numbers or arrays."""
     code = select(electric_field(voltage, lam, p) > breakdown_field, 1, 0)
     code = select((lam <= 0.0) | (part_b_tension(lam, p) <= 0.0), 2, code)
-    return select(np.isfinite(lam) & np.isfinite(lam_dot), code, 3)
+    return select(isfinite(lam) & isfinite(lam_dot), code, 3)
 
 
 @jitable

@@ -140,12 +140,13 @@ class MembraneParams:
 
     @classmethod
     def field_names(cls) -> tuple[str, ...]:
-        return _init_fields(cls)
+        return init_field_names(cls)
 
 
 @lru_cache(maxsize=None)
-def _init_fields(cls: type) -> tuple[str, ...]:
-    return tuple(f.name for f in fields(cls) if f.init)
+def init_field_names(kind: type) -> tuple[str, ...]:
+    """The names of a dataclass's fields that its constructor takes, in order (remembered)."""
+    return tuple(f.name for f in fields(kind) if f.init)
 
 
 PAPER = MembraneParams()

@@ -13,8 +13,7 @@ evaluates all ``m`` at once, with the same numbers (the vector env fills its ref
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
-from functools import lru_cache
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
@@ -22,7 +21,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from dea_gym.csvfile import read_columns
-from dea_gym.physics.params import check_range
+from dea_gym.physics.params import check_range, init_field_names
 
 MAX_DISPLACEMENT = 1e-3
 """Largest reference displacement accepted, m: far beyond the paper's 110 um range, and about
@@ -318,18 +317,13 @@ def stack(trajectories: Sequence[Trajectory]) -> Trajectory:
         return np.array([v[j] if k is None else v[j][k] for v in values], dtype=float)[:, None]
 
     fields_ = {}
-    for j, (name, value) in enumerate(zip(_init_names(type(first)), values[0])):
+    for j, (name, value) in enumerate(zip(init_field_names(type(first)), values[0])):
         fields_[name] = tuple(column(j, k) for k in range(len(value))) if isinstance(value, tuple) else column(j)
     return type(first)(**fields_)
 
 
-@lru_cache(maxsize=None)
-def _init_names(kind: type) -> tuple[str, ...]:
-    return tuple(f.name for f in fields(kind) if f.init)
-
-
 def _init_values(trajectory: Trajectory) -> list:
-    return [getattr(trajectory, name) for name in _init_names(type(trajectory))]
+    return [getattr(trajectory, name) for name in init_field_names(type(trajectory))]
 
 
 def load_trajectory(path: str | Path) -> Sampled:
