@@ -36,7 +36,7 @@ def feedforward_voltages(task: Trajectory, dt: float, n_steps: int, p: MembraneP
     v_edges[0] = 0.0  # the plant starts at rest
     force = p.M * np.diff(v_edges) / (dt * p.L1)
     factor = np.zeros(n_steps)
-    for t, w in zip(inside, weights):
+    for t, w in zip(inside, weights, strict=True):
         lam = model.stretch(task.position(t), p)
         force = force + w * (p.c * task.velocity(t) / p.L1 - model.elastic_force(lam, p))
         factor = factor + w * model.electrostatic_factor(lam, p)
@@ -62,7 +62,11 @@ def lag_inverse(phi_sq: np.ndarray, bandwidth: float, dt: float, v_max: float) -
     out, v0 = np.empty(len(phi_sq)), 0.0
     for k, target in enumerate(phi_sq):
         beta, gamma = 2.0 * v0 * (mean_decay - mean_decay_sq), v0 * v0 * mean_decay_sq
-        u = 0.0 if target <= gamma else (-beta + math.sqrt(beta * beta + 4.0 * alpha * (target - gamma))) / (2.0 * alpha)
+        u = (
+            0.0
+            if target <= gamma
+            else (-beta + math.sqrt(beta * beta + 4.0 * alpha * (target - gamma))) / (2.0 * alpha)
+        )
         out[k] = u = min(u, v_max)
         v0 = u + (v0 - u) * a
     return out

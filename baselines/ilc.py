@@ -25,7 +25,7 @@ loop with the learned voltages.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 from scipy.optimize import minimize
@@ -65,7 +65,9 @@ def bounded_least_squares(
         return float(r @ r + rho * (d @ d)), 2.0 * (adjoint(r) + rho * d)
 
     bounds = np.column_stack([low, high])
-    return minimize(cost, np.zeros(len(low)), jac=True, method="L-BFGS-B", bounds=bounds, options={"maxiter": iterations}).x
+    return minimize(
+        cost, np.zeros(len(low)), jac=True, method="L-BFGS-B", bounds=bounds, options={"maxiter": iterations}
+    ).x
 
 
 class ILC(Agent):
@@ -95,7 +97,9 @@ class ILC(Agent):
     def reset(self, task: Trajectory, context: AgentContext) -> None:
         self._context = context
         dt, n, p = context.dt, task.steps(context.dt), context.model
-        reference = smoothed_reference(task, context, ShapedFeedforward.min_transition, ShapedFeedforward.voltage_margin)
+        reference = smoothed_reference(
+            task, context, ShapedFeedforward.min_transition, ShapedFeedforward.voltage_margin
+        )
         volts, _ = feedforward_voltages(reference, dt, n, p)
         target = reference.position((np.arange(n) + 1) * dt)
         lam = model.stretch(target, p)

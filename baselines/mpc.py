@@ -71,7 +71,10 @@ class MPC(Agent):
 
     name = "mpc"
     knowledge = Knowledge(
-        model="paper Eq. (1)", identified=f"{LATENCY_FAMILY}, first-order amplifier lag, white sensor noise", simulator_family=True, preview=True
+        model="paper Eq. (1)",
+        identified=f"{LATENCY_FAMILY}, first-order amplifier lag, white sensor noise",
+        simulator_family=True,
+        preview=True,
     )
     horizon = 20
     """Prediction horizon, periods (20 ms: more than one period of the 63 Hz mode)."""
@@ -88,13 +91,17 @@ class MPC(Agent):
         self._context = context
         dt, n, p = context.dt, task.steps(context.dt), context.model
         linear = LinearModel(p)
-        reference = smoothed_reference(task, context, ShapedFeedforward.min_transition, ShapedFeedforward.voltage_margin)
+        reference = smoothed_reference(
+            task, context, ShapedFeedforward.min_transition, ShapedFeedforward.voltage_margin
+        )
         volts, clipped = feedforward_voltages(reference, dt, n, p)
         step = identify_step(context)
         volts = lag_inverse(volts * volts, step.bandwidth, dt, context.v_max)
         self._nominal_x = reference.position(np.arange(n + self.horizon) * dt)
         self._lam = model.stretch(self._nominal_x, p)
-        w_nom = np.concatenate([linear.force(volts, self._lam[:n]), np.full(self.horizon, linear.force(volts[-1], self._lam[n - 1]))])
+        w_nom = np.concatenate(
+            [linear.force(volts, self._lam[:n]), np.full(self.horizon, linear.force(volts[-1], self._lam[n - 1]))]
+        )
         self._w_nom = w_nom
         self._top = linear.force(context.v_max, self._lam)
         self._linear = linear
@@ -117,7 +124,9 @@ class MPC(Agent):
         # Condensed prediction of dx over the horizon: dx = Phi s0 + Gamma z.
         powers = [np.linalg.matrix_power(ad, i) for i in range(self.horizon + 1)]
         phi = np.array([powers[i + 1][0] for i in range(self.horizon)])
-        gamma = np.array([[(powers[i - j] @ bd)[0, 0] if j <= i else 0.0 for j in range(self.horizon)] for i in range(self.horizon)])
+        gamma = np.array(
+            [[(powers[i - j] @ bd)[0, 0] if j <= i else 0.0 for j in range(self.horizon)] for i in range(self.horizon)]
+        )
         self._phi, self._gamma = phi, gamma
         self._h = gamma.T @ gamma + self.rho * np.eye(self.horizon) / scale**2
         self.latency = step.latency
@@ -125,7 +134,10 @@ class MPC(Agent):
         self._pending: deque[float] = deque([0.0] * self.latency)
         self._k = 0
         self.stats = {
-            "clipped": clipped, "constrained": 0, "sensor_noise_um": float(noise) / 1e-6, "latency": self.latency,
+            "clipped": clipped,
+            "constrained": 0,
+            "sensor_noise_um": float(noise) / 1e-6,
+            "latency": self.latency,
             "amp_bandwidth_hz": step.bandwidth,
         }
 

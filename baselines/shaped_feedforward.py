@@ -15,6 +15,7 @@ is right.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -53,7 +54,9 @@ class SmoothStair(Trajectory):
 
     def __post_init__(self) -> None:
         if len(self.widths) != len(self.stair.levels):
-            raise ValueError(f"SmoothStair.widths must have one width per level ({len(self.stair.levels)}); got {len(self.widths)}")
+            raise ValueError(
+                f"SmoothStair.widths must have one width per level ({len(self.stair.levels)}); got {len(self.widths)}"
+            )
         for i, w in enumerate(self.widths):
             if not 0.0 < w <= self.stair.hold:
                 raise ValueError(f"SmoothStair.widths[{i}] must lie in (0, {self.stair.hold}] s; got {w!r}")
@@ -64,7 +67,7 @@ class SmoothStair(Trajectory):
         levels = np.asarray(self.stair.levels)
         jumps = np.diff(levels, prepend=0.0)
         starts = [0.0] + [i * self.stair.hold - 0.5 * w for i, w in enumerate(self.widths) if i > 0]
-        return list(zip(starts, self.widths, jumps))
+        return list(zip(starts, self.widths, jumps, strict=True))
 
     def _eval(self, t, order):
         out = np.zeros_like(t)
@@ -94,7 +97,7 @@ def smoothed_reference(task: Trajectory, context: AgentContext, floor: float, ma
     levels = (0.0, *task.levels)
     widths = tuple(
         min(shortest_transition(a, b, context.model, margin * context.v_max, floor), task.hold)
-        for a, b in zip(levels[:-1], levels[1:])
+        for a, b in itertools.pairwise(levels)
     )
     return SmoothStair(stair=task, widths=widths)
 
@@ -118,7 +121,9 @@ class ShapedFeedforward(Feedforward):
     def reset(self, task: Trajectory, context: AgentContext) -> None:
         self._context = context
         self.reference = smoothed_reference(task, context, self.min_transition, self.voltage_margin)
-        self._voltages, clipped = feedforward_voltages(self.reference, context.dt, task.steps(context.dt), context.model)
+        self._voltages, clipped = feedforward_voltages(
+            self.reference, context.dt, task.steps(context.dt), context.model
+        )
         self.stats = {"clipped": clipped}
         if isinstance(self.reference, SmoothStair):
             self.stats["transition_ms"] = 1e3 * float(np.mean(self.reference.widths))

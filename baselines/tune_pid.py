@@ -51,12 +51,19 @@ def cost(theta: np.ndarray, agent_type: type[PIDAgent], plant: str, seeds: list[
     return total / len(seeds)
 
 
-def tune(agent_type: type[PIDAgent], start: PIDGains, plant: str, episodes: int, iterations: int) -> tuple[PIDGains, float]:
+def tune(
+    agent_type: type[PIDAgent], start: PIDGains, plant: str, episodes: int, iterations: int
+) -> tuple[PIDGains, float]:
     """Nelder-Mead from ``start``; returns the best gains and their cost (um)."""
     seeds = list(range(TUNING_SEED_START, TUNING_SEED_START + episodes))
     theta0 = np.log([start.kp, start.ki, start.kd, start.tf])
-    result = minimize(cost, theta0, args=(agent_type, plant, seeds), method="Nelder-Mead",
-                      options={"maxfev": iterations, "xatol": 0.02, "fatol": 0.005})
+    result = minimize(
+        cost,
+        theta0,
+        args=(agent_type, plant, seeds),
+        method="Nelder-Mead",
+        options={"maxfev": iterations, "xatol": 0.02, "fatol": 0.005},
+    )
     return gains_from(result.x), float(result.fun)
 
 

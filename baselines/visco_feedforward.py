@@ -108,7 +108,7 @@ def identify(context: AgentContext, latency: int = 0) -> tuple[MembraneParams, f
     drive = (model.electrostatic_factor(lam, p) * volts * volts)[use]
     shape = model.spring_shape(lam, p)
     raw_states = branch_states(model.stretch(reading, p), TAU_GRID, dt, p.prestretch1)
-    relaxation = {tau: shape - model.spring_shape(q, p) for tau, q in zip(TAU_GRID, raw_states)}
+    relaxation = {tau: shape - model.spring_shape(q, p) for tau, q in zip(TAU_GRID, raw_states, strict=True)}
     # Least squares through the Gram matrix of every column once: for a pair of times,
     # |A m - y|^2 = |L' m - L^-1 A'y|^2 + |y|^2 - |L^-1 A'y|^2 with A'A = L L'.
     columns = -p.G * np.column_stack([shape] + [relaxation[tau] for tau in TAU_GRID])[use]
@@ -131,7 +131,7 @@ def identify(context: AgentContext, latency: int = 0) -> tuple[MembraneParams, f
         if best[0] < KEEP_BRANCH * chosen[0]:
             chosen = best
     residual_sq, moduli, pair = chosen
-    kept = [(float(m), TAU_GRID[i - 1]) for m, i in zip(moduli[1:], pair) if m > 0.0]
+    kept = [(float(m), TAU_GRID[i - 1]) for m, i in zip(moduli[1:], pair, strict=True) if m > 0.0]
     fitted = p.replace(mu=float(moduli[0]), visco_mu=tuple(m for m, _ in kept), visco_tau=tuple(t for _, t in kept))
     return fitted, float(np.sqrt(max(residual_sq, 0.0) / np.count_nonzero(use)))
 
@@ -142,7 +142,9 @@ def dynamic_stiffness_columns(omega: np.ndarray, x: np.ndarray, tau: float) -> n
     return np.column_stack([s * s * x, s * x, s * tau / (1.0 + s * tau) * x])
 
 
-def identify_dynamics(context: AgentContext, static: MembraneParams, latency: int = 0, bandwidth: float = math.inf) -> MembraneParams:
+def identify_dynamics(
+    context: AgentContext, static: MembraneParams, latency: int = 0, bandwidth: float = math.inf
+) -> MembraneParams:
     """``static`` (the staircase fit) with the mass, the damping and one fast Maxwell branch fitted to
     a force sweep about ``CHIRP_CENTRE``: the dynamic stiffness of the linearised model,
 
@@ -177,7 +179,7 @@ def identify_dynamics(context: AgentContext, static: MembraneParams, latency: in
     dlam = dlam * np.exp(-0.5j * om * dt) / np.sinc(om * dt / (2.0 * np.pi))
     known = k_eq + sum(
         float(model.linear_stiffness(p.replace(mu=mu_k), lam0)) * 1j * om * tau_k / (1.0 + 1j * om * tau_k)
-        for mu_k, tau_k in zip(p.visco_mu, p.visco_tau)
+        for mu_k, tau_k in zip(p.visco_mu, p.visco_tau, strict=True)
     )
     target = w_hat - known * dlam
     best = (np.inf, None)
@@ -191,7 +193,7 @@ def identify_dynamics(context: AgentContext, static: MembraneParams, latency: in
             best = (residual, (coef / scale, tau))
     (mass, damping, k_fast), tau = best[1]
     mu_fast = k_fast / float(model.linear_stiffness(p.replace(mu=1.0), lam0))
-    branches = [(m, t) for m, t in ((mu_fast, tau), *zip(p.visco_mu, p.visco_tau)) if m > 0.0]
+    branches = [(m, t) for m, t in ((mu_fast, tau), *zip(p.visco_mu, p.visco_tau, strict=True)) if m > 0.0]
     # A bound of the non-negative fit (no mass or no damping) means the sweep did not determine it
     # (e.g. a latency estimate a period off turns the phase into negative damping): keep the paper's.
     mass = float(mass) if mass > 0.0 else p.M
@@ -209,7 +211,7 @@ def visco_voltages(task: Trajectory, dt: float, n: int, p: MembraneParams) -> tu
     shape = model.spring_shape(lam, p)
     branches = sum(
         model.branch_force(shape, q, mu_k, p)
-        for q, mu_k in zip(branch_states(lam, p.visco_tau, dt, p.prestretch1), p.visco_mu)
+        for q, mu_k in zip(branch_states(lam, p.visco_tau, dt, p.prestretch1), p.visco_mu, strict=True)
     )
     phi_sq = volts * volts - branches / model.electrostatic_factor(lam, p)
     return np.sqrt(np.maximum(phi_sq, 0.0)), int(np.count_nonzero(phi_sq < 0.0))
@@ -242,14 +244,21 @@ class ViscoFeedforward(Feedforward):
         static, residual = identify(context, step.latency)
         fitted = identify_dynamics(context, static, step.latency, step.bandwidth)
         self.identified = fitted
-        reference = smoothed_reference(task, context, ShapedFeedforward.min_transition, ShapedFeedforward.voltage_margin)
+        reference = smoothed_reference(
+            task, context, ShapedFeedforward.min_transition, ShapedFeedforward.voltage_margin
+        )
         volts, clipped = visco_voltages(reference, context.dt, task.steps(context.dt), fitted)
         self._voltages = lag_inverse(volts * volts, step.bandwidth, context.dt, context.v_max)
         self.stats = {
-            "clipped": clipped, "latency": step.latency, "amp_bandwidth_hz": step.bandwidth, "fit_residual": residual,
-            "mu_kpa": fitted.mu / 1e3, "M_g": fitted.M * 1e3, "c": fitted.c,
+            "clipped": clipped,
+            "latency": step.latency,
+            "amp_bandwidth_hz": step.bandwidth,
+            "fit_residual": residual,
+            "mu_kpa": fitted.mu / 1e3,
+            "M_g": fitted.M * 1e3,
+            "c": fitted.c,
         }
-        for i, (mu_k, tau_k) in enumerate(zip(fitted.visco_mu, fitted.visco_tau)):
+        for i, (mu_k, tau_k) in enumerate(zip(fitted.visco_mu, fitted.visco_tau, strict=True)):
             self.stats[f"branch{i + 1}_kpa"] = mu_k / 1e3
             self.stats[f"branch{i + 1}_tau_s"] = tau_k
         self._k = 0

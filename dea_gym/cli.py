@@ -5,14 +5,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from dea_gym.benchmark.executors import EXECUTORS
 from dea_gym.plant import PROFILES
 from dea_gym.tables import markdown_table
 from dea_gym.tasks import PAPER_TASKS
-
 
 AGENT_PATH = "module:factory (e.g. mymod:make_agent for mymod.py in the current directory)"
 """How the help names an agent given by import path."""
@@ -49,7 +48,9 @@ def _print_evaluation(what: str, results: dict[str, dict], args: argparse.Namesp
         for n, m in results.items()
     ]
     print(f"{what} on plant {args.plant} (dt {args.dt:g} ms, seed {args.seed})\n")
-    print(markdown_table(["task", "e_rms µm", "e_rms meas µm", "max abs e µm", "rel %", "V rms kV", "failure"], rows, 3))
+    print(
+        markdown_table(["task", "e_rms µm", "e_rms meas µm", "max abs e µm", "rel %", "V rms kV", "failure"], rows, 3)
+    )
     stair = results.get("stair")
     if stair:
         n_stairs = sum(1 for k in stair if k.endswith("_osc"))
@@ -57,7 +58,10 @@ def _print_evaluation(what: str, results: dict[str, dict], args: argparse.Namesp
         print(
             markdown_table(
                 ["stair", "e_rms osc µm", "e_rms steady µm", "final x µm"],
-                [[i, stair[f"stair{i}_osc"], stair[f"stair{i}_steady"], stair[f"stair{i}_final"]] for i in range(1, n_stairs + 1)],
+                [
+                    [i, stair[f"stair{i}_osc"], stair[f"stair{i}_steady"], stair[f"stair{i}_final"]]
+                    for i in range(1, n_stairs + 1)
+                ],
                 3,
             )
         )
@@ -97,7 +101,13 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
         raise ValueError("--quick runs 0 randomised plants; leave out --plants or --quick")
     plants = 0 if args.quick else DEFAULT_PLANTS if args.plants is None else args.plants
     out = args.out or ("results/quick" if args.quick else "results")
-    spec = BenchmarkSpec(agents=args.agents, tasks=args.tasks, plants=plants, profiles=args.plant or default_profiles(), dt=args.dt * 1e-3)
+    spec = BenchmarkSpec(
+        agents=args.agents,
+        tasks=args.tasks,
+        plants=plants,
+        profiles=args.plant or default_profiles(),
+        dt=args.dt * 1e-3,
+    )
     if args.agents == "all":
         print(f"agents: {', '.join(spec.agents)}", file=sys.stderr)
     command = f"dea-gym benchmark --agents {args.agents} --tasks {args.tasks} --plants {plants} --plant {','.join(spec.profiles)} --dt {args.dt:g} --out {out}"
@@ -121,7 +131,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         print(f"wrote {Path(args.out) / 'reproduction.md'} and {len(figures)} figures")
         return 0
     print(reproduce_ensemble(Path(args.out), plants, seed=args.seed))
-    print(f"wrote {Path(args.out) / 'ensemble.md'} and, per plant, {Path(args.out)}/<plant>/reproduction.md and its figures")
+    print(
+        f"wrote {Path(args.out) / 'ensemble.md'} and, per plant, {Path(args.out)}/<plant>/reproduction.md and its figures"
+    )
     return 0
 
 
@@ -139,23 +151,44 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     ev = sub.add_parser("evaluate", help="run one agent on paper tasks and print e_rms")
-    ev.add_argument("--agent", default="feedforward", help=f"an agent name (default: feedforward) or your own agent's factory as {AGENT_PATH}")
+    ev.add_argument(
+        "--agent",
+        default="feedforward",
+        help=f"an agent name (default: feedforward) or your own agent's factory as {AGENT_PATH}",
+    )
     ev.add_argument("--task", default="all", help=f"'all' or a comma list of {list(PAPER_TASKS)}")
     ev.add_argument("--plant", default="nominal", choices=sorted(PROFILES), help="plant profile")
     ev.add_argument("--dt", type=float, default=1.0, help="control period in ms (default 1)")
     ev.add_argument("--seed", type=int, default=0, help="reset seed (plant noise and randomisation)")
     ev.add_argument("--json", metavar="PATH", help="also write task -> metrics as JSON")
-    ev.add_argument("--model", metavar="PATH.zip", help="evaluate this saved SB3 model instead of --agent (loaded without unpickling its data)")
+    ev.add_argument(
+        "--model",
+        metavar="PATH.zip",
+        help="evaluate this saved SB3 model instead of --agent (loaded without unpickling its data)",
+    )
     ev.add_argument("--algo", choices=("ppo", "sac", "td3"), help="with --model: the SB3 algorithm that trained it")
-    ev.add_argument("--residual", action="store_true", help="with --model: a residual policy (a correction of the paper's feedforward)")
-    ev.add_argument("--residual-scale", type=float, help="with --residual: its action range (default: from the run's manifest.json beside the model)")
-    ev.add_argument("--vecnormalize", metavar="PATH", help="with --model: VecNormalize.save statistics (default: <model>.vecnormalize.pkl or vecnormalize.pkl beside it, if there)")
+    ev.add_argument(
+        "--residual",
+        action="store_true",
+        help="with --model: a residual policy (a correction of the paper's feedforward)",
+    )
+    ev.add_argument(
+        "--residual-scale",
+        type=float,
+        help="with --residual: its action range (default: from the run's manifest.json beside the model)",
+    )
+    ev.add_argument(
+        "--vecnormalize",
+        metavar="PATH",
+        help="with --model: VecNormalize.save statistics (default: <model>.vecnormalize.pkl or vecnormalize.pkl beside it, if there)",
+    )
     ev.set_defaults(func=cmd_evaluate)
 
     rp = sub.add_parser("reproduce", help="the paper's experiments on the twin: figures and a paper-vs-twin table")
     rp.add_argument("--out", default="results/reproduce", help="output folder (default results/reproduce)")
     rp.add_argument(
-        "--plant", default=None,
+        "--plant",
+        default=None,
         help=f"plant profile or comma list of {sorted(PROFILES)} (default: every twin of the ensemble, each into OUT/<plant>)",
     )
     rp.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
@@ -168,17 +201,29 @@ def build_parser() -> argparse.ArgumentParser:
     tr.set_defaults(func=cmd_train)
 
     bm = sub.add_parser("benchmark", help="every agent x paper task x evaluation plant -> leaderboard (resumable)")
-    bm.add_argument("--agents", default="all", help=f"'all' (every named agent) or a comma list of agent names and factories {AGENT_PATH}")
-    bm.add_argument("--tasks", default="all", help=f"'all' or a comma list of {list(PAPER_TASKS)}")
-    bm.add_argument("--plants", type=int, default=None, help="held-out randomised plants of each profile besides its calibrated one (default 3)")
     bm.add_argument(
-        "--plant", default=None,
+        "--agents",
+        default="all",
+        help=f"'all' (every named agent) or a comma list of agent names and factories {AGENT_PATH}",
+    )
+    bm.add_argument("--tasks", default="all", help=f"'all' or a comma list of {list(PAPER_TASKS)}")
+    bm.add_argument(
+        "--plants",
+        type=int,
+        default=None,
+        help="held-out randomised plants of each profile besides its calibrated one (default 3)",
+    )
+    bm.add_argument(
+        "--plant",
+        default=None,
         help=f"plant profile or comma list of profiles of {sorted(PROFILES)} (default: the ensemble of twins, else nominal)",
     )
     bm.add_argument("--dt", type=float, default=1.0, help="control period in ms (default 1)")
     bm.add_argument("--executor", default="process", choices=EXECUTORS, help="where cells run (default: process pool)")
     bm.add_argument("--workers", type=int, default=None, help="parallel workers (default: all cores)")
-    bm.add_argument("--address", default=None, help="Ray cluster to join (with --executor ray; default: start a local one)")
+    bm.add_argument(
+        "--address", default=None, help="Ray cluster to join (with --executor ray; default: start a local one)"
+    )
     bm.add_argument("--out", default=None, help="output folder (default results/, or results/quick/ with --quick)")
     bm.add_argument("--quick", action="store_true", help="each profile's calibrated plant only (no randomised plants)")
     bm.add_argument("--fresh", action="store_true", help="discard the cells already in the output folder")

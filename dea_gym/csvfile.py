@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import csv
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -31,12 +31,14 @@ def read_columns(path: str | Path, columns: Sequence[str], units: str) -> dict[s
                 if not any(cell.strip() for cell in row):
                     continue  # a blank line
                 values = []
-                for c, i in zip(columns, index):
+                for c, i in zip(columns, index, strict=True):
                     cell = row[i] if i < len(row) else ""
                     try:
                         values.append(float(cell))
                     except ValueError:
-                        raise ValueError(f"{path}: row {reader.line_num}, column {c!r}: every value must be a number; got {cell!r:.40}") from None
+                        raise ValueError(
+                            f"{path}: row {reader.line_num}, column {c!r}: every value must be a number; got {cell!r:.40}"
+                        ) from None
                 data.append(values)
     except (UnicodeDecodeError, csv.Error) as e:
         raise ValueError(f"{path}: must be a text CSV file with a header row ({e})") from None

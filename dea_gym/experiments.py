@@ -101,7 +101,9 @@ def _tile(obj: Any, n_exp: int) -> Any:
     return obj
 
 
-def _run_together(config: PlantConfig, programs: dict[str, np.ndarray], dt: float, seed: int) -> dict[str, tuple[np.ndarray, Response]]:
+def _run_together(
+    config: PlantConfig, programs: dict[str, np.ndarray], dt: float, seed: int
+) -> dict[str, tuple[np.ndarray, Response]]:
     """Run every program on every plant of ``config`` in one batched simulation."""
     shape = Plant(config).batch_shape
     single = not shape
@@ -170,7 +172,9 @@ def paper_numbers(run: PaperRun) -> dict[str, Any]:
     ``rising_time`` (s); per paper task ``e_rms_meas:<task>`` and ``e_rms:<task>`` (µm); for the
     stair ``stair2_osc_meas``, ``stair2_steady_meas``, ``stair2_final``, ``stair4_final`` (µm).
     """
-    mu = sysid.fit_shear_modulus([sysid.Record(t=r.t, voltage=v, x=r.x_meas, source="ramp") for v, r in run.ramps], PAPER)
+    mu = sysid.fit_shear_modulus(
+        [sysid.Record(t=r.t, voltage=v, x=r.x_meas, source="ramp") for v, r in run.ramps], PAPER
+    )
     chirp_v, chirp = run.chirp
     settling, rising = step_times(run.step[1])
     peak = np.max(chirp.x_meas, axis=0)
@@ -184,12 +188,21 @@ def paper_numbers(run: PaperRun) -> dict[str, Any]:
     for name, (_, r) in run.feedforward.items():
         task = PAPER_TASKS[name]
         ref = task.position(r.t)
-        episode = Episode(t=r.t, x=r.x, x_meas=r.x_meas, x_ref=ref if r.x.ndim == 1 else ref[:, None], voltage=r.voltage, failure=None)
+        episode = Episode(
+            t=r.t, x=r.x, x_meas=r.x_meas, x_ref=ref if r.x.ndim == 1 else ref[:, None], voltage=r.voltage, failure=None
+        )
         m = tracking_metrics(episode, task)
         numbers[f"e_rms_meas:{name}"] = m["e_rms_meas"]
         numbers[f"e_rms:{name}"] = m["e_rms"]
         if name == "stair":
-            for key in ("stair2_osc_meas", "stair2_steady_meas", "stair2_osc", "stair2_steady", "stair2_final", "stair4_final"):
+            for key in (
+                "stair2_osc_meas",
+                "stair2_steady_meas",
+                "stair2_osc",
+                "stair2_steady",
+                "stair2_final",
+                "stair4_final",
+            ):
                 numbers[key] = m[key]
             numbers["stair4_minus_stair2"] = m["stair4_final"] - m["stair2_final"]
     return numbers

@@ -134,7 +134,9 @@ class Sensor:
         """One :func:`reading` of the (already delayed) true displacement ``x``, drawing the noise
         from ``rng`` (nothing is drawn when there is none)."""
         if type(x) is float and type(self.noise) is float:  # one plant: Python floats, cheaper
-            return _read_one(x, rng.standard_normal() if self.noise > 0.0 else 0.0, self.noise, self.resolution, float(self.offset))
+            return _read_one(
+                x, rng.standard_normal() if self.noise > 0.0 else 0.0, self.noise, self.resolution, float(self.offset)
+            )
         z = 0.0
         if np.any(self.noise > 0.0):
             z = rng.standard_normal() if np.ndim(x) == 0 else rng.standard_normal(np.shape(x))

@@ -100,7 +100,16 @@ def pack(p: MembraneParams, size: int = 1, rows: np.ndarray | None = None) -> np
 def _unpack(c, i) -> Constants:
     """Member ``i`` of an array from :func:`pack`."""
     return Constants(
-        c[0, i], c[1, i], c[2, i], c[3, i], c[4, i], c[5, i], c[6, i], c[7, i], c[8, i], c[9, i],
+        c[0, i],
+        c[1, i],
+        c[2, i],
+        c[3, i],
+        c[4, i],
+        c[5, i],
+        c[6, i],
+        c[7, i],
+        c[8, i],
+        c[9, i],
         (c[10, i], c[11, i], c[12, i], c[13, i], c[14, i], c[15, i], c[16, i], c[17, i]),
         (c[18, i], c[19, i], c[20, i], c[21, i], c[22, i], c[23, i], c[24, i], c[25, i]),
     )
@@ -110,7 +119,14 @@ if ENABLED:
 
     @numba.njit(cache=False, error_model="numpy")
     def step_one(
-        state: tuple, voltage: float, command: float, decays: np.ndarray, end_decay: float, constants: np.ndarray, rig: tuple, h: float
+        state: tuple,
+        voltage: float,
+        command: float,
+        decays: np.ndarray,
+        end_decay: float,
+        constants: np.ndarray,
+        rig: tuple,
+        h: float,
     ) -> tuple[tuple, float, int]:
         """One period of one plant (``state`` a tuple of floats, ``voltage`` the amplifier's output,
         ``decays`` of shape ``(substeps, 3)``, ``constants`` from :func:`pack`, ``rig`` the values of
@@ -142,7 +158,12 @@ if ENABLED:
                     x = replaced(x, j, state[j, i])
                 a, b = v0[i], u[i]
                 x = rk4_substep(
-                    x, lagged(a, b, decays[s, 0, i]), lagged(a, b, decays[s, 1, i]), lagged(a, b, decays[s, 2, i]), _unpack(constants, i), h
+                    x,
+                    lagged(a, b, decays[s, 0, i]),
+                    lagged(a, b, decays[s, 1, i]),
+                    lagged(a, b, decays[s, 2, i]),
+                    _unpack(constants, i),
+                    h,
                 )
                 for j in range(len(zeros)):
                     state[j, i] = x[j]
@@ -160,7 +181,9 @@ if ENABLED:
             x[i] = past[head, i] = model.displacement(state[0, i], p)
 
     @numba.njit(cache=False, parallel=True)
-    def step_batch(state, voltage, codes, command, decays, end_decay, constants, rig, h, zeros, past, head, x, drives, new) -> None:
+    def step_batch(
+        state, voltage, codes, command, decays, end_decay, constants, rig, h, zeros, past, head, x, drives, new
+    ) -> None:
         """One period of every member of a batch, in place: ``state`` of shape ``(n, batch)``,
         ``voltage`` (the amplifier's outputs), ``codes`` (failure codes: a member that failed
         holds still), ``command`` ``(batch,)``, ``decays`` ``(substeps, 3, batch)``, ``end_decay``

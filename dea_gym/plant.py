@@ -21,9 +21,10 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from importlib.resources import files
-from typing import Any, Mapping, Union
+from typing import Any, Union
 
 import numpy as np
 
@@ -86,7 +87,9 @@ def _data(name: str) -> dict[str, Any] | None:
     try:
         return json.loads(resource.read_text())
     except ValueError as e:
-        raise ValueError(f"{resource}: corrupt JSON ({e}); restore it from git or rerun scripts/calibrate_twin.py") from None
+        raise ValueError(
+            f"{resource}: corrupt JSON ({e}); restore it from git or rerun scripts/calibrate_twin.py"
+        ) from None
 
 
 def load_hardware() -> dict[str, Any]:
@@ -110,14 +113,23 @@ def twin_config(values: Mapping[str, Any], hw: Mapping[str, Any] = HARDWARE) -> 
     if missing:
         raise ValueError(f"twin values miss {missing}; expected keys {list(TWIN_FIELDS)}")
     membrane = PAPER.replace(
-        mu=values["mu"], M=values["M"], c=values["c"], visco_mu=tuple(values["visco_mu"]), visco_tau=tuple(values["visco_tau"])
+        mu=values["mu"],
+        M=values["M"],
+        c=values["c"],
+        visco_mu=tuple(values["visco_mu"]),
+        visco_tau=tuple(values["visco_tau"]),
     )
     return PlantConfig(
         membrane=membrane,
-        amplifier=Amplifier(gain=hw["amp_gain"], v_max=hw["amp_v_max"], bandwidth=hw["amp_bandwidth"], slew_rate=hw["amp_slew_rate"]),
+        amplifier=Amplifier(
+            gain=hw["amp_gain"], v_max=hw["amp_v_max"], bandwidth=hw["amp_bandwidth"], slew_rate=hw["amp_slew_rate"]
+        ),
         dac=DAC(bits=int(hw["dac_bits"]), span=hw["dac_span"]),
         sensor=Sensor(
-            noise=values["sensor_noise"], resolution=hw["sensor_resolution"], latency=int(values["sensor_latency"]), offset=values["sensor_offset"]
+            noise=values["sensor_noise"],
+            resolution=hw["sensor_resolution"],
+            latency=int(values["sensor_latency"]),
+            offset=values["sensor_offset"],
         ),
         breakdown_field=hw["breakdown_field"],
         substeps=4,
@@ -133,7 +145,9 @@ def load_twin_values(member: str = "twin") -> dict[str, Any] | None:
     try:
         return dict(data["values"])
     except (KeyError, TypeError) as e:
-        raise ValueError(f"dea_gym/data/{TWIN_MEMBERS[member]}: corrupt twin calibration ({e!r}); rerun scripts/calibrate_twin.py") from None
+        raise ValueError(
+            f"dea_gym/data/{TWIN_MEMBERS[member]}: corrupt twin calibration ({e!r}); rerun scripts/calibrate_twin.py"
+        ) from None
 
 
 def twin_data_sha256(member: str = "twin") -> str:
@@ -170,8 +184,20 @@ def get_profile(name: str) -> PlantConfig:
 
 
 RANDOMIZABLE = (
-    "mu", "eps", "M", "c", "H", "L1", "L2", "prestretch1", "prestretch2",
-    "visco_mu", "visco_tau", "sensor_noise", "sensor_offset", "amp_bandwidth",
+    "mu",
+    "eps",
+    "M",
+    "c",
+    "H",
+    "L1",
+    "L2",
+    "prestretch1",
+    "prestretch2",
+    "visco_mu",
+    "visco_tau",
+    "sensor_noise",
+    "sensor_offset",
+    "amp_bandwidth",
 )
 """What a :class:`Randomization` may scale: membrane fields, the viscoelastic branches' moduli and
 times (each branch by its own factor), the sensor's noise and zero error, and the amplifier's
@@ -230,7 +256,9 @@ class Randomization:
         n_branches = config.membrane.n_branches
         bounds = self._bounds.get(n_branches)
         if bounds is None:
-            counts = {name: n_branches if name.startswith("visco") else 1 for name in RANDOMIZABLE if name in self.ranges}
+            counts = {
+                name: n_branches if name.startswith("visco") else 1 for name in RANDOMIZABLE if name in self.ranges
+            }
             low, high = (np.repeat([self.ranges[n][end] for n in counts], list(counts.values())) for end in (0, 1))
             bounds = self._bounds[n_branches] = (low, high - low)
         low, span = bounds
@@ -239,7 +267,9 @@ class Randomization:
     def apply(self, config: PlantConfig, factors: np.ndarray) -> PlantConfig:
         """``config`` with its values scaled by ``factors`` from :meth:`draw`; with factors of
         shape ``(len, n)`` (a column per draw), the batch of ``n`` configurations."""
-        factors = iter(factors.tolist() if factors.ndim == 1 else factors)  # one draw: Python floats, as the scalar paths take
+        factors = iter(
+            factors.tolist() if factors.ndim == 1 else factors
+        )  # one draw: Python floats, as the scalar paths take
 
         def scale(name: str, value):
             if name not in self.ranges:
@@ -250,7 +280,11 @@ class Randomization:
 
         m = config.membrane
         membrane = m.replace(**{n: scale(n, getattr(m, n)) for n in RANDOMIZABLE if hasattr(m, n)})
-        sensor = replace(config.sensor, noise=scale("sensor_noise", config.sensor.noise), offset=scale("sensor_offset", config.sensor.offset))
+        sensor = replace(
+            config.sensor,
+            noise=scale("sensor_noise", config.sensor.noise),
+            offset=scale("sensor_offset", config.sensor.offset),
+        )
         amplifier = replace(config.amplifier, bandwidth=scale("amp_bandwidth", config.amplifier.bandwidth))
         return replace(config, membrane=membrane, sensor=sensor, amplifier=amplifier)
 
@@ -262,7 +296,9 @@ class Randomization:
             try:
                 self.sample(config, _RangeEnd(end))  # type: ignore[arg-type]
             except ValueError as e:
-                raise ValueError(f"randomize: the plant at the {name} ends of the ranges {self.ranges} is invalid: {e}") from None
+                raise ValueError(
+                    f"randomize: the plant at the {name} ends of the ranges {self.ranges} is invalid: {e}"
+                ) from None
 
 
 class _RangeEnd:
@@ -380,7 +416,9 @@ class Plant:
             if not self._dynamic:
                 return np.zeros((len(times), 3, *shape)), np.zeros(shape)
             table = amp.decay(np.array(times).reshape(len(times), 3, *([1] * len(shape))))
-            return np.array(np.broadcast_to(table, (len(times), 3, *shape))), np.array(np.broadcast_to(amp.decay(dt), shape))
+            return np.array(np.broadcast_to(table, (len(times), 3, *shape))), np.array(
+                np.broadcast_to(amp.decay(dt), shape)
+            )
         decay = lambda t: float(amp.decay(t)) if self._dynamic else 0.0  # noqa: E731  ideal: at the demand
         table = [tuple(decay(t) for t in row) for row in times]
         return (np.array(table) if self._compiled else table), decay(dt)
@@ -389,7 +427,9 @@ class Plant:
         """Back to rest for the members of a batch where ``mask`` is true, as :meth:`reset` does for
         all (their parameters, arrays of the configuration, may have been rewritten in place)."""
         rows = np.flatnonzero(mask)
-        self.state[:, rows] = np.array(model.rest_state(self.p, np.broadcast_to(self.p.prestretch1, self.batch_shape)[rows]))
+        self.state[:, rows] = np.array(
+            model.rest_state(self.p, np.broadcast_to(self.p.prestretch1, self.batch_shape)[rows])
+        )
         self.voltage = np.where(mask, 0.0, self.voltage)
         self.failure_code = np.where(mask, 0, self.failure_code).astype(np.int8)
         x = self._x = self._displacement()
@@ -421,8 +461,21 @@ class Plant:
             n = self.batch_shape[0]
             x = self._x = np.empty(n)  # a new array: the last step's may still be read
             kernels.step_batch(
-                self.state, self.voltage, self.failure_code, _members(command, n), decays, end_decay,
-                self._constants, rig_values, h, self._zeros, self._past, self._head, x, self._drives, self._next,
+                self.state,
+                self.voltage,
+                self.failure_code,
+                _members(command, n),
+                decays,
+                end_decay,
+                self._constants,
+                rig_values,
+                h,
+                self._zeros,
+                self._past,
+                self._head,
+                x,
+                self._drives,
+                self._next,
             )
         elif self.batch_shape:
             v0, u = kernels.drive(np.asarray(command, dtype=float), self.voltage, rig)
@@ -438,7 +491,9 @@ class Plant:
             self._past[self._head] = x
         else:
             if self._compiled:
-                new, v, code = kernels.step_one(self.state, self.voltage, float(command), decays, end_decay, self._constants, rig_values, h)
+                new, v, code = kernels.step_one(
+                    self.state, self.voltage, float(command), decays, end_decay, self._constants, rig_values, h
+                )
             else:
                 v0, u = kernels.drive(float(command), self.voltage, rig)
                 v = integrator.lagged(v0, u, end_decay)

@@ -7,10 +7,11 @@ of the paper, with the definitions used and whether each lies in the acceptance 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -46,8 +47,14 @@ def _settling_within(v: float) -> bool:
 
 
 FITTED = (
-    "mu", "fn", "resonance_amplitude", "settling_time",
-    "e_rms_meas:triangle-1", "e_rms_meas:triangle-3", "e_rms_meas:sine-5hz", "stair2_osc_meas",
+    "mu",
+    "fn",
+    "resonance_amplitude",
+    "settling_time",
+    "e_rms_meas:triangle-1",
+    "e_rms_meas:triangle-3",
+    "e_rms_meas:sine-5hz",
+    "stair2_osc_meas",
 )
 """The numbers of the paper that the twins' calibration fits (``scripts/calibrate_twin.py``)."""
 HELD_OUT = ("e_rms_meas:triangle-2", "e_rms_meas:sine-0.5hz", "stair2_steady_meas")
@@ -58,22 +65,71 @@ FITTED_BAND, HELD_OUT_BAND = 0.20, 0.25
 
 def _tracking(name: str, key: str, paper: float, definition: str) -> Row:
     band = HELD_OUT_BAND if key in HELD_OUT else FITTED_BAND
-    return Row(f"feedforward e_rms, {name}", key, paper, 1.0, "um", definition, _rel(paper, band), f"±{band * 100:.0f} %")
+    return Row(
+        f"feedforward e_rms, {name}", key, paper, 1.0, "um", definition, _rel(paper, band), f"±{band * 100:.0f} %"
+    )
 
 
 ROWS = (
-    Row("mu from quasi-static ramps", "mu", 562.01, 1e-3, "kPa", "least-squares fit of Eq. (1)'s static curve to both ramps (0.1, 0.02 kV/s), measured x", _rel(562.01, 0.05), "±5 %"),
-    Row("natural frequency fn", "fn", 63.33, 1.0, "Hz", "peak of the transfer function V^2 -> x of the 1-100 Hz chirp", _rel(63.33, 0.01), "±1 %"),
-    Row("resonance amplitude", "resonance_amplitude", 0.16, 1e3, "mm", "peak measured displacement during the chirp", _rel(0.16, 0.15), "±15 %"),
     Row(
-        "settling time", "settling_time", 0.30, 1.0, "s",
-        "step to 3857 V, true x: the oscillation (half peak-to-peak over 16 ms) stays below 0.25 % of the final value",
-        _settling_within, "±15 % of Eq. (1)'s",
+        "mu from quasi-static ramps",
+        "mu",
+        562.01,
+        1e-3,
+        "kPa",
+        "least-squares fit of Eq. (1)'s static curve to both ramps (0.1, 0.02 kV/s), measured x",
+        _rel(562.01, 0.05),
+        "±5 %",
     ),
-    Row("rising time", "rising_time", 8.0, 1e3, "ms", "step, true x: time of the first peak", lambda v: 6.0 <= v <= 10.0, "6-10 ms"),
+    Row(
+        "natural frequency fn",
+        "fn",
+        63.33,
+        1.0,
+        "Hz",
+        "peak of the transfer function V^2 -> x of the 1-100 Hz chirp",
+        _rel(63.33, 0.01),
+        "±1 %",
+    ),
+    Row(
+        "resonance amplitude",
+        "resonance_amplitude",
+        0.16,
+        1e3,
+        "mm",
+        "peak measured displacement during the chirp",
+        _rel(0.16, 0.15),
+        "±15 %",
+    ),
+    Row(
+        "settling time",
+        "settling_time",
+        0.30,
+        1.0,
+        "s",
+        "step to 3857 V, true x: the oscillation (half peak-to-peak over 16 ms) stays below 0.25 % of the final value",
+        _settling_within,
+        "±15 % of Eq. (1)'s",
+    ),
+    Row(
+        "rising time",
+        "rising_time",
+        8.0,
+        1e3,
+        "ms",
+        "step, true x: time of the first peak",
+        lambda v: 6.0 <= v <= 10.0,
+        "6-10 ms",
+    ),
     *(
         _tracking(name, f"e_rms_meas:{name}", paper, "measured displacement, whole task")
-        for name, paper in (("triangle-1", 2.7), ("triangle-2", 3.2), ("triangle-3", 4.2), ("sine-0.5hz", 6.0), ("sine-5hz", 9.0))
+        for name, paper in (
+            ("triangle-1", 2.7),
+            ("triangle-2", 3.2),
+            ("triangle-3", 4.2),
+            ("sine-0.5hz", 6.0),
+            ("sine-5hz", 9.0),
+        )
     ),
     _tracking("stair 2 oscillation", "stair2_osc_meas", 11.3, "measured, first 0.4 s of stair 2"),
     _tracking("stair 2 steady state", "stair2_steady_meas", 5.3, "measured, rest of stair 2"),
@@ -101,12 +157,36 @@ def table(numbers: dict[str, Any]) -> str:
     rows = []
     for r in _by_role():
         v = float(numbers[r.key]) * r.scale
-        paper = f"{r.paper:g} {r.unit}" + (f" (Eq. (1): {nominal_settling():.3f} s)" if r.key == "settling_time" else "")
-        rows.append([r.quantity, role(r.key), paper, f"{v:.4g} {r.unit}", r.band, "yes" if r.within(v) else "NO", r.definition])
+        paper = f"{r.paper:g} {r.unit}" + (
+            f" (Eq. (1): {nominal_settling():.3f} s)" if r.key == "settling_time" else ""
+        )
+        rows.append(
+            [r.quantity, role(r.key), paper, f"{v:.4g} {r.unit}", r.band, "yes" if r.within(v) else "NO", r.definition]
+        )
     s2, s4 = numbers["stair2_final"], numbers["stair4_final"]
-    rows.append(["stair 4 ends above stair 2", "fitted", "yes (Fig. 5)", f"{s4:.2f} vs {s2:.2f} um", "-", "yes" if s4 > s2 else "NO", "mean measured x over the last 0.2 s of each"])
+    rows.append(
+        [
+            "stair 4 ends above stair 2",
+            "fitted",
+            "yes (Fig. 5)",
+            f"{s4:.2f} vs {s2:.2f} um",
+            "-",
+            "yes" if s4 > s2 else "NO",
+            "mean measured x over the last 0.2 s of each",
+        ]
+    )
     for name in PAPER_TASKS:
-        rows.append([f"feedforward e_rms (true x), {name}", "-", "-", f"{numbers[f'e_rms:{name}']:.3g} um", "-", "-", "true displacement, whole task"])
+        rows.append(
+            [
+                f"feedforward e_rms (true x), {name}",
+                "-",
+                "-",
+                f"{numbers[f'e_rms:{name}']:.3g} um",
+                "-",
+                "-",
+                "true displacement, whole task",
+            ]
+        )
     return markdown_table(["quantity", "role", "paper", "twin", "band", "in band", "definition"], rows)
 
 
@@ -115,7 +195,7 @@ def _figure_2(run: PaperRun, nominal: PaperRun, out: Path) -> Path:
 
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
     ax = axes[0]
-    for (volts, r), mark, label in zip(run.ramps, ("x", "o"), ("0.1 kV/s", "0.02 kV/s")):
+    for (volts, r), mark, label in zip(run.ramps, ("x", "o"), ("0.1 kV/s", "0.02 kV/s"), strict=True):
         ax.plot(r.x_meas[::10] / UM, volts[::10] / 1e3, mark, ms=3, mfc="none", label=f"twin, {label}")
     x = np.linspace(0, 115, 100) * UM
     ax.plot(x / UM, model.static_voltage(x, PAPER) / 1e3, "b--", label="Eq. (1), mu = 562.01 kPa")
@@ -143,14 +223,23 @@ def _tracking_figure(run: PaperRun, names: list[str], title: str, path: Path, hy
     import matplotlib.pyplot as plt
 
     cols = 4 if hysteresis else 3
-    fig, axes = plt.subplots(len(names) if not hysteresis else 1, cols, figsize=(4 * cols, 3.2 * (1 if hysteresis else len(names))), squeeze=False)
+    fig, axes = plt.subplots(
+        len(names) if not hysteresis else 1,
+        cols,
+        figsize=(4 * cols, 3.2 * (1 if hysteresis else len(names))),
+        squeeze=False,
+    )
     for i, name in enumerate(names):
         row = axes[0 if hysteresis else i]
         volts, r = run.feedforward[name]
         ref = PAPER_TASKS[name].position(r.t)
         row[0].plot(r.t, ref / UM, "b--", lw=0.8)
         row[0].plot(r.t, r.x_meas / UM, "k-", lw=0.5)
-        row[0].set(xlabel="time (s)", ylabel="x (µm)", title=f"{'triangles' if hysteresis else name}: desired (--) and measured")
+        row[0].set(
+            xlabel="time (s)",
+            ylabel="x (µm)",
+            title=f"{'triangles' if hysteresis else name}: desired (--) and measured",
+        )
         row[1].plot(np.arange(len(volts)) * DT, volts / 1e3, "r-", lw=0.8)
         row[1].set(xlabel="time (s)", ylabel="voltage (kV)", title="feedforward voltage")
         k = 3 if hysteresis else 2
@@ -188,7 +277,13 @@ def reproduce(out: Path, plant: str | PlantConfig = "twin", seed: int = 0) -> tu
     numbers = paper_numbers(run)
     figures = [
         _figure_2(run, nominal, out),
-        _tracking_figure(run, ["triangle-1", "triangle-2", "triangle-3"], "Fig. 3: triangles, paper's feedforward on the twin", out / "fig3_triangles.png", hysteresis=True),
+        _tracking_figure(
+            run,
+            ["triangle-1", "triangle-2", "triangle-3"],
+            "Fig. 3: triangles, paper's feedforward on the twin",
+            out / "fig3_triangles.png",
+            hysteresis=True,
+        ),
         _tracking_figure(run, ["sine-0.5hz", "sine-5hz"], "Fig. 4: sinusoids", out / "fig4_sines.png"),
         _tracking_figure(run, ["stair"], "Fig. 5: stair (voltage steps, jumps ignored)", out / "fig5_stair.png"),
     ]
@@ -218,7 +313,15 @@ def ensemble_table(numbers: dict[str, dict[str, Any]]) -> str:
             v = float(values[r.key]) * r.scale
             cells.append(f"{v:.4g}" + ("" if r.within(v) else " NO"))
         rows.append([f"{r.quantity} ({r.unit})", role(r.key), f"{r.paper:g}", r.band, *cells])
-    rows.append(["stair 4 minus stair 2 (um)", "fitted", "> 0", "> 0", *(f"{v['stair4_final'] - v['stair2_final']:.2f}" for v in numbers.values())])
+    rows.append(
+        [
+            "stair 4 minus stair 2 (um)",
+            "fitted",
+            "> 0",
+            "> 0",
+            *(f"{v['stair4_final'] - v['stair2_final']:.2f}" for v in numbers.values()),
+        ]
+    )
     return markdown_table(["quantity", "role", "paper", "band", *numbers], rows)
 
 

@@ -21,9 +21,10 @@ import pstats
 import resource
 import time
 import tracemalloc
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -94,8 +95,13 @@ def measure(duration: float = 3.0, sizes: Sequence[int] = VECTOR_SIZES, memory: 
     how = f"gym.make + benchmark_step, best of {ROUNDS}"
     figures += [Figure(name, how, 1, rate, rate / best["Pendulum-v1"]) for name, rate in best.items()]
 
-    make = lambda n: gym.make_vec("DEAActuator-v0", num_envs=n, vectorization_mode="vector_entry_point", plant="twin", randomize=True)  # noqa: E731
-    vector = {"sync": gym.make_vec("Pendulum-v1", num_envs=256, vectorization_mode="sync"), **{n: make(n) for n in sizes}}
+    make = lambda n: gym.make_vec(
+        "DEAActuator-v0", num_envs=n, vectorization_mode="vector_entry_point", plant="twin", randomize=True
+    )  # noqa: E731
+    vector = {
+        "sync": gym.make_vec("Pendulum-v1", num_envs=256, vectorization_mode="sync"),
+        **{n: make(n) for n in sizes},
+    }
     for env in vector.values():  # warm up (compiles the batched physics once)
         env.reset(seed=0)
         env.step(env.action_space.sample())
@@ -107,7 +113,15 @@ def measure(duration: float = 3.0, sizes: Sequence[int] = VECTOR_SIZES, memory: 
     for env in vector.values():
         env.close()
     sync_rate = rates["sync"]
-    figures.append(Figure("SyncVectorEnv(Pendulum-v1)", f"gym.make_vec sync + benchmark_vector_step, best of {ROUNDS}", 256, sync_rate, 1.0))
+    figures.append(
+        Figure(
+            "SyncVectorEnv(Pendulum-v1)",
+            f"gym.make_vec sync + benchmark_vector_step, best of {ROUNDS}",
+            256,
+            sync_rate,
+            1.0,
+        )
+    )
     for n in sizes:
         how = f"gym.make_vec vector_entry_point + benchmark_vector_step, best of {ROUNDS}"
         fig = Figure("DEAActuator-v0 twin vector", how, n, rates[n], rates[n] / sync_rate)
@@ -124,7 +138,13 @@ def measure(duration: float = 3.0, sizes: Sequence[int] = VECTOR_SIZES, memory: 
         targets["vector N=4096 / SyncVectorEnv(Pendulum) N=256 >= 50"] = at_4096.ratio >= TARGET_VECTOR_RATIO
     return {
         "date": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
-        "machine": {"processor": platform.processor() or platform.machine(), "python": platform.python_version(), "numpy": np.__version__, "gymnasium": gym.__version__, "compiled_physics": jit.ENABLED},
+        "machine": {
+            "processor": platform.processor() or platform.machine(),
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+            "gymnasium": gym.__version__,
+            "compiled_physics": jit.ENABLED,
+        },
         "duration_s": d,
         "figures": [asdict(f) for f in figures],
         "targets_met": targets,
@@ -138,7 +158,9 @@ def profile(what: str, steps: int, top: int = 8) -> list[dict[str, Any]]:
     if what == "scalar":
         env = gym.make("DEAActuator-v0", plant="twin", randomize=True)
     else:
-        env = gym.make_vec("DEAActuator-v0", num_envs=4096, vectorization_mode="vector_entry_point", plant="twin", randomize=True)
+        env = gym.make_vec(
+            "DEAActuator-v0", num_envs=4096, vectorization_mode="vector_entry_point", plant="twin", randomize=True
+        )
     env.reset(seed=0)
     env.action_space.seed(0)
     actions = [env.action_space.sample() for _ in range(steps)]
@@ -155,7 +177,12 @@ def profile(what: str, steps: int, top: int = 8) -> list[dict[str, Any]]:
     total = sum(v[2] for v in stats.values())
     rows = sorted(stats.items(), key=lambda kv: -kv[1][2])[:top]
     return [
-        {"function": f"{Path(f).name}:{line}({name})", "calls_per_step": v[1] / steps, "own_share": v[2] / total, "cumulative_share": v[3] / total}
+        {
+            "function": f"{Path(f).name}:{line}({name})",
+            "calls_per_step": v[1] / steps,
+            "own_share": v[2] / total,
+            "cumulative_share": v[3] / total,
+        }
         for (f, line, name), v in rows
     ]
 
@@ -163,7 +190,9 @@ def profile(what: str, steps: int, top: int = 8) -> list[dict[str, Any]]:
 def format_profile(name: str, rows: list[dict[str, Any]]) -> str:
     lines = [f"profile of {name} (cProfile, own time):", f"  {'own':>6} {'cum':>6} {'calls/step':>10}  function"]
     for r in rows:
-        lines.append(f"  {r['own_share']:>6.1%} {r['cumulative_share']:>6.1%} {r['calls_per_step']:>10.1f}  {r['function']}")
+        lines.append(
+            f"  {r['own_share']:>6.1%} {r['cumulative_share']:>6.1%} {r['calls_per_step']:>10.1f}  {r['function']}"
+        )
     return "\n".join(lines)
 
 
@@ -176,12 +205,18 @@ def format_table(result: dict[str, Any]) -> str:
         ratio = "" if f["ratio"] is None else f"{f['ratio']:.3g}x"
         peak = "" if f["peak_memory_mb"] is None else f"{f['peak_memory_mb']:.1f}"
         per = "" if f["memory_per_env_kb"] is None else f"{f['memory_per_env_kb']:.2f}"
-        lines.append(f"{f['name']:<30} {f['num_envs']:>6} {f['steps_per_s']:>12,.0f} {ratio:>8} {peak:>8} {per:>7}  {f['how']}")
+        lines.append(
+            f"{f['name']:<30} {f['num_envs']:>6} {f['steps_per_s']:>12,.0f} {ratio:>8} {peak:>8} {per:>7}  {f['how']}"
+        )
     lines.append("ratios: scalar lines to Pendulum-v1, vector lines to SyncVectorEnv(Pendulum-v1) at N=256")
     for name, met in result["targets_met"].items():
         lines.append(f"target {name}: {'met' if met else 'NOT met'}")
-    lines.append(f"physics: {'compiled (numba)' if result['machine'].get('compiled_physics') else 'Python/numpy (numba not installed)'}")
-    lines.append(f"process peak RSS {result['peak_rss_mb']:.0f} MB; best of {ROUNDS} rounds of {result['duration_s']:g} s per line; {result['date']}")
+    lines.append(
+        f"physics: {'compiled (numba)' if result['machine'].get('compiled_physics') else 'Python/numpy (numba not installed)'}"
+    )
+    lines.append(
+        f"process peak RSS {result['peak_rss_mb']:.0f} MB; best of {ROUNDS} rounds of {result['duration_s']:g} s per line; {result['date']}"
+    )
     for name, rows in result.get("profiles", {}).items():
         lines.append(format_profile(name, rows))
     return "\n".join(lines)
@@ -196,10 +231,16 @@ def main(argv: Sequence[str] | None = None) -> int:
 def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
     """Arguments of ``scripts/bench_speed.py`` and ``dea-gym bench-speed``."""
     parser = parser or argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=3.0, help=f"seconds per round of a line, {ROUNDS} rounds (default 3)")
-    parser.add_argument("--sizes", type=int, nargs="+", default=list(VECTOR_SIZES), help="vector env sizes (default 256 4096 16384)")
+    parser.add_argument(
+        "--duration", type=float, default=3.0, help=f"seconds per round of a line, {ROUNDS} rounds (default 3)"
+    )
+    parser.add_argument(
+        "--sizes", type=int, nargs="+", default=list(VECTOR_SIZES), help="vector env sizes (default 256 4096 16384)"
+    )
     parser.add_argument("--no-memory", action="store_true", help="skip the peak-memory runs")
-    parser.add_argument("--no-profile", action="store_true", help="skip the closing profiles (run when a target is missed)")
+    parser.add_argument(
+        "--no-profile", action="store_true", help="skip the closing profiles (run when a target is missed)"
+    )
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
     return parser
 
@@ -211,6 +252,9 @@ def run(args: argparse.Namespace) -> int:
         raise SystemExit(f"--sizes must lie in [1, 1000000]; got {args.sizes}")
     result = measure(args.duration, args.sizes, memory=not args.no_memory)
     if not args.no_profile and not all(result["targets_met"].values()):
-        result["profiles"] = {"the scalar twin step": profile("scalar", 3000), "the vector env step at N=4096": profile("vector", 20)}
+        result["profiles"] = {
+            "the scalar twin step": profile("scalar", 3000),
+            "the vector env step at N=4096": profile("vector", 20),
+        }
     print(json.dumps(result, indent=2) if args.json else format_table(result))
     return 0

@@ -45,16 +45,24 @@ class Record:
             raise ValueError(f"{where}time, voltage and displacement must be columns of one length >= 3")
         for name, a in (("time", t), ("voltage", v), ("displacement", x)):
             if not np.all(np.isfinite(a)):
-                raise ValueError(f"{where}{name} holds NaN or inf (first at row {int(np.argmin(np.isfinite(a).all(axis=tuple(range(1, a.ndim)))))})")
+                raise ValueError(
+                    f"{where}{name} holds NaN or inf (first at row {int(np.argmin(np.isfinite(a).all(axis=tuple(range(1, a.ndim)))))})"
+                )
         dt = np.diff(t)
         if np.any(dt <= 0):
             raise ValueError(f"{where}time must be strictly increasing (row {int(np.argmax(dt <= 0)) + 1})")
         if np.max(dt) - np.min(dt) > 1e-3 * np.mean(dt):
-            raise ValueError(f"{where}time must be uniformly sampled (steps from {np.min(dt):g} to {np.max(dt):g} s); resample it first")
+            raise ValueError(
+                f"{where}time must be uniformly sampled (steps from {np.min(dt):g} to {np.max(dt):g} s); resample it first"
+            )
         if np.max(np.abs(x)) > MAX_DISPLACEMENT:
-            raise ValueError(f"{where}displacement must be in metres, within +-{MAX_DISPLACEMENT:g} m; got up to {np.max(np.abs(x)):g} (µm or mm?)")
+            raise ValueError(
+                f"{where}displacement must be in metres, within +-{MAX_DISPLACEMENT:g} m; got up to {np.max(np.abs(x)):g} (µm or mm?)"
+            )
         if np.max(np.abs(v)) > MAX_VOLTAGE:
-            raise ValueError(f"{where}voltage must be in volts, within +-{MAX_VOLTAGE:g} V; got up to {np.max(np.abs(v)):g}")
+            raise ValueError(
+                f"{where}voltage must be in volts, within +-{MAX_VOLTAGE:g} V; got up to {np.max(np.abs(v)):g}"
+            )
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "voltage", v)
         object.__setattr__(self, "x", x)
@@ -134,7 +142,9 @@ def chirp_resonance(t: np.ndarray, voltage: np.ndarray, x: np.ndarray, band: tup
     return float(fn) if np.ndim(fn) == 0 else fn
 
 
-def fit_mass_damping(record: Record, mu: float, p: MembraneParams, band: tuple[float, float] = (5.0, 95.0), iterations: int = 4) -> tuple[float, float]:
+def fit_mass_damping(
+    record: Record, mu: float, p: MembraneParams, band: tuple[float, float] = (5.0, 95.0), iterations: int = 4
+) -> tuple[float, float]:
     """(M kg, c N s/m) from a chirp record, given mu, the paper's way (Fig. 2(c)): M places the
     resonance of Eq. (1) at the measured one, and c makes Eq. (1) reproduce the measured peak
     displacement.

@@ -37,7 +37,9 @@ def main() -> None:
                     act(o)
                 best[kind] = min(best[kind], (time.perf_counter() - start) / args.steps)
         diff = max(float(np.max(np.abs(policy(o) - model.predict(o, deterministic=True)[0]))) for o in obs[:200])
-        print(f"{name:<18} {best['numpy'] * 1e6:>9.1f} {best['sb3'] * 1e6:>8.1f} {best['sb3'] / best['numpy']:>6.1f}x {diff:>11.2e}")
+        print(
+            f"{name:<18} {best['numpy'] * 1e6:>9.1f} {best['sb3'] * 1e6:>8.1f} {best['sb3'] / best['numpy']:>6.1f}x {diff:>11.2e}"
+        )
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Steps per second of DEAActuator-v0 (scalar and batched) next to Pendulum-v1; see ``dea_gym.speed``.
 
-    python scripts/bench_speed.py [--duration 3] [--sizes 256 4096 16384] [--json]
+python scripts/bench_speed.py [--duration 3] [--sizes 256 4096 16384] [--json]
 """
 
 import sys

@@ -65,7 +65,11 @@ def gradient_steps(model: Any) -> int:
 def measure(hp: Hyperparams, env: VecEnv, kwargs: dict[str, Any], duration: float, path: str) -> Line:
     model = hp.algorithm_class()(env=env, seed=0, device="cpu", verbose=0, **kwargs)
     # a learn call: one PPO iteration, or 8 off-policy rounds of train_freq steps and gradient_steps
-    chunk = model.n_steps * env.num_envs if type(model).__name__ == "PPO" else env.num_envs * int(model.train_freq.frequency) * 8
+    chunk = (
+        model.n_steps * env.num_envs
+        if type(model).__name__ == "PPO"
+        else env.num_envs * int(model.train_freq.frequency) * 8
+    )
     model.learn(total_timesteps=max(chunk, getattr(model, "learning_starts", 0) + chunk))
     steps0, grads0, start = model.num_timesteps, gradient_steps(model), time.perf_counter()
     while time.perf_counter() - start < duration:
@@ -73,7 +77,9 @@ def measure(hp: Hyperparams, env: VecEnv, kwargs: dict[str, Any], duration: floa
     seconds = time.perf_counter() - start
     steps = model.num_timesteps - steps0
     env.close()
-    return Line(hp.algo, path, env.num_envs, steps / seconds, (gradient_steps(model) - grads0) / steps, steps, round(seconds, 2))
+    return Line(
+        hp.algo, path, env.num_envs, steps / seconds, (gradient_steps(model) - grads0) / steps, steps, round(seconds, 2)
+    )
 
 
 def _normalized(hp: Hyperparams, env: VecEnv) -> VecEnv:
@@ -111,18 +117,36 @@ def main() -> None:
         n_old, old = OLD_SETTINGS[algo]
         runs = [
             ("new: SB3VecEnv", lambda: make_training_env(hp, scalar), hp.kwargs),
-            ("old, same ratio: DummyVecEnv", lambda: _normalized(hp, make_vec_env(ENV_ID, n_envs=4, env_kwargs=scalar)), same_ratio(hp, 4)),
-            ("old, old settings: DummyVecEnv", lambda: make_vec_env(ENV_ID, n_envs=n_old, env_kwargs=scalar), hp.kwargs | old),
-            ("Pendulum-v1: DummyVecEnv", lambda: _normalized(hp, DummyVecEnv([lambda: gym.make("Pendulum-v1")] * hp.n_envs)), hp.kwargs),
+            (
+                "old, same ratio: DummyVecEnv",
+                lambda: _normalized(hp, make_vec_env(ENV_ID, n_envs=4, env_kwargs=scalar)),
+                same_ratio(hp, 4),
+            ),
+            (
+                "old, old settings: DummyVecEnv",
+                lambda: make_vec_env(ENV_ID, n_envs=n_old, env_kwargs=scalar),
+                hp.kwargs | old,
+            ),
+            (
+                "Pendulum-v1: DummyVecEnv",
+                lambda: _normalized(hp, DummyVecEnv([lambda: gym.make("Pendulum-v1")] * hp.n_envs)),
+                hp.kwargs,
+            ),
         ]
         group = []
         for path, make, kwargs in runs:
             line = measure(hp, make(), kwargs, args.duration, path)
             group.append(line)
-            print(f"{algo:<5} {path:<34} {line.n_envs:>6} {line.env_steps_per_s:>12,.0f} {line.gradient_steps_per_env_step:>14.5f}", flush=True)
+            print(
+                f"{algo:<5} {path:<34} {line.n_envs:>6} {line.env_steps_per_s:>12,.0f} {line.gradient_steps_per_env_step:>14.5f}",
+                flush=True,
+            )
         new = group[0].env_steps_per_s
-        print(f"{algo:<5} new / old same ratio {new / group[1].env_steps_per_s:.1f}x, new / old settings {new / group[2].env_steps_per_s:.1f}x, "
-              f"new / Pendulum-v1 {new / group[3].env_steps_per_s:.2f}x", flush=True)
+        print(
+            f"{algo:<5} new / old same ratio {new / group[1].env_steps_per_s:.1f}x, new / old settings {new / group[2].env_steps_per_s:.1f}x, "
+            f"new / Pendulum-v1 {new / group[3].env_steps_per_s:.2f}x",
+            flush=True,
+        )
         lines += group
     if args.json:
         with open(args.json, "w") as f:

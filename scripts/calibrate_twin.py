@@ -69,7 +69,11 @@ class Target:
 
 
 TARGETS = tuple(
-    Target(r.key, NOMINAL_SETTLING if r.key == "settling_time" else r.paper / r.scale, TOLERANCES.get(r.key, TRACKING_TOLERANCE))
+    Target(
+        r.key,
+        NOMINAL_SETTLING if r.key == "settling_time" else r.paper / r.scale,
+        TOLERANCES.get(r.key, TRACKING_TOLERANCE),
+    )
     for r in ROWS
     if r.key in FITTED
 )
@@ -143,7 +147,10 @@ MEMBERS = {
             "With half of twin's noise (1.25 um) the calibration left stair 2's oscillation 23 % above the paper"
         ),
         free=COMMON,
-        fixed={"sensor_noise": (1.75e-6, "assumption: about 70 % of twin's fitted noise"), "sensor_offset": (0.0, "assumption: zeroed at rest")},
+        fixed={
+            "sensor_noise": (1.75e-6, "assumption: about 70 % of twin's fitted noise"),
+            "sensor_offset": (0.0, "assumption: zeroed at rest"),
+        },
     ),
 }
 
@@ -151,7 +158,7 @@ MEMBERS = {
 def values_of(member: Member, theta: np.ndarray, latency: int) -> dict[str, Any]:
     """Twin values from the fit's variables ``theta``, of shape ``(n_free,)`` or ``(n_free, batch)``,
     with a sensor latency of ``latency`` periods."""
-    v = {f.name: (np.exp(x) if f.log else x) for f, x in zip(member.free, theta)}
+    v = {f.name: (np.exp(x) if f.log else x) for f, x in zip(member.free, theta, strict=True)}
     batch = np.shape(theta)[1:]
     v |= {k: np.full(batch, value) if batch else value for k, (value, _) in member.fixed.items()}
     return {
@@ -199,7 +206,7 @@ class BatchedObjective:
         key = theta.tobytes()
         if key not in self.cache:
             steps = [self.step if f.log else self.step * (f.high - f.low) for f in self.member.free]
-            cols = np.column_stack([theta] + [theta + h * e for h, e in zip(steps, np.eye(len(theta)))])
+            cols = np.column_stack([theta] + [theta + h * e for h, e in zip(steps, np.eye(len(theta)), strict=True)])
             r = self._simulate(cols)
             jac = (r[:, 1:] - r[:, :1]) / np.array(steps)
             self.cache = {key: (r[:, 0], jac)}
@@ -215,7 +222,9 @@ class BatchedObjective:
 
 def git_commit() -> str:
     try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
+        return subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
+        ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
 
@@ -230,32 +239,60 @@ def calibrate(name: str, max_nfev: int, starts: int) -> dict[str, Any]:
     declared = np.array([math.log(f.start) if f.log else f.start for f in member.free])
     draws = np.random.default_rng(0).uniform(lower, upper, size=(starts - 1, len(lower)))
     t0 = time.time()
-    print(f"{name}: {len(member.free)} values against {len(TARGETS) + 1} targets; settling target {NOMINAL_SETTLING:.4f} s (nominal's)")
+    print(
+        f"{name}: {len(member.free)} values against {len(TARGETS) + 1} targets; settling target {NOMINAL_SETTLING:.4f} s (nominal's)"
+    )
     fits, plant_runs = [], 0
     for latency in LATENCIES:
         objective = BatchedObjective(member, latency)
         for k, start in enumerate([declared, *draws]):
             fit = least_squares(
-                objective.fun, start, jac=objective.jac, bounds=(lower, upper), x_scale="jac", method="trf",
-                max_nfev=max_nfev, ftol=1e-6, xtol=1e-6, gtol=1e-8,
+                objective.fun,
+                start,
+                jac=objective.jac,
+                bounds=(lower, upper),
+                x_scale="jac",
+                method="trf",
+                max_nfev=max_nfev,
+                ftol=1e-6,
+                xtol=1e-6,
+                gtol=1e-8,
             )
             fit.latency, fit.start_index = latency, k
-            worst = sorted(zip(fit.fun, [t.key for t in TARGETS] + ["hinge"]), key=lambda r: -abs(r[0]))[:3]
-            print(f"latency {latency} start {k}: cost {fit.cost:.4f}, status {fit.status}, nfev {fit.nfev}; worst {[(n, round(float(r), 2)) for r, n in worst]}", flush=True)
+            worst = sorted(zip(fit.fun, [t.key for t in TARGETS] + ["hinge"], strict=True), key=lambda r: -abs(r[0]))[:3]
+            print(
+                f"latency {latency} start {k}: cost {fit.cost:.4f}, status {fit.status}, nfev {fit.nfev}; worst {[(n, round(float(r), 2)) for r, n in worst]}",
+                flush=True,
+            )
             fits.append(fit)
         plant_runs += objective.plant_runs
     fit = min(fits, key=lambda f: f.cost)
     values = values_of(member, fit.x, fit.latency)
-    numbers = paper_numbers(run_paper_experiments(twin_config(values)))  # with the sensor's noise, as `dea-gym reproduce`
-    measured = {r.key: float(numbers[r.key]) for r in ROWS} | {"stair4_minus_stair2": float(numbers["stair4_minus_stair2"])}
-    at_bound = [f.name for f, x, lo, hi in zip(member.free, fit.x, lower, upper) if min(x - lo, hi - x) < 1e-6 * (hi - lo)]
-    free_values = {f.name: float(np.exp(x) if f.log else x) for f, x in zip(member.free, fit.x)}
+    numbers = paper_numbers(
+        run_paper_experiments(twin_config(values))
+    )  # with the sensor's noise, as `dea-gym reproduce`
+    measured = {r.key: float(numbers[r.key]) for r in ROWS} | {
+        "stair4_minus_stair2": float(numbers["stair4_minus_stair2"])
+    }
+    at_bound = [
+        f.name for f, x, lo, hi in zip(member.free, fit.x, lower, upper, strict=True) if min(x - lo, hi - x) < 1e-6 * (hi - lo)
+    ]
+    free_values = {f.name: float(np.exp(x) if f.log else x) for f, x in zip(member.free, fit.x, strict=True)}
     return {
         "reading": member.reading,
-        "values": {k: (list(map(float, v)) if isinstance(v, tuple) else v if isinstance(v, int) else float(v)) for k, v in values.items()},
+        "values": {
+            k: (list(map(float, v)) if isinstance(v, tuple) else v if isinstance(v, int) else float(v))
+            for k, v in values.items()
+        },
         "fitted": free_values,
         "fixed": {k: {"value": v, "source": s} for k, (v, s) in member.fixed.items()},
-        "searched": {"sensor_latency": {"value": fit.latency, "over": list(LATENCIES), "source": f"{HARDWARE_DATA}: sensor_latency"}},
+        "searched": {
+            "sensor_latency": {
+                "value": fit.latency,
+                "over": list(LATENCIES),
+                "source": f"{HARDWARE_DATA}: sensor_latency",
+            }
+        },
         "calibration": {
             "command": f"python scripts/calibrate_twin.py --member {name} --max-nfev {max_nfev} --starts {starts}",
             "commit": git_commit(),
@@ -264,14 +301,28 @@ def calibrate(name: str, max_nfev: int, starts: int) -> dict[str, Any]:
             "plant_runs": plant_runs,
             "hardware_sha256": hashlib.sha256((DATA / HARDWARE_DATA).read_bytes()).hexdigest(),
             "optimizer": {
-                "method": "scipy.optimize.least_squares trf", "status": int(fit.status), "message": fit.message,
-                "cost": float(fit.cost), "nfev": int(fit.nfev), "njev": int(fit.njev or 0), "at_bounds": at_bound,
+                "method": "scipy.optimize.least_squares trf",
+                "status": int(fit.status),
+                "message": fit.message,
+                "cost": float(fit.cost),
+                "nfev": int(fit.nfev),
+                "njev": int(fit.njev or 0),
+                "at_bounds": at_bound,
                 "latency": fit.latency,
-                "starts": [{"latency": f.latency, "start": f.start_index, "cost": float(f.cost), "status": int(f.status), "nfev": int(f.nfev)} for f in fits],
+                "starts": [
+                    {
+                        "latency": f.latency,
+                        "start": f.start_index,
+                        "cost": float(f.cost),
+                        "status": int(f.status),
+                        "nfev": int(f.nfev),
+                    }
+                    for f in fits
+                ],
             },
             "targets": {t.key: {"value": t.value, "tolerance": t.tolerance} for t in TARGETS},
             "held_out": list(HELD_OUT),
-            "fit_residuals": dict(zip([t.key for t in TARGETS] + ["stair_memory_hinge"], map(float, fit.fun))),
+            "fit_residuals": dict(zip([t.key for t in TARGETS] + ["stair_memory_hinge"], map(float, fit.fun), strict=True)),
             "measured_with_sensor": measured,
         },
     }
@@ -279,9 +330,16 @@ def calibrate(name: str, max_nfev: int, starts: int) -> dict[str, Any]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--member", choices=[*MEMBERS, "all"], default="all", help="which twin to calibrate (default all)")
+    parser.add_argument(
+        "--member", choices=[*MEMBERS, "all"], default="all", help="which twin to calibrate (default all)"
+    )
     parser.add_argument("--max-nfev", type=int, default=100, help="most objective evaluations per start (default 100)")
-    parser.add_argument("--starts", type=int, default=1, help="starting points per member and latency, the best kept (default 1: the declared start)")
+    parser.add_argument(
+        "--starts",
+        type=int,
+        default=1,
+        help="starting points per member and latency, the best kept (default 1: the declared start)",
+    )
     args = parser.parse_args()
     assert set(MEMBERS) == set(TWIN_MEMBERS), "every profile of dea_gym.plant.TWIN_MEMBERS needs a reading here"
     for name in MEMBERS if args.member == "all" else [args.member]:
@@ -289,7 +347,12 @@ def main() -> None:
         assert set(report["values"]) == set(TWIN_FIELDS)
         out = DATA / TWIN_MEMBERS[name]
         out.write_text(json.dumps(report, indent=2) + "\n")
-        print(json.dumps({k: report[k] for k in ("values", "fitted")} | {"optimizer": report["calibration"]["optimizer"]}, indent=2))
+        print(
+            json.dumps(
+                {k: report[k] for k in ("values", "fitted")} | {"optimizer": report["calibration"]["optimizer"]},
+                indent=2,
+            )
+        )
         print(f"wrote {out}")
 
 

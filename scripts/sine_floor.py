@@ -87,7 +87,9 @@ def jacobian(batch: PlantConfig, w: np.ndarray, dt: float) -> tuple[np.ndarray, 
     return x[:, -1], (x[:, :-1] - x[:, -1:]) / STEP_KV2
 
 
-def optimise(config: PlantConfig, target: np.ndarray, w: np.ndarray, dt: float, iterations: int, w_max: float) -> np.ndarray:
+def optimise(
+    config: PlantConfig, target: np.ndarray, w: np.ndarray, dt: float, iterations: int, w_max: float
+) -> np.ndarray:
     """Gauss-Newton on the squared voltages ``w`` (kV^2) within ``[0, w_max]`` (module doc)."""
     batch = batched(config, len(w) + 1)
     smooth = batched(config, 1)
@@ -156,16 +158,30 @@ def main() -> None:
         w = optimise(config, target, np.minimum((start / 1e3) ** 2, w_max), args.dt, args.iterations, w_max)
         e = displacement(batched(config, 1), w[:, None], args.dt)[:, 0] / UM - target
         volts = np.sqrt(w * KV2)
-        replay = run_episode(Replay(volts), task, plant=args.profile, dt=args.dt, seed=evaluation_seed(i), randomize=i > 0)
+        replay = run_episode(
+            Replay(volts), task, plant=args.profile, dt=args.dt, seed=evaluation_seed(i), randomize=i > 0
+        )
         share = float(np.sum(e[first] ** 2) / np.sum(e * e)), float(np.sum(e[low] ** 2) / np.sum(e * e))
-        rows.append((i, rms(e), replay.metrics["e_rms"], rms(e[first]), rms(e[~first]), *share, int(np.sum(volts < 1.0))))
-    print(f"\nfloor of {TASK} on profile {args.profile}, um (first: the first period, 0-0.2 s; bottoms: x_ref < {LOW / UM:g} um)")
-    print("| plant | e_rms (no DAC) | e_rms (benchmark replay) | first period | rest | first's share of e^2 | bottoms' share of e^2 | periods at 0 V |")
-    print("|-------|----------------|--------------------------|--------------|------|----------------------|-----------------------|----------------|")
+        rows.append(
+            (i, rms(e), replay.metrics["e_rms"], rms(e[first]), rms(e[~first]), *share, int(np.sum(volts < 1.0)))
+        )
+    print(
+        f"\nfloor of {TASK} on profile {args.profile}, um (first: the first period, 0-0.2 s; bottoms: x_ref < {LOW / UM:g} um)"
+    )
+    print(
+        "| plant | e_rms (no DAC) | e_rms (benchmark replay) | first period | rest | first's share of e^2 | bottoms' share of e^2 | periods at 0 V |"
+    )
+    print(
+        "|-------|----------------|--------------------------|--------------|------|----------------------|-----------------------|----------------|"
+    )
     for i, *r in rows:
-        print(f"| {i} | {r[0]:.3f} | {r[1]:.3f} | {r[2]:.3f} | {r[3]:.3f} | {100 * r[4]:.1f} % | {100 * r[5]:.1f} % | {r[6]} |")
+        print(
+            f"| {i} | {r[0]:.3f} | {r[1]:.3f} | {r[2]:.3f} | {r[3]:.3f} | {100 * r[4]:.1f} % | {100 * r[5]:.1f} % | {r[6]} |"
+        )
     means = np.mean([r[1:] for r in rows], axis=0)
-    print(f"| mean | {means[0]:.3f} | {means[1]:.3f} | {means[2]:.3f} | {means[3]:.3f} | {100 * means[4]:.1f} % | {100 * means[5]:.1f} % | {means[6]:.0f} |")
+    print(
+        f"| mean | {means[0]:.3f} | {means[1]:.3f} | {means[2]:.3f} | {means[3]:.3f} | {100 * means[4]:.1f} % | {100 * means[5]:.1f} % | {means[6]:.0f} |"
+    )
 
 
 if __name__ == "__main__":

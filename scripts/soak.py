@@ -43,8 +43,14 @@ from dea_gym.plant import DEFAULT_RANGES, FAILURES, PROFILES, Randomization
 
 STRESS_RANGES = {
     **DEFAULT_RANGES,
-    "mu": (0.7, 1.3), "eps": (0.8, 1.2), "M": (0.8, 1.2), "c": (0.5, 1.5), "visco_mu": (0.5, 1.5),
-    "visco_tau": (0.5, 2.0), "sensor_noise": (0.5, 2.0), "amp_bandwidth": (0.5, 2.0),
+    "mu": (0.7, 1.3),
+    "eps": (0.8, 1.2),
+    "M": (0.8, 1.2),
+    "c": (0.5, 1.5),
+    "visco_mu": (0.5, 1.5),
+    "visco_tau": (0.5, 2.0),
+    "sensor_noise": (0.5, 2.0),
+    "amp_bandwidth": (0.5, 2.0),
 }
 """Scale ranges of the soak's plants around the calibrated twin: the env's defaults, wider for the
 dynamics (the geometry keeps its default spread: the field at 10 kV at rest, 85 MV/m, stays below
@@ -111,7 +117,9 @@ class Counts:
     seconds: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
-        return {f.name: dict(getattr(self, f.name)) if f.name == "failures" else getattr(self, f.name) for f in fields(self)}
+        return {
+            f.name: dict(getattr(self, f.name)) if f.name == "failures" else getattr(self, f.name) for f in fields(self)
+        }
 
     @property
     def ok(self) -> bool:
@@ -119,9 +127,11 @@ class Counts:
 
     def describe(self, what: str) -> str:
         failures = ", ".join(f"{kind} {self.failures[kind]:,}" for kind in FAILURES)
-        return (f"{what}: {self.steps:,} steps, {self.episodes:,} episodes; failures: {failures}; "
-                f"non-finite {self.non_finite:,}; outside the observation space {self.outside_space:,}; "
-                f"failures not ending their episode {self.unflagged:,}; {self.seconds:.0f} s")
+        return (
+            f"{what}: {self.steps:,} steps, {self.episodes:,} episodes; failures: {failures}; "
+            f"non-finite {self.non_finite:,}; outside the observation space {self.outside_space:,}; "
+            f"failures not ending their episode {self.unflagged:,}; {self.seconds:.0f} s"
+        )
 
 
 def soak_plants(n: int, rng: np.random.Generator) -> list[tuple[str, Any]]:
@@ -133,8 +143,11 @@ def soak_plants(n: int, rng: np.random.Generator) -> list[tuple[str, Any]]:
         if u < SOFT_SHARE:
             s = rng.uniform(*SOFT_SCALE)
             m = config.membrane
-            config = replace(config, breakdown_field=math.inf,
-                             membrane=m.replace(mu=m.mu * s, visco_mu=tuple(v * s for v in m.visco_mu)))
+            config = replace(
+                config,
+                breakdown_field=math.inf,
+                membrane=m.replace(mu=m.mu * s, visco_mu=tuple(v * s for v in m.visco_mu)),
+            )
             kind = "soft"
         elif u < SOFT_SHARE + LOW_BREAKDOWN_SHARE:
             config, kind = replace(config, breakdown_field=LOW_BREAKDOWN_FIELD), "low breakdown"
@@ -161,7 +174,9 @@ def soak_scalar(steps: int, n_plants: int, seed: int = 0) -> Counts:
             obs, reward, terminated, truncated, info = env.step(actions().astype(np.float32))
             counts.steps += 1
             values = (reward, info["t"], info["x"], info["x_meas"], info["x_ref"], info["voltage"])
-            if not (np.all(np.isfinite(obs)) and all(math.isfinite(v) for v in values) and _state_finite(plant_env.plant)):
+            if not (
+                np.all(np.isfinite(obs)) and all(math.isfinite(v) for v in values) and _state_finite(plant_env.plant)
+            ):
                 counts.non_finite += 1
             counts.outside_space += not space.contains(obs)
             failure = info["failure"]
@@ -211,8 +226,12 @@ def soak_vector(num_envs: int, steps: int, seed: int = 0) -> Counts:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--scalar-steps", type=int, default=1_000_000, help="steps of the scalar env in all (default 10^6)")
-    parser.add_argument("--plants", type=int, default=100, help="randomised twin plants of the scalar part (default 100)")
+    parser.add_argument(
+        "--scalar-steps", type=int, default=1_000_000, help="steps of the scalar env in all (default 10^6)"
+    )
+    parser.add_argument(
+        "--plants", type=int, default=100, help="randomised twin plants of the scalar part (default 100)"
+    )
     parser.add_argument("--vector-envs", type=int, default=1024, help="sub-envs of the vector env (default 1024)")
     parser.add_argument("--vector-steps", type=int, default=10_000, help="steps of the vector env (default 10^4)")
     parser.add_argument("--seed", type=int, default=0)
@@ -221,7 +240,11 @@ def main(argv: list[str] | None = None) -> int:
     scalar = soak_scalar(args.scalar_steps, args.plants, args.seed)
     vector = soak_vector(args.vector_envs, args.vector_steps, args.seed)
     if args.json:
-        print(json.dumps({"scalar": scalar.to_dict(), "vector": vector.to_dict(), "ok": scalar.ok and vector.ok}, indent=2))
+        print(
+            json.dumps(
+                {"scalar": scalar.to_dict(), "vector": vector.to_dict(), "ok": scalar.ok and vector.ok}, indent=2
+            )
+        )
     else:
         print(scalar.describe(f"scalar env, {args.plants} plants"))
         print(vector.describe(f"vector env, N = {args.vector_envs}, {args.vector_steps:,} steps"))

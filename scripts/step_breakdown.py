@@ -14,7 +14,8 @@ from __future__ import annotations
 import argparse
 import time
 from collections import defaultdict
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import gymnasium as gym
 
@@ -41,7 +42,9 @@ def _timed(owner: Any, name: str, label: str, totals: dict[str, float]) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--num-envs", type=int, default=4096)
-    parser.add_argument("--steps", type=int, default=4000, help="default 4000: one wave of resets ends the 3 s episodes")
+    parser.add_argument(
+        "--steps", type=int, default=4000, help="default 4000: one wave of resets ends the 3 s episodes"
+    )
     parser.add_argument("--runs", type=int, default=3)
     args = parser.parse_args()
     totals: dict[str, float] = defaultdict(float)
@@ -69,7 +72,9 @@ def main() -> None:
         total = time.perf_counter() - start
         rest = total - sum(totals.values())
         per = lambda t: f"{1e3 * t / args.steps:.3f}"  # noqa: E731
-        print(f"run {run + 1}: {per(total)} ms per step ({args.num_envs * args.steps / total / 1e6:.2f} M env-steps/s, sampling included)")
+        print(
+            f"run {run + 1}: {per(total)} ms per step ({args.num_envs * args.steps / total / 1e6:.2f} M env-steps/s, sampling included)"
+        )
         for _, _, label in parts:
             print(f"  {per(totals[label]):>7} ms  {label}")
         print(f"  {per(rest):>7} ms  the rest (validation, counters, numpy and Python around them)")

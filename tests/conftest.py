@@ -8,7 +8,11 @@ from hypothesis import HealthCheck, settings
 # reproduces), no deadline (a shared machine's timings vary), no example database; each test sets
 # its max_examples. HYPOTHESIS_PROFILE=explore draws new random cases instead.
 settings.register_profile(
-    "ci", derandomize=True, deadline=None, database=None, print_blob=True,
+    "ci",
+    derandomize=True,
+    deadline=None,
+    database=None,
+    print_blob=True,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much, HealthCheck.data_too_large],
 )
 settings.register_profile("explore", parent=settings.get_profile("ci"), derandomize=False)

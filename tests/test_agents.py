@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterator
 from types import SimpleNamespace
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 import pytest
@@ -19,7 +20,11 @@ from dea_gym.physics.params import MembraneParams
 from dea_gym.plant import Plant, PlantConfig
 from dea_gym.tasks import Sinusoid
 
-HIDDEN = PlantConfig(membrane=PAPER.replace(mu=1.1 * PAPER.mu, M=1.2 * PAPER.M), amplifier=Amplifier(bandwidth=300.0), sensor=Sensor(noise=1e-6))
+HIDDEN = PlantConfig(
+    membrane=PAPER.replace(mu=1.1 * PAPER.mu, M=1.2 * PAPER.M),
+    amplifier=Amplifier(bandwidth=300.0),
+    sensor=Sensor(noise=1e-6),
+)
 """A plant instance the paper's model gets wrong: what an agent must not be able to read."""
 PLANT_TYPES = (PlantConfig, Plant, Amplifier, Sensor, DAC)
 SHORT = Sinusoid(duration=0.05, mean=40e-6, amplitude=40e-6, frequency=5.0)
@@ -88,7 +93,13 @@ def test_the_walk_finds_a_plant_where_one_is_exposed():
     def wrapped() -> None: ...
 
     wrapped.__wrapped__ = SimpleNamespace(config=HIDDEN)
-    for exposed in (SimpleNamespace(x=HIDDEN), {"a": [HIDDEN]}, Holder().method, wrapped, AgentContext(dt=1e-3, model=HIDDEN.membrane)):
+    for exposed in (
+        SimpleNamespace(x=HIDDEN),
+        {"a": [HIDDEN]},
+        Holder().method,
+        wrapped,
+        AgentContext(dt=1e-3, model=HIDDEN.membrane),
+    ):
         assert leaks(reachable(exposed), PAPER), exposed
 
 
@@ -141,14 +152,22 @@ def test_a_context_without_a_plant_refuses_experiments():
 
 def test_agent_lives_in_dea_gym_and_baselines_keeps_the_name():
     assert BaselinesAgent is Agent and issubclass(Feedforward, Agent)
-    assert Agent.knowledge == Knowledge() and Agent.knowledge.model == "not declared" and Agent.knowledge.preview is None
+    assert (
+        Agent.knowledge == Knowledge() and Agent.knowledge.model == "not declared" and Agent.knowledge.preview is None
+    )
 
 
 @pytest.mark.parametrize(
     "kwargs, message",
     [
-        ({"model": "Eq. 1"}, r"Knowledge.model must be one of \['none', 'paper Eq. \(1\)', 'identified'\]; got 'Eq. 1'"),
-        ({"model": "identified"}, "Knowledge.identified must state the identified model family when Knowledge.model is 'identified'"),
+        (
+            {"model": "Eq. 1"},
+            r"Knowledge.model must be one of \['none', 'paper Eq. \(1\)', 'identified'\]; got 'Eq. 1'",
+        ),
+        (
+            {"model": "identified"},
+            "Knowledge.identified must state the identified model family when Knowledge.model is 'identified'",
+        ),
         ({"identified": 3}, "Knowledge.identified must be a string"),
         ({"simulator_family": 1}, "Knowledge.simulator_family must be True or False; got 1"),
         ({"simulator_family": True}, "Knowledge.simulator_family may be True only when Knowledge.identified states"),

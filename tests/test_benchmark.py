@@ -54,7 +54,9 @@ def test_cells_are_run_episode_on_the_evaluation_seeds(reference):
     for cell in cells:
         payload, problem = store.load(cell, source)
         assert problem is None
-        direct = run_episode(Feedforward(), TASK, plant=SPEC.profiles[0], dt=SPEC.dt, seed=cell.seed, randomize=cell.plant_index > 0)
+        direct = run_episode(
+            Feedforward(), TASK, plant=SPEC.profiles[0], dt=SPEC.dt, seed=cell.seed, randomize=cell.plant_index > 0
+        )
         assert payload["metrics"]["e_rms"] == direct.metrics["e_rms"]
     e = [store.load(c, source)[0]["metrics"]["e_rms"] for c in cells]
     assert len(set(e)) == len(e), "the randomised plants must differ from the calibrated one and from each other"
@@ -77,15 +79,33 @@ def test_ray_gives_the_same_numbers_as_serial(reference, tmp_path):
 
 
 def _cli_args(out: Path, plants: int, executor: str = "serial") -> list[str]:
-    return ["benchmark", "--agents", "feedforward", "--tasks", TASK, "--plants", str(plants), "--plant", SPEC.profiles[0],
-            "--executor", executor, "--workers", "2", "--out", str(out)]
+    return [
+        "benchmark",
+        "--agents",
+        "feedforward",
+        "--tasks",
+        TASK,
+        "--plants",
+        str(plants),
+        "--plant",
+        SPEC.profiles[0],
+        "--executor",
+        executor,
+        "--workers",
+        "2",
+        "--out",
+        str(out),
+    ]
 
 
 def _leaderboard_numbers(out: Path) -> tuple[dict, list[str]]:
     """The leaderboard without what names the run (command, commit, versions): its numbers and table lines."""
     board = json.loads((out / "leaderboard.json").read_text())
-    md = [line for line in (out / "leaderboard.md").read_text().splitlines()
-          if not line.startswith(("Made by", "Commit", "Libraries", "**Warning"))]
+    md = [
+        line
+        for line in (out / "leaderboard.md").read_text().splitlines()
+        if not line.startswith(("Made by", "Commit", "Libraries", "**Warning"))
+    ]
     return {k: board[k] for k in ("spec", "ranking", "results")}, md
 
 
@@ -93,8 +113,12 @@ def test_a_killed_run_resumes_to_the_same_leaderboard(reference, tmp_path, capsy
     killed = tmp_path / "killed"
     source = source_fingerprint()
     # the default executor, a process pool: its workers share the session and die with it
-    proc = subprocess.Popen([sys.executable, "-m", "dea_gym.cli", *_cli_args(killed, PLANTS, "process")],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "dea_gym.cli", *_cli_args(killed, PLANTS, "process")],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     deadline = time.monotonic() + 120
     while not list((killed / "cells").glob("*.json")) and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.01)
@@ -199,11 +223,21 @@ def test_an_rl_cell_gives_the_same_numbers_in_a_worker_process_and_in_this_one()
 def test_a_cell_from_other_source_code_is_not_reused(tmp_path):
     store = CellStore(tmp_path)
     cell = SPEC.cells()[1]
-    result = {"cell": cell.describe(), "metrics": {"e_rms": 1.0}, "trials": 0, "knowledge": Knowledge().as_dict(), "versions": {},
-              "seconds": 0.0, "trace": None}
+    result = {
+        "cell": cell.describe(),
+        "metrics": {"e_rms": 1.0},
+        "trials": 0,
+        "knowledge": Knowledge().as_dict(),
+        "versions": {},
+        "seconds": 0.0,
+        "trace": None,
+    }
     store.save(cell, result, {"commit": None, "dirty": False}, source="a" * 64)
-    assert store.load(cell, "a" * 64) == ({k: v for k, v in result.items() if k != "trace"}
-                                          | {"commit": {"commit": None, "dirty": False}, "source": "a" * 64, "trace_sha256": None}, None)
+    assert store.load(cell, "a" * 64) == (
+        {k: v for k, v in result.items() if k != "trace"}
+        | {"commit": {"commit": None, "dirty": False}, "source": "a" * 64, "trace_sha256": None},
+        None,
+    )
     payload, problem = store.load(cell, "b" * 64)
     assert payload is None and problem.startswith("computed from other source code")
 
@@ -218,11 +252,28 @@ def test_a_second_run_on_the_same_folder_is_refused(tmp_path, capsys):
 
 
 def _payload(agent: str, task: str, e: float, trials: int = 0, failure: str | None = None) -> dict:
-    metrics = {"e_rms": e, "e_rms_meas": e, "max_abs_e": 3 * e, "rel_e_rms": e, "v_rms": 2.0, "dv_rms": 0.01,
-               "steps": 10, "failure": failure, "experiment_s": 2.0 * trials}
+    metrics = {
+        "e_rms": e,
+        "e_rms_meas": e,
+        "max_abs_e": 3 * e,
+        "rel_e_rms": e,
+        "v_rms": 2.0,
+        "dv_rms": 0.01,
+        "steps": 10,
+        "failure": failure,
+        "experiment_s": 2.0 * trials,
+    }
     knowledge = Knowledge("identified", "its own model", simulator_family=True, preview=True) if trials else Knowledge()
-    return {"cell": {"agent": agent, "task": task}, "metrics": metrics, "trials": trials, "knowledge": knowledge.as_dict(),
-            "seconds": 1.0, "versions": {"numpy": "x"}, "commit": {"commit": "abc", "dirty": False}, "source": "f"}
+    return {
+        "cell": {"agent": agent, "task": task},
+        "metrics": metrics,
+        "trials": trials,
+        "knowledge": knowledge.as_dict(),
+        "seconds": 1.0,
+        "versions": {"numpy": "x"},
+        "commit": {"commit": "abc", "dirty": False},
+        "source": "f",
+    }
 
 
 def test_leaderboard_ranks_marks_trials_and_compares_with_feedforward(monkeypatch):
@@ -240,7 +291,9 @@ def test_leaderboard_ranks_marks_trials_and_compares_with_feedforward(monkeypatc
     for agent, (e_tri, e_stair) in e.items():
         for i in range(2):
             fail = "breakdown" if agent == "breaker" and i == 1 else None
-            payloads[(agent, "triangle-1", "nominal", i)] = _payload(agent, "triangle-1", e_tri * (1 + i), 3 if agent == "learner" else 0, fail)
+            payloads[(agent, "triangle-1", "nominal", i)] = _payload(
+                agent, "triangle-1", e_tri * (1 + i), 3 if agent == "learner" else 0, fail
+            )
             payloads[(agent, "stair", "nominal", i)] = _payload(agent, "stair", e_stair, 3 if agent == "learner" else 0)
     board = aggregate(spec, payloads)
     ranking = {r["agent"]: r for r in board["ranking"]}
@@ -250,11 +303,17 @@ def test_leaderboard_ranks_marks_trials_and_compares_with_feedforward(monkeypatc
     assert ranking["learner"]["tasks_better"] == 2 and ranking["breaker"]["failures"] == 1
     tri = board["results"]["feedforward"]["triangle-1"]
     assert (tri["e_rms_mean"], tri["e_rms_std"], tri["e_rms_worst"], tri["max_abs_e_worst"]) == (6.0, 2.0, 8.0, 24.0)
-    assert (ranking["learner"]["experiment_s"], ranking["learner"]["knowledge"]["model"], ranking["breaker"]["knowledge"]["model"]) == (
-        6.0, "identified", "not declared")
+    assert (
+        ranking["learner"]["experiment_s"],
+        ranking["learner"]["knowledge"]["model"],
+        ranking["breaker"]["knowledge"]["model"],
+    ) == (6.0, "identified", "not declared")
     md = to_markdown(board, "dea-gym benchmark ...")
     assert f"learner{TRIALS_MARK}" in md and "Commit `abc`" in md and "Warning" not in md
-    assert re.search(rf"\| learner{TRIALS_MARK} +\| 3 +\| 6\.000 +\| identified{SIMULATOR_FAMILY_MARK} +\| its own model +\| yes +\|", md)
+    assert re.search(
+        rf"\| learner{TRIALS_MARK} +\| 3 +\| 6\.000 +\| identified{SIMULATOR_FAMILY_MARK} +\| its own model +\| yes +\|",
+        md,
+    )
     assert re.search(r"\| breaker +\| 0 +\| 0\.000 +\| not declared +\| - +\| not declared +\|", md)
     assert f"{SIMULATOR_FAMILY_MARK} identifies a model family that is the simulator's own" in md
     assert len(to_csv(board).splitlines()) == 1 + 3 * 2
@@ -268,8 +327,13 @@ def test_leaderboard_ranks_per_profile_and_measures_their_agreement(monkeypatch)
 
     for extra in ("a", "b", "c"):
         monkeypatch.setitem(baselines.AGENTS, extra, Feedforward)
-    spec = BenchmarkSpec(agents=("feedforward", "a", "b", "c"), tasks=("triangle-1",), plants=0, profiles=("nominal", "twin"))
-    e = {"nominal": {"feedforward": 4.0, "a": 1.0, "b": 2.0, "c": 3.0}, "twin": {"feedforward": 4.0, "a": 2.0, "b": 1.0, "c": 3.0}}
+    spec = BenchmarkSpec(
+        agents=("feedforward", "a", "b", "c"), tasks=("triangle-1",), plants=0, profiles=("nominal", "twin")
+    )
+    e = {
+        "nominal": {"feedforward": 4.0, "a": 1.0, "b": 2.0, "c": 3.0},
+        "twin": {"feedforward": 4.0, "a": 2.0, "b": 1.0, "c": 3.0},
+    }
     payloads = {(agent, "triangle-1", p, 0): _payload(agent, "triangle-1", e[p][agent], 0) for p in e for agent in e[p]}
     board = aggregate(spec, payloads)
     assert [r["agent"] for r in board["profiles"]["nominal"]["ranking"]] == ["a", "b", "c", "feedforward"]
@@ -295,5 +359,5 @@ def test_no_damaged_cell_file_is_taken_for_a_sound_one(reference):
     for n in range(len(good.rstrip())):  # (dropping the final newline changes nothing)
         assert verify(good[:n], cell, source)[0] is None
     for i in range(len(good)):
-        payload, problem = verify(good[:i] + bytes([good[i] ^ 0x01]) + good[i + 1:], cell, source)
+        payload, problem = verify(good[:i] + bytes([good[i] ^ 0x01]) + good[i + 1 :], cell, source)
         assert payload == expected if problem is None else payload is None

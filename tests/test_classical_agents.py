@@ -1,5 +1,7 @@
 """The classical agents: smoke runs, anti-windup, stair shaping, ILC learning, MPC constraints."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -139,10 +141,11 @@ def test_ilc_error_decreases_over_trials():
     m = run_episode(agent, SINE, plant=WRONG_MODEL).metrics
     h = agent.history
     assert len(h) == ILC.trials and m["experiment_s"] == pytest.approx(
-        ILC.trials * (SINE.duration + TARE) + STEP_REPEATS * (STEP_DURATION + TARE)  # every experiment tares the sensor first
+        ILC.trials * (SINE.duration + TARE)
+        + STEP_REPEATS * (STEP_DURATION + TARE)  # every experiment tares the sensor first
     )
     assert h[1] < 0.3 * h[0]
-    assert all(b <= a * 1.05 for a, b in zip(h, h[1:]))
+    assert all(b <= a * 1.05 for a, b in itertools.pairwise(h))
     assert m["e_rms"] < 0.3 * h[0]
 
 
@@ -164,7 +167,9 @@ def test_latency_is_told_from_an_amplifier_lag(bandwidth):
     from dea_gym.hardware import Amplifier
 
     plant = PlantConfig(
-        membrane=PAPER.replace(M=1.2 * PAPER.M), amplifier=Amplifier(bandwidth=bandwidth), sensor=Sensor(noise=2.5 * UM, latency=2)
+        membrane=PAPER.replace(M=1.2 * PAPER.M),
+        amplifier=Amplifier(bandwidth=bandwidth),
+        sensor=Sensor(noise=2.5 * UM, latency=2),
     )
     for seed in range(2):
         fit = identify_step(AgentContext.for_plant(plant, dt=1e-3, seed=seed))
@@ -214,7 +219,9 @@ def test_bounded_least_squares_matches_a_reference_solver():
     a, b = rng.standard_normal((12, 8)), rng.standard_normal(12)
     lo, hi, rho = -0.3 * np.ones(8), 0.2 * np.ones(8), 0.1
     d = bounded_least_squares(lambda x: a @ x, lambda r: a.T @ r, b, lo, hi, rho)
-    ref = lsq_linear(np.vstack([a, np.sqrt(rho) * np.eye(8)]), np.concatenate([b, np.zeros(8)]), bounds=(lo, hi), tol=1e-12)
+    ref = lsq_linear(
+        np.vstack([a, np.sqrt(rho) * np.eye(8)]), np.concatenate([b, np.zeros(8)]), bounds=(lo, hi), tol=1e-12
+    )
     assert np.any(ref.active_mask != 0)  # the bounds matter
     np.testing.assert_allclose(d, ref.x, atol=1e-5)
 
@@ -227,7 +234,14 @@ def test_box_qp_matches_a_reference_solver():
     h, g = a @ a.T + 0.5 * np.eye(6), 3.0 * rng.standard_normal(6)
     lo, hi = -0.2 * np.ones(6), 0.3 * np.ones(6)
     z = box_qp(h, g, lo, hi, iterations=2000)
-    ref = minimize(lambda v: 0.5 * v @ h @ v + g @ v, np.zeros(6), jac=lambda v: h @ v + g, bounds=list(zip(lo, hi)), method="L-BFGS-B", options={"ftol": 1e-14, "gtol": 1e-12})
+    ref = minimize(
+        lambda v: 0.5 * v @ h @ v + g @ v,
+        np.zeros(6),
+        jac=lambda v: h @ v + g,
+        bounds=list(zip(lo, hi, strict=True)),
+        method="L-BFGS-B",
+        options={"ftol": 1e-14, "gtol": 1e-12},
+    )
     assert np.all((z >= lo) & (z <= hi))
     np.testing.assert_allclose(z, ref.x, atol=1e-5)
 

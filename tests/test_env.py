@@ -188,7 +188,7 @@ def test_a_plant_draw_scales_each_value_by_one_uniform_draw_in_a_fixed_order():
             expected[name] = [rng.uniform(low, high) for _ in range(count)]
     m = twin.membrane
     assert drawn.membrane.mu == m.mu * expected["mu"][0] and drawn.membrane.c == m.c * expected["c"][0]
-    assert drawn.membrane.visco_tau == tuple(t * f for t, f in zip(m.visco_tau, expected["visco_tau"]))
+    assert drawn.membrane.visco_tau == tuple(t * f for t, f in zip(m.visco_tau, expected["visco_tau"], strict=True))
     assert drawn.sensor.noise == twin.sensor.noise * expected["sensor_noise"][0]
     assert drawn.amplifier.bandwidth == twin.amplifier.bandwidth * expected["amp_bandwidth"][0]
     assert type(drawn.membrane.mu) is float  # one plant keeps Python floats

@@ -71,7 +71,12 @@ def test_registry_and_unknown_agent():
 
 def test_cli_evaluate_writes_json(tmp_path, capsys):
     out = tmp_path / "ff.json"
-    assert main(["evaluate", "--agent", "feedforward", "--task", "sine-5hz,stair", "--plant", "nominal", "--json", str(out)]) == 0
+    assert (
+        main(
+            ["evaluate", "--agent", "feedforward", "--task", "sine-5hz,stair", "--plant", "nominal", "--json", str(out)]
+        )
+        == 0
+    )
     data = json.loads(out.read_text())
     assert set(data) == {"sine-5hz", "stair"}
     assert data["sine-5hz"]["e_rms"] < 0.2 and "stair2_osc" in data["stair"]

@@ -25,8 +25,8 @@ from hypothesis.extra import numpy as hnp
 
 import dea_gym  # noqa: F401  registers the env
 from dea_gym.envs import DEAActuatorEnv
-from dea_gym.physics.params import MembraneParams
 from dea_gym.hardware import DAC
+from dea_gym.physics.params import MembraneParams
 from dea_gym.plant import PROFILES, RANDOMIZABLE, Amplifier, PlantConfig, Sensor
 from dea_gym.tasks import PAPER_TASKS, Chirp, Multisine, Sinusoid, Stair, Triangle
 
@@ -75,6 +75,7 @@ def episode(env, seed: int, action_list) -> None:
 
 # -- strategies: valid values ------------------------------------------------------------------
 
+
 def unit(low: float, high: float):
     return st.floats(low, high, allow_nan=False, allow_infinity=False)
 
@@ -92,16 +93,35 @@ def valid_trajectories(draw):
     kind = draw(st.sampled_from(["triangle", "sinusoid", "stair", "multisine", "chirp"]))
     d = draw(duration)
     if kind == "triangle":
-        return partial(Triangle, duration=d, low=draw(displacement), high=draw(displacement), period=draw(unit(1e-3, 10.0)))
+        return partial(
+            Triangle, duration=d, low=draw(displacement), high=draw(displacement), period=draw(unit(1e-3, 10.0))
+        )
     if kind == "sinusoid":
-        return partial(Sinusoid, duration=d, mean=draw(displacement), amplitude=draw(amplitude), frequency=draw(frequency), phase=draw(phase))
+        return partial(
+            Sinusoid,
+            duration=d,
+            mean=draw(displacement),
+            amplitude=draw(amplitude),
+            frequency=draw(frequency),
+            phase=draw(phase),
+        )
     if kind == "stair":
-        return partial(Stair, levels=tuple(draw(st.lists(displacement, min_size=1, max_size=4))), hold=draw(unit(1e-3, 0.2)))
+        return partial(
+            Stair, levels=tuple(draw(st.lists(displacement, min_size=1, max_size=4))), hold=draw(unit(1e-3, 0.2))
+        )
     if kind == "multisine":
         n = draw(st.integers(1, 3))
-        return partial(Multisine, duration=d, mean=draw(displacement), amplitudes=tuple(draw(amplitude) / n for _ in range(n)),
-                       frequencies=tuple(draw(frequency) for _ in range(n)), phases=tuple(draw(phase) for _ in range(n)))
-    return partial(Chirp, duration=d, mean=draw(displacement), amplitude=draw(amplitude), f0=draw(frequency), f1=draw(frequency))
+        return partial(
+            Multisine,
+            duration=d,
+            mean=draw(displacement),
+            amplitudes=tuple(draw(amplitude) / n for _ in range(n)),
+            frequencies=tuple(draw(frequency) for _ in range(n)),
+            phases=tuple(draw(phase) for _ in range(n)),
+        )
+    return partial(
+        Chirp, duration=d, mean=draw(displacement), amplitude=draw(amplitude), f0=draw(frequency), f1=draw(frequency)
+    )
 
 
 @st.composite
@@ -131,7 +151,7 @@ def valid_randomize(draw):
     fields = draw(st.lists(st.sampled_from(RANDOMIZABLE), unique=True, max_size=5))
     ranges = {}
     for name in fields:
-        low, high = sorted((draw(unit(1.0, 2.0) if name.startswith("prestretch") else scale) for _ in range(2)))
+        low, high = sorted(draw(unit(1.0, 2.0) if name.startswith("prestretch") else scale) for _ in range(2))
         ranges[name] = (low, high)
     return ranges
 
@@ -144,16 +164,32 @@ def valid_plants(draw):
     m = base.membrane
     f = lambda: draw(unit(0.3, 3.0))  # noqa: E731
     membrane = m.replace(
-        L1=m.L1 * f(), L2=m.L2 * f(), H=m.H * f(), mu=m.mu * f(), eps=m.eps * f(), M=m.M * f(), c=m.c * f(),
-        prestretch1=m.prestretch1 * draw(prestretch_scale), prestretch2=m.prestretch2 * draw(prestretch_scale),
-        visco_mu=tuple(v * f() for v in m.visco_mu), visco_tau=tuple(v * f() for v in m.visco_tau),
+        L1=m.L1 * f(),
+        L2=m.L2 * f(),
+        H=m.H * f(),
+        mu=m.mu * f(),
+        eps=m.eps * f(),
+        M=m.M * f(),
+        c=m.c * f(),
+        prestretch1=m.prestretch1 * draw(prestretch_scale),
+        prestretch2=m.prestretch2 * draw(prestretch_scale),
+        visco_mu=tuple(v * f() for v in m.visco_mu),
+        visco_tau=tuple(v * f() for v in m.visco_tau),
     )
     return partial(
-        PlantConfig, membrane=membrane, dac=base.dac,
-        amplifier=Amplifier(bandwidth=draw(st.sampled_from([math.inf, 10.0, 1e3, 1e7])), v_max=draw(st.sampled_from([10e3, 1e3, 50e3])),
-                            slew_rate=draw(st.sampled_from([math.inf, 150e6, 1e3]))),
-        sensor=Sensor(noise=draw(st.sampled_from([0.0, 1e-7, 1e-5])), resolution=draw(st.sampled_from([0.0, 1e-7])),
-                      latency=draw(st.sampled_from([0, 2, 100]))),
+        PlantConfig,
+        membrane=membrane,
+        dac=base.dac,
+        amplifier=Amplifier(
+            bandwidth=draw(st.sampled_from([math.inf, 10.0, 1e3, 1e7])),
+            v_max=draw(st.sampled_from([10e3, 1e3, 50e3])),
+            slew_rate=draw(st.sampled_from([math.inf, 150e6, 1e3])),
+        ),
+        sensor=Sensor(
+            noise=draw(st.sampled_from([0.0, 1e-7, 1e-5])),
+            resolution=draw(st.sampled_from([0.0, 1e-7])),
+            latency=draw(st.sampled_from([0, 2, 100])),
+        ),
         breakdown_field=draw(st.sampled_from([math.inf, 90e6, 30e6, 1e6])),
         substeps=draw(st.sampled_from([1, 4, 8])),
     )
@@ -170,11 +206,20 @@ VALID = {
 
 # -- strategies: spoiled values ----------------------------------------------------------------
 
-junk = st.one_of(st.none(), st.booleans(), st.text(max_size=5), st.binary(max_size=3), st.just(object()),
-                 st.lists(st.integers(), max_size=2), st.dictionaries(st.text(max_size=2), st.integers(), max_size=2),
-                 st.complex_numbers(max_magnitude=10))
+junk = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.text(max_size=5),
+    st.binary(max_size=3),
+    st.just(object()),
+    st.lists(st.integers(), max_size=2),
+    st.dictionaries(st.text(max_size=2), st.integers(), max_size=2),
+    st.complex_numbers(max_magnitude=10),
+)
 """Values of the wrong type for any argument."""
-junk_not_none = st.one_of(st.booleans(), st.text(max_size=5), st.binary(max_size=3), st.just(object()), st.lists(st.integers(), max_size=2))
+junk_not_none = st.one_of(
+    st.booleans(), st.text(max_size=5), st.binary(max_size=3), st.just(object()), st.lists(st.integers(), max_size=2)
+)
 
 any_float = st.floats(allow_nan=True, allow_infinity=True)
 bad_number = st.one_of(st.sampled_from([0.0, -1.0, math.nan, math.inf, -math.inf, 1e300, 5e-324]), any_float)
@@ -186,8 +231,11 @@ def spoiled_trajectories(draw):
     good = draw(valid_trajectories())
     name = draw(st.sampled_from(sorted(good.keywords)))
     value = good.keywords[name]
-    spoiled = draw(st.one_of(bad_number, junk, st.just(50.0))) if not isinstance(value, tuple) else \
-        tuple(draw(st.lists(st.one_of(bad_number, st.just(1.0)), min_size=1, max_size=3)))
+    spoiled = (
+        draw(st.one_of(bad_number, junk, st.just(50.0)))
+        if not isinstance(value, tuple)
+        else tuple(draw(st.lists(st.one_of(bad_number, st.just(1.0)), min_size=1, max_size=3)))
+    )
     return partial(good.func, **{**good.keywords, name: spoiled})
 
 
@@ -196,7 +244,11 @@ def spoiled_samples(draw):
     """A user's array with a fault: unsorted, repeated or far too close times, NaN or inf, a time
     not starting at 0, far too long, in µm, too few rows or the wrong shape."""
     samples = draw(valid_samples())
-    fault = draw(st.sampled_from(["unsorted", "repeated", "close", "nan", "inf", "start", "long", "micrometres", "one-row", "shape"]))
+    fault = draw(
+        st.sampled_from(
+            ["unsorted", "repeated", "close", "nan", "inf", "start", "long", "micrometres", "one-row", "shape"]
+        )
+    )
     t, x = samples[:, 0].copy(), samples[:, 1].copy()
     i = draw(st.integers(1, len(t) - 1))
     if fault == "unsorted":
@@ -216,7 +268,9 @@ def spoiled_samples(draw):
     elif fault == "one-row":
         return samples[:1]
     else:
-        return draw(hnp.arrays(np.float64, st.sampled_from([(3,), (3, 3), (2, 2, 2), (0, 2), ()]), elements=unit(0, 1e-4)))
+        return draw(
+            hnp.arrays(np.float64, st.sampled_from([(3,), (3, 3), (2, 2, 2), (0, 2), ()]), elements=unit(0, 1e-4))
+        )
     return np.column_stack([t, x])
 
 
@@ -224,7 +278,9 @@ def spoiled_samples(draw):
 def spoiled_randomize(draw):
     fault = draw(st.sampled_from(["field", "order", "range", "pair", "prestretch", "type"]))
     if fault == "type":
-        return draw(st.one_of(st.text(max_size=3), st.integers(), st.lists(st.integers(), max_size=2), st.just(object())))
+        return draw(
+            st.one_of(st.text(max_size=3), st.integers(), st.lists(st.integers(), max_size=2), st.just(object()))
+        )
     name = draw(st.sampled_from(RANDOMIZABLE))
     if fault == "field":
         return {draw(st.text(max_size=4).filter(lambda s: s not in RANDOMIZABLE)): (0.9, 1.1)}
@@ -253,7 +309,24 @@ def spoiled_plants(draw):
         mu, M = draw(st.sampled_from([((1.0, 1.1), (1.0, 1.1)), ((1.0, 1.1), (1.0, 1.1, 1.2))]))
         return partial(lambda: good(membrane=m.replace(mu=m.mu * np.array(mu), M=m.M * np.array(M))))
     if part == "membrane":
-        name = draw(st.sampled_from(["L1", "L2", "H", "mu", "eps", "M", "c", "prestretch1", "prestretch2", "gent_jm", "visco_mu", "visco_tau"]))
+        name = draw(
+            st.sampled_from(
+                [
+                    "L1",
+                    "L2",
+                    "H",
+                    "mu",
+                    "eps",
+                    "M",
+                    "c",
+                    "prestretch1",
+                    "prestretch2",
+                    "gent_jm",
+                    "visco_mu",
+                    "visco_tau",
+                ]
+            )
+        )
         return partial(lambda: good(membrane=m.replace(**{name: bad})))
     if part == "amplifier":
         name = draw(st.sampled_from(["gain", "v_max", "bandwidth", "slew_rate"]))
@@ -267,13 +340,21 @@ def spoiled_plants(draw):
 
 
 SPOILED = {
-    "task": st.one_of(st.sampled_from(["", "Train", "sine", "circle"]), spoiled_trajectories(), spoiled_samples(), junk),
+    "task": st.one_of(
+        st.sampled_from(["", "Train", "sine", "circle"]), spoiled_trajectories(), spoiled_samples(), junk
+    ),
     "plant": st.one_of(st.sampled_from(["", "steel", "Twin"]), spoiled_plants(), junk),
     "dt": st.one_of(bad_number, st.sampled_from([1e-2 + 1e-12, 5e-7, 1, "1e-3", True]), junk),
     "randomize": spoiled_randomize(),
     "render_mode": st.one_of(st.sampled_from(["ascii", "human "]), junk_not_none),
 }
-NAMES = {"task": TRAJECTORY_NAMES, "plant": PLANT_NAMES, "dt": ("dt",), "randomize": ("randomize",), "render_mode": ("render_mode",)}
+NAMES = {
+    "task": TRAJECTORY_NAMES,
+    "plant": PLANT_NAMES,
+    "dt": ("dt",),
+    "randomize": ("randomize",),
+    "render_mode": ("render_mode",),
+}
 
 
 @st.composite
@@ -284,16 +365,22 @@ def constructor_arguments(draw):
     return spoiled, kwargs
 
 
-valid_actions = st.lists(st.one_of(unit(-1.0, 1.0), st.sampled_from([1.0, 1.0, -1.0, 5.0, 1e30])), min_size=1, max_size=40)
+valid_actions = st.lists(
+    st.one_of(unit(-1.0, 1.0), st.sampled_from([1.0, 1.0, -1.0, 5.0, 1e30])), min_size=1, max_size=40
+)
 """Valid actions, full voltage often (the failure path)."""
 
 actions = st.one_of(
     unit(-2.0, 2.0),
     any_float,
-    st.sampled_from([1e308, -1e308, 10**400, -(10**400), np.float32(np.inf), np.float16(np.nan), "0.5", b"1", 1j, None]),
+    st.sampled_from(
+        [1e308, -1e308, 10**400, -(10**400), np.float32(np.inf), np.float16(np.nan), "0.5", b"1", 1j, None]
+    ),
     st.integers(-(10**30), 10**30),
-    hnp.arrays(st.sampled_from([np.float16, np.float32, np.float64, np.int8, np.int64, np.uint8, np.bool_, np.complex64]),
-               st.sampled_from([(), (1,), (2,), (1, 1), (0,)])),
+    hnp.arrays(
+        st.sampled_from([np.float16, np.float32, np.float64, np.int8, np.int64, np.uint8, np.bool_, np.complex64]),
+        st.sampled_from([(), (1,), (2,), (1, 1), (0,)]),
+    ),
     hnp.arrays(np.float64, (1,), elements=any_float),
     st.lists(any_float, max_size=2),
     junk,
@@ -302,10 +389,16 @@ actions = st.one_of(
 shapes, strings, complex numbers, ``None``."""
 
 seeds = st.one_of(st.none(), st.integers(0, 2**64), st.sampled_from([-1, 1.5, "0", np.int64(3), True, [0]]))
-options = st.one_of(st.none(), st.just({}), st.dictionaries(st.one_of(st.text(max_size=3), st.integers()), st.integers(), max_size=2), junk)
+options = st.one_of(
+    st.none(),
+    st.just({}),
+    st.dictionaries(st.one_of(st.text(max_size=3), st.integers()), st.integers(), max_size=2),
+    junk,
+)
 
 
 # -- tests -------------------------------------------------------------------------------------
+
 
 @settings(max_examples=2000)
 @given(case=constructor_arguments(), use_gym_make=st.booleans(), seed=st.integers(0, 2**32), action_list=valid_actions)
@@ -327,7 +420,12 @@ def test_constructor_arguments(case, use_gym_make, seed, action_list):
 
 
 @settings(max_examples=500)
-@given(plant=valid_plants(), task=st.sampled_from(["sine-5hz", "stair", "train"]), seed=st.integers(0, 2**32), action_list=valid_actions)
+@given(
+    plant=valid_plants(),
+    task=st.sampled_from(["sine-5hz", "stair", "train"]),
+    seed=st.integers(0, 2**32),
+    action_list=valid_actions,
+)
 def test_plant_configurations(plant, task, seed, action_list):
     """A user's plant (membrane, amplifier, sensor, breakdown field drawn): sound steps, failures included."""
     with warnings.catch_warnings():
@@ -342,7 +440,11 @@ def envs():
 
 
 @settings(max_examples=1000)
-@given(plant=st.sampled_from(["twin", "nominal"]), seed=st.integers(0, 2**32), action_list=st.lists(actions, min_size=1, max_size=30))
+@given(
+    plant=st.sampled_from(["twin", "nominal"]),
+    seed=st.integers(0, 2**32),
+    action_list=st.lists(actions, min_size=1, max_size=30),
+)
 def test_actions(envs, plant, seed, action_list):
     """Any action: a clear error (the env state untouched, the next valid action steps), or a sound step."""
     env = envs[plant]
@@ -382,9 +484,20 @@ def vector_env():
 
 
 @settings(max_examples=400)
-@given(seed=seeds, mask=st.one_of(st.none(), hnp.arrays(st.sampled_from([np.bool_, np.int64]), st.sampled_from([(3,), (2,)])), junk),
-       action_list=st.lists(st.one_of(hnp.arrays(np.float64, st.sampled_from([(3,), (3, 1), (2,), (3, 2), ()]), elements=any_float),
-                                      hnp.arrays(np.float64, (3, 1), elements=unit(-3.0, 3.0)), junk, any_float), min_size=1, max_size=10))
+@given(
+    seed=seeds,
+    mask=st.one_of(st.none(), hnp.arrays(st.sampled_from([np.bool_, np.int64]), st.sampled_from([(3,), (2,)])), junk),
+    action_list=st.lists(
+        st.one_of(
+            hnp.arrays(np.float64, st.sampled_from([(3,), (3, 1), (2,), (3, 2), ()]), elements=any_float),
+            hnp.arrays(np.float64, (3, 1), elements=unit(-3.0, 3.0)),
+            junk,
+            any_float,
+        ),
+        min_size=1,
+        max_size=10,
+    ),
+)
 def test_vector_env_inputs(vector_env, seed, mask, action_list):
     """The vector env: any seed, reset mask and batch of actions give a clear error or sound arrays."""
     envs = vector_env
@@ -412,16 +525,40 @@ def _batch_plant():
     "make, message",
     [
         (lambda: DEAActuatorEnv(dt=5e-324), r"dt must be a number of seconds in \[1e-06, 0.01\]"),
-        (lambda: DEAActuatorEnv(task=Multisine(duration=1.0, amplitudes=(math.inf,))), r"Multisine.amplitudes must lie in \[0, 0.001\]"),
+        (
+            lambda: DEAActuatorEnv(task=Multisine(duration=1.0, amplitudes=(math.inf,))),
+            r"Multisine.amplitudes must lie in \[0, 0.001\]",
+        ),
         (lambda: DEAActuatorEnv(task=Sinusoid(duration=1.0, phase=math.nan)), r"Sinusoid.phase \(rad\) must lie in"),
-        (lambda: DEAActuatorEnv(task=Chirp(duration=1.0, amplitude=math.nan)), r"Chirp.amplitude must lie in \[0, 0.001\]"),
-        (lambda: DEAActuatorEnv(task=np.array([[0.0, 0.0], [1e-300, 1e-4]])), r"Sampled.times must be strictly increasing, by at least 1e-06 s"),
-        (lambda: DEAActuatorEnv(task=np.array([[0.0, 0.0], [1e308, 0.0]])), r"Sampled.times \(s\), the last must lie in \(0, 3600\]"),
-        (lambda: DEAActuatorEnv(randomize={"prestretch1": (0.3, 0.4)}), r"randomize: the plant at the low ends .*MembraneParams.prestretch1 must lie in \(1, inf\)"),
-        (lambda: DEAActuatorEnv(plant=_batch_plant()), r"plant must be one plant \(scalar fields\); got a batch of shape \(2,\)"),
+        (
+            lambda: DEAActuatorEnv(task=Chirp(duration=1.0, amplitude=math.nan)),
+            r"Chirp.amplitude must lie in \[0, 0.001\]",
+        ),
+        (
+            lambda: DEAActuatorEnv(task=np.array([[0.0, 0.0], [1e-300, 1e-4]])),
+            r"Sampled.times must be strictly increasing, by at least 1e-06 s",
+        ),
+        (
+            lambda: DEAActuatorEnv(task=np.array([[0.0, 0.0], [1e308, 0.0]])),
+            r"Sampled.times \(s\), the last must lie in \(0, 3600\]",
+        ),
+        (
+            lambda: DEAActuatorEnv(randomize={"prestretch1": (0.3, 0.4)}),
+            r"randomize: the plant at the low ends .*MembraneParams.prestretch1 must lie in \(1, inf\)",
+        ),
+        (
+            lambda: DEAActuatorEnv(plant=_batch_plant()),
+            r"plant must be one plant \(scalar fields\); got a batch of shape \(2,\)",
+        ),
         (lambda: MembraneParams(mu=[1.0]), r"MembraneParams.mu must be a real number"),
-        (lambda: MembraneParams(mu=np.ones(2), M=np.ones(3)), r"MembraneParams fields must be numbers or arrays of one shape"),
-        (lambda: MembraneParams(visco_mu=5.0, visco_tau=1.0), r"MembraneParams.visco_mu and visco_tau must be sequences"),
+        (
+            lambda: MembraneParams(mu=np.ones(2), M=np.ones(3)),
+            r"MembraneParams fields must be numbers or arrays of one shape",
+        ),
+        (
+            lambda: MembraneParams(visco_mu=5.0, visco_tau=1.0),
+            r"MembraneParams.visco_mu and visco_tau must be sequences",
+        ),
         (lambda: Amplifier(gain=5e-324), r"Amplifier.gain must lie in \[0.001, 1e\+06\]"),
         (lambda: Stair(levels=("a",)), r"Stair.levels must be a sequence of displacements"),
     ],
@@ -441,12 +578,15 @@ def test_actions_the_fuzzer_found_are_refused(action):
         env.step(action)
 
 
-@pytest.mark.parametrize("kwargs, error, message", [
-    ({"options": 5}, TypeError, "reset options must be None or a dict"),
-    ({"options": {1: 2, "a": 3}}, ValueError, r"reset options: DEAActuator-v0 takes none; got keys \[1, 'a'\]"),
-    ({"seed": -1}, ValueError, "seed must be None or an integer >= 0"),
-    ({"seed": 1.5}, ValueError, "seed must be None or an integer >= 0"),
-])
+@pytest.mark.parametrize(
+    "kwargs, error, message",
+    [
+        ({"options": 5}, TypeError, "reset options must be None or a dict"),
+        ({"options": {1: 2, "a": 3}}, ValueError, r"reset options: DEAActuator-v0 takes none; got keys \[1, 'a'\]"),
+        ({"seed": -1}, ValueError, "seed must be None or an integer >= 0"),
+        ({"seed": 1.5}, ValueError, "seed must be None or an integer >= 0"),
+    ],
+)
 def test_reset_arguments_the_fuzzer_found_are_refused(kwargs, error, message):
     """A non-dict reset option raised a bare TypeError ('int' object is not iterable), a bad seed Gymnasium's own Error."""
     with pytest.raises(error, match=message):

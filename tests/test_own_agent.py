@@ -93,8 +93,23 @@ def user_dir(tmp_path, monkeypatch) -> Path:
 
 
 def _bench_args(agents: str, out: Path, executor: str = "serial") -> list[str]:
-    return ["benchmark", "--agents", agents, "--tasks", TASK, "--plants", "0", "--plant", PROFILE,
-            "--executor", executor, "--workers", "2", "--out", str(out)]
+    return [
+        "benchmark",
+        "--agents",
+        agents,
+        "--tasks",
+        TASK,
+        "--plants",
+        "0",
+        "--plant",
+        PROFILE,
+        "--executor",
+        executor,
+        "--workers",
+        "2",
+        "--out",
+        str(out),
+    ]
 
 
 def _ranking(out: Path) -> dict[str, dict]:
@@ -102,7 +117,9 @@ def _ranking(out: Path) -> dict[str, dict]:
 
 
 def test_evaluate_runs_an_agent_by_import_path_from_the_current_directory(user_dir, capsys):
-    assert cli.main(["evaluate", "--agent", "mymod:factory", "--task", TASK, "--plant", PROFILE, "--json", "e.json"]) == 0
+    assert (
+        cli.main(["evaluate", "--agent", "mymod:factory", "--task", TASK, "--plant", PROFILE, "--json", "e.json"]) == 0
+    )
     assert "agent mymod:factory on plant" in capsys.readouterr().out
     mymod = sys.modules["mymod"]
     assert Path(mymod.__file__).parent == user_dir
@@ -119,22 +136,49 @@ def test_a_console_script_finds_a_module_in_the_current_directory(user_dir, monk
 
 
 BAD_SPECS = [
-    ("nosuchmod:factory", "agent 'nosuchmod:factory': no module named 'nosuchmod' in the current directory ({cwd}) or on sys.path; "
-     "check the spelling, run from the folder that holds nosuchmod.py, or install its package"),
-    ("brokenmod:factory", "agent 'brokenmod:factory': importing module 'brokenmod' raised ImportError: brokenmod needs torch 9"),
-    ("mymod:factroy", "agent 'mymod:factroy': mymod ({cwd}/mymod.py) has no attribute 'factroy'; its callables are "
-     "['Agent', 'Declared', 'HoldVoltage', 'Knowledge', 'factory', 'not_an_agent', 'raises']"),
-    ("mymod:", "agent 'mymod:': import path 'mymod:' is not of the form 'module:factory' (dotted Python names on either side of one "
-     "colon, no spaces), e.g. 'mymod:make_agent' for a function make_agent in mymod.py in the current directory"),
+    (
+        "nosuchmod:factory",
+        "agent 'nosuchmod:factory': no module named 'nosuchmod' in the current directory ({cwd}) or on sys.path; "
+        "check the spelling, run from the folder that holds nosuchmod.py, or install its package",
+    ),
+    (
+        "brokenmod:factory",
+        "agent 'brokenmod:factory': importing module 'brokenmod' raised ImportError: brokenmod needs torch 9",
+    ),
+    (
+        "mymod:factroy",
+        "agent 'mymod:factroy': mymod ({cwd}/mymod.py) has no attribute 'factroy'; its callables are "
+        "['Agent', 'Declared', 'HoldVoltage', 'Knowledge', 'factory', 'not_an_agent', 'raises']",
+    ),
+    (
+        "mymod:",
+        "agent 'mymod:': import path 'mymod:' is not of the form 'module:factory' (dotted Python names on either side of one "
+        "colon, no spaces), e.g. 'mymod:make_agent' for a function make_agent in mymod.py in the current directory",
+    ),
     ("my-mod:factory", "agent 'my-mod:factory': import path 'my-mod:factory' is not of the form 'module:factory'"),
-    ("mymod:NOT_CALLABLE", "agent 'mymod:NOT_CALLABLE': mymod.NOT_CALLABLE is not callable (it is int 3); it must be a factory "
-     "(an Agent subclass or a function of no arguments) that returns an Agent"),
-    ("mymod:raises", "agent 'mymod:raises': its factory mymod.raises raised RuntimeError: no weights file (a factory is called "
-     "with no arguments and must return an Agent)"),
-    ("mymod:not_an_agent", "agent 'mymod:not_an_agent': its factory mymod.not_an_agent returned object <object object at"),
-    ("mymod:not_an_agent", "not an Agent; it must return an instance of a subclass of dea_gym.agents.Agent (also importable as baselines.Agent)"),
+    (
+        "mymod:NOT_CALLABLE",
+        "agent 'mymod:NOT_CALLABLE': mymod.NOT_CALLABLE is not callable (it is int 3); it must be a factory "
+        "(an Agent subclass or a function of no arguments) that returns an Agent",
+    ),
+    (
+        "mymod:raises",
+        "agent 'mymod:raises': its factory mymod.raises raised RuntimeError: no weights file (a factory is called "
+        "with no arguments and must return an Agent)",
+    ),
+    (
+        "mymod:not_an_agent",
+        "agent 'mymod:not_an_agent': its factory mymod.not_an_agent returned object <object object at",
+    ),
+    (
+        "mymod:not_an_agent",
+        "not an Agent; it must return an instance of a subclass of dea_gym.agents.Agent (also importable as baselines.Agent)",
+    ),
     ("oracle", "agent 'oracle' is neither an agent name (['feedforward', 'feedforward-shaped', 'pid', "),
-    ("oracle", "nor an import path 'module:factory'; for your own agent give its factory's import path, e.g. 'mymod:make_agent'"),
+    (
+        "oracle",
+        "nor an import path 'module:factory'; for your own agent give its factory's import path, e.g. 'mymod:make_agent'",
+    ),
 ]
 
 
@@ -142,7 +186,11 @@ BAD_SPECS = [
 @pytest.mark.parametrize("spec, message", BAD_SPECS, ids=[f"{s}-{i}" for i, (s, _) in enumerate(BAD_SPECS)])
 def test_a_bad_agent_is_a_clear_error_with_exit_code_2(user_dir, capsys, command, spec, message):
     out = user_dir / "out"
-    args = ["evaluate", "--agent", spec, "--task", TASK] if command == "evaluate" else _bench_args(f"feedforward,{spec}", out)
+    args = (
+        ["evaluate", "--agent", spec, "--task", TASK]
+        if command == "evaluate"
+        else _bench_args(f"feedforward,{spec}", out)
+    )
     assert cli.main(args) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"dea-gym {command}: agent {spec!r}")
@@ -156,9 +204,22 @@ def test_a_cell_records_what_the_agent_knows_and_the_leaderboard_shows_it(user_d
     out = user_dir / "out"
     assert cli.main(_bench_args("feedforward,mymod:factory,mymod:Declared,mpc", out)) == 0
     ranking = _ranking(out)
-    assert ranking["mymod:Declared"]["knowledge"] == {"model": "none", "identified": "", "simulator_family": False, "preview": False}
-    assert ranking["mymod:factory"]["knowledge"] == {"model": "not declared", "identified": "", "simulator_family": False, "preview": None}
-    assert ranking["mymod:Declared"]["experiment_s"] == pytest.approx(0.1) and ranking["mymod:factory"]["experiment_s"] == 0.0
+    assert ranking["mymod:Declared"]["knowledge"] == {
+        "model": "none",
+        "identified": "",
+        "simulator_family": False,
+        "preview": False,
+    }
+    assert ranking["mymod:factory"]["knowledge"] == {
+        "model": "not declared",
+        "identified": "",
+        "simulator_family": False,
+        "preview": None,
+    }
+    assert (
+        ranking["mymod:Declared"]["experiment_s"] == pytest.approx(0.1)
+        and ranking["mymod:factory"]["experiment_s"] == 0.0
+    )
     mpc_s = NOISE_EXPERIMENT + STEP_REPEATS * (TARE + STEP_DURATION)  # 0.2 s of noise, eight tared 30 ms steps: 2.04 s
     assert ranking["mpc"]["experiment_s"] == pytest.approx(mpc_s)
     assert ranking["mymod:Declared"]["mean_e_rms"] == ranking["mymod:factory"]["mean_e_rms"]
@@ -167,14 +228,21 @@ def test_a_cell_records_what_the_agent_knows_and_the_leaderboard_shows_it(user_d
     header = "| rank | agent | mean e_rms µm | worst e_rms µm | vs feedforward | tasks better | failures | trials | open-loop s | model | preview |"
     assert header in _squeezed(md)
     knows = _squeezed(md.split("## What each agent knows")[1].split("##")[0])
-    assert f"| mpc | 0 | {mpc_s:.3f} | paper Eq. (1) + identified‡ | sensor latency (whole periods), first-order amplifier lag, white sensor noise | yes |" in knows
+    assert (
+        f"| mpc | 0 | {mpc_s:.3f} | paper Eq. (1) + identified‡ | sensor latency (whole periods), first-order amplifier lag, white sensor noise | yes |"
+        in knows
+    )
     assert "| feedforward | 0 | 0.000 | paper Eq. (1) | - | yes |" in knows
     assert "| mymod:Declared | 0 | 0.100 | none | - | no |" in knows
     assert "| mymod:factory | 0 | 0.000 | not declared | - | not declared |" in knows
     assert "‡ identifies a model family that is the simulator's own" in md
 
     rows = {r["agent"]: r for r in csv.DictReader(io.StringIO((out / "leaderboard.csv").read_text()))}
-    assert (rows["mpc"]["model"], rows["mpc"]["simulator_family"], rows["mpc"]["preview"]) == ("paper Eq. (1)", "True", "True")
+    assert (rows["mpc"]["model"], rows["mpc"]["simulator_family"], rows["mpc"]["preview"]) == (
+        "paper Eq. (1)",
+        "True",
+        "True",
+    )
     assert float(rows["mpc"]["experiment_s_mean"]) == pytest.approx(mpc_s)
     assert (rows["mymod:factory"]["model"], rows["mymod:factory"]["preview"]) == ("not declared", "")
 
@@ -193,13 +261,24 @@ def test_a_changed_agent_module_is_recomputed_and_the_rest_reused(user_dir):
     write_module(user_dir, voltage="3000.00")  # another size, so no stale bytecode is used
     del sys.modules["mymod"]
     messages: list[str] = []
-    after = run_benchmark(BenchmarkSpec(agents=spec.agents, tasks=TASK, plants=0, profiles=PROFILE), out, "serial", progress=False,
-                          log=messages.append)
+    after = run_benchmark(
+        BenchmarkSpec(agents=spec.agents, tasks=TASK, plants=0, profiles=PROFILE),
+        out,
+        "serial",
+        progress=False,
+        log=messages.append,
+    )
     report = "\n".join(messages)
     assert "mymod_factory__" in report and "computed from other source code" in report and "feedforward__" not in report
     assert "1 cells computed, 1 reused" in report
-    e = {b: {r["agent"]: r["mean_e_rms"] for r in board["ranking"]} for b, board in (("before", before), ("after", after))}
-    assert e["after"]["feedforward"] == e["before"]["feedforward"] and e["after"]["mymod:factory"] != e["before"]["mymod:factory"]
+    e = {
+        b: {r["agent"]: r["mean_e_rms"] for r in board["ranking"]}
+        for b, board in (("before", before), ("after", after))
+    }
+    assert (
+        e["after"]["feedforward"] == e["before"]["feedforward"]
+        and e["after"]["mymod:factory"] != e["before"]["mymod:factory"]
+    )
 
 
 def test_workers_import_the_module_from_where_the_caller_found_it(tmp_path):
@@ -227,7 +306,9 @@ def test_process_pool_ranks_an_agent_from_the_current_directory(user_dir, capsys
 
 def test_ray_ranks_an_agent_from_the_current_directory(user_dir, monkeypatch, capsys):
     pytest.importorskip("ray")
-    monkeypatch.setenv("PYTHONPATH", os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))  # dea_gym, uninstalled
+    monkeypatch.setenv(
+        "PYTHONPATH", os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
+    )  # dea_gym, uninstalled
     assert cli.main(_bench_args("feedforward,mymod:factory", user_dir / "ray", "ray")) == 0
     assert "| 2    | mymod:factory |" in capsys.readouterr().out
     assert cli.main(_bench_args("feedforward,mymod:factory", user_dir / "serial")) == 0
@@ -255,13 +336,25 @@ def test_an_installed_package_registers_an_agent_by_name(user_dir, monkeypatch, 
 
 def test_registered_names_that_clash_are_refused_or_left_out(user_dir, monkeypatch):
     monkeypatch.setattr(registry, "entry_points", _entry_points(("hold", "mymod:Declared"), ("hold", "othermod:Agent")))
-    with pytest.raises(AgentSpecError, match=r"agent 'hold' is registered twice in entry-point group 'dea_gym.agents', "
-                                             r"as 'mymod:Declared' and 'othermod:Agent'; uninstall one"):
+    with pytest.raises(
+        AgentSpecError,
+        match=r"agent 'hold' is registered twice in entry-point group 'dea_gym.agents', "
+        r"as 'mymod:Declared' and 'othermod:Agent'; uninstall one",
+    ):
         agent_names()
     monkeypatch.setattr(registry, "entry_points", _entry_points(("pid", "mymod:Declared"), ("bad", "mymod")))
-    with pytest.warns(UserWarning, match=r"entry point 'pid' = 'mymod:Declared' of group 'dea_gym.agents' is left out: 'pid' is a built-in"):
+    with pytest.warns(
+        UserWarning,
+        match=r"entry point 'pid' = 'mymod:Declared' of group 'dea_gym.agents' is left out: 'pid' is a built-in",
+    ):
         assert agent_names().count("pid") == 1 and agent_names()[-1] == "bad"
     assert type(make_agent("pid")).__name__ == "PIDAgent"
-    with pytest.warns(UserWarning), pytest.raises(AgentSpecError, match=r"agent 'bad': entry point 'bad' of group 'dea_gym.agents' 'mymod' "
-                                                                          r"is not of the form 'module:factory'"):
+    with (
+        pytest.warns(UserWarning),
+        pytest.raises(
+            AgentSpecError,
+            match=r"agent 'bad': entry point 'bad' of group 'dea_gym.agents' 'mymod' "
+            r"is not of the form 'module:factory'",
+        ),
+    ):
         make_agent("bad")

@@ -62,7 +62,9 @@ def test_integrator_matches_solve_ivp_under_random_held_voltage():
     ref = np.array(model.rest_state(PAPER), dtype=float)
     worst = 0.0
     for v in volts:
-        sol = solve_ivp(lambda t, y: model.derivatives(tuple(y), v, PAPER), (0.0, dt), ref, method="DOP853", rtol=1e-10, atol=1e-14)
+        sol = solve_ivp(
+            lambda t, y: model.derivatives(tuple(y), v, PAPER), (0.0, dt), ref, method="DOP853", rtol=1e-10, atol=1e-14
+        )
         ref = sol.y[:, -1]
         plant.step(v, dt)
         worst = max(worst, abs(model.displacement(ref[0], PAPER) - plant.x))
@@ -82,7 +84,15 @@ def test_rk4_is_fourth_order():
     """Halving the step divides the error by ~16: the largest error at the ends of 40 periods of
     1 ms under a held 4 kV, at 2 and 4 substeps, against DOP853 at rtol 1e-13."""
     ends = np.arange(1, 41) * 1e-3
-    sol = solve_ivp(lambda t, y: model.derivatives(tuple(y), 4000.0, PAPER), (0.0, ends[-1]), model.rest_state(PAPER), method="DOP853", rtol=1e-13, atol=1e-15, t_eval=ends)
+    sol = solve_ivp(
+        lambda t, y: model.derivatives(tuple(y), 4000.0, PAPER),
+        (0.0, ends[-1]),
+        model.rest_state(PAPER),
+        method="DOP853",
+        rtol=1e-13,
+        atol=1e-15,
+        t_eval=ends,
+    )
     errors = []
     for substeps in (2, 4):
         state, worst = model.rest_state(PAPER), 0.0
@@ -126,11 +136,29 @@ def test_compiled_steps_give_the_python_numbers_bit_for_bit():
             new = integrator.advance(s, v0, u, decays[i], m, 2.5e-4)
             v_end = integrator.lagged(v0, u, float(end[i]))
             new_code = int(model.failure_code(new[0], new[1], v_end, m, rig.breakdown_field))
-            assert kernels.step_one(s, v, float(commands[i]), decays[i], float(end[i]), kernels.pack(m), tuple(rig), 2.5e-4) == (new, v_end, new_code)
+            assert kernels.step_one(
+                s, v, float(commands[i]), decays[i], float(end[i]), kernels.pack(m), tuple(rig), 2.5e-4
+            ) == (new, v_end, new_code)
             if code == 0:
                 python[i] = [s, v, new_code] if new_code == 3 else [new, v_end, new_code]
         table = np.ascontiguousarray(np.moveaxis(decays, 0, -1))
-        kernels.step_batch(state, voltage, codes, commands, table, end, kernels.pack(batch, 5), tuple(rig), 2.5e-4, (0.0,) * 5, past, k % 2, x, drives, scratch)
+        kernels.step_batch(
+            state,
+            voltage,
+            codes,
+            commands,
+            table,
+            end,
+            kernels.pack(batch, 5),
+            tuple(rig),
+            2.5e-4,
+            (0.0,) * 5,
+            past,
+            k % 2,
+            x,
+            drives,
+            scratch,
+        )
         assert np.array_equal(state, np.array([list(py[0]) for py in python]).T)
         assert np.array_equal(voltage, [py[1] for py in python]) and list(codes) == [py[2] for py in python]
         assert np.array_equal(x, model.displacement(state[0], batch)) and np.array_equal(past[k % 2], x)
@@ -200,7 +228,9 @@ def test_the_python_fallback_gives_the_compiled_numbers(tmp_path):
     for flag in ("0", "1"):
         out = tmp_path / f"jit{flag}.npz"
         env = {**os.environ, "DEA_GYM_JIT": flag}
-        done = subprocess.run([sys.executable, "-c", _EPISODE, str(out)], env=env, capture_output=True, text=True, check=True)
+        done = subprocess.run(
+            [sys.executable, "-c", _EPISODE, str(out)], env=env, capture_output=True, text=True, check=True
+        )
         runs[done.stdout.strip()] = np.load(out)
     assert set(runs) == {"False", "True"}
     for part in ("scalar", "vector"):
@@ -240,6 +270,6 @@ def test_failure_code_names_the_first_failure_on_numbers_and_arrays():
     ]
     for lam_, lam_dot, v, limit, code in cases:
         assert int(model.failure_code(lam_, lam_dot, v, PAPER, limit)) == code, (lam_, lam_dot, v, limit)
-    columns = [np.array(c) for c in zip(*cases)]
+    columns = [np.array(c) for c in zip(*cases, strict=True)]
     p = PAPER.replace(mu=np.full(len(cases), PAPER.mu))
     assert list(model.failure_code(columns[0], columns[1], columns[2], p, columns[3])) == [c[-1] for c in cases]

@@ -35,4 +35,7 @@ def test_readme_own_agent_example_runs_as_written(tmp_path, monkeypatch, capsys)
     assert "agent mymod:factory on plant twin" in capsys.readouterr().out
     ranking = {r["agent"]: r for r in json.loads((tmp_path / "my-results" / "leaderboard.json").read_text())["ranking"]}
     assert set(ranking) == {"feedforward", "mymod:factory"}
-    assert ranking["mymod:factory"]["knowledge"]["model"] == "none" and ranking["mymod:factory"]["mean_e_rms"] > ranking["feedforward"]["mean_e_rms"]
+    assert (
+        ranking["mymod:factory"]["knowledge"]["model"] == "none"
+        and ranking["mymod:factory"]["mean_e_rms"] > ranking["feedforward"]["mean_e_rms"]
+    )

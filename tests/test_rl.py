@@ -10,7 +10,6 @@ pytest.importorskip("stable_baselines3")
 
 import dea_gym  # noqa: F401,E402 - registers DEAActuator-v0
 from baselines import AGENTS, Feedforward  # noqa: E402
-from dea_gym.plant import twin_data_sha256  # noqa: E402
 from baselines.rl.agent import MAX_VS_FEEDFORWARD, SB3Agent, read_manifest, sha256_of, shipped_model_problems  # noqa: E402
 from baselines.rl.hyperparams import ALGOS, load_hyperparams  # noqa: E402
 from baselines.rl.inference import policy_from_model  # noqa: E402
@@ -19,6 +18,7 @@ from baselines.rl.seeds import parse_seeds, training_env_seeds  # noqa: E402
 from baselines.rl.train import install  # noqa: E402
 from dea_gym.cli import main  # noqa: E402
 from dea_gym.evaluation import run_episode  # noqa: E402
+from dea_gym.plant import twin_data_sha256  # noqa: E402
 from dea_gym.tasks import Sinusoid, Stair  # noqa: E402
 
 UM = 1e-6
@@ -71,7 +71,7 @@ def test_missing_model_error_names_file_and_command(tmp_path):
 def test_training_env_seeds_stay_below_validation_seeds_and_apart_across_seeds():
     assert training_env_seeds(0, 4) == range(0, 4)
     runs = [set(training_env_seeds(s, 1024)) for s in range(5)]
-    assert all(not (a & b) for i, a in enumerate(runs) for b in runs[i + 1:])
+    assert all(not (a & b) for i, a in enumerate(runs) for b in runs[i + 1 :])
     assert max(training_env_seeds(7, 1024)) < 9000
     for seed, n_envs in ((8, 1024), (2_250, 4), (10_000, 1), (-1, 1)):
         with pytest.raises(ValueError, match=r"seed must be an integer in \[0, \d+\] with \d+ training envs"):
@@ -92,15 +92,30 @@ def test_rl_agents_are_registered():
 
 TINY_PPO = (
     "DEAActuator-v0:\n  n_timesteps: 2048\n  n_envs: 8\n  policy: 'MlpPolicy'\n  n_steps: 128\n"
-    "  batch_size: 256\n  n_epochs: 2\n  policy_kwargs: \"dict(net_arch=[16, 16])\"\n"
+    '  batch_size: 256\n  n_epochs: 2\n  policy_kwargs: "dict(net_arch=[16, 16])"\n'
 )
 
 
 def _train_args(tmp_path, config: str, *more: str) -> list[str]:
     path = tmp_path / "ppo.yml"
     path.write_text(config)
-    return ["train", "--algo", "ppo", "--config", str(path), "--plant", "nominal", "--out", str(tmp_path / "runs"),
-            "--eval-freq", "100000", "--val-episodes", "1", "--no-progress-bar", *more]
+    return [
+        "train",
+        "--algo",
+        "ppo",
+        "--config",
+        str(path),
+        "--plant",
+        "nominal",
+        "--out",
+        str(tmp_path / "runs"),
+        "--eval-freq",
+        "100000",
+        "--val-episodes",
+        "1",
+        "--no-progress-bar",
+        *more,
+    ]
 
 
 def test_ppo_training_smoke(tmp_path):
@@ -127,19 +142,25 @@ def test_ppo_training_smoke(tmp_path):
 def test_training_with_vecnormalize_saves_installs_and_evaluates_the_statistics(tmp_path, capsys):
     """normalize (rl-zoo3's key): the best model's VecNormalize statistics are saved beside it,
     installed with their own sha256, and used by the packaged agent and by evaluate --model."""
-    config = TINY_PPO + "  normalize: \"dict(norm_obs=True, norm_reward=True)\"\n  gamma: 0.9\n"
+    config = TINY_PPO + '  normalize: "dict(norm_obs=True, norm_reward=True)"\n  gamma: 0.9\n'
     assert main(_train_args(tmp_path, config)) == 0
     (run,) = (tmp_path / "runs").iterdir()
     entry = read_manifest(run)["ppo"]
     assert entry["normalize"] == {"gamma": 0.9, "norm_obs": True, "norm_reward": True}
     assert (run / "best.vecnormalize.pkl").exists() and (run / "final.vecnormalize.pkl").exists()
     install(run / "best.zip", "ppo@seed0", entry, folder=tmp_path / "models")
-    assert sha256_of((tmp_path / "models" / "ppo@seed0.vecnormalize.pkl").read_bytes()) == read_manifest(tmp_path / "models")["ppo@seed0"]["vecnormalize_sha256"]
+    assert (
+        sha256_of((tmp_path / "models" / "ppo@seed0.vecnormalize.pkl").read_bytes())
+        == read_manifest(tmp_path / "models")["ppo@seed0"]["vecnormalize_sha256"]
+    )
     agent = SB3Agent.from_package("ppo@seed0", folder=tmp_path / "models")
     assert agent.policy.normalization is not None
     ours = run_episode(agent, "sine-5hz", plant="nominal", seed=0).metrics["e_rms"]
     out = tmp_path / "e.json"
-    assert main(["evaluate", "--model", str(run / "best.zip"), "--algo", "ppo", "--task", "sine-5hz", "--json", str(out)]) == 0
+    assert (
+        main(["evaluate", "--model", str(run / "best.zip"), "--algo", "ppo", "--task", "sine-5hz", "--json", str(out)])
+        == 0
+    )
     assert f"VecNormalize statistics {run / 'best.vecnormalize.pkl'}" in capsys.readouterr().err
     assert json.loads(out.read_text())["sine-5hz"]["e_rms"] == ours
 
@@ -147,12 +168,21 @@ def test_training_with_vecnormalize_saves_installs_and_evaluates_the_statistics(
 def test_several_seeds_train_in_parallel_on_the_process_executor(tmp_path):
     """`dea-gym train --seeds 0-1 --executor process`: one run per seed, in worker processes,
     on disjoint training env seeds."""
-    assert main(_train_args(tmp_path, TINY_PPO.replace("2048", "1024"), "--seeds", "0-1", "--executor", "process", "--workers", "2")) == 0
+    assert (
+        main(
+            _train_args(
+                tmp_path, TINY_PPO.replace("2048", "1024"), "--seeds", "0-1", "--executor", "process", "--workers", "2"
+            )
+        )
+        == 0
+    )
     entries = sorted((read_manifest(run)["ppo"] for run in (tmp_path / "runs").iterdir()), key=lambda e: e["seed"])
     assert [(e["seed"], e["env_seeds"], e["run_timesteps"]) for e in entries] == [(0, [0, 7], 1024), (1, [8, 15], 1024)]
 
 
-def _packaged_copy(tmp_path, name: str = "ppo@seed0", versions: dict | None = None, model: bytes | None = None, rehash: bool = False):
+def _packaged_copy(
+    tmp_path, name: str = "ppo@seed0", versions: dict | None = None, model: bytes | None = None, rehash: bool = False
+):
     """A models folder holding the packaged ``name`` (its zip, or ``model`` bytes, and its
     VecNormalize statistics if any) and its manifest entry (with ``versions`` changed; with
     ``rehash``, the sha256 of ``model`` recorded)."""
@@ -223,7 +253,7 @@ def test_corrupt_model_file_error_names_the_file(tmp_path, damage):
 
     good = (models_dir() / "ppo@seed0.zip").read_bytes()
     middle = len(good) // 2
-    flipped = good[:middle] + bytes([good[middle] ^ 0x10]) + good[middle + 1:]
+    flipped = good[:middle] + bytes([good[middle] ^ 0x10]) + good[middle + 1 :]
     model = {"truncated": good[:middle], "bit flip": flipped, "garbage": bytes(range(256)) * 10, "empty": b""}[damage]
     folder = _packaged_copy(tmp_path, model=model, rehash=True)  # a damaged file the manifest vouches for
     with pytest.raises(ValueError, match=r"RL agent 'ppo@seed0': .* is not a loadable PPO model") as err:
@@ -264,7 +294,9 @@ def test_the_batched_residual_env_gives_what_wrapped_scalar_envs_give():
 
     task = Sinusoid(duration=0.12, mean=55 * UM, amplitude=40 * UM, frequency=5.0)
     ours = ResidualVecEnv(SB3VecEnv(4, task=task, plant="twin", randomize=True), 0.1)
-    theirs = DummyVecEnv([lambda: ResidualWrapper(gym.make("DEAActuator-v0", task=task, plant="twin", randomize=True), 0.1)] * 4)
+    theirs = DummyVecEnv(
+        [lambda: ResidualWrapper(gym.make("DEAActuator-v0", task=task, plant="twin", randomize=True), 0.1)] * 4
+    )
     for env in (ours, theirs):
         env.seed(5)
     np.testing.assert_array_equal(ours.reset(), theirs.reset())
@@ -275,7 +307,7 @@ def test_the_batched_residual_env_gives_what_wrapped_scalar_envs_give():
         np.testing.assert_array_equal(o1, o2)
         np.testing.assert_array_equal(r1, r2)
         np.testing.assert_array_equal(d1, d2)
-        for x, y in zip(i1, i2):
+        for x, y in zip(i1, i2, strict=True):
             if "terminal_observation" in y:
                 ended += 1
                 np.testing.assert_array_equal(x["terminal_observation"], y["terminal_observation"])
@@ -290,7 +322,9 @@ def test_learning_curves_of_runs_become_csv_and_plots_with_the_seed_band(tmp_pat
     for seed, rows in ((0, "0,0.0,100.0\n100,10.0,50.0\n200,20.0,inf\n"), (1, "0,0.0,80.0\n100,5.0,40.0\n")):
         run = tmp_path / f"run{seed}"
         run.mkdir()
-        (run / "manifest.json").write_text(json.dumps({"ppo": {"seed": seed, "validation": {"feedforward_e_rms_um": 6.7}}}))
+        (run / "manifest.json").write_text(
+            json.dumps({"ppo": {"seed": seed, "validation": {"feedforward_e_rms_um": 6.7}}})
+        )
         (run / "validation.csv").write_text("env_steps,wall_clock_s,e_rms_um\n" + rows)
     runs = [read_run(tmp_path / "run0"), read_run(tmp_path / "run1")]
     x, median, low, high = band(runs, "env_steps", points=3)

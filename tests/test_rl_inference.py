@@ -70,7 +70,9 @@ def test_packaged_models_act_as_sb3_predicts(name):
 def test_saved_models_of_each_algorithm_act_as_sb3_predicts(tmp_path, algo, residual):
     """Freshly initialised models (the head not zeroed, so actions cover the range), saved and
     read back by the safe loader; PPO with ReLU (a pickled activation_fn in policy_kwargs)."""
-    kwargs = {"policy_kwargs": {"activation_fn": __import__("torch").nn.ReLU, "net_arch": [32, 16]}} if algo == "ppo" else {}
+    kwargs = (
+        {"policy_kwargs": {"activation_fn": __import__("torch").nn.ReLU, "net_arch": [32, 16]}} if algo == "ppo" else {}
+    )
     model = _model(algo, residual, **kwargs)
     model.save(tmp_path / "m.zip")
     policy = load_policy(tmp_path / "m.zip", algo, model.observation_space.shape, ACTION_LOW, ACTION_HIGH)
@@ -113,7 +115,14 @@ def test_the_numpy_pass_is_deterministic_and_insensitive_to_last_bit_changes():
 
     def e_rms(scale: float) -> float:
         p = agent.policy
-        nudged = type(p)(p.algorithm, tuple(type(d)(d.weight * (1 + scale), d.bias) for d in p.hidden), p.head, p.activation, p.low, p.high)
+        nudged = type(p)(
+            p.algorithm,
+            tuple(type(d)(d.weight * (1 + scale), d.bias) for d in p.hidden),
+            p.head,
+            p.activation,
+            p.low,
+            p.high,
+        )
         return run_episode(SB3Agent("ppo", nudged), SHORT, plant="nominal", seed=0).metrics["e_rms"]
 
     base = e_rms(0.0)
@@ -130,11 +139,14 @@ def _zip_bytes(entries: dict[str, bytes]) -> bytes:
     return buf.getvalue()
 
 
-@pytest.mark.parametrize("content, message", [
-    (b"not a zip at all", "not a readable zip file"),
-    (None, "no 'data' and 'policy.pth'"),
-    ("bad json", "its 'data' is not JSON"),
-])
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        (b"not a zip at all", "not a readable zip file"),
+        (None, "no 'data' and 'policy.pth'"),
+        ("bad json", "its 'data' is not JSON"),
+    ],
+)
 def test_a_file_that_is_not_an_sb3_zip_is_refused_with_exit_code_2(tmp_path, capsys, content, message):
     path = tmp_path / "model.zip"
     if content is None:
@@ -162,7 +174,10 @@ def test_a_model_of_another_observation_shape_is_refused_with_exit_code_2(tmp_pa
 def test_a_model_of_another_algorithm_is_refused_with_exit_code_2(capsys):
     assert main(["evaluate", "--model", str(models_dir() / "sac@seed0.zip"), "--algo", "ppo"]) == 2
     err = capsys.readouterr().err
-    assert "--algo ppo given, but the zip holds a SAC policy (stable_baselines3.sac.policies.SACPolicy); pass --algo sac" in err
+    assert (
+        "--algo ppo given, but the zip holds a SAC policy (stable_baselines3.sac.policies.SACPolicy); pass --algo sac"
+        in err
+    )
 
 
 def test_no_pickled_entry_of_the_data_is_unpickled(tmp_path, monkeypatch):
@@ -196,11 +211,28 @@ def test_evaluate_model_runs_a_packaged_zip_as_the_packaged_agent(tmp_path, caps
     """`dea-gym evaluate --model` on a committed zip gives the committed agent's numbers."""
     entry = read_manifest()["residual-ppo@seed0"]
     out = tmp_path / "m.json"
-    args = ["evaluate", "--model", str(models_dir() / "residual-ppo@seed0.zip"), "--algo", "ppo", "--residual",
-            "--residual-scale", str(entry["residual_scale"]), "--task", "sine-5hz", "--plant", "twin", "--json", str(out)]
+    args = [
+        "evaluate",
+        "--model",
+        str(models_dir() / "residual-ppo@seed0.zip"),
+        "--algo",
+        "ppo",
+        "--residual",
+        "--residual-scale",
+        str(entry["residual_scale"]),
+        "--task",
+        "sine-5hz",
+        "--plant",
+        "twin",
+        "--json",
+        str(out),
+    ]
     assert main(args) == 0
     ours = json.loads(out.read_text())["sine-5hz"]["e_rms"]
-    assert ours == run_episode(SB3Agent.from_package("residual-ppo@seed0"), "sine-5hz", plant="twin", seed=0).metrics["e_rms"]
+    assert (
+        ours
+        == run_episode(SB3Agent.from_package("residual-ppo@seed0"), "sine-5hz", plant="twin", seed=0).metrics["e_rms"]
+    )
     alone = tmp_path / "residual-ppo.zip"  # no manifest beside it to tell the scale
     alone.write_bytes((models_dir() / "residual-ppo@seed0.zip").read_bytes())
     assert main(["evaluate", "--model", str(alone), "--algo", "ppo", "--residual", "--task", "sine-5hz"]) == 2

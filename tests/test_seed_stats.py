@@ -38,7 +38,10 @@ def test_summary_names_the_best_and_worst_seed():
 
 def test_seeded_names_group_by_agent():
     assert split_seed("residual-ppo@seed12") == ("residual-ppo", 12) and split_seed("ppo") is None
-    assert seed_groups(["feedforward", "ppo@seed1", "ppo@seed0", "sac@seed0"]) == {"ppo": {0: "ppo@seed0", 1: "ppo@seed1"}, "sac": {0: "sac@seed0"}}
+    assert seed_groups(["feedforward", "ppo@seed1", "ppo@seed0", "sac@seed0"]) == {
+        "ppo": {0: "ppo@seed0", 1: "ppo@seed1"},
+        "sac": {0: "sac@seed0"},
+    }
 
 
 def test_the_leaderboard_gathers_seeded_agents_into_iqm_and_interval():
@@ -52,11 +55,24 @@ def test_the_leaderboard_gathers_seeded_agents_into_iqm_and_interval():
         plants = 1
         profiles = ("twin",)
 
-    e = {("x@seed0", 0): 1.0, ("x@seed0", 1): 10.0, ("x@seed1", 0): 2.0, ("x@seed1", 1): 20.0, ("feedforward", 0): 4.0, ("feedforward", 1): 40.0}
+    e = {
+        ("x@seed0", 0): 1.0,
+        ("x@seed0", 1): 10.0,
+        ("x@seed1", 0): 2.0,
+        ("x@seed1", 1): 20.0,
+        ("feedforward", 0): 4.0,
+        ("feedforward", 1): 40.0,
+    }
     payloads = {(a, "sine-5hz", "twin", i): {"metrics": {"e_rms": v}} for (a, i), v in e.items()}
     stats = seeded_stats(Spec, payloads)["x"]
     task = stats["tasks"]["sine-5hz"]
-    assert (task["iqm"], task["ci_low"], task["ci_high"], task["best_seed"], task["worst_seed"]) == (6.0, 5.5, 11.0, 0, 1)
+    assert (task["iqm"], task["ci_low"], task["ci_high"], task["best_seed"], task["worst_seed"]) == (
+        6.0,
+        5.5,
+        11.0,
+        0,
+        1,
+    )
     ratio = stats["vs_feedforward"]  # [[0.25, 0.25], [0.5, 0.5]]: IQM of the middle two
     assert ratio["iqm"] == 0.375 and ratio["seed_means"] == [0.25, 0.5]
     board = {"spec": {"tasks": list(Spec.tasks)}, "seeded": {"x": stats}}

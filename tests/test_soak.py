@@ -29,7 +29,19 @@ def soak():
 def test_short_soak_finds_nothing_non_finite_and_ends_every_failure(soak, capsys):
     """Seed 5's three plants include a soft one: both breakdown and loss of tension occur (on the
     twin of this calibration; seeds 1-4 and 11 give breakdowns only)."""
-    args = ["--scalar-steps", "3000", "--plants", "3", "--vector-envs", "16", "--vector-steps", "300", "--seed", "5", "--json"]
+    args = [
+        "--scalar-steps",
+        "3000",
+        "--plants",
+        "3",
+        "--vector-envs",
+        "16",
+        "--vector-steps",
+        "300",
+        "--seed",
+        "5",
+        "--json",
+    ]
     assert soak.main(args) == 0
     counts = json.loads(capsys.readouterr().out)
     scalar, vector = counts["scalar"], counts["vector"]

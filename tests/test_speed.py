@@ -19,7 +19,9 @@ def test_measure_reports_every_line_with_ratios_to_pendulum():
     vector = figures[("DEAActuator-v0 twin vector", 16)]
     assert twin["ratio"] == pytest.approx(twin["steps_per_s"] / pendulum)
     assert vector["ratio"] == pytest.approx(vector["steps_per_s"] / sync)
-    assert vector["peak_memory_mb"] > 0 and vector["memory_per_env_kb"] == pytest.approx(vector["peak_memory_mb"] * 1024 / 16)
+    assert vector["peak_memory_mb"] > 0 and vector["memory_per_env_kb"] == pytest.approx(
+        vector["peak_memory_mb"] * 1024 / 16
+    )
     assert set(result["targets_met"]) == {"scalar twin / Pendulum-v1 >= 1.0"}  # no N=4096 line asked
     assert "DEAActuator-v0 twin vector" in speed.format_table(result)
 

@@ -30,7 +30,7 @@ def _write(path, header, rows):
 
 def test_load_record_reads_a_csv_in_any_column_order(tmp_path):
     t = np.arange(10) * 1e-3
-    path = _write(tmp_path / "ok.csv", ["displacement", "time", "voltage"], zip(t * 1e-3, t, 1000 + t))
+    path = _write(tmp_path / "ok.csv", ["displacement", "time", "voltage"], zip(t * 1e-3, t, 1000 + t, strict=True))
     record = sysid.load_record(path)
     np.testing.assert_allclose(record.t, t)
     np.testing.assert_allclose(record.x, t * 1e-3)

@@ -13,8 +13,17 @@ import dea_gym  # noqa: F401
 from baselines import Feedforward
 from dea_gym.envs import DEAActuatorEnv
 from dea_gym.evaluation import run_episode
-from dea_gym.experiments import run_paper_experiments, paper_numbers
-from dea_gym.plant import FAILURES, HARDWARE, HARDWARE_DATA, PROFILES, TWIN_MEMBERS, load_twin_values, run_open_loop, twin_config
+from dea_gym.experiments import paper_numbers, run_paper_experiments
+from dea_gym.plant import (
+    FAILURES,
+    HARDWARE,
+    HARDWARE_DATA,
+    PROFILES,
+    TWIN_MEMBERS,
+    load_twin_values,
+    run_open_loop,
+    twin_config,
+)
 from dea_gym.reproduce import FITTED, HELD_OUT, ROWS, nominal_settling
 from dea_gym.tasks import PAPER_TASKS
 

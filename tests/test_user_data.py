@@ -54,14 +54,23 @@ GOOD = "time,displacement\n0,0\n0.1,2e-5\n0.2,4e-5\n"
 @pytest.mark.parametrize(
     "text, message",
     [
-        ("time,position\n0,0\n0.1,1e-5\n", r"missing column\(s\) \['displacement'\]; the header must name \['time', 'displacement'\]"),
+        (
+            "time,position\n0,0\n0.1,1e-5\n",
+            r"missing column\(s\) \['displacement'\]; the header must name \['time', 'displacement'\]",
+        ),
         ("", r"missing column\(s\) \['time', 'displacement'\]"),
-        ("time,displacement\n", r"Sampled.times and positions must be 1-D arrays of one length >= 2; got shapes \(0,\)"),
+        (
+            "time,displacement\n",
+            r"Sampled.times and positions must be 1-D arrays of one length >= 2; got shapes \(0,\)",
+        ),
         ("time,displacement\n0,0\n0.1,nan\n0.2,0\n", "must be finite"),
         ("time,displacement\n0,0\n0.2,1e-5\n0.1,2e-5\n", "Sampled.times must be strictly increasing"),
         ("time,displacement\n0,0\n0.1,1e-5\n0.1,2e-5\n", "Sampled.times must be strictly increasing"),
         ("time,displacement\n0,0\n0.1,20\n0.2,40\n", r"Sampled.positions \(m\) must lie in \[-0.001, 0.001\]"),  # µm
-        ("time,displacement\n0,0\n0.1,2e-5 um\n", r"row 3, column 'displacement': every value must be a number; got '2e-5 um'"),
+        (
+            "time,displacement\n0,0\n0.1,2e-5 um\n",
+            r"row 3, column 'displacement': every value must be a number; got '2e-5 um'",
+        ),
         ("time,displacement\n0,0\n0.1\n", r"row 3, column 'displacement': every value must be a number; got ''"),
         ("time,displacement\n1,0\n1.1,1e-5\n", "Sampled.times must start at 0 s"),
     ],
@@ -84,8 +93,13 @@ def test_a_binary_file_is_refused_naming_the_file(tmp_path):
 def test_a_reference_beyond_what_10_kV_holds_warns_and_runs():
     """900 um needs some 10.7 kV on the calibrated twin at equilibrium (10 kV holds 0.76 mm): a warning
     says so; the episode runs with the reference as given, with finite observations."""
-    with pytest.warns(UserWarning, match=r"goes up to 900.0 um, where equilibrium needs 10\.[0-9]{2} kV, beyond the amplifier's 0-10 kV"):
-        env = DEAActuatorEnv(task=Sinusoid(duration=0.2, mean=500 * UM, amplitude=400 * UM, frequency=5.0), plant="twin", randomize=False)
+    with pytest.warns(
+        UserWarning,
+        match=r"goes up to 900.0 um, where equilibrium needs 10\.[0-9]{2} kV, beyond the amplifier's 0-10 kV",
+    ):
+        env = DEAActuatorEnv(
+            task=Sinusoid(duration=0.2, mean=500 * UM, amplitude=400 * UM, frequency=5.0), plant="twin", randomize=False
+        )
     env.reset(seed=0)
     for _ in range(200):
         obs, reward, terminated, *_ = env.step(np.array([1.0]))
@@ -96,7 +110,9 @@ def test_a_reference_beyond_what_10_kV_holds_warns_and_runs():
 
 def test_a_reference_below_the_rest_position_warns():
     t = np.linspace(0.0, 0.1, 11)
-    with pytest.warns(UserWarning, match=r"goes down to -5.0 um, below the rest position 0 um \(a voltage can only push\)"):
+    with pytest.warns(
+        UserWarning, match=r"goes down to -5.0 um, below the rest position 0 um \(a voltage can only push\)"
+    ):
         DEAActuatorEnv(task=np.column_stack([t, -5 * UM * np.sin(np.pi * t / 0.1)]), plant="nominal")
 
 
@@ -114,15 +130,25 @@ def test_the_paper_tasks_are_in_reach_on_both_profiles(no_warnings):
 
 # -- measurement files for dea_gym.sysid -------------------------------------------------------
 
+
 @pytest.mark.parametrize(
     "text, message",
     [
         ("", r"missing column\(s\) \['time', 'voltage', 'displacement'\]"),
         ("time,voltage,displacement\n", "must be columns of one length >= 3"),
         ("time,voltage,displacement\n0,0,0\n1e-3,1,inf\n2e-3,2,0\n", "displacement holds NaN or inf"),
-        ("time,voltage,displacement\n0,0,0\n1e-3,1,0\n2e-3,2\n", r"row 4, column 'displacement': every value must be a number"),
-        ("time,voltage,displacement\n0,0,0\n1e-3,1,0.05\n2e-3,2,0.11\n", r"displacement must be in metres.*\(µm or mm\?\)"),  # mm
-        ("time,voltage,displacement\n0,0,0\n1e-3,1e6,0\n2e-3,2e6,0\n", r"voltage must be in volts, within \+-20000 V"),  # mV
+        (
+            "time,voltage,displacement\n0,0,0\n1e-3,1,0\n2e-3,2\n",
+            r"row 4, column 'displacement': every value must be a number",
+        ),
+        (
+            "time,voltage,displacement\n0,0,0\n1e-3,1,0.05\n2e-3,2,0.11\n",
+            r"displacement must be in metres.*\(µm or mm\?\)",
+        ),  # mm
+        (
+            "time,voltage,displacement\n0,0,0\n1e-3,1e6,0\n2e-3,2e6,0\n",
+            r"voltage must be in volts, within \+-20000 V",
+        ),  # mV
         ("time,voltage,displacement\n0,0,0\n1e-3,1,0\n1e-3,2,0\n", "time must be strictly increasing"),
     ],
 )
@@ -134,11 +160,17 @@ def test_a_bad_measurement_file_is_refused_naming_the_file(tmp_path, text, messa
 
 
 @settings(max_examples=300)
-@given(text=st.one_of(
-    st.text(max_size=200),
-    st.lists(st.lists(st.one_of(st.floats(), st.sampled_from(["", "x", "nan", "1e-3", " 0"])).map(str), min_size=2, max_size=4), max_size=8)
-    .map(lambda rows: "time,voltage,displacement\n" + "\n".join(",".join(r) for r in rows)),
-))
+@given(
+    text=st.one_of(
+        st.text(max_size=200),
+        st.lists(
+            st.lists(
+                st.one_of(st.floats(), st.sampled_from(["", "x", "nan", "1e-3", " 0"])).map(str), min_size=2, max_size=4
+            ),
+            max_size=8,
+        ).map(lambda rows: "time,voltage,displacement\n" + "\n".join(",".join(r) for r in rows)),
+    )
+)
 def test_any_text_is_a_record_or_a_clear_error(tmp_path_factory, text):
     """Fuzzed file contents: ``load_record`` returns a finite Record or raises ValueError naming the file."""
     path = tmp_path_factory.mktemp("fuzz") / "record.csv"

@@ -51,7 +51,9 @@ def test_vector_env_reproduces_scalar_envs_across_autoresets(kwargs):
     # batch matches to rounding; 1e-12 relative leaves room for ulp differences of vectorised
     # transcendental functions (on this machine the match is exact).
     n, steps, seed = 4, 450, 7
-    venv = gym.make_vec("DEAActuator-v0", num_envs=n, vectorization_mode="vector_entry_point", reference_chunk=16, **kwargs)
+    venv = gym.make_vec(
+        "DEAActuator-v0", num_envs=n, vectorization_mode="vector_entry_point", reference_chunk=16, **kwargs
+    )
     envs = [gym.make("DEAActuator-v0", **kwargs) for _ in range(n)]
     obs, info = venv.reset(seed=seed)
     first = [e.reset(seed=seed + i) for i, e in enumerate(envs)]

@@ -34,7 +34,6 @@ VECNORMALIZE_SUFFIX = ".vecnormalize.pkl"
 """A packaged model's ``VecNormalize`` statistics (if it was trained with them): ``<name>.vecnormalize.pkl``."""
 
 
-
 def models_dir() -> Path:
     """The folder of the packaged models and their manifest."""
     return Path(str(resources.files("baselines.rl") / "models"))
@@ -49,9 +48,13 @@ def read_manifest(folder: Path | None = None) -> dict[str, dict[str, Any]]:
     try:
         manifest = json.loads(path.read_text())
     except (ValueError, UnicodeDecodeError) as e:
-        raise ValueError(f"{path}: corrupt model manifest ({e}); restore it (git checkout) or reinstall the models") from None
+        raise ValueError(
+            f"{path}: corrupt model manifest ({e}); restore it (git checkout) or reinstall the models"
+        ) from None
     if not isinstance(manifest, dict):
-        raise ValueError(f"{path}: corrupt model manifest (not a JSON object); restore it (git checkout) or reinstall the models")
+        raise ValueError(
+            f"{path}: corrupt model manifest (not a JSON object); restore it (git checkout) or reinstall the models"
+        )
     return manifest
 
 
@@ -74,12 +77,16 @@ def shipped_model_problems(name: str, entry: dict[str, Any]) -> list[str]:
     other than today's (:func:`dea_gym.plant.twin_data_sha256`)."""
     problems = []
     if not isinstance(entry.get("timesteps"), int) or entry["timesteps"] <= 0:
-        problems.append(f"{name}: timesteps must be a positive integer (an untrained policy is not a baseline); got {entry.get('timesteps')!r}")
+        problems.append(
+            f"{name}: timesteps must be a positive integer (an untrained policy is not a baseline); got {entry.get('timesteps')!r}"
+        )
     validation = entry.get("validation")
     score = validation.get("e_rms_um") if isinstance(validation, dict) else None
     reference = validation.get("feedforward_e_rms_um") if isinstance(validation, dict) else None
     if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in (score, reference)):
-        problems.append(f"{name}: validation must record finite e_rms_um and feedforward_e_rms_um; got {validation!r:.120}")
+        problems.append(
+            f"{name}: validation must record finite e_rms_um and feedforward_e_rms_um; got {validation!r:.120}"
+        )
     elif score > MAX_VS_FEEDFORWARD * reference:
         problems.append(
             f"{name}: validation e_rms {score:.3f} um is {score / reference:.1f}x the feedforward's {reference:.3f} um "
@@ -116,7 +123,11 @@ def warn_if_other_versions(name: str, path: Path, recorded: dict[str, str]) -> N
     manifest's, at training) and this installation: the model still loads, but its actions (and
     so its scores) may differ from those recorded."""
     installed = library_versions()
-    differ = [f"{lib} {recorded[lib]} (installed: {installed[lib]})" for lib in installed if lib in recorded and recorded[lib] != installed[lib]]
+    differ = [
+        f"{lib} {recorded[lib]} (installed: {installed[lib]})"
+        for lib in installed
+        if lib in recorded and recorded[lib] != installed[lib]
+    ]
     if differ:
         warnings.warn(
             f"RL agent {name!r}: {path} was trained with {', '.join(differ)}; it loads, but its actions may "
@@ -157,11 +168,13 @@ class SB3Agent(Agent):
         self.knowledge = Knowledge(model="paper Eq. (1)" if self._residual else "none", preview=True)
         expected = observation_shape(residual_scale is not None)
         if (policy.observation_size,) != expected:
-            raise ValueError(f"RL agent {name!r}: the policy takes observations of shape ({policy.observation_size},), "
-                             f"the {'residual ' if self._residual else ''}agent gives {expected}")
+            raise ValueError(
+                f"RL agent {name!r}: the policy takes observations of shape ({policy.observation_size},), "
+                f"the {'residual ' if self._residual else ''}agent gives {expected}"
+            )
 
     @classmethod
-    def from_package(cls, name: str, folder: Path | None = None) -> "SB3Agent":
+    def from_package(cls, name: str, folder: Path | None = None) -> SB3Agent:
         """The committed model ``name`` (a key of the manifest); a clear error if it is missing, if
         its bytes (or its VecNormalize statistics') differ from the manifest's sha256, or if it
         cannot be read."""
@@ -174,7 +187,9 @@ class SB3Agent(Agent):
                 f"make it with `dea-gym train --algo {name.split(SEED_MARK)[0]} --install`"
             )
         if not isinstance(entry, dict) or entry.get("algorithm") not in ALGORITHMS:
-            raise ValueError(f"{folder / 'manifest.json'}: the entry of {name!r} must name its algorithm (ppo, sac or td3); got {entry!r:.80}")
+            raise ValueError(
+                f"{folder / 'manifest.json'}: the entry of {name!r} must name its algorithm (ppo, sac or td3); got {entry!r:.80}"
+            )
         data = _checked_bytes(name, path, entry.get("sha256"), folder)
         normalization = None
         if entry.get("vecnormalize_sha256") is not None:
@@ -184,7 +199,15 @@ class SB3Agent(Agent):
         warn_if_other_versions(name, path, entry.get("versions", {}))
         residual_scale = entry.get("residual_scale")
         try:
-            policy = load_policy(path, entry["algorithm"], observation_shape(residual_scale is not None), ACTION_LOW, ACTION_HIGH, normalization, data)
+            policy = load_policy(
+                path,
+                entry["algorithm"],
+                observation_shape(residual_scale is not None),
+                ACTION_LOW,
+                ACTION_HIGH,
+                normalization,
+                data,
+            )
         except ModelFileError as e:
             raise ValueError(
                 f"RL agent {name!r}: {path} is not a loadable {entry['algorithm'].upper()} model ({e}); "
@@ -193,11 +216,15 @@ class SB3Agent(Agent):
         return cls(name, policy, residual_scale)
 
     @classmethod
-    def from_file(cls, path: Path, algo: str, residual_scale: float | None = None, vecnormalize: Path | None = None) -> "SB3Agent":
+    def from_file(
+        cls, path: Path, algo: str, residual_scale: float | None = None, vecnormalize: Path | None = None
+    ) -> SB3Agent:
         """A user's SB3 zip (``algo``: ``ppo``, ``sac`` or ``td3``), loaded without unpickling its
         ``data`` (:mod:`baselines.rl.loading`); ``vecnormalize``: its ``VecNormalize.save`` file."""
         normalization = read_vecnormalize(vecnormalize) if vecnormalize is not None else None
-        policy = load_policy(Path(path), algo, observation_shape(residual_scale is not None), ACTION_LOW, ACTION_HIGH, normalization)
+        policy = load_policy(
+            Path(path), algo, observation_shape(residual_scale is not None), ACTION_LOW, ACTION_HIGH, normalization
+        )
         return cls(Path(path).stem, policy, residual_scale)
 
     def reset(self, task: Trajectory, context: AgentContext) -> None:
@@ -210,7 +237,9 @@ class SB3Agent(Agent):
         return self._residual.act(self.policy(self._residual.observe(obs)))
 
 
-def model_companions(model: Path, residual: bool, residual_scale: float | None, vecnormalize: str | Path | None) -> tuple[float | None, Path | None]:
+def model_companions(
+    model: Path, residual: bool, residual_scale: float | None, vecnormalize: str | Path | None
+) -> tuple[float | None, Path | None]:
     """For a user's model file: the residual scale (``residual_scale``, else the one recorded in a
     ``manifest.json`` beside it, as ``dea-gym train`` writes) and the ``VecNormalize`` file
     (``vecnormalize``, else ``<model>.vecnormalize.pkl`` or ``vecnormalize.pkl`` beside it, if there)."""
@@ -222,11 +251,17 @@ def model_companions(model: Path, residual: bool, residual_scale: float | None, 
         entries = [beside[model.stem]] if model.stem in beside else list(beside.values()) if len(beside) == 1 else []
         residual_scale = entries[0].get("residual_scale") if entries and isinstance(entries[0], dict) else None
         if residual_scale is None:
-            raise ValueError(f"--residual needs --residual-scale (the action range of the correction): {model.parent / 'manifest.json'} does not record it")
+            raise ValueError(
+                f"--residual needs --residual-scale (the action range of the correction): {model.parent / 'manifest.json'} does not record it"
+            )
     if not residual and residual_scale is not None:
         raise ValueError("--residual-scale is for residual models: add --residual")
     if vecnormalize is None:
-        found = [p for p in (model.with_name(model.stem + VECNORMALIZE_SUFFIX), model.with_name("vecnormalize.pkl")) if p.is_file()]
+        found = [
+            p
+            for p in (model.with_name(model.stem + VECNORMALIZE_SUFFIX), model.with_name("vecnormalize.pkl"))
+            if p.is_file()
+        ]
         return residual_scale, found[0] if found else None
     if not Path(vecnormalize).is_file():
         raise ValueError(f"--vecnormalize: no file {vecnormalize}")

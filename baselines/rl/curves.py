@@ -15,9 +15,9 @@ import argparse
 import csv
 import io
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -46,8 +46,14 @@ def read_run(folder: Path) -> Run:
     if not rows:
         raise ValueError(f"{folder / 'validation.csv'}: no validation rows")
     column = lambda key: np.array([float(r[key]) for r in rows])  # noqa: E731
-    return Run(agent, int(entry["seed"]), column("env_steps"), column("wall_clock_s"), column("e_rms_um"),
-               float(entry["validation"]["feedforward_e_rms_um"]))
+    return Run(
+        agent,
+        int(entry["seed"]),
+        column("env_steps"),
+        column("wall_clock_s"),
+        column("e_rms_um"),
+        float(entry["validation"]["feedforward_e_rms_um"]),
+    )
 
 
 def band(runs: Sequence[Run], axis: str, points: int = 200) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -74,13 +80,16 @@ def write_curves(runs: Sequence[Run], out: Path) -> list[Path]:
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(["agent", "seed", "env_steps", "wall_clock_s", "e_rms_um"])
     for r in sorted(runs, key=lambda r: (r.agent, r.seed)):
-        writer.writerows([r.agent, r.seed, int(s), t, e] for s, t, e in zip(r.env_steps, r.seconds, r.e_rms))
+        writer.writerows([r.agent, r.seed, int(s), t, e] for s, t, e in zip(r.env_steps, r.seconds, r.e_rms, strict=True))
     (out / "curves.csv").write_text(buf.getvalue())
     by_agent: dict[str, list[Run]] = {}
     for r in runs:
         by_agent.setdefault(r.agent, []).append(r)
     written = [out / "curves.csv"]
-    for axis, label, name in (("env_steps", "environment steps", "steps.png"), ("seconds", "wall-clock seconds (validation included)", "wall_clock.png")):
+    for axis, label, name in (
+        ("env_steps", "environment steps", "steps.png"),
+        ("seconds", "wall-clock seconds (validation included)", "wall_clock.png"),
+    ):
         fig, ax = plt.subplots(figsize=(8, 5))
         for i, (agent, group) in enumerate(sorted(by_agent.items())):
             color = f"C{i}"
@@ -106,7 +115,12 @@ def write_curves(runs: Sequence[Run], out: Path) -> list[Path]:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m baselines.rl.curves", description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", type=Path, help="run folders of dea-gym train")
-    parser.add_argument("--out", type=Path, default=Path("results/learning_curves"), help="output folder (default results/learning_curves)")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=Path("results/learning_curves"),
+        help="output folder (default results/learning_curves)",
+    )
     args = parser.parse_args(argv)
     for path in write_curves([read_run(folder) for folder in args.runs], args.out):
         print(f"wrote {path}")

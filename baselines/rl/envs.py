@@ -56,10 +56,12 @@ class ResidualVecEnv(VecEnvWrapper):
             ffs.append(np.clip(2.0 * volts / V_MAX - 1.0, -1.0, 1.0))
         width = max([self._ff.shape[1], *(len(f) for f in ffs)])
         if width > self._ff.shape[1]:
-            self._ff = np.concatenate([self._ff, np.repeat(self._ff[:, -1:], width - self._ff.shape[1], axis=1)], axis=1)
-        for i, f in zip(rows, ffs):
+            self._ff = np.concatenate(
+                [self._ff, np.repeat(self._ff[:, -1:], width - self._ff.shape[1], axis=1)], axis=1
+            )
+        for i, f in zip(rows, ffs, strict=True):
             self._ff[i, : len(f)] = f
-            self._ff[i, len(f):] = f[-1]
+            self._ff[i, len(f) :] = f[-1]
         self._last[rows] = self._ff.shape[1] - 1
         self._k[rows] = 0
         self._error_lp[rows] = 0.0

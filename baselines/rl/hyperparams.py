@@ -12,10 +12,11 @@ packaged files live in ``baselines/rl/hyperparams/<algo>.yml``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import yaml
@@ -126,7 +127,9 @@ def _normalize(value: Any, gamma: Any, path: Path) -> dict[str, Any] | None:
         return None
     kwargs = {} if value is True else _policy_kwargs(value, "normalize") if isinstance(value, str) else None
     if kwargs is None or set(kwargs) - set(NORMALIZE_KEYS):
-        raise ValueError(f"{path}: normalize must be true, false or \"dict(...)\" of {list(NORMALIZE_KEYS)}; got {value!r}")
+        raise ValueError(
+            f'{path}: normalize must be true, false or "dict(...)" of {list(NORMALIZE_KEYS)}; got {value!r}'
+        )
     return ({"gamma": float(gamma)} if gamma is not None else {}) | kwargs
 
 

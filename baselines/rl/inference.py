@@ -19,8 +19,10 @@ With ``VecNormalize`` statistics the observation is first normalised as ``VecNor
 
 from __future__ import annotations
 
+import itertools
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -112,30 +114,43 @@ def policy_from_state_dict(
         raise ValueError(f"algorithm must be one of {list(ALGORITHMS)}; got {algorithm!r}")
     if activation not in ACTIVATIONS:
         raise ValueError(f"activation_fn must be one of torch.nn.{{{', '.join(ACTIVATIONS)}}}; got {activation!r}")
-    arrays = {k: np.asarray(v.detach().cpu().numpy() if hasattr(v, "detach") else v, dtype=np.float64) for k, v in state_dict.items()}
+    arrays = {
+        k: np.asarray(v.detach().cpu().numpy() if hasattr(v, "detach") else v, dtype=np.float64)
+        for k, v in state_dict.items()
+    }
     prefix = ACTOR_PREFIX[algorithm]
-    indices = sorted({int(k[len(prefix):].split(".")[0]) for k in arrays if k.startswith(prefix)})
+    indices = sorted({int(k[len(prefix) :].split(".")[0]) for k in arrays if k.startswith(prefix)})
     layers = []
     for i in indices:
         try:
             layers.append(Dense(arrays[f"{prefix}{i}.weight"], arrays[f"{prefix}{i}.bias"]))
         except KeyError as e:
-            raise ValueError(f"{algorithm.upper()} policy: layer {prefix}{i} has no {e.args[0].rsplit('.', 1)[1]} (not an MlpPolicy)") from None
+            raise ValueError(
+                f"{algorithm.upper()} policy: layer {prefix}{i} has no {e.args[0].rsplit('.', 1)[1]} (not an MlpPolicy)"
+            ) from None
     head_name = {"ppo": "action_net", "sac": "actor.mu", "td3": None}[algorithm]
     if head_name is None:
         if not layers:
-            raise ValueError(f"TD3 policy: no layers {prefix}<i> in the state_dict (not an MlpPolicy); keys {sorted(arrays)[:8]}")
+            raise ValueError(
+                f"TD3 policy: no layers {prefix}<i> in the state_dict (not an MlpPolicy); keys {sorted(arrays)[:8]}"
+            )
         head, layers = layers[-1], layers[:-1]
     else:
         if f"{head_name}.weight" not in arrays or f"{head_name}.bias" not in arrays:
-            raise ValueError(f"{algorithm.upper()} policy: no {head_name} in the state_dict (not an MlpPolicy); keys {sorted(arrays)[:8]}")
+            raise ValueError(
+                f"{algorithm.upper()} policy: no {head_name} in the state_dict (not an MlpPolicy); keys {sorted(arrays)[:8]}"
+            )
         head = Dense(arrays[f"{head_name}.weight"], arrays[f"{head_name}.bias"])
-    for a, b in zip([*layers, head], [*layers, head][1:]):
+    for a, b in itertools.pairwise([*layers, head]):
         if a.weight.shape[0] != b.weight.shape[1]:
-            raise ValueError(f"{algorithm.upper()} policy: layer sizes do not chain ({a.weight.shape} then {b.weight.shape})")
+            raise ValueError(
+                f"{algorithm.upper()} policy: layer sizes do not chain ({a.weight.shape} then {b.weight.shape})"
+            )
     low, high = np.asarray(low, dtype=np.float64).reshape(-1), np.asarray(high, dtype=np.float64).reshape(-1)
     if head.weight.shape[0] != low.size:
-        raise ValueError(f"{algorithm.upper()} policy: {head.weight.shape[0]} actions, but the action space has {low.size}")
+        raise ValueError(
+            f"{algorithm.upper()} policy: {head.weight.shape[0]} actions, but the action space has {low.size}"
+        )
     return NumpyPolicy(algorithm, tuple(layers), head, activation, low, high, normalization)
 
 
@@ -154,7 +169,9 @@ def policy_from_model(model: Any, normalization: ObsNormalization | None = None)
     algorithm = type(model).__name__.lower()
     space = model.action_space
     activation = activation_name(model.policy_kwargs.get("activation_fn"), algorithm)
-    return policy_from_state_dict(algorithm, model.policy.state_dict(), activation, space.low, space.high, normalization)
+    return policy_from_state_dict(
+        algorithm, model.policy.state_dict(), activation, space.low, space.high, normalization
+    )
 
 
 def normalization_from_vecnormalize(vecnormalize: Any) -> ObsNormalization | None:
@@ -165,6 +182,8 @@ def normalization_from_vecnormalize(vecnormalize: Any) -> ObsNormalization | Non
         return None
     rms = vecnormalize.obs_rms
     return ObsNormalization(
-        mean=np.array(rms.mean, dtype=np.float64), var=np.array(rms.var, dtype=np.float64),
-        epsilon=float(vecnormalize.epsilon), clip_obs=float(vecnormalize.clip_obs),
+        mean=np.array(rms.mean, dtype=np.float64),
+        var=np.array(rms.var, dtype=np.float64),
+        epsilon=float(vecnormalize.epsilon),
+        clip_obs=float(vecnormalize.clip_obs),
     )

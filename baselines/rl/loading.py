@@ -33,7 +33,15 @@ from typing import Any
 
 import numpy as np
 
-from baselines.rl.inference import ACTIVATIONS, ALGORITHMS, DEFAULT_ACTIVATION, NumpyPolicy, ObsNormalization, normalization_from_vecnormalize, policy_from_state_dict
+from baselines.rl.inference import (
+    ACTIVATIONS,
+    ALGORITHMS,
+    DEFAULT_ACTIVATION,
+    NumpyPolicy,
+    ObsNormalization,
+    normalization_from_vecnormalize,
+    policy_from_state_dict,
+)
 
 POLICY_MODULES = {
     "stable_baselines3.common.policies": "ppo",
@@ -63,7 +71,9 @@ def read_sb3_zip(source: Path, data: bytes | None = None) -> tuple[dict[str, Any
     except (zipfile.BadZipFile, OSError, EOFError) as e:
         raise ModelFileError(f"{source}: not a stable-baselines3 model (not a readable zip file: {e})") from None
     if text is None or "policy.pth" not in names:
-        raise ModelFileError(f"{source}: not a stable-baselines3 model (its zip has no 'data' and 'policy.pth'; it has {names[:8]})")
+        raise ModelFileError(
+            f"{source}: not a stable-baselines3 model (its zip has no 'data' and 'policy.pth'; it has {names[:8]})"
+        )
     try:
         document = json.loads(text)
     except (ValueError, UnicodeDecodeError) as e:
@@ -96,8 +106,14 @@ def describe_algorithm(document: dict[str, Any]) -> str:
 def box_of(document: dict[str, Any], key: str, source: Path) -> dict[str, Any]:
     """The JSON attributes of the ``Box`` space ``key`` (not unpickled)."""
     entry = document.get(key)
-    if not isinstance(entry, dict) or "gymnasium.spaces.box.Box" not in str(entry.get(":type:")) or "_shape" not in entry:
-        raise ModelFileError(f"{source}: {key} must be a gymnasium Box; the zip records {str((entry or {}).get(':type:'))!r}")
+    if (
+        not isinstance(entry, dict)
+        or "gymnasium.spaces.box.Box" not in str(entry.get(":type:"))
+        or "_shape" not in entry
+    ):
+        raise ModelFileError(
+            f"{source}: {key} must be a gymnasium Box; the zip records {str((entry or {}).get(':type:'))!r}"
+        )
     return entry
 
 
@@ -110,9 +126,13 @@ def bound_of(document: dict[str, Any], key: str, bound: str, source: Path) -> np
     """Bound ``low`` or ``high`` of the ``Box`` space ``key``, from its ``str(ndarray)`` (``"[-1.]"``)."""
     text = str(box_of(document, key, source).get(bound, ""))
     try:
-        return np.array([float(t) for t in text.replace("[", " ").replace("]", " ").split()]).reshape(shape_of(document, key, source))
+        return np.array([float(t) for t in text.replace("[", " ").replace("]", " ").split()]).reshape(
+            shape_of(document, key, source)
+        )
     except ValueError:
-        raise ModelFileError(f"{source}: {key}.{bound} must be numbers of its shape; the zip records {text!r:.80}") from None
+        raise ModelFileError(
+            f"{source}: {key}.{bound} must be numbers of its shape; the zip records {text!r:.80}"
+        ) from None
 
 
 def activation_of(document: dict[str, Any], algorithm: str, source: Path) -> str:
@@ -123,7 +143,9 @@ def activation_of(document: dict[str, Any], algorithm: str, source: Path) -> str
         return DEFAULT_ACTIVATION[algorithm]
     match = re.fullmatch(r"<class 'torch\.nn\.modules\.activation\.(\w+)'>", str(text))
     if match is None or match.group(1) not in ACTIVATIONS:
-        raise ModelFileError(f"{source}: policy_kwargs activation_fn must be one of torch.nn.{{{', '.join(ACTIVATIONS)}}}; the zip records {text!r}")
+        raise ModelFileError(
+            f"{source}: policy_kwargs activation_fn must be one of torch.nn.{{{', '.join(ACTIVATIONS)}}}; the zip records {text!r}"
+        )
     return match.group(1)
 
 
@@ -144,18 +166,32 @@ def load_policy(
     document, state_dict = read_sb3_zip(source, data)
     found = algorithm_of(document)
     if found != algo:
-        hint = f"pass --algo {found}" if found else f"only {', '.join(a.upper() for a in ALGORITHMS)} models of stable-baselines3 are supported"
-        raise ModelFileError(f"{source}: --algo {algo} given, but the zip holds a {found.upper() if found else 'other'} policy ({describe_algorithm(document)}); {hint}")
+        hint = (
+            f"pass --algo {found}"
+            if found
+            else f"only {', '.join(a.upper() for a in ALGORITHMS)} models of stable-baselines3 are supported"
+        )
+        raise ModelFileError(
+            f"{source}: --algo {algo} given, but the zip holds a {found.upper() if found else 'other'} policy ({describe_algorithm(document)}); {hint}"
+        )
     if document.get("use_sde"):
-        raise ModelFileError(f"{source}: the policy uses gSDE (use_sde=True), which the NumPy inference does not run; train with use_sde=False")
+        raise ModelFileError(
+            f"{source}: the policy uses gSDE (use_sde=True), which the NumPy inference does not run; train with use_sde=False"
+        )
     shape = shape_of(document, "observation_space", source)
     if shape != tuple(observation_shape):
-        raise ModelFileError(f"{source}: the model takes observations of shape {shape}, the env gives {tuple(observation_shape)}")
+        raise ModelFileError(
+            f"{source}: the model takes observations of shape {shape}, the env gives {tuple(observation_shape)}"
+        )
     low, high = (bound_of(document, "action_space", b, source) for b in ("low", "high"))
     if low.shape != np.shape(action_low) or not (np.allclose(low, action_low) and np.allclose(high, action_high)):
-        raise ModelFileError(f"{source}: the model's action space [{low}, {high}] is not the env's [{action_low}, {action_high}]")
+        raise ModelFileError(
+            f"{source}: the model's action space [{low}, {high}] is not the env's [{action_low}, {action_high}]"
+        )
     try:
-        return policy_from_state_dict(algo, state_dict, activation_of(document, algo, source), action_low, action_high, normalization)
+        return policy_from_state_dict(
+            algo, state_dict, activation_of(document, algo, source), action_low, action_high, normalization
+        )
     except ModelFileError:
         raise
     except ValueError as e:
@@ -176,9 +212,12 @@ class _Record:
 
 
 _NUMPY = {
-    ("numpy", "ndarray"), ("numpy", "dtype"),
-    ("numpy._core.multiarray", "_reconstruct"), ("numpy.core.multiarray", "_reconstruct"),
-    ("numpy._core.multiarray", "scalar"), ("numpy.core.multiarray", "scalar"),
+    ("numpy", "ndarray"),
+    ("numpy", "dtype"),
+    ("numpy._core.multiarray", "_reconstruct"),
+    ("numpy.core.multiarray", "_reconstruct"),
+    ("numpy._core.multiarray", "scalar"),
+    ("numpy.core.multiarray", "scalar"),
 }
 _STAND_INS = {
     ("stable_baselines3.common.vec_env.vec_normalize", "VecNormalize"),
@@ -190,7 +229,16 @@ _STAND_INS = {
     ("numpy.random._pickle", "__randomstate_ctor"),
     ("numpy.random.bit_generator", "SeedSequence"),
     ("numpy.random.bit_generator", "__pyx_unpickle_SeedSequence"),
-    *(("numpy.random._" + module, name) for module, name in (("pcg64", "PCG64"), ("pcg64", "PCG64DXSM"), ("mt19937", "MT19937"), ("philox", "Philox"), ("sfc64", "SFC64"))),
+    *(
+        ("numpy.random._" + module, name)
+        for module, name in (
+            ("pcg64", "PCG64"),
+            ("pcg64", "PCG64DXSM"),
+            ("mt19937", "MT19937"),
+            ("philox", "Philox"),
+            ("sfc64", "SFC64"),
+        )
+    ),
 }
 _BUILTINS = {("builtins", "set"), ("builtins", "frozenset"), ("collections", "OrderedDict")}
 

@@ -22,11 +22,19 @@ class TrainOptions:
     algo: str = _opt("residual-sac", "ppo, sac, td3, or residual-<algo> (a correction of the paper's feedforward)")
     config: Path | None = _opt(None, "rl-zoo3-style YAML (default: baselines/rl/hyperparams/<algo>.yml)")
     timesteps: int | None = _opt(None, "environment steps to train for (default: the YAML's n_timesteps)")
-    seed: int = _opt(0, "seed of the algorithm and of the training envs (seeds seed * n_envs .. (seed + 1) * n_envs - 1, below 9000)")
-    seeds: str | None = _opt(None, "train several seeds, e.g. 0-4 or 0,2,5, in parallel on --executor (replaces --seed)")
-    executor: str = _opt("process", "with --seeds: serial, process (a local process pool) or ray (the benchmark's executors)")
+    seed: int = _opt(
+        0, "seed of the algorithm and of the training envs (seeds seed * n_envs .. (seed + 1) * n_envs - 1, below 9000)"
+    )
+    seeds: str | None = _opt(
+        None, "train several seeds, e.g. 0-4 or 0,2,5, in parallel on --executor (replaces --seed)"
+    )
+    executor: str = _opt(
+        "process", "with --seeds: serial, process (a local process pool) or ray (the benchmark's executors)"
+    )
     workers: int | None = _opt(None, "with --seeds: parallel training runs (default: all cores, or the Ray cluster's)")
-    address: str | None = _opt(None, "with --seeds --executor ray: the Ray cluster to join (default: start a local one)")
+    address: str | None = _opt(
+        None, "with --seeds --executor ray: the Ray cluster to join (default: start a local one)"
+    )
     plant: str | None = _opt(None, "plant profile to train on, randomised (default: the env's default profile)")
     tensorboard: Path | None = _opt(None, "folder for TensorBoard logs (needs the tensorboard package)")
     out: Path = _opt(Path("runs"), "folder of the run directories (checkpoints, best and final model, manifest)")
@@ -34,7 +42,9 @@ class TrainOptions:
     val_episodes: int = _opt(5, "validation episodes (training-distribution references, seeds 9000+)")
     checkpoint_freq: int = _opt(50_000, "environment steps between checkpoints")
     threads: int = _opt(1, "torch threads (the machine's cores are shared)")
-    env_threads: int = _opt(1, "threads of the batched env's compiled step (numba); more spin-wait against torch's learner")
+    env_threads: int = _opt(
+        1, "threads of the batched env's compiled step (numba); more spin-wait against torch's learner"
+    )
     progress_bar: bool = _opt(True, "show a progress bar (tqdm + rich)")
     install: bool = _opt(False, "copy the best model into baselines/rl/models/ and record it in the manifest")
 

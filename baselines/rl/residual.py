@@ -122,4 +122,3 @@ class ResidualWrapper(gym.Wrapper):
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(self.residual.act(action))
         return self.residual.observe(obs), reward, terminated, truncated, info
-

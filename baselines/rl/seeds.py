@@ -9,6 +9,7 @@ below them: runs of different seeds never share a sub-env's stream of plants and
 from __future__ import annotations
 
 from dea_gym.benchmark.seeds import EVALUATION_SEED_BASE
+
 VALIDATION_SEED_START = 9_000
 """First validation seed: validation episode ``i`` draws its reference and plant from seed ``9000 + i``."""
 MAX_VALIDATION_EPISODES = 100

@@ -12,7 +12,6 @@ in its manifest. :func:`train_seeds` runs several seeds on the benchmark's execu
 
 from __future__ import annotations
 
-import hashlib
 import importlib.util
 import json
 import shutil
@@ -64,8 +63,12 @@ def train(opts: TrainOptions) -> dict[str, Any]:
 
     # The algorithm, with the YAML's arguments; then the envs' seeds (SB3 seeds them seed + i).
     model = hp.algorithm_class()(
-        env=vec_env, seed=opts.seed, device="cpu", verbose=0,
-        tensorboard_log=None if opts.tensorboard is None else str(opts.tensorboard), **hp.kwargs,
+        env=vec_env,
+        seed=opts.seed,
+        device="cpu",
+        verbose=0,
+        tensorboard_log=None if opts.tensorboard is None else str(opts.tensorboard),
+        **hp.kwargs,
     )
     vec_env.seed(env_seeds.start)
     if hp.residual_scale:
@@ -73,15 +76,24 @@ def train(opts: TrainOptions) -> dict[str, Any]:
 
     # Callbacks: checkpoints and validation on fixed training-distribution episodes.
     checkpoints = CheckpointCallback(
-        save_freq=max(opts.checkpoint_freq // hp.n_envs, 1), save_path=str(run_dir / "checkpoints"), name_prefix=opts.algo,
+        save_freq=max(opts.checkpoint_freq // hp.n_envs, 1),
+        save_path=str(run_dir / "checkpoints"),
+        name_prefix=opts.algo,
         save_vecnormalize=hp.normalize is not None,
     )
-    validation = ValidationCallback(plant, opts.val_episodes, opts.eval_freq, run_dir / "best.zip", hp.residual_scale, run_dir / "validation.csv")
+    validation = ValidationCallback(
+        plant, opts.val_episodes, opts.eval_freq, run_dir / "best.zip", hp.residual_scale, run_dir / "validation.csv"
+    )
     validation.verbose = 1
 
     # Learn.
     start = time.perf_counter()
-    model.learn(total_timesteps=timesteps, callback=[checkpoints, validation], progress_bar=opts.progress_bar, tb_log_name=run_name)
+    model.learn(
+        total_timesteps=timesteps,
+        callback=[checkpoints, validation],
+        progress_bar=opts.progress_bar,
+        tb_log_name=run_name,
+    )
     wall_clock = time.perf_counter() - start
     model.save(run_dir / "final.zip")
     if hp.normalize is not None:
@@ -120,9 +132,11 @@ def train(opts: TrainOptions) -> dict[str, Any]:
     (run_dir / "manifest.json").write_text(json.dumps({opts.algo: entry}, indent=2) + "\n")
     if opts.install:
         install(run_dir / "best.zip", f"{opts.algo}{SEED_MARK}{opts.seed}", entry)
-    print(f"{run_name}: {entry['run_timesteps']} steps in {wall_clock:.0f} s; best validation e_rms {validation.best:.3f} um "
-          f"at step {validation.best_step}"
-          f" (feedforward {entry['validation']['feedforward_e_rms_um']:.3f} um); wrote {run_dir}")
+    print(
+        f"{run_name}: {entry['run_timesteps']} steps in {wall_clock:.0f} s; best validation e_rms {validation.best:.3f} um "
+        f"at step {validation.best_step}"
+        f" (feedforward {entry['validation']['feedforward_e_rms_um']:.3f} um); wrote {run_dir}"
+    )
     return entry | {"run_dir": str(run_dir)}
 
 
@@ -139,7 +153,11 @@ def train_seeds(opts: TrainOptions) -> list[dict[str, Any]]:
     for job, entry in run_cells(jobs, opts.executor, opts.workers, opts.address, work=train):
         entries[job.seed] = entry
         if opts.install:
-            install(Path(entry["run_dir"]) / "best.zip", f"{opts.algo}{SEED_MARK}{job.seed}", {k: v for k, v in entry.items() if k != "run_dir"})
+            install(
+                Path(entry["run_dir"]) / "best.zip",
+                f"{opts.algo}{SEED_MARK}{job.seed}",
+                {k: v for k, v in entry.items() if k != "run_dir"},
+            )
     return [entries[seed] for seed in seeds]
 
 

@@ -40,7 +40,15 @@ class ValidationCallback(BaseCallback):
     learning curve; seconds since the start of training, validation included) and save the best
     model so far to ``best_path`` (and its statistics beside it, ``<best>.vecnormalize.pkl``)."""
 
-    def __init__(self, plant: str, n_episodes: int, eval_freq: int, best_path: Path, residual_scale: float | None, curve_path: Path) -> None:
+    def __init__(
+        self,
+        plant: str,
+        n_episodes: int,
+        eval_freq: int,
+        best_path: Path,
+        residual_scale: float | None,
+        curve_path: Path,
+    ) -> None:
         super().__init__()
         self.plant = plant
         self.n_episodes = n_episodes
@@ -87,5 +95,7 @@ class ValidationCallback(BaseCallback):
             if normalize is not None:
                 normalize.save(self.best_path.with_name(self.best_path.stem + VECNORMALIZE_SUFFIX))
         if self.verbose:
-            print(f"step {self.num_timesteps}: validation e_rms {score:.3f} um (best {self.best:.3f} at {self.best_step})")
+            print(
+                f"step {self.num_timesteps}: validation e_rms {score:.3f} um (best {self.best:.3f} at {self.best_step})"
+            )
         return score

@@ -10,8 +10,9 @@ lives in that function's closure, which no attribute, field or ``repr`` of the c
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -56,13 +57,19 @@ class Knowledge:
         if self.model != NOT_DECLARED and self.model not in MODELS:
             raise ValueError(f"Knowledge.model must be one of {list(MODELS)}; got {self.model!r}")
         if not isinstance(self.identified, str):
-            raise ValueError(f"Knowledge.identified must be a string (the identified model family); got {self.identified!r}")
+            raise ValueError(
+                f"Knowledge.identified must be a string (the identified model family); got {self.identified!r}"
+            )
         if self.model == "identified" and not self.identified:
-            raise ValueError("Knowledge.identified must state the identified model family when Knowledge.model is 'identified'")
+            raise ValueError(
+                "Knowledge.identified must state the identified model family when Knowledge.model is 'identified'"
+            )
         if not isinstance(self.simulator_family, bool):
             raise ValueError(f"Knowledge.simulator_family must be True or False; got {self.simulator_family!r}")
         if self.simulator_family and not self.identified:
-            raise ValueError("Knowledge.simulator_family may be True only when Knowledge.identified states the identified family")
+            raise ValueError(
+                "Knowledge.simulator_family may be True only when Knowledge.identified states the identified family"
+            )
         if self.preview is not None and not isinstance(self.preview, bool):
             raise ValueError(f"Knowledge.preview must be True, False or None (not declared); got {self.preview!r}")
 
@@ -122,7 +129,9 @@ class AgentContext:
     experiments: ExperimentLog = field(default_factory=ExperimentLog, repr=False, compare=False)
 
     @classmethod
-    def for_plant(cls, config: PlantConfig, dt: float, seed: int = 0, model: MembraneParams = PAPER, v_max: float = V_MAX) -> AgentContext:
+    def for_plant(
+        cls, config: PlantConfig, dt: float, seed: int = 0, model: MembraneParams = PAPER, v_max: float = V_MAX
+    ) -> AgentContext:
         """A context whose ``run_open_loop`` runs on ``config``, experiment ``j`` (1, 2, ...) with the
         sensor noise of the generator seeded ``[seed, 1000003, j]``."""
         log = ExperimentLog()

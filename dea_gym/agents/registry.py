@@ -21,11 +21,12 @@ import os
 import re
 import sys
 import warnings
+from collections.abc import Callable
 from importlib import import_module
 from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
 from types import ModuleType
-from typing import Any, Callable
+from typing import Any
 
 from dea_gym.agents.base import Agent, Knowledge
 
@@ -60,11 +61,17 @@ def registered_agents() -> dict[str, EntryPoint]:
     builtins = builtin_agents()
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         if ep.name in builtins:
-            warnings.warn(f"entry point {ep.name!r} = {ep.value!r} of group {ENTRY_POINT_GROUP!r} is left out: "
-                          f"{ep.name!r} is a built-in agent; register it under another name", UserWarning, stacklevel=2)
+            warnings.warn(
+                f"entry point {ep.name!r} = {ep.value!r} of group {ENTRY_POINT_GROUP!r} is left out: "
+                f"{ep.name!r} is a built-in agent; register it under another name",
+                UserWarning,
+                stacklevel=2,
+            )
         elif ep.name in found and found[ep.name].value != ep.value:
-            raise AgentSpecError(f"agent {ep.name!r} is registered twice in entry-point group {ENTRY_POINT_GROUP!r}, "
-                                 f"as {found[ep.name].value!r} and {ep.value!r}; uninstall one of the packages or use an import path")
+            raise AgentSpecError(
+                f"agent {ep.name!r} is registered twice in entry-point group {ENTRY_POINT_GROUP!r}, "
+                f"as {found[ep.name].value!r} and {ep.value!r}; uninstall one of the packages or use an import path"
+            )
         else:
             found[ep.name] = ep
     return found
@@ -111,9 +118,13 @@ def make_agent(spec: str) -> Agent:
         )
     trials = agent.trials
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 0:
-        raise AgentSpecError(f"agent {spec!r}: trials must be an integer >= 0 (earlier attempts of the task it needs); got {trials!r}")
+        raise AgentSpecError(
+            f"agent {spec!r}: trials must be an integer >= 0 (earlier attempts of the task it needs); got {trials!r}"
+        )
     if not isinstance(agent.knowledge, Knowledge):
-        raise AgentSpecError(f"agent {spec!r}: knowledge must be a dea_gym.agents.Knowledge; got {agent.knowledge!r:.60}")
+        raise AgentSpecError(
+            f"agent {spec!r}: knowledge must be a dea_gym.agents.Knowledge; got {agent.knowledge!r:.60}"
+        )
     return agent
 
 
@@ -146,10 +157,16 @@ def module_fingerprint(module: ModuleType) -> str:
     changed agent, or a changed config or model file in its package, changes it."""
     root = module_root(module)
     if root is None:
-        raise AgentSpecError(f"module {module.__name__!r} has no file, so a benchmark cannot tell when it changes; give it a file")
+        raise AgentSpecError(
+            f"module {module.__name__!r} has no file, so a benchmark cannot tell when it changes; give it a file"
+        )
     in_package = "." in module.__name__ or Path(module.__file__).name == "__init__.py"
     folder = Path(root) / module.__name__.partition(".")[0]
-    files = sorted(p for p in folder.rglob("*") if p.is_file() and "__pycache__" not in p.parts) if in_package else [Path(module.__file__).resolve()]
+    files = (
+        sorted(p for p in folder.rglob("*") if p.is_file() and "__pycache__" not in p.parts)
+        if in_package
+        else [Path(module.__file__).resolve()]
+    )
     digest = hashlib.sha256()
     for path in files:
         digest.update(f"{path.relative_to(root).as_posix()}\0".encode())
@@ -170,7 +187,11 @@ def _resolve(spec: str, path: str, kind: str) -> Callable[[], Any]:
     for i, part in enumerate(match["attribute"].split(".")):
         if not hasattr(obj, part):
             where = match["module"] + "".join(f".{p}" for p in match["attribute"].split(".")[:i])
-            callables = sorted(n for n, v in vars(obj).items() if callable(v) and not n.startswith("_")) if hasattr(obj, "__dict__") else []
+            callables = (
+                sorted(n for n, v in vars(obj).items() if callable(v) and not n.startswith("_"))
+                if hasattr(obj, "__dict__")
+                else []
+            )
             raise AgentSpecError(
                 f"agent {spec!r}: {where} ({getattr(module, '__file__', 'no file')}) has no attribute {part!r}; "
                 f"its callables are {callables}"

@@ -18,9 +18,10 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from functools import partial
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any
 
 from dea_gym.benchmark.grid import Cell, run_cell
 
@@ -86,7 +87,9 @@ def _process_pool(cells: Sequence[Cell], workers: int, work: Callable[[Any], dic
                 future.cancel()
 
 
-def _ray(cells: Sequence[Cell], workers: int | None, address: str | None, work: Callable[[Any], dict[str, Any]]) -> Results:
+def _ray(
+    cells: Sequence[Cell], workers: int | None, address: str | None, work: Callable[[Any], dict[str, Any]]
+) -> Results:
     try:
         import ray
     except ImportError:

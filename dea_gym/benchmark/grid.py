@@ -13,15 +13,24 @@ import hashlib
 import re
 import sys
 import time
+from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass
 from functools import lru_cache
 from importlib import import_module, metadata
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any
 
 import numpy as np
 
-from dea_gym.agents.registry import AgentSpecError, agent_factory, agent_module, agent_names, make_agent, module_fingerprint, module_root
+from dea_gym.agents.registry import (
+    AgentSpecError,
+    agent_factory,
+    agent_module,
+    agent_names,
+    make_agent,
+    module_fingerprint,
+    module_root,
+)
 from dea_gym.benchmark.seeds import MAX_EVALUATION_PLANTS, evaluation_seed
 from dea_gym.envs.dea_actuator import check_dt
 from dea_gym.plant import PROFILES, TWIN_MEMBERS
@@ -55,9 +64,13 @@ def select_agents(arg: str | Sequence[str]) -> list[str]:
     """Agent specs from ``arg`` (``"all"``: every named agent, :func:`dea_gym.agents.agent_names`; a
     comma list or a sequence of names and import paths ``module:factory``), each checked to name a
     factory (its module imported, the factory not called)."""
-    specs = agent_names() if arg == "all" else [n.strip() for n in arg.split(",")] if isinstance(arg, str) else list(arg)
+    specs = (
+        agent_names() if arg == "all" else [n.strip() for n in arg.split(",")] if isinstance(arg, str) else list(arg)
+    )
     if not specs or not all(specs):
-        raise AgentSpecError(f"agents must be 'all' or a comma list of agent names {agent_names()} and import paths 'module:factory'; got {arg!r}")
+        raise AgentSpecError(
+            f"agents must be 'all' or a comma list of agent names {agent_names()} and import paths 'module:factory'; got {arg!r}"
+        )
     for spec in specs:
         agent_factory(spec)
     return list(dict.fromkeys(specs))
@@ -111,7 +124,11 @@ class BenchmarkSpec:
     def __post_init__(self) -> None:
         object.__setattr__(self, "agents", tuple(select_agents(self.agents)))
         object.__setattr__(self, "tasks", tuple(select(self.tasks, PAPER_TASKS, "tasks")))
-        if isinstance(self.plants, bool) or not isinstance(self.plants, int) or not 0 <= self.plants <= MAX_EVALUATION_PLANTS:
+        if (
+            isinstance(self.plants, bool)
+            or not isinstance(self.plants, int)
+            or not 0 <= self.plants <= MAX_EVALUATION_PLANTS
+        ):
             raise ValueError(f"plants must be an integer in [0, {MAX_EVALUATION_PLANTS}]; got {self.plants!r}")
         object.__setattr__(self, "profiles", tuple(select(self.profiles, PROFILES, "plant")))
         object.__setattr__(self, "dt", check_dt(self.dt))
@@ -167,7 +184,11 @@ def agent_sources(agents: Iterable[str], source: str) -> dict[str, str]:
     sources = {}
     for agent in agents:
         module = agent_module(agent)
-        sources[agent] = source if module is None else hashlib.sha256(f"{source}\0{agent}\0{module_fingerprint(module)}".encode()).hexdigest()
+        sources[agent] = (
+            source
+            if module is None
+            else hashlib.sha256(f"{source}\0{agent}\0{module_fingerprint(module)}".encode()).hexdigest()
+        )
     return sources
 
 
@@ -205,7 +226,9 @@ def run_cell(cell: Cell, search_path: Sequence[str] = ()) -> dict[str, Any]:
     try:
         agent = make_agent(cell.agent)
         _single_thread_torch()
-        episode = run_episode(agent, cell.task, plant=cell.profile, dt=cell.dt, seed=cell.seed, randomize=cell.randomize)
+        episode = run_episode(
+            agent, cell.task, plant=cell.profile, dt=cell.dt, seed=cell.seed, randomize=cell.randomize
+        )
     except Exception as e:
         raise CellFailed(f"cell {cell.key} ({cell.describe()}) failed: {type(e).__name__}: {e}") from e
     metrics = {k: v.item() if isinstance(v, np.generic) else v for k, v in episode.metrics.items()}

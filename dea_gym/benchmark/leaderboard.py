@@ -31,7 +31,8 @@ from __future__ import annotations
 import csv
 import io
 import math
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -125,7 +126,14 @@ def _task_stats(cells: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "trials": max(c["trials"] for c in cells),
         "experiment_s_mean": _mean(x["experiment_s"] for x in m),
     }
-    extra = sorted({k for x in m for k, v in x.items() if k not in _SPECIAL and isinstance(v, (int, float)) and not isinstance(v, bool)})
+    extra = sorted(
+        {
+            k
+            for x in m
+            for k, v in x.items()
+            if k not in _SPECIAL and isinstance(v, (int, float)) and not isinstance(v, bool)
+        }
+    )
     for key in extra:
         stats[f"{key}_mean"] = _mean(x.get(key, math.nan) for x in m)
     return stats
@@ -135,7 +143,9 @@ def _mean(values) -> float:
     return float(np.mean(np.asarray(list(values), dtype=float)))
 
 
-def _ranking(spec: BenchmarkSpec, results: dict[str, dict[str, dict[str, Any]]], knowledge: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
+def _ranking(
+    spec: BenchmarkSpec, results: dict[str, dict[str, dict[str, Any]]], knowledge: dict[str, dict[str, Any]]
+) -> list[dict[str, Any]]:
     ref = results.get(REFERENCE_AGENT)
     ref_score = _mean(ref[t]["e_rms_mean"] for t in spec.tasks) if ref else math.nan
     rows = []
@@ -213,7 +223,11 @@ def to_markdown(board: dict[str, Any], command: str | None = None) -> str:
     lines = ["# dea-gym leaderboard", ""]
     seeds = spec["seeds"]
     n = spec["randomised_plants"]
-    held_out = "no randomised instances" if n == 0 else f"{n} held-out randomised instance{'s' if n > 1 else ''} (seed{'s' if n > 1 else ''} {seeds[1]}{f'–{seeds[-1]}' if n > 1 else ''})"
+    held_out = (
+        "no randomised instances"
+        if n == 0
+        else f"{n} held-out randomised instance{'s' if n > 1 else ''} (seed{'s' if n > 1 else ''} {seeds[1]}{f'–{seeds[-1]}' if n > 1 else ''})"
+    )
     profiles = ", ".join(f"`{p}`" for p in spec["profiles"])
     lines.append(
         f"Plant profile{'s' if len(spec['profiles']) > 1 else ''} {profiles}: of each, the calibrated instance (seed {seeds[0]}) "
@@ -237,12 +251,33 @@ def to_markdown(board: dict[str, Any], command: str | None = None) -> str:
     lines += ["", "## Ranking", ""]
     lines.append(
         markdown_table(
-            ["rank", "agent", "mean e_rms µm", "worst e_rms µm", f"vs {REFERENCE_AGENT}", "tasks better", "failures", "trials",
-             "open-loop s", "model", "preview"],
             [
-                [r["rank"], name[r["agent"]], r["mean_e_rms"], r["worst_e_rms"], r["vs_feedforward"],
-                 None if r["tasks_better"] is None else f"{r['tasks_better']}/{len(spec['tasks'])}", r["failures"], r["trials"],
-                 r["experiment_s"], model_label(r["knowledge"]), preview_label(r["knowledge"])]
+                "rank",
+                "agent",
+                "mean e_rms µm",
+                "worst e_rms µm",
+                f"vs {REFERENCE_AGENT}",
+                "tasks better",
+                "failures",
+                "trials",
+                "open-loop s",
+                "model",
+                "preview",
+            ],
+            [
+                [
+                    r["rank"],
+                    name[r["agent"]],
+                    r["mean_e_rms"],
+                    r["worst_e_rms"],
+                    r["vs_feedforward"],
+                    None if r["tasks_better"] is None else f"{r['tasks_better']}/{len(spec['tasks'])}",
+                    r["failures"],
+                    r["trials"],
+                    r["experiment_s"],
+                    model_label(r["knowledge"]),
+                    preview_label(r["knowledge"]),
+                ]
                 for r in ranking
             ],
             3,
@@ -254,10 +289,22 @@ def to_markdown(board: dict[str, Any], command: str | None = None) -> str:
         k, seconds = r["knowledge"], [results[r["agent"]][t]["experiment_s_mean"] for t in spec["tasks"]]
         spread = f"{min(seconds):.3f}" if min(seconds) == max(seconds) else f"{min(seconds):.3f}–{max(seconds):.3f}"
         rows.append([name[r["agent"]], r["trials"], spread, model_label(k), k["identified"] or "-", preview_label(k)])
-    lines.append(markdown_table(["agent", "trials", "open-loop s per episode", "model", "identified on the evaluation plant", "preview"], rows, 3))
+    lines.append(
+        markdown_table(
+            ["agent", "trials", "open-loop s per episode", "model", "identified on the evaluation plant", "preview"],
+            rows,
+            3,
+        )
+    )
     lines += ["", "## Mean e_rms per task (µm)", ""]
     order = [r["agent"] for r in ranking]
-    lines.append(markdown_table(["agent", *spec["tasks"]], [[name[a], *(results[a][t]["e_rms_mean"] for t in spec["tasks"])] for a in order], 3))
+    lines.append(
+        markdown_table(
+            ["agent", *spec["tasks"]],
+            [[name[a], *(results[a][t]["e_rms_mean"] for t in spec["tasks"])] for a in order],
+            3,
+        )
+    )
     if len(spec["profiles"]) > 1:
         lines += _ensemble_section(board, name)
     lines += ["", "## Per agent and task", ""]
@@ -265,21 +312,59 @@ def to_markdown(board: dict[str, Any], command: str | None = None) -> str:
     for task in spec["tasks"]:
         for a in sorted(order, key=lambda a: results[a][task]["e_rms_mean"]):
             s = results[a][task]
-            rows.append([task, name[a], s["e_rms_mean"], s["e_rms_std"], s["e_rms_worst"], s["e_rms_meas_mean"],
-                         s["max_abs_e_worst"], s["rel_e_rms_mean"], s["v_rms_mean"], s["dv_rms_mean"], s["failures"]])
+            rows.append(
+                [
+                    task,
+                    name[a],
+                    s["e_rms_mean"],
+                    s["e_rms_std"],
+                    s["e_rms_worst"],
+                    s["e_rms_meas_mean"],
+                    s["max_abs_e_worst"],
+                    s["rel_e_rms_mean"],
+                    s["v_rms_mean"],
+                    s["dv_rms_mean"],
+                    s["failures"],
+                ]
+            )
     lines.append(
         markdown_table(
-            ["task", "agent", "e_rms mean", "std", "worst", "e_rms meas", "max abs e", "rel %", "V rms kV", "ΔV rms kV", "failures"],
+            [
+                "task",
+                "agent",
+                "e_rms mean",
+                "std",
+                "worst",
+                "e_rms meas",
+                "max abs e",
+                "rel %",
+                "V rms kV",
+                "ΔV rms kV",
+                "failures",
+            ],
             rows,
             3,
         )
     )
     if "stair" in spec["tasks"]:
-        lines += ["", "## Stair (paper Fig. 5): stair 2 oscillation (first 0.4 s) and steady state, final x of stairs 2 and 4", ""]
+        lines += [
+            "",
+            "## Stair (paper Fig. 5): stair 2 oscillation (first 0.4 s) and steady state, final x of stairs 2 and 4",
+            "",
+        ]
         lines.append(
             markdown_table(
                 ["agent", "stair 2 osc µm", "stair 2 steady µm", "stair 2 final x µm", "stair 4 final x µm"],
-                [[name[a], *(results[a]["stair"].get(f"{k}_mean") for k in ("stair2_osc", "stair2_steady", "stair2_final", "stair4_final"))] for a in order],
+                [
+                    [
+                        name[a],
+                        *(
+                            results[a]["stair"].get(f"{k}_mean")
+                            for k in ("stair2_osc", "stair2_steady", "stair2_final", "stair4_final")
+                        ),
+                    ]
+                    for a in order
+                ],
                 3,
             )
         )
@@ -302,7 +387,9 @@ def to_markdown(board: dict[str, Any], command: str | None = None) -> str:
         "reference ahead of the present. `not declared`: the agent does not say (`dea_gym.agents.Knowledge`).",
     ]
     if any(trials.values()):
-        lines.append(f"{TRIALS_MARK} uses earlier trials of the same task on the same plant (number in the `trials` column).")
+        lines.append(
+            f"{TRIALS_MARK} uses earlier trials of the same task on the same plant (number in the `trials` column)."
+        )
     if any(r["knowledge"]["simulator_family"] for r in ranking):
         lines.append(
             f"{SIMULATOR_FAMILY_MARK} identifies a model family that is the simulator's own: the evaluation plant is built from "
@@ -322,21 +409,55 @@ def _ensemble_section(board: dict[str, Any], name: dict[str, str]) -> list[str]:
     lines.append("")
     rank = {p: {r["agent"]: r for r in per[p]["ranking"]} for p in profiles}
     rows = [
-        [name[r["agent"]], r["rank"], *(f"{rank[p][r['agent']]['rank']} ({rank[p][r['agent']]['mean_e_rms']:.3f})" for p in profiles)]
+        [
+            name[r["agent"]],
+            r["rank"],
+            *(f"{rank[p][r['agent']]['rank']} ({rank[p][r['agent']]['mean_e_rms']:.3f})" for p in profiles),
+        ]
         for r in board["ranking"]
     ]
     lines.append(markdown_table(["agent", "overall", *profiles], rows, 3))
     agree = board["agreement"]
-    lines += ["", "Agreement between the profiles' rankings (Kendall's tau-b over every agent's rank; 1: the same order):", ""]
-    lines.append(markdown_table(["profiles", "Kendall's tau"], [[" vs ".join(p["profiles"]), p["kendall_tau"]] for p in agree["pairs"]], 3))
-    lines += ["", f"Top {TOP} on each profile: " + "; ".join(f"`{p}`: {', '.join(agree['top'][p])}" for p in profiles) + "."]
+    lines += [
+        "",
+        "Agreement between the profiles' rankings (Kendall's tau-b over every agent's rank; 1: the same order):",
+        "",
+    ]
+    lines.append(
+        markdown_table(
+            ["profiles", "Kendall's tau"], [[" vs ".join(p["profiles"]), p["kendall_tau"]] for p in agree["pairs"]], 3
+        )
+    )
+    lines += [
+        "",
+        f"Top {TOP} on each profile: " + "; ".join(f"`{p}`: {', '.join(agree['top'][p])}" for p in profiles) + ".",
+    ]
     lines.append(f"The top {TOP} are {'the same' if agree['same_top'] else 'not the same'} on every profile.")
     return lines
 
 
-CSV_FIELDS = ("agent", "task", "rank", "trials", "plants", "e_rms_mean", "e_rms_std", "e_rms_worst", "e_rms_calibrated",
-              "e_rms_meas_mean", "max_abs_e_worst", "rel_e_rms_mean", "v_rms_mean", "dv_rms_mean", "failures",
-              "experiment_s_mean", "model", "identified", "simulator_family", "preview")
+CSV_FIELDS = (
+    "agent",
+    "task",
+    "rank",
+    "trials",
+    "plants",
+    "e_rms_mean",
+    "e_rms_std",
+    "e_rms_worst",
+    "e_rms_calibrated",
+    "e_rms_meas_mean",
+    "max_abs_e_worst",
+    "rel_e_rms_mean",
+    "v_rms_mean",
+    "dv_rms_mean",
+    "failures",
+    "experiment_s_mean",
+    "model",
+    "identified",
+    "simulator_family",
+    "preview",
+)
 
 
 def to_csv(board: dict[str, Any]) -> str:
@@ -361,10 +482,19 @@ def seeded_stats(spec: BenchmarkSpec, payloads: dict[tuple[str, str, str, int], 
     out: dict[str, Any] = {}
     for agent, names in seed_groups(spec.agents).items():
         seeds = list(names)
-        e = np.array([[[payloads[(names[s], t, *plant)]["metrics"]["e_rms"] for plant in plants] for t in spec.tasks] for s in seeds], dtype=float)
+        e = np.array(
+            [
+                [[payloads[(names[s], t, *plant)]["metrics"]["e_rms"] for plant in plants] for t in spec.tasks]
+                for s in seeds
+            ],
+            dtype=float,
+        )
         entry: dict[str, Any] = {"tasks": {t: summarize(e[:, k, :], seeds) for k, t in enumerate(spec.tasks)}}
         if REFERENCE_AGENT in spec.agents:
-            ref = np.array([[payloads[(REFERENCE_AGENT, t, *plant)]["metrics"]["e_rms"] for plant in plants] for t in spec.tasks], dtype=float)
+            ref = np.array(
+                [[payloads[(REFERENCE_AGENT, t, *plant)]["metrics"]["e_rms"] for plant in plants] for t in spec.tasks],
+                dtype=float,
+            )
             entry["vs_feedforward"] = summarize((e / ref).reshape(len(seeds), -1), seeds)
         out[agent] = entry
     return out
@@ -389,8 +519,16 @@ def seeded_markdown(board: dict[str, Any]) -> list[str]:
     for agent, entry in sorted(seeded.items()):
         per_task = [entry["tasks"][t] for t in tasks]
         overall = entry.get("vs_feedforward")
-        rows.append([agent, len(per_task[0]["seeds"]), *(ci(p) for p in per_task), ci(overall) if overall else "–",
-                     _seed_extreme(entry, tasks, best=True), _seed_extreme(entry, tasks, best=False)])
+        rows.append(
+            [
+                agent,
+                len(per_task[0]["seeds"]),
+                *(ci(p) for p in per_task),
+                ci(overall) if overall else "–",
+                _seed_extreme(entry, tasks, best=True),
+                _seed_extreme(entry, tasks, best=False),
+            ]
+        )
     lines.append(markdown_table(["agent", "seeds", *tasks, "vs feedforward", "best seed", "worst seed"], rows, 3))
     return lines
 

@@ -5,8 +5,8 @@ at the edge; the traces are SI)."""
 from __future__ import annotations
 
 import io
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Callable, Mapping
 
 import numpy as np
 

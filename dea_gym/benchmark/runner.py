@@ -13,14 +13,22 @@ from __future__ import annotations
 import shutil
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from dea_gym.benchmark import leaderboard, plots
 from dea_gym.benchmark.executors import available_cores, run_cells
-from dea_gym.benchmark.grid import BenchmarkSpec, Cell, agent_search_path, agent_sources, check_agents, library_versions, source_fingerprint
+from dea_gym.benchmark.grid import (
+    BenchmarkSpec,
+    Cell,
+    agent_search_path,
+    agent_sources,
+    check_agents,
+    library_versions,
+    source_fingerprint,
+)
 from dea_gym.benchmark.store import CellStore, atomic_write, git_commit, output_lock, utc_now, write_json
-
 
 MAX_REPORTED = 10
 """Cells to recompute that are reported one by one; the manifest lists them all."""
@@ -67,7 +75,9 @@ def run_benchmark(
                 if len(recomputed) <= MAX_REPORTED:
                     say(f"cell {store.cell_path(cell)}: {problem}; recomputing it")
         if len(recomputed) > MAX_REPORTED:
-            say(f"... and {len(recomputed) - MAX_REPORTED} more cells to recompute (all listed in {out / 'manifest.json'})")
+            say(
+                f"... and {len(recomputed) - MAX_REPORTED} more cells to recompute (all listed in {out / 'manifest.json'})"
+            )
         todo = [c for c in cells if c not in payloads]
         if payloads:
             say(f"resuming: {len(payloads)} of {len(cells)} cells already in {out}")
@@ -109,8 +119,17 @@ def run_benchmark(
         atomic_write(out / "leaderboard.md", leaderboard.to_markdown(board, command).encode())
         atomic_write(out / "leaderboard.csv", leaderboard.to_csv(board).encode())
         for task in spec.tasks:
-            by_agent = {cell.agent: cell for cell in cells if cell.task == task and cell.profile == spec.profiles[0] and cell.plant_index == 0}
-            plots.plot_task(task, plots.plotted_agents(board, task), lambda a: store.trace(by_agent[a]), out / "plots" / f"{task}.png")
+            by_agent = {
+                cell.agent: cell
+                for cell in cells
+                if cell.task == task and cell.profile == spec.profiles[0] and cell.plant_index == 0
+            }
+            plots.plot_task(
+                task,
+                plots.plotted_agents(board, task),
+                lambda a: store.trace(by_agent[a]),
+                out / "plots" / f"{task}.png",
+            )
         cell_seconds: dict[str, float] = {}
         for payload in stored.values():
             agent = payload["cell"]["agent"]

@@ -60,15 +60,23 @@ def _iqm_of_strata(*strata: np.ndarray, axis: int = -1) -> np.ndarray:
     return stats.trim_mean(np.concatenate(strata, axis=axis), 0.25, axis=axis)
 
 
-def iqm_interval(scores: np.ndarray, confidence: float = CONFIDENCE, resamples: int = RESAMPLES, seed: int = BOOTSTRAP_SEED) -> tuple[float, float]:
+def iqm_interval(
+    scores: np.ndarray, confidence: float = CONFIDENCE, resamples: int = RESAMPLES, seed: int = BOOTSTRAP_SEED
+) -> tuple[float, float]:
     """Stratified bootstrap percentile interval of the IQM of ``scores`` (seeds x strata):
     seeds resampled within each stratum (column). ``(nan, nan)`` with fewer than 2 seeds."""
     scores = np.asarray(scores, dtype=float)
     if scores.ndim != 2 or scores.shape[0] < 2:
         return (float("nan"), float("nan"))
     result = stats.bootstrap(
-        [scores[:, j] for j in range(scores.shape[1])], _iqm_of_strata, n_resamples=resamples, vectorized=True,
-        paired=False, confidence_level=confidence, method="percentile", rng=np.random.default_rng(seed),
+        [scores[:, j] for j in range(scores.shape[1])],
+        _iqm_of_strata,
+        n_resamples=resamples,
+        vectorized=True,
+        paired=False,
+        confidence_level=confidence,
+        method="percentile",
+        rng=np.random.default_rng(seed),
     )
     return float(result.confidence_interval.low), float(result.confidence_interval.high)
 
@@ -81,7 +89,15 @@ def summarize(scores: np.ndarray, seeds: list[int]) -> dict[str, Any]:
     low, high = iqm_interval(scores)
     best, worst = int(np.argmin(means)), int(np.argmax(means))
     return {
-        "seeds": list(seeds), "strata": int(scores.shape[1]), "iqm": iqm(scores), "ci_low": low, "ci_high": high,
-        "mean": float(scores.mean()), "seed_means": [float(m) for m in means], "best_seed": seeds[best], "best_seed_mean": float(means[best]),
-        "worst_seed": seeds[worst], "worst_seed_mean": float(means[worst]),
+        "seeds": list(seeds),
+        "strata": int(scores.shape[1]),
+        "iqm": iqm(scores),
+        "ci_low": low,
+        "ci_high": high,
+        "mean": float(scores.mean()),
+        "seed_means": [float(m) for m in means],
+        "best_seed": seeds[best],
+        "best_seed_mean": float(means[best]),
+        "worst_seed": seeds[worst],
+        "worst_seed_mean": float(means[worst]),
     }

@@ -21,4 +21,3 @@ def evaluation_seed(index: int) -> int:
     if not 0 <= index <= MAX_EVALUATION_PLANTS:
         raise ValueError(f"evaluation plant index must be in [0, {MAX_EVALUATION_PLANTS}]; got {index!r}")
     return EVALUATION_SEED_BASE + index
-

@@ -27,10 +27,11 @@ import math
 import os
 import socket
 import subprocess
+from collections.abc import Iterator
 from contextlib import contextmanager
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 
@@ -128,7 +129,11 @@ class CellStore:
         """Store the result of :func:`dea_gym.benchmark.grid.run_cell`, computed at git ``commit``
         from the source of fingerprint ``source``: its trace first, then the cell file that vouches
         for it (so a cell file never points at a trace not yet written)."""
-        payload = {k: v for k, v in result.items() if k != "trace"} | {"commit": commit, "source": source, "trace_sha256": None}
+        payload = {k: v for k, v in result.items() if k != "trace"} | {
+            "commit": commit,
+            "source": source,
+            "trace_sha256": None,
+        }
         if result.get("trace") is not None:
             buf = io.BytesIO()
             np.savez_compressed(buf, **result["trace"])
@@ -187,7 +192,10 @@ def verify(data: bytes, cell: Cell, source: str) -> tuple[dict[str, Any] | None,
     if payload.get("cell") != cell.describe():
         return None, f"describes another cell {payload.get('cell')}"
     if payload.get("source") != source:
-        return None, f"computed from other source code (fingerprint {str(payload.get('source'))[:12]}, now {source[:12]})"
+        return (
+            None,
+            f"computed from other source code (fingerprint {str(payload.get('source'))[:12]}, now {source[:12]})",
+        )
     return payload, None
 
 

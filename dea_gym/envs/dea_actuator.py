@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 import os
 import warnings
+from collections.abc import Mapping
 from functools import lru_cache
-from typing import Any, Mapping
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -418,7 +419,9 @@ def warn_if_unreachable(task: Trajectory, config: PlantConfig, dt: float) -> Non
         needed = float(np.max(model.static_voltage(high, config.membrane)))
         if not needed <= v_max:
             holds = f"needs {needed / 1e3:.2f} kV" if math.isfinite(needed) else "no voltage holds"
-            problems.append(f"goes up to {high * 1e6:.1f} um, where equilibrium {holds}, beyond the amplifier's 0-{v_max / 1e3:g} kV")
+            problems.append(
+                f"goes up to {high * 1e6:.1f} um, where equilibrium {holds}, beyond the amplifier's 0-{v_max / 1e3:g} kV"
+            )
     if problems:
         warnings.warn(
             f"task {task.name!r}: the reference {' and '.join(problems)}; the episode runs with it as given, "

@@ -9,7 +9,8 @@ The adapter runs the vector env with autoreset disabled and resets the finished 
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from gymnasium.vector import AutoresetMode

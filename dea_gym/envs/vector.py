@@ -38,9 +38,10 @@ whole 3 s reference with its previews would be 168 KiB.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
-from typing import Any, Callable, Mapping, NamedTuple, Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 from gymnasium.error import ResetNeeded
@@ -111,7 +112,9 @@ class DEAActuatorVectorEnv(VectorEnv):
         """A scalar env with the same arguments: its spaces, its episode draws, its constants."""
         self.num_envs = int(num_envs)
         self.dt = self.template.dt
-        self.max_episode_steps = self.template.max_episode_steps if max_episode_steps is None else int(max_episode_steps)
+        self.max_episode_steps = (
+            self.template.max_episode_steps if max_episode_steps is None else int(max_episode_steps)
+        )
         if self.max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be a positive integer; got {max_episode_steps!r}")
         self.chunk = int(reference_chunk)
@@ -176,7 +179,9 @@ class DEAActuatorVectorEnv(VectorEnv):
             try:
                 seeds = list(seed)
             except TypeError:
-                raise TypeError(f"seed must be None, an int or a list of {self.num_envs} seeds; got {seed!r:.80}") from None
+                raise TypeError(
+                    f"seed must be None, an int or a list of {self.num_envs} seeds; got {seed!r:.80}"
+                ) from None
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed must be None, an int or {self.num_envs} seeds; got {len(seeds)} seeds")
         bad = [s for s in seeds if s is not None and not (isinstance(s, int) and s >= 0)]  # Gymnasium's rule
@@ -201,7 +206,9 @@ class DEAActuatorVectorEnv(VectorEnv):
             raise ValueError(f"actions must be real numbers of shape ({self.num_envs}, 1); got {actions!r:.80}")
         a = a.reshape(self.num_envs)
         if not np.all(np.isfinite(a)):
-            raise ValueError(f"actions must be finite; got non-finite values at sub-envs {np.flatnonzero(~np.isfinite(a))[:10]}")
+            raise ValueError(
+                f"actions must be finite; got non-finite values at sub-envs {np.flatnonzero(~np.isfinite(a))[:10]}"
+            )
         a = np.minimum(np.maximum(a, -1.0), 1.0)
         plant = self.plant
         alive = plant.failure_code == 0
@@ -226,11 +233,28 @@ class DEAActuatorVectorEnv(VectorEnv):
         (:func:`_settle`), for actions ``a``; ``alive`` and ``new`` as :class:`_Members` says."""
         n, plant = self.num_envs, self.plant
         out = _Members(
-            x=plant.x, delayed=plant.delayed, noise=self._sensor_noise, offset=self.plant.config.sensor.offset, normals=self._normals, noise_start=self._noise_start, noise_used=self._noise_used,
-            alive=alive, new=new, codes=plant.failure_code, elapsed=self._elapsed, lag=self._lag, a=a,
-            x_meas=self._x_meas, x_meas_prev=self._x_meas_prev, action=self._action, window=self._window,
-            obs=np.empty((n, self.single_observation_space.shape[0]), dtype=np.float32), reward=np.empty(n), x_ref=np.empty(n),
-            terminated=np.empty(n, dtype=bool), truncated=np.empty(n, dtype=bool),
+            x=plant.x,
+            delayed=plant.delayed,
+            noise=self._sensor_noise,
+            offset=self.plant.config.sensor.offset,
+            normals=self._normals,
+            noise_start=self._noise_start,
+            noise_used=self._noise_used,
+            alive=alive,
+            new=new,
+            codes=plant.failure_code,
+            elapsed=self._elapsed,
+            lag=self._lag,
+            a=a,
+            x_meas=self._x_meas,
+            x_meas_prev=self._x_meas_prev,
+            action=self._action,
+            window=self._window,
+            obs=np.empty((n, self.single_observation_space.shape[0]), dtype=np.float32),
+            reward=np.empty(n),
+            x_ref=np.empty(n),
+            terminated=np.empty(n, dtype=bool),
+            truncated=np.empty(n, dtype=bool),
         )
         stride, columns = self._layout
         period = (self._resolution, self._phase, stride, columns, self.max_episode_steps)
@@ -244,7 +268,7 @@ class DEAActuatorVectorEnv(VectorEnv):
         """New episodes for sub-envs ``rows``: each draws its plant and reference from its own
         generator (a fresh one for a given seed), as the scalar env's reset does."""
         factors = []
-        for i, seed in zip(rows, seeds):
+        for i, seed in zip(rows, seeds, strict=True):
             if seed is not None or self.rngs[i] is None:
                 self.rngs[i], _ = seeding.np_random(seed)
             else:
@@ -290,7 +314,7 @@ class DEAActuatorVectorEnv(VectorEnv):
         phase = self._phase
         lengths = np.minimum(np.maximum(self.max_episode_steps + 1 - self._k[rows], 1), self.chunk - phase)
         drawn = np.empty((len(rows), self.chunk - phase))  # one row per sub-env
-        for j, (i, n) in enumerate(zip(rows.tolist(), lengths.tolist())):
+        for j, (i, n) in enumerate(zip(rows.tolist(), lengths.tolist(), strict=True)):
             rng = self.rngs[i]
             self._noise_state[i] = rng.bit_generator.state
             rng.standard_normal(out=drawn[j, :n])
@@ -332,7 +356,9 @@ class DEAActuatorVectorEnv(VectorEnv):
             "x_meas": self._x_meas.copy(),
             "x_ref": x_ref,
             "voltage": np.asarray(plant.voltage, dtype=np.float64) + 0.0,
-            "failure": _FAILURE_NAMES.take(plant.failure_code) if plant.failure_code.any() else np.full(self.num_envs, None),
+            "failure": _FAILURE_NAMES.take(plant.failure_code)
+            if plant.failure_code.any()
+            else np.full(self.num_envs, None),
         }
         every = np.ones(self.num_envs, dtype=bool)
         return {**info, **{f"_{key}": every for key in info}}
@@ -444,12 +470,16 @@ def _settle(i, m: _Members, resolution, phase, stride, columns, max_steps) -> No
 if ENABLED:
 
     @numba.njit(cache=False, error_model="numpy", nogil=True)
-    def _settle_members(m: _Members, resolution: float, phase: int, stride: int, columns: np.ndarray, max_steps: int, lo: int, hi: int) -> None:
+    def _settle_members(
+        m: _Members, resolution: float, phase: int, stride: int, columns: np.ndarray, max_steps: int, lo: int, hi: int
+    ) -> None:
         for i in range(lo, hi):
             _settle(i, m, resolution, phase, stride, columns, max_steps)
 
     @numba.njit(cache=False, parallel=True)
-    def _settle_all(m: _Members, resolution: float, phase: int, stride: int, columns: np.ndarray, max_steps: int) -> None:
+    def _settle_all(
+        m: _Members, resolution: float, phase: int, stride: int, columns: np.ndarray, max_steps: int
+    ) -> None:
         """:func:`_settle` of every sub-env, compiled: one contiguous share of them per thread."""
         n, shares = len(m.x), numba.get_num_threads()
         for k in numba.prange(shares):

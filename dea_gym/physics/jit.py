@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import math
 import os
-from typing import Any, Callable, TypeVar
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -44,6 +45,7 @@ def jitable(f: F | None = None, *, inline: bool = False) -> Any:
 
     Compiled, a division by zero gives inf or NaN as in numpy (``error_model="numpy"``), which the
     plant reports as a numerical failure; Python's exception check would keep loops from vectorising."""
+
     def mark(f: F) -> F:
         return register_jitable(error_model="numpy", inline="always" if inline else "never")(f) if ENABLED else f
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass, field, fields, replace
-from functools import lru_cache
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -28,7 +28,11 @@ def check_range(
     """
     if type(value) is float or (type(value) is int and abs(value) < 2**1000):  # the common case, decided without numpy
         v = float(value)
-        if (math.isfinite(v) or (allow_inf and v == math.inf)) and (v >= low if low_inclusive else v > low) and v <= high:
+        if (
+            (math.isfinite(v) or (allow_inf and v == math.inf))
+            and (v >= low if low_inclusive else v > low)
+            and v <= high
+        ):
             return
     arr = None
     if isinstance(value, (numbers.Real, np.ndarray)) and not isinstance(value, bool):
@@ -104,18 +108,22 @@ class MembraneParams:
                 "MembraneParams.visco_mu and visco_tau must have the same length; "
                 f"got {len(self.visco_mu)} and {len(self.visco_tau)}"
             )
-        for i, (mu_k, tau_k) in enumerate(zip(self.visco_mu, self.visco_tau)):
+        for i, (mu_k, tau_k) in enumerate(zip(self.visco_mu, self.visco_tau, strict=True)):
             check_range(f"MembraneParams.visco_mu[{i}]", mu_k, low_inclusive=True)
             check_range(f"MembraneParams.visco_tau[{i}]", tau_k)
         names = [n for n in self.field_names() if not n.startswith("visco")]
         values = [getattr(self, n) for n in names] + [*self.visco_mu, *self.visco_tau]
         if not all(type(v) is float or type(v) is int for v in values):  # a batch: arrays of one shape
-            shapes = {n: np.shape(v) for n, v in zip(names, values)}
-            shapes |= {f"{n}[{i}]": np.shape(v) for n in ("visco_mu", "visco_tau") for i, v in enumerate(getattr(self, n))}
+            shapes = {n: np.shape(v) for n, v in zip(names, values, strict=False)}  # values also holds the branches
+            shapes |= {
+                f"{n}[{i}]": np.shape(v) for n in ("visco_mu", "visco_tau") for i, v in enumerate(getattr(self, n))
+            }
             try:
                 np.broadcast_shapes(*shapes.values())
             except ValueError:
-                raise ValueError(f"MembraneParams fields must be numbers or arrays of one shape (a batch); got shapes {shapes}") from None
+                raise ValueError(
+                    f"MembraneParams fields must be numbers or arrays of one shape (a batch); got shapes {shapes}"
+                ) from None
         i1_prestretched = self.prestretch1**2 + self.prestretch2**2 + (self.prestretch1 * self.prestretch2) ** -2
         i1_max = float(np.max(i1_prestretched)) if np.ndim(i1_prestretched) else i1_prestretched
         check_range("MembraneParams.gent_jm", self.gent_jm, low=i1_max - 3.0, allow_inf=True)
@@ -143,7 +151,7 @@ class MembraneParams:
         return init_field_names(cls)
 
 
-@lru_cache(maxsize=None)
+@cache
 def init_field_names(kind: type) -> tuple[str, ...]:
     """The names of a dataclass's fields that its constructor takes, in order (remembered)."""
     return tuple(f.name for f in fields(kind) if f.init)

@@ -48,7 +48,9 @@ def _draw(rng: np.random.Generator, kind: str) -> Trajectory:
         freqs = np.exp(rng.uniform(np.log(0.2), np.log(12.0), size=k))
         phases = rng.uniform(0, 2 * np.pi, size=k)
         floats = lambda values: tuple(float(v) for v in values)  # noqa: E731  (checked faster than numpy scalars)
-        return Multisine(duration=d, mean=mean, amplitudes=floats(amps), frequencies=floats(freqs), phases=floats(phases))
+        return Multisine(
+            duration=d, mean=mean, amplitudes=floats(amps), frequencies=floats(freqs), phases=floats(phases)
+        )
     if kind == "chirp":
         f0 = float(rng.uniform(0.1, 2.0))
         return Chirp(duration=d, mean=mean, amplitude=half, f0=f0, f1=float(rng.uniform(f0, 15.0)))

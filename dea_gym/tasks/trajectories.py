@@ -13,9 +13,9 @@ evaluates all ``m`` at once, with the same numbers (the vector env fills its ref
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -214,7 +214,7 @@ class Multisine(Trajectory):
 
     def _eval(self, t, order):
         out = np.full_like(t, self.mean) if order == 0 else np.zeros_like(t)
-        for a, f, p in zip(self.amplitudes, self.frequencies, self.phases):
+        for a, f, p in zip(self.amplitudes, self.frequencies, self.phases, strict=True):
             w = 2.0 * math.pi * f
             if order == 0:
                 out = out + a * np.sin(w * t + p)
@@ -270,8 +270,7 @@ class Sampled(Trajectory):
         x = np.asarray(self.positions, dtype=float)
         if t.ndim != 1 or x.shape != t.shape or t.size < 2:
             raise ValueError(
-                "Sampled.times and positions must be 1-D arrays of one length >= 2; "
-                f"got shapes {t.shape} and {x.shape}"
+                f"Sampled.times and positions must be 1-D arrays of one length >= 2; got shapes {t.shape} and {x.shape}"
             )
         if not (np.all(np.isfinite(t)) and np.all(np.isfinite(x))):
             raise ValueError("Sampled.times and positions must be finite (found NaN or inf)")
@@ -317,7 +316,7 @@ def stack(trajectories: Sequence[Trajectory]) -> Trajectory:
         return np.array([v[j] if k is None else v[j][k] for v in values], dtype=float)[:, None]
 
     fields_ = {}
-    for j, (name, value) in enumerate(zip(init_field_names(type(first)), values[0])):
+    for j, (name, value) in enumerate(zip(init_field_names(type(first)), values[0], strict=True)):
         fields_[name] = tuple(column(j, k) for k in range(len(value))) if isinstance(value, tuple) else column(j)
     return type(first)(**fields_)
 
