@@ -94,7 +94,8 @@ def main() -> int:
     record.update(evaluations())
     args.out.write_text(json.dumps(record, indent=1) + "\n")
     print(
-        f"wrote {args.out}: breakdown after {steps} steps ({failure}), {ends} vector episode ends, {len(record) - 2} evaluations"
+        f"wrote {args.out}: breakdown after {steps} steps ({failure}), {ends} vector episode ends, "
+        f"{len(record) - 2} evaluations"
     )
     if args.compare:
         before = json.loads(args.compare.read_text())
