@@ -40,11 +40,6 @@ class LinearModel:
         return self.stiffness / self.p.L1
 
     @property
-    def omega_n(self) -> float:
-        """Undamped natural angular frequency, rad/s."""
-        return 2.0 * math.pi * float(model.natural_frequency(self.p))
-
-    @property
     def zeta(self) -> float:
         """Damping ratio."""
         return float(model.damping_ratio(self.p))

@@ -137,7 +137,8 @@ def identify(context: AgentContext, latency: int = 0) -> tuple[MembraneParams, f
 
 
 def dynamic_stiffness_columns(omega: np.ndarray, x: np.ndarray, tau: float) -> np.ndarray:
-    """Columns of ``D(w) X(w)`` for the unknowns ``(M, c, k_fast)`` of ``D = -M w^2 + j w c + k j w tau / (1 + j w tau)``."""
+    """Columns of ``D(w) X(w)`` for the unknowns ``(M, c, k_fast)`` of
+    ``D = -M w^2 + j w c + k j w tau / (1 + j w tau)``."""
     s = 1j * omega
     return np.column_stack([s * s * x, s * x, s * tau / (1.0 + s * tau) * x])
 
@@ -225,15 +226,15 @@ class ViscoFeedforward(Feedforward):
     operating point) and three open-loop experiments on the plant (measured displacement only):
     eight 30 ms steps (the sensor's latency, taken out of the other two, and the amplifier's
     bandwidth, :mod:`baselines.latency`), the 13 s staircase (equilibrium modulus, slow branches)
-    and a 6 s force sweep (mass, damping, a fast branch). No feedback, no trials. ``stats`` holds the identified values (moduli kPa, times s,
-    mass g, damping N s/m) and the staircase fit's rms residual.
+    and a 6 s force sweep (mass, damping, a fast branch). No feedback, no trials. ``stats`` holds the
+    identified values (moduli kPa, times s, mass g, damping N s/m) and the staircase fit's rms residual.
     """
 
     name = "feedforward-visco"
     knowledge = Knowledge(
         model="identified",
-        identified=f"Eq. (1) with Maxwell branches of the neo-Hookean shape (paper geometry and permittivity), mass, damping, "
-        f"first-order amplifier lag, {LATENCY_FAMILY}",
+        identified="Eq. (1) with Maxwell branches of the neo-Hookean shape (paper geometry and permittivity), "
+        f"mass, damping, first-order amplifier lag, {LATENCY_FAMILY}",
         simulator_family=True,
         preview=True,
     )

@@ -110,7 +110,10 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     )
     if args.agents == "all":
         print(f"agents: {', '.join(spec.agents)}", file=sys.stderr)
-    command = f"dea-gym benchmark --agents {args.agents} --tasks {args.tasks} --plants {plants} --plant {','.join(spec.profiles)} --dt {args.dt:g} --out {out}"
+    command = (
+        f"dea-gym benchmark --agents {args.agents} --tasks {args.tasks} --plants {plants} "
+        f"--plant {','.join(spec.profiles)} --dt {args.dt:g} --out {out}"
+    )
     try:
         run_benchmark(spec, out, args.executor, args.workers, args.address, command=command, fresh=args.fresh)
     except (OutputLocked, CellFailed) as e:
@@ -132,7 +135,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         return 0
     print(reproduce_ensemble(Path(args.out), plants, seed=args.seed))
     print(
-        f"wrote {Path(args.out) / 'ensemble.md'} and, per plant, {Path(args.out)}/<plant>/reproduction.md and its figures"
+        f"wrote {Path(args.out) / 'ensemble.md'} and, per plant, "
+        f"{Path(args.out)}/<plant>/reproduction.md and its figures"
     )
     return 0
 
@@ -180,7 +184,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--vecnormalize",
         metavar="PATH",
-        help="with --model: VecNormalize.save statistics (default: <model>.vecnormalize.pkl or vecnormalize.pkl beside it, if there)",
+        help="with --model: VecNormalize.save statistics "
+        "(default: <model>.vecnormalize.pkl or vecnormalize.pkl beside it, if there)",
     )
     ev.set_defaults(func=cmd_evaluate)
 
@@ -189,7 +194,8 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument(
         "--plant",
         default=None,
-        help=f"plant profile or comma list of {sorted(PROFILES)} (default: every twin of the ensemble, each into OUT/<plant>)",
+        help=f"plant profile or comma list of {sorted(PROFILES)} "
+        "(default: every twin of the ensemble, each into OUT/<plant>)",
     )
     rp.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
     rp.set_defaults(func=cmd_reproduce)
@@ -216,7 +222,8 @@ def build_parser() -> argparse.ArgumentParser:
     bm.add_argument(
         "--plant",
         default=None,
-        help=f"plant profile or comma list of profiles of {sorted(PROFILES)} (default: the ensemble of twins, else nominal)",
+        help=f"plant profile or comma list of profiles of {sorted(PROFILES)} "
+        "(default: the ensemble of twins, else nominal)",
     )
     bm.add_argument("--dt", type=float, default=1.0, help="control period in ms (default 1)")
     bm.add_argument("--executor", default="process", choices=EXECUTORS, help="where cells run (default: process pool)")

@@ -23,7 +23,8 @@ def read_columns(path: str | Path, columns: Sequence[str], units: str) -> dict[s
             missing = [c for c in columns if c not in header]
             if missing:
                 raise ValueError(
-                    f"{path}: missing column(s) {missing}; the header must name {list(columns)} ({units}); got header {header}"
+                    f"{path}: missing column(s) {missing}; the header must name {list(columns)} ({units}); "
+                    f"got header {header}"
                 )
             index = [header.index(c) for c in columns]
             data = []
@@ -37,7 +38,8 @@ def read_columns(path: str | Path, columns: Sequence[str], units: str) -> dict[s
                         values.append(float(cell))
                     except ValueError:
                         raise ValueError(
-                            f"{path}: row {reader.line_num}, column {c!r}: every value must be a number; got {cell!r:.40}"
+                            f"{path}: row {reader.line_num}, column {c!r}: every value must be a number; "
+                            f"got {cell!r:.40}"
                         ) from None
                 data.append(values)
     except (UnicodeDecodeError, csv.Error) as e:

@@ -2,7 +2,7 @@
 
 Each experiment applies a voltage program open loop, through the plant's DAC, amplifier and sensor,
 and reads the sensor, as the rig did. :func:`paper_numbers` turns the records into every number of
-the paper's Figs. 2-5 (the table of ``DESIGN.md`` section 2), with the paper's own procedure:
+Figs. 2-5 of Gu et al. (APL 2015), with the paper's own procedure:
 
 - mu, by fitting the static curve of Eq. (1) to the quasi-static ramps at 0.1 and 0.02 kV/s
   (up to 4 kV and back), on the measured displacement;

@@ -7,8 +7,8 @@ profile sets the calibrated values. Each effect switches off on its own: ``bandw
 ``slew_rate=inf``, ``DAC`` absent, ``noise=0``, ``resolution=0``, ``latency=0``.
 
 What each device does to a signal is a function marked ``@jitable`` (:func:`quantized`,
-:func:`slewed`, :func:`reading`): the classes' methods call them, and so do the compiled steps of
-:mod:`dea_gym.kernels`.
+:func:`slewed`, :func:`reading`): the steps of :mod:`dea_gym.kernels`, compiled or not, call the
+first two, and :meth:`Sensor.read` calls :func:`reading`.
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ def reading(x, z, noise, resolution, offset):
 
 
 _read_one = numba.njit(cache=False, error_model="numpy")(reading) if ENABLED else reading
-""":func:`reading` of one displacement, compiled when numba is installed (0.18 us a call, 0.31 us in Python)."""
+""":func:`reading` of one displacement, compiled when numba is installed (cheaper per call than in Python)."""
 
 
 @dataclass(frozen=True)
@@ -78,10 +78,6 @@ class Amplifier:
         """Whether the output lags the demand (finite bandwidth)."""
         return bool(np.any(np.isfinite(self.bandwidth)))
 
-    def slew(self, output, demand, dt: float):
-        """The demand after the slew limit, given the present output."""
-        return slewed(output, demand, self.slew_rate * dt)
-
     def decay(self, elapsed):
         """The part of the initial gap to the demand left after ``elapsed`` s of the lag (the
         output itself is :func:`dea_gym.physics.integrator.lagged`)."""
@@ -104,10 +100,6 @@ class DAC:
     def lsb(self) -> float:
         """One step of the output, V (16 bits over +-10 V: 305 uV)."""
         return 2.0 * self.span / 2**self.bits
-
-    def quantize(self, volts):
-        """The nearest output level to ``volts`` (V at the DAC)."""
-        return quantized(volts if type(volts) is float else np.asarray(volts), self.lsb)
 
 
 @dataclass(frozen=True)

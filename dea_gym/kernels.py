@@ -4,10 +4,10 @@ The demanded voltage goes through the DAC and the amplifier (:func:`drive`), RK4
 over the period (:func:`dea_gym.physics.integrator.advance`), the failure check classifies the new
 state (:func:`dea_gym.physics.model.failure_code`) and the sensor's delay line takes the new
 displacement (the sensor reads it with :func:`dea_gym.hardware.reading`). Python runs these
-functions as they are, on floats or arrays. With numba installed, :func:`step_one` runs them compiled for one plant and :func:`step_batch` for
-every member of a batch, with the same numbers: there the loop over members is the innermost, each
-member's state a tuple held in registers, so it vectorises (SIMD), and the members are split over
-the cores.
+functions as they are, on floats or arrays. With numba installed, :func:`step_one` runs them
+compiled for one plant and :func:`step_batch` for every member of a batch, with the same numbers:
+there the loop over members is the innermost, each member's state a tuple held in registers, so
+it vectorises (SIMD), and the members are split over the cores.
 """
 
 from __future__ import annotations
@@ -187,10 +187,11 @@ if ENABLED:
         """One period of every member of a batch, in place: ``state`` of shape ``(n, batch)``,
         ``voltage`` (the amplifier's outputs), ``codes`` (failure codes: a member that failed
         holds still), ``command`` ``(batch,)``, ``decays`` ``(substeps, 3, batch)``, ``end_decay``
-        ``(batch,)``, ``constants`` from :func:`pack`, ``rig`` as for :func:`step_one`, ``zeros`` a tuple of ``n`` zeros (it fixes
-        the state's length when compiling). The new displacements go into ``x`` and row ``head``
-        of the sensor's delay line ``past``; ``drives`` ``(3, batch)`` and ``new`` (like ``state``)
-        are scratch. The members are split into one contiguous share per thread."""
+        ``(batch,)``, ``constants`` from :func:`pack`, ``rig`` as for :func:`step_one`, ``zeros`` a
+        tuple of ``n`` zeros (it fixes the state's length when compiling). The new displacements go
+        into ``x`` and row ``head`` of the sensor's delay line ``past``; ``drives`` ``(3, batch)`` and
+        ``new`` (like ``state``) are scratch. The members are split into one contiguous share per
+        thread."""
         rig = Rig(*rig)
         n = state.shape[1]
         shares = numba.get_num_threads()

@@ -24,7 +24,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from importlib.resources import files
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 
@@ -312,7 +312,7 @@ class _RangeEnd:
         return np.full(size, float(self.end))
 
 
-RandomizeArg = Union[bool, None, Mapping[str, tuple[float, float]], Randomization]
+RandomizeArg = bool | None | Mapping[str, tuple[float, float]] | Randomization
 
 
 def as_randomization(randomize: RandomizeArg) -> Randomization | None:

@@ -332,8 +332,9 @@ def reproduce_ensemble(out: Path, plants: list[str], seed: int = 0) -> str:
     readings = "".join(f"- `{p}`: {twin_reading(p)}.\n" for p in plants if p in TWIN_MEMBERS)
     text = (
         "# The paper's experiments on the ensemble of twins\n\n"
-        f"Made by `dea-gym reproduce --plant {','.join(plants)} --out {out}` (seed {seed}); each plant's figures and table are in "
-        f"`{out}/<plant>/`. `fitted`: what the calibration fitted; `held out`: predicted, not fitted; `checked`: neither. "
+        f"Made by `dea-gym reproduce --plant {','.join(plants)} --out {out}` (seed {seed}); "
+        f"each plant's figures and table are in `{out}/<plant>/`. "
+        "`fitted`: what the calibration fitted; `held out`: predicted, not fitted; `checked`: neither. "
         "NO marks a number outside its band.\n\n"
         + readings
         + ("\n" if readings else "")

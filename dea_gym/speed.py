@@ -95,9 +95,11 @@ def measure(duration: float = 3.0, sizes: Sequence[int] = VECTOR_SIZES, memory: 
     how = f"gym.make + benchmark_step, best of {ROUNDS}"
     figures += [Figure(name, how, 1, rate, rate / best["Pendulum-v1"]) for name, rate in best.items()]
 
-    make = lambda n: gym.make_vec(
-        "DEAActuator-v0", num_envs=n, vectorization_mode="vector_entry_point", plant="twin", randomize=True
-    )  # noqa: E731
+    def make(n: int) -> gym.vector.VectorEnv:
+        return gym.make_vec(
+            "DEAActuator-v0", num_envs=n, vectorization_mode="vector_entry_point", plant="twin", randomize=True
+        )
+
     vector = {
         "sync": gym.make_vec("Pendulum-v1", num_envs=256, vectorization_mode="sync"),
         **{n: make(n) for n in sizes},
@@ -212,10 +214,12 @@ def format_table(result: dict[str, Any]) -> str:
     for name, met in result["targets_met"].items():
         lines.append(f"target {name}: {'met' if met else 'NOT met'}")
     lines.append(
-        f"physics: {'compiled (numba)' if result['machine'].get('compiled_physics') else 'Python/numpy (numba not installed)'}"
+        "physics: "
+        f"{'compiled (numba)' if result['machine'].get('compiled_physics') else 'Python/numpy (numba not installed)'}"
     )
     lines.append(
-        f"process peak RSS {result['peak_rss_mb']:.0f} MB; best of {ROUNDS} rounds of {result['duration_s']:g} s per line; {result['date']}"
+        f"process peak RSS {result['peak_rss_mb']:.0f} MB; "
+        f"best of {ROUNDS} rounds of {result['duration_s']:g} s per line; {result['date']}"
     )
     for name, rows in result.get("profiles", {}).items():
         lines.append(format_profile(name, rows))

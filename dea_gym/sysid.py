@@ -46,18 +46,21 @@ class Record:
         for name, a in (("time", t), ("voltage", v), ("displacement", x)):
             if not np.all(np.isfinite(a)):
                 raise ValueError(
-                    f"{where}{name} holds NaN or inf (first at row {int(np.argmin(np.isfinite(a).all(axis=tuple(range(1, a.ndim)))))})"
+                    f"{where}{name} holds NaN or inf "
+                    f"(first at row {int(np.argmin(np.isfinite(a).all(axis=tuple(range(1, a.ndim)))))})"
                 )
         dt = np.diff(t)
         if np.any(dt <= 0):
             raise ValueError(f"{where}time must be strictly increasing (row {int(np.argmax(dt <= 0)) + 1})")
         if np.max(dt) - np.min(dt) > 1e-3 * np.mean(dt):
             raise ValueError(
-                f"{where}time must be uniformly sampled (steps from {np.min(dt):g} to {np.max(dt):g} s); resample it first"
+                f"{where}time must be uniformly sampled (steps from {np.min(dt):g} to {np.max(dt):g} s); "
+                "resample it first"
             )
         if np.max(np.abs(x)) > MAX_DISPLACEMENT:
             raise ValueError(
-                f"{where}displacement must be in metres, within +-{MAX_DISPLACEMENT:g} m; got up to {np.max(np.abs(x)):g} (µm or mm?)"
+                f"{where}displacement must be in metres, within +-{MAX_DISPLACEMENT:g} m; "
+                f"got up to {np.max(np.abs(x)):g} (µm or mm?)"
             )
         if np.max(np.abs(v)) > MAX_VOLTAGE:
             raise ValueError(

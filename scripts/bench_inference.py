@@ -30,15 +30,20 @@ def main() -> None:
         model = getattr(stable_baselines3, entry["algorithm"].upper()).load(models_dir() / f"{name}.zip", device="cpu")
         obs = np.random.default_rng(0).uniform(-1, 1, size=(args.steps, policy.observation_size)).astype(np.float32)
         best = {"numpy": np.inf, "sb3": np.inf}
+
+        def sb3(o: np.ndarray, model=model) -> np.ndarray:
+            return model.predict(o, deterministic=True)[0]
+
         for _ in range(args.rounds):
-            for kind, act in (("numpy", policy), ("sb3", lambda o: model.predict(o, deterministic=True)[0])):
+            for kind, act in (("numpy", policy), ("sb3", sb3)):
                 start = time.perf_counter()
                 for o in obs:
                     act(o)
                 best[kind] = min(best[kind], (time.perf_counter() - start) / args.steps)
         diff = max(float(np.max(np.abs(policy(o) - model.predict(o, deterministic=True)[0]))) for o in obs[:200])
         print(
-            f"{name:<18} {best['numpy'] * 1e6:>9.1f} {best['sb3'] * 1e6:>8.1f} {best['sb3'] / best['numpy']:>6.1f}x {diff:>11.2e}"
+            f"{name:<18} {best['numpy'] * 1e6:>9.1f} {best['sb3'] * 1e6:>8.1f} "
+            f"{best['sb3'] / best['numpy']:>6.1f}x {diff:>11.2e}"
         )
 
 

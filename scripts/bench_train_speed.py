@@ -116,20 +116,20 @@ def main() -> None:
         hp = load_hyperparams(algo)
         n_old, old = OLD_SETTINGS[algo]
         runs = [
-            ("new: SB3VecEnv", lambda: make_training_env(hp, scalar), hp.kwargs),
+            ("new: SB3VecEnv", lambda hp=hp: make_training_env(hp, scalar), hp.kwargs),
             (
                 "old, same ratio: DummyVecEnv",
-                lambda: _normalized(hp, make_vec_env(ENV_ID, n_envs=4, env_kwargs=scalar)),
+                lambda hp=hp: _normalized(hp, make_vec_env(ENV_ID, n_envs=4, env_kwargs=scalar)),
                 same_ratio(hp, 4),
             ),
             (
                 "old, old settings: DummyVecEnv",
-                lambda: make_vec_env(ENV_ID, n_envs=n_old, env_kwargs=scalar),
+                lambda n_old=n_old: make_vec_env(ENV_ID, n_envs=n_old, env_kwargs=scalar),
                 hp.kwargs | old,
             ),
             (
                 "Pendulum-v1: DummyVecEnv",
-                lambda: _normalized(hp, DummyVecEnv([lambda: gym.make("Pendulum-v1")] * hp.n_envs)),
+                lambda hp=hp: _normalized(hp, DummyVecEnv([lambda: gym.make("Pendulum-v1")] * hp.n_envs)),
                 hp.kwargs,
             ),
         ]
@@ -138,12 +138,14 @@ def main() -> None:
             line = measure(hp, make(), kwargs, args.duration, path)
             group.append(line)
             print(
-                f"{algo:<5} {path:<34} {line.n_envs:>6} {line.env_steps_per_s:>12,.0f} {line.gradient_steps_per_env_step:>14.5f}",
+                f"{algo:<5} {path:<34} {line.n_envs:>6} {line.env_steps_per_s:>12,.0f} "
+                f"{line.gradient_steps_per_env_step:>14.5f}",
                 flush=True,
             )
         new = group[0].env_steps_per_s
         print(
-            f"{algo:<5} new / old same ratio {new / group[1].env_steps_per_s:.1f}x, new / old settings {new / group[2].env_steps_per_s:.1f}x, "
+            f"{algo:<5} new / old same ratio {new / group[1].env_steps_per_s:.1f}x, "
+            f"new / old settings {new / group[2].env_steps_per_s:.1f}x, "
             f"new / Pendulum-v1 {new / group[3].env_steps_per_s:.2f}x",
             flush=True,
         )

@@ -240,7 +240,8 @@ def calibrate(name: str, max_nfev: int, starts: int) -> dict[str, Any]:
     draws = np.random.default_rng(0).uniform(lower, upper, size=(starts - 1, len(lower)))
     t0 = time.time()
     print(
-        f"{name}: {len(member.free)} values against {len(TARGETS) + 1} targets; settling target {NOMINAL_SETTLING:.4f} s (nominal's)"
+        f"{name}: {len(member.free)} values against {len(TARGETS) + 1} targets; "
+        f"settling target {NOMINAL_SETTLING:.4f} s (nominal's)"
     )
     fits, plant_runs = [], 0
     for latency in LATENCIES:
@@ -259,9 +260,11 @@ def calibrate(name: str, max_nfev: int, starts: int) -> dict[str, Any]:
                 gtol=1e-8,
             )
             fit.latency, fit.start_index = latency, k
-            worst = sorted(zip(fit.fun, [t.key for t in TARGETS] + ["hinge"], strict=True), key=lambda r: -abs(r[0]))[:3]
+            labels = [t.key for t in TARGETS] + ["hinge"]
+            worst = sorted(zip(fit.fun, labels, strict=True), key=lambda r: -abs(r[0]))[:3]
             print(
-                f"latency {latency} start {k}: cost {fit.cost:.4f}, status {fit.status}, nfev {fit.nfev}; worst {[(n, round(float(r), 2)) for r, n in worst]}",
+                f"latency {latency} start {k}: cost {fit.cost:.4f}, status {fit.status}, nfev {fit.nfev}; "
+                f"worst {[(n, round(float(r), 2)) for r, n in worst]}",
                 flush=True,
             )
             fits.append(fit)
@@ -275,7 +278,9 @@ def calibrate(name: str, max_nfev: int, starts: int) -> dict[str, Any]:
         "stair4_minus_stair2": float(numbers["stair4_minus_stair2"])
     }
     at_bound = [
-        f.name for f, x, lo, hi in zip(member.free, fit.x, lower, upper, strict=True) if min(x - lo, hi - x) < 1e-6 * (hi - lo)
+        f.name
+        for f, x, lo, hi in zip(member.free, fit.x, lower, upper, strict=True)
+        if min(x - lo, hi - x) < 1e-6 * (hi - lo)
     ]
     free_values = {f.name: float(np.exp(x) if f.log else x) for f, x in zip(member.free, fit.x, strict=True)}
     return {
@@ -322,7 +327,9 @@ def calibrate(name: str, max_nfev: int, starts: int) -> dict[str, Any]:
             },
             "targets": {t.key: {"value": t.value, "tolerance": t.tolerance} for t in TARGETS},
             "held_out": list(HELD_OUT),
-            "fit_residuals": dict(zip([t.key for t in TARGETS] + ["stair_memory_hinge"], map(float, fit.fun), strict=True)),
+            "fit_residuals": dict(
+                zip([t.key for t in TARGETS] + ["stair_memory_hinge"], map(float, fit.fun), strict=True)
+            ),
             "measured_with_sensor": measured,
         },
     }

@@ -101,7 +101,9 @@ def optimise(
     print(f"    start: e_rms {np.sqrt(current / len(w)):.4f} um")
     for it in range(iterations):
         x, jac = jacobian(batch, w, dt)
-        step = bounded_least_squares(lambda d: jac @ d, lambda r: jac.T @ r, target - x, -w, w_max - w, iterations=5000)
+        step = bounded_least_squares(
+            lambda d, jac=jac: jac @ d, lambda r, jac=jac: jac.T @ r, target - x, -w, w_max - w, iterations=5000
+        )
         scale = 1.0
         for _ in range(20):
             trial = np.clip(w + step, 0.0, w_max)
@@ -166,21 +168,25 @@ def main() -> None:
             (i, rms(e), replay.metrics["e_rms"], rms(e[first]), rms(e[~first]), *share, int(np.sum(volts < 1.0)))
         )
     print(
-        f"\nfloor of {TASK} on profile {args.profile}, um (first: the first period, 0-0.2 s; bottoms: x_ref < {LOW / UM:g} um)"
+        f"\nfloor of {TASK} on profile {args.profile}, um "
+        f"(first: the first period, 0-0.2 s; bottoms: x_ref < {LOW / UM:g} um)"
     )
     print(
-        "| plant | e_rms (no DAC) | e_rms (benchmark replay) | first period | rest | first's share of e^2 | bottoms' share of e^2 | periods at 0 V |"
+        "| plant | e_rms (no DAC) | e_rms (benchmark replay) | first period | rest "
+        "| first's share of e^2 | bottoms' share of e^2 | periods at 0 V |"
     )
     print(
         "|-------|----------------|--------------------------|--------------|------|----------------------|-----------------------|----------------|"
     )
     for i, *r in rows:
         print(
-            f"| {i} | {r[0]:.3f} | {r[1]:.3f} | {r[2]:.3f} | {r[3]:.3f} | {100 * r[4]:.1f} % | {100 * r[5]:.1f} % | {r[6]} |"
+            f"| {i} | {r[0]:.3f} | {r[1]:.3f} | {r[2]:.3f} | {r[3]:.3f} "
+            f"| {100 * r[4]:.1f} % | {100 * r[5]:.1f} % | {r[6]} |"
         )
     means = np.mean([r[1:] for r in rows], axis=0)
     print(
-        f"| mean | {means[0]:.3f} | {means[1]:.3f} | {means[2]:.3f} | {means[3]:.3f} | {100 * means[4]:.1f} % | {100 * means[5]:.1f} % | {means[6]:.0f} |"
+        f"| mean | {means[0]:.3f} | {means[1]:.3f} | {means[2]:.3f} | {means[3]:.3f} "
+        f"| {100 * means[4]:.1f} % | {100 * means[5]:.1f} % | {means[6]:.0f} |"
     )
 
 

@@ -73,7 +73,8 @@ def main() -> None:
         rest = total - sum(totals.values())
         per = lambda t: f"{1e3 * t / args.steps:.3f}"  # noqa: E731
         print(
-            f"run {run + 1}: {per(total)} ms per step ({args.num_envs * args.steps / total / 1e6:.2f} M env-steps/s, sampling included)"
+            f"run {run + 1}: {per(total)} ms per step "
+            f"({args.num_envs * args.steps / total / 1e6:.2f} M env-steps/s, sampling included)"
         )
         for _, _, label in parts:
             print(f"  {per(totals[label]):>7} ms  {label}")

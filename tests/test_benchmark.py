@@ -311,7 +311,8 @@ def test_leaderboard_ranks_marks_trials_and_compares_with_feedforward(monkeypatc
     md = to_markdown(board, "dea-gym benchmark ...")
     assert f"learner{TRIALS_MARK}" in md and "Commit `abc`" in md and "Warning" not in md
     assert re.search(
-        rf"\| learner{TRIALS_MARK} +\| 3 +\| 6\.000 +\| identified{SIMULATOR_FAMILY_MARK} +\| its own model +\| yes +\|",
+        rf"\| learner{TRIALS_MARK} +\| 3 +\| 6\.000 +"
+        rf"\| identified{SIMULATOR_FAMILY_MARK} +\| its own model +\| yes +\|",
         md,
     )
     assert re.search(r"\| breaker +\| 0 +\| 0\.000 +\| not declared +\| - +\| not declared +\|", md)

@@ -60,8 +60,8 @@ def test_smoke_run_on_a_short_task(name, task):
     followed, so the bound there is the error of a perfect minimum-time transition plus margin
     (the plain feedforward's ringing gives 13.5 um on this stair); ``feedforward+pid`` keeps the
     paper's voltage steps, and its gains, tuned for the twin's noisy and late sensor, are gentle
-    (mostly integral): it must still do better than the plain feedforward. PID alone, with no model of the reference, only has to do better than staying at
-    rest (the reference's own rms).
+    (mostly integral): it must still do better than the plain feedforward. PID alone, with no model
+    of the reference, only has to do better than staying at rest (the reference's own rms).
     """
     rec = Recorder(make_agent(name))
     m = run_episode(rec, task, plant="nominal").metrics

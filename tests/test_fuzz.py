@@ -588,7 +588,8 @@ def test_actions_the_fuzzer_found_are_refused(action):
     ],
 )
 def test_reset_arguments_the_fuzzer_found_are_refused(kwargs, error, message):
-    """A non-dict reset option raised a bare TypeError ('int' object is not iterable), a bad seed Gymnasium's own Error."""
+    """A non-dict reset option raised a bare TypeError ('int' object is not iterable), a bad seed
+    Gymnasium's own Error."""
     with pytest.raises(error, match=message):
         DEAActuatorEnv(plant="nominal").reset(**kwargs)
 

@@ -34,10 +34,10 @@ def test_amplifier_lag_delays_the_mass_against_an_ideal_amplifier():
 
 
 def test_slew_limit_bounds_the_change_per_period():
-    amp = Amplifier(slew_rate=1e6)  # 1 kV per ms
+    # 1 kV per ms; the 1 MHz lag is at its demand within a period, so the output follows the slewed demand
     r = run_open_loop(PlantConfig(amplifier=Amplifier(bandwidth=1e6, slew_rate=1e6)), np.full(4, 5000.0), 1e-3)
     assert np.all(np.diff(np.concatenate([[0.0], r.voltage])) <= 1000.0 + 1e-6)
-    assert amp.slew(0.0, 5000.0, 1e-3) == 1000.0
+    np.testing.assert_allclose(r.voltage, [1000.0, 2000.0, 3000.0, 4000.0], rtol=1e-12)
 
 
 def test_amplifier_output_is_limited_to_0_10_kV():

@@ -152,8 +152,9 @@ BAD_SPECS = [
     ),
     (
         "mymod:",
-        "agent 'mymod:': import path 'mymod:' is not of the form 'module:factory' (dotted Python names on either side of one "
-        "colon, no spaces), e.g. 'mymod:make_agent' for a function make_agent in mymod.py in the current directory",
+        "agent 'mymod:': import path 'mymod:' is not of the form 'module:factory' (dotted Python names on either "
+        "side of one colon, no spaces), e.g. 'mymod:make_agent' for a function make_agent in mymod.py in the "
+        "current directory",
     ),
     ("my-mod:factory", "agent 'my-mod:factory': import path 'my-mod:factory' is not of the form 'module:factory'"),
     (
@@ -172,12 +173,14 @@ BAD_SPECS = [
     ),
     (
         "mymod:not_an_agent",
-        "not an Agent; it must return an instance of a subclass of dea_gym.agents.Agent (also importable as baselines.Agent)",
+        "not an Agent; it must return an instance of a subclass of dea_gym.agents.Agent "
+        "(also importable as baselines.Agent)",
     ),
     ("oracle", "agent 'oracle' is neither an agent name (['feedforward', 'feedforward-shaped', 'pid', "),
     (
         "oracle",
-        "nor an import path 'module:factory'; for your own agent give its factory's import path, e.g. 'mymod:make_agent'",
+        "nor an import path 'module:factory'; for your own agent give its factory's import path, "
+        "e.g. 'mymod:make_agent'",
     ),
 ]
 
@@ -225,12 +228,15 @@ def test_a_cell_records_what_the_agent_knows_and_the_leaderboard_shows_it(user_d
     assert ranking["mymod:Declared"]["mean_e_rms"] == ranking["mymod:factory"]["mean_e_rms"]
 
     md = (out / "leaderboard.md").read_text()
-    header = "| rank | agent | mean e_rms µm | worst e_rms µm | vs feedforward | tasks better | failures | trials | open-loop s | model | preview |"
+    header = (
+        "| rank | agent | mean e_rms µm | worst e_rms µm | vs feedforward | tasks better | failures | trials "
+        "| open-loop s | model | preview |"
+    )
     assert header in _squeezed(md)
     knows = _squeezed(md.split("## What each agent knows")[1].split("##")[0])
     assert (
-        f"| mpc | 0 | {mpc_s:.3f} | paper Eq. (1) + identified‡ | sensor latency (whole periods), first-order amplifier lag, white sensor noise | yes |"
-        in knows
+        f"| mpc | 0 | {mpc_s:.3f} | paper Eq. (1) + identified‡ "
+        "| sensor latency (whole periods), first-order amplifier lag, white sensor noise | yes |" in knows
     )
     assert "| feedforward | 0 | 0.000 | paper Eq. (1) | - | yes |" in knows
     assert "| mymod:Declared | 0 | 0.100 | none | - | no |" in knows

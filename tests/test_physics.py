@@ -63,7 +63,12 @@ def test_integrator_matches_solve_ivp_under_random_held_voltage():
     worst = 0.0
     for v in volts:
         sol = solve_ivp(
-            lambda t, y: model.derivatives(tuple(y), v, PAPER), (0.0, dt), ref, method="DOP853", rtol=1e-10, atol=1e-14
+            lambda t, y, v=v: model.derivatives(tuple(y), v, PAPER),
+            (0.0, dt),
+            ref,
+            method="DOP853",
+            rtol=1e-10,
+            atol=1e-14,
         )
         ref = sol.y[:, -1]
         plant.step(v, dt)

@@ -78,7 +78,8 @@ def shipped_model_problems(name: str, entry: dict[str, Any]) -> list[str]:
     problems = []
     if not isinstance(entry.get("timesteps"), int) or entry["timesteps"] <= 0:
         problems.append(
-            f"{name}: timesteps must be a positive integer (an untrained policy is not a baseline); got {entry.get('timesteps')!r}"
+            f"{name}: timesteps must be a positive integer (an untrained policy is not a baseline); "
+            f"got {entry.get('timesteps')!r}"
         )
     validation = entry.get("validation")
     score = validation.get("e_rms_um") if isinstance(validation, dict) else None
@@ -97,7 +98,8 @@ def shipped_model_problems(name: str, entry: dict[str, Any]) -> list[str]:
     plant, data = entry.get("plant"), entry.get("plant_data")
     if plant in TWIN_MEMBERS and (not isinstance(data, dict) or data.get("sha256") != twin_data_sha256(plant)):
         problems.append(
-            f"{name}: trained on {plant} data of sha256 {(data or {}).get('sha256')!r}, not today's {twin_data_sha256(plant)} "
+            f"{name}: trained on {plant} data of sha256 {(data or {}).get('sha256')!r}, "
+            f"not today's {twin_data_sha256(plant)} "
             f"(the twin changed under it: retrain with `{entry.get('command', 'dea-gym train')}`)"
         )
     return problems
@@ -188,7 +190,8 @@ class SB3Agent(Agent):
             )
         if not isinstance(entry, dict) or entry.get("algorithm") not in ALGORITHMS:
             raise ValueError(
-                f"{folder / 'manifest.json'}: the entry of {name!r} must name its algorithm (ppo, sac or td3); got {entry!r:.80}"
+                f"{folder / 'manifest.json'}: the entry of {name!r} must name its algorithm (ppo, sac or td3); "
+                f"got {entry!r:.80}"
             )
         data = _checked_bytes(name, path, entry.get("sha256"), folder)
         normalization = None
@@ -211,7 +214,8 @@ class SB3Agent(Agent):
         except ModelFileError as e:
             raise ValueError(
                 f"RL agent {name!r}: {path} is not a loadable {entry['algorithm'].upper()} model ({e}); "
-                f"restore it (git checkout) or retrain it with `dea-gym train --algo {name.split(SEED_MARK)[0]} --install`"
+                "restore it (git checkout) or retrain it with "
+                f"`dea-gym train --algo {name.split(SEED_MARK)[0]} --install`"
             ) from e
         return cls(name, policy, residual_scale)
 
@@ -252,7 +256,8 @@ def model_companions(
         residual_scale = entries[0].get("residual_scale") if entries and isinstance(entries[0], dict) else None
         if residual_scale is None:
             raise ValueError(
-                f"--residual needs --residual-scale (the action range of the correction): {model.parent / 'manifest.json'} does not record it"
+                "--residual needs --residual-scale (the action range of the correction): "
+                f"{model.parent / 'manifest.json'} does not record it"
             )
     if not residual and residual_scale is not None:
         raise ValueError("--residual-scale is for residual models: add --residual")

@@ -80,7 +80,8 @@ def write_curves(runs: Sequence[Run], out: Path) -> list[Path]:
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(["agent", "seed", "env_steps", "wall_clock_s", "e_rms_um"])
     for r in sorted(runs, key=lambda r: (r.agent, r.seed)):
-        writer.writerows([r.agent, r.seed, int(s), t, e] for s, t, e in zip(r.env_steps, r.seconds, r.e_rms, strict=True))
+        rows = zip(r.env_steps, r.seconds, r.e_rms, strict=True)
+        writer.writerows([r.agent, r.seed, int(s), t, e] for s, t, e in rows)
     (out / "curves.csv").write_text(buf.getvalue())
     by_agent: dict[str, list[Run]] = {}
     for r in runs:

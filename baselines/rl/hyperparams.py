@@ -108,7 +108,8 @@ def load_hyperparams(algo: str, path: str | Path | None = None) -> Hyperparams:
 
 
 def _policy_kwargs(text: str, key: str = "policy_kwargs") -> dict[str, Any]:
-    """rl-zoo3's ``"dict(...)"`` strings (``policy_kwargs``, ``normalize``), evaluated with only ``dict`` and ``torch.nn`` in scope."""
+    """rl-zoo3's ``"dict(...)"`` strings (``policy_kwargs``, ``normalize``), evaluated with only ``dict`` and
+    ``torch.nn`` in scope."""
     from torch import nn
 
     value = eval(text, {"__builtins__": {}}, {"dict": dict, "nn": nn})  # noqa: S307 - rl-zoo3's format

@@ -138,7 +138,8 @@ def policy_from_state_dict(
     else:
         if f"{head_name}.weight" not in arrays or f"{head_name}.bias" not in arrays:
             raise ValueError(
-                f"{algorithm.upper()} policy: no {head_name} in the state_dict (not an MlpPolicy); keys {sorted(arrays)[:8]}"
+                f"{algorithm.upper()} policy: no {head_name} in the state_dict (not an MlpPolicy); "
+                f"keys {sorted(arrays)[:8]}"
             )
         head = Dense(arrays[f"{head_name}.weight"], arrays[f"{head_name}.bias"])
     for a, b in itertools.pairwise([*layers, head]):

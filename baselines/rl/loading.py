@@ -144,7 +144,8 @@ def activation_of(document: dict[str, Any], algorithm: str, source: Path) -> str
     match = re.fullmatch(r"<class 'torch\.nn\.modules\.activation\.(\w+)'>", str(text))
     if match is None or match.group(1) not in ACTIVATIONS:
         raise ModelFileError(
-            f"{source}: policy_kwargs activation_fn must be one of torch.nn.{{{', '.join(ACTIVATIONS)}}}; the zip records {text!r}"
+            f"{source}: policy_kwargs activation_fn must be one of torch.nn.{{{', '.join(ACTIVATIONS)}}}; "
+            f"the zip records {text!r}"
         )
     return match.group(1)
 
@@ -172,11 +173,13 @@ def load_policy(
             else f"only {', '.join(a.upper() for a in ALGORITHMS)} models of stable-baselines3 are supported"
         )
         raise ModelFileError(
-            f"{source}: --algo {algo} given, but the zip holds a {found.upper() if found else 'other'} policy ({describe_algorithm(document)}); {hint}"
+            f"{source}: --algo {algo} given, but the zip holds a {found.upper() if found else 'other'} policy "
+            f"({describe_algorithm(document)}); {hint}"
         )
     if document.get("use_sde"):
         raise ModelFileError(
-            f"{source}: the policy uses gSDE (use_sde=True), which the NumPy inference does not run; train with use_sde=False"
+            f"{source}: the policy uses gSDE (use_sde=True), which the NumPy inference does not run; "
+            "train with use_sde=False"
         )
     shape = shape_of(document, "observation_space", source)
     if shape != tuple(observation_shape):

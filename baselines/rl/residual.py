@@ -3,8 +3,8 @@
 :class:`FeedforwardResidual` computes the feedforward actions of a reference once per episode
 (:func:`baselines.feedforward.feedforward_voltages`), shows the policy the reference, the
 feedforward it corrects and the slow part of the measured error, and turns a policy
-action into the env's action, ``clip(a_ff[k] + scale * a_policy, -1, 1)``. :class:`ResidualWrapper` uses it in training and
-:class:`baselines.rl.agent.SB3Agent` uses it in evaluation, so both act alike.
+action into the env's action, ``clip(a_ff[k] + scale * a_policy, -1, 1)``. :class:`ResidualWrapper`
+uses it in training and :class:`baselines.rl.agent.SB3Agent` uses it in evaluation, so both act alike.
 """
 
 from __future__ import annotations

@@ -42,7 +42,9 @@ from dea_gym.plant import TWIN_MEMBERS, twin_data_sha256
 def train(opts: TrainOptions) -> dict[str, Any]:
     """Train one agent as ``opts`` says; returns its manifest entry (with ``run_dir``)."""
     torch.set_num_threads(opts.threads)
-    if jit.ENABLED:  # numba's OpenMP threads spin after each env step, taking the cores from torch (3k vs 70k env-steps/s for PPO here)
+    # numba's OpenMP threads spin after each env step, taking the cores from torch: left unlimited, PPO trains
+    # many times slower
+    if jit.ENABLED:
         jit.numba.set_num_threads(min(opts.env_threads, jit.numba.config.NUMBA_NUM_THREADS))
     hp = load_hyperparams(opts.algo, opts.config)
     timesteps = opts.timesteps if opts.timesteps is not None else hp.n_timesteps
@@ -133,8 +135,8 @@ def train(opts: TrainOptions) -> dict[str, Any]:
     if opts.install:
         install(run_dir / "best.zip", f"{opts.algo}{SEED_MARK}{opts.seed}", entry)
     print(
-        f"{run_name}: {entry['run_timesteps']} steps in {wall_clock:.0f} s; best validation e_rms {validation.best:.3f} um "
-        f"at step {validation.best_step}"
+        f"{run_name}: {entry['run_timesteps']} steps in {wall_clock:.0f} s; "
+        f"best validation e_rms {validation.best:.3f} um at step {validation.best_step}"
         f" (feedforward {entry['validation']['feedforward_e_rms_um']:.3f} um); wrote {run_dir}"
     )
     return entry | {"run_dir": str(run_dir)}

@@ -113,7 +113,8 @@ def make_agent(spec: str) -> Agent:
         ) from e
     if not isinstance(agent, Agent):
         raise AgentSpecError(
-            f"agent {spec!r}: its factory {_qualname(factory)} returned {type(agent).__name__} {agent!r:.60}, not an Agent; "
+            f"agent {spec!r}: its factory {_qualname(factory)} returned {type(agent).__name__} {agent!r:.60}, "
+            "not an Agent; "
             "it must return an instance of a subclass of dea_gym.agents.Agent (also importable as baselines.Agent)"
         )
     trials = agent.trials
@@ -199,7 +200,8 @@ def _resolve(spec: str, path: str, kind: str) -> Callable[[], Any]:
         obj = getattr(obj, part)
     if not callable(obj):
         raise AgentSpecError(
-            f"agent {spec!r}: {match['module']}.{match['attribute']} is not callable (it is {type(obj).__name__} {obj!r:.40}); "
+            f"agent {spec!r}: {match['module']}.{match['attribute']} is not callable "
+            f"(it is {type(obj).__name__} {obj!r:.40}); "
             "it must be a factory (an Agent subclass or a function of no arguments) that returns an Agent"
         )
     return obj
@@ -216,7 +218,8 @@ def _import(spec: str, name: str) -> ModuleType:
         if e.name is not None and (name == e.name or name.startswith(f"{e.name}.")):
             raise AgentSpecError(
                 f"agent {spec!r}: no module named {e.name!r} in the current directory ({cwd}) or on sys.path; "
-                f"check the spelling, run from the folder that holds {e.name.replace('.', '/')}.py, or install its package"
+                f"check the spelling, run from the folder that holds {e.name.replace('.', '/')}.py, "
+                "or install its package"
             ) from None
         raise AgentSpecError(f"agent {spec!r}: importing module {name!r} failed: {type(e).__name__}: {e}") from e
     except Exception as e:

@@ -69,7 +69,8 @@ def select_agents(arg: str | Sequence[str]) -> list[str]:
     )
     if not specs or not all(specs):
         raise AgentSpecError(
-            f"agents must be 'all' or a comma list of agent names {agent_names()} and import paths 'module:factory'; got {arg!r}"
+            f"agents must be 'all' or a comma list of agent names {agent_names()} and import paths 'module:factory'; "
+            f"got {arg!r}"
         )
     for spec in specs:
         agent_factory(spec)

@@ -226,12 +226,14 @@ def to_markdown(board: dict[str, Any], command: str | None = None) -> str:
     held_out = (
         "no randomised instances"
         if n == 0
-        else f"{n} held-out randomised instance{'s' if n > 1 else ''} (seed{'s' if n > 1 else ''} {seeds[1]}{f'–{seeds[-1]}' if n > 1 else ''})"
+        else f"{n} held-out randomised instance{'s' if n > 1 else ''} "
+        f"(seed{'s' if n > 1 else ''} {seeds[1]}{f'–{seeds[-1]}' if n > 1 else ''})"
     )
     profiles = ", ".join(f"`{p}`" for p in spec["profiles"])
     lines.append(
-        f"Plant profile{'s' if len(spec['profiles']) > 1 else ''} {profiles}: of each, the calibrated instance (seed {seeds[0]}) "
-        f"and {held_out}; control period {spec['dt_ms']:g} ms; errors in µm on the true displacement unless marked. "
+        f"Plant profile{'s' if len(spec['profiles']) > 1 else ''} {profiles}: of each, the calibrated instance "
+        f"(seed {seeds[0]}) and {held_out}; control period {spec['dt_ms']:g} ms; errors in µm on the true displacement "
+        "unless marked. "
         "Statistics are over every evaluation plant of every profile unless a section names one."
     )
     lines.append("")
@@ -379,12 +381,13 @@ def to_markdown(board: dict[str, Any], command: str | None = None) -> str:
         "measured displacement; `rel %` is e_rms in % of the task's range; `V rms` and `ΔV rms` (rms voltage change "
         "per control period) are the control effort. Agents with a failure rank after those without.",
         "",
-        "What each agent knows: `trials`, the earlier attempts of the same task on the same plant it uses (as it declares); "
-        "`open-loop s`, the simulated seconds of open-loop experiments it ran on a copy of the evaluation plant before each "
-        "episode (trials included; measured; the ranking shows the mean over tasks, the table the range); `model`, the plant "
-        "model it is built on (`none`, `paper Eq. (1)` with the paper's identified parameters, or `identified` on the plant; "
-        "`+ identified` where it identifies part of the plant on top of the paper's model); `preview`, whether it reads the "
-        "reference ahead of the present. `not declared`: the agent does not say (`dea_gym.agents.Knowledge`).",
+        "What each agent knows: `trials`, the earlier attempts of the same task on the same plant it uses (as it "
+        "declares); `open-loop s`, the simulated seconds of open-loop experiments it ran on a copy of the evaluation "
+        "plant before each episode (trials included; measured; the ranking shows the mean over tasks, the table the "
+        "range); `model`, the plant model it is built on (`none`, `paper Eq. (1)` with the paper's identified "
+        "parameters, or `identified` on the plant; `+ identified` where it identifies part of the plant on top of the "
+        "paper's model); `preview`, whether it reads the reference ahead of the present. `not declared`: the agent "
+        "does not say (`dea_gym.agents.Knowledge`).",
     ]
     if any(trials.values()):
         lines.append(
@@ -392,8 +395,9 @@ def to_markdown(board: dict[str, Any], command: str | None = None) -> str:
         )
     if any(r["knowledge"]["simulator_family"] for r in ranking):
         lines.append(
-            f"{SIMULATOR_FAMILY_MARK} identifies a model family that is the simulator's own: the evaluation plant is built from "
-            "it, so the fit can recover the plant's own parameters, where on a real actuator the family would only approximate it."
+            f"{SIMULATOR_FAMILY_MARK} identifies a model family that is the simulator's own: the evaluation plant is "
+            "built from it, so the fit can recover the plant's own parameters, where on a real actuator the family "
+            "would only approximate it."
         )
     return "\n".join(lines) + "\n"
 
@@ -404,7 +408,8 @@ def _ensemble_section(board: dict[str, Any], name: dict[str, str]) -> list[str]:
     profiles = spec["profiles"]
     lines = ["", "## Ranking per profile", ""]
     lines.append(
-        "Rank (mean e_rms µm over the profile's own plants) of each agent on each profile alone; `overall` is the ranking above."
+        "Rank (mean e_rms µm over the profile's own plants) of each agent on each profile alone; "
+        "`overall` is the ranking above."
     )
     lines.append("")
     rank = {p: {r["agent"]: r for r in per[p]["ranking"]} for p in profiles}
@@ -512,7 +517,8 @@ def seeded_markdown(board: dict[str, Any]) -> list[str]:
         "Each seed's model is evaluated as its own agent (`<agent>@seed<k>` above); here they are gathered: the "
         "interquartile mean (IQM) of e_rms (µm) over seeds x evaluation plants with its 95 % stratified bootstrap "
         "interval (plants as strata; `dea_gym.benchmark.seed_stats`), and the best and worst seed by mean e_rms over "
-        "tasks and plants. `vs feedforward` is the IQM of each e_rms divided by the feedforward's on the same task and plant."
+        "tasks and plants. `vs feedforward` is the IQM of each e_rms divided by the feedforward's on the same task "
+        "and plant."
     )
     lines.append("")
     rows = []

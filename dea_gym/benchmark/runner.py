@@ -76,7 +76,8 @@ def run_benchmark(
                     say(f"cell {store.cell_path(cell)}: {problem}; recomputing it")
         if len(recomputed) > MAX_REPORTED:
             say(
-                f"... and {len(recomputed) - MAX_REPORTED} more cells to recompute (all listed in {out / 'manifest.json'})"
+                f"... and {len(recomputed) - MAX_REPORTED} more cells to recompute "
+                f"(all listed in {out / 'manifest.json'})"
             )
         todo = [c for c in cells if c not in payloads]
         if payloads:
@@ -127,7 +128,7 @@ def run_benchmark(
             plots.plot_task(
                 task,
                 plots.plotted_agents(board, task),
-                lambda a: store.trace(by_agent[a]),
+                lambda a, by_agent=by_agent: store.trace(by_agent[a]),  # called within plot_task
                 out / "plots" / f"{task}.png",
             )
         cell_seconds: dict[str, float] = {}

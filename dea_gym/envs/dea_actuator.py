@@ -121,7 +121,8 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
 
     The episode terminates on a physical failure: ``info["failure"]`` is ``"breakdown"`` (the true
     field ``Phi lam1A lam2p / H`` above the profile's breakdown field: 90 MV/m on the twin, reached
-    only by the overshoot of an aggressive step; none on ``nominal``), ``"loss_of_tension"`` (Part B goes slack) or ``"numerical"``. It is truncated by ``TimeLimit`` at the end of the reference
+    only by the overshoot of an aggressive step; none on ``nominal``), ``"loss_of_tension"`` (Part B goes
+    slack) or ``"numerical"``. It is truncated by ``TimeLimit`` at the end of the reference
     (``max_episode_steps = round(duration / dt)``: 3 s for ``"train"``).
 
     ## Information
@@ -420,7 +421,8 @@ def warn_if_unreachable(task: Trajectory, config: PlantConfig, dt: float) -> Non
         if not needed <= v_max:
             holds = f"needs {needed / 1e3:.2f} kV" if math.isfinite(needed) else "no voltage holds"
             problems.append(
-                f"goes up to {high * 1e6:.1f} um, where equilibrium {holds}, beyond the amplifier's 0-{v_max / 1e3:g} kV"
+                f"goes up to {high * 1e6:.1f} um, where equilibrium {holds}, "
+                f"beyond the amplifier's 0-{v_max / 1e3:g} kV"
             )
     if problems:
         warnings.warn(

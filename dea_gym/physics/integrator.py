@@ -26,8 +26,8 @@ def stage_times(dt: float, substeps: int) -> list[tuple[float, float, float]]:
     half, sixth = 0.5 * h, h / 6.0
     times, t = [], 0.0
     for _ in range(substeps):
-        times.append((t, t + half * 1.0, t + h * 1.0))
-        t = t + sixth * (1.0 + 2.0 * 1.0 + 2.0 * 1.0 + 1.0)
+        times.append((t, t + half, t + h))
+        t = t + sixth * 6.0  # RK4 on dt/dt = 1: (h/6)(1 + 2 + 2 + 1), which need not round to h itself
     return times
 
 
