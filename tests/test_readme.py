@@ -1,4 +1,4 @@
-"""The README's quick start is what CI runs."""
+"""The README's quick start is what CI runs, and the code it and the agents page show runs as written."""
 
 from pathlib import Path
 
@@ -13,8 +13,8 @@ def test_ci_runs_the_readme_test_command():
 
 
 def test_readme_own_agent_example_runs_as_written(tmp_path, monkeypatch, capsys):
-    """The README's 'Your own agent': its module, saved as mymod.py in the current directory, and
-    its commands, run as written (the benchmark on a process pool ranks it)."""
+    """The agents page's 'Your own agent': its module, saved as mymod.py in the current directory,
+    and its commands, run as written (the benchmark on a process pool ranks it)."""
     import json
     import re
     import shlex
@@ -22,7 +22,7 @@ def test_readme_own_agent_example_runs_as_written(tmp_path, monkeypatch, capsys)
 
     from dea_gym import cli
 
-    section = (ROOT / "README.md").read_text().split("### Your own agent", 1)[1]
+    section = (ROOT / "docs" / "agents.md").read_text().split("## Your own agent", 1)[1]
     code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
     commands = re.search(r"```bash\n(.*?)```", section, re.S).group(1).strip().splitlines()
     (tmp_path / "mymod.py").write_text(code)
@@ -39,3 +39,16 @@ def test_readme_own_agent_example_runs_as_written(tmp_path, monkeypatch, capsys)
         ranking["mymod:factory"]["knowledge"]["model"] == "none"
         and ranking["mymod:factory"]["mean_e_rms"] > ranking["feedforward"]["mean_e_rms"]
     )
+
+
+def test_readme_example_runs_as_written(capsys):
+    """The README's example runs and prints the feedforward's true-displacement e_rms on the twin's
+    5 Hz sine: well above its 0.003 um on Eq. (1) itself (the twin's creep and hardware are what the
+    feedforward does not know), and below the paper's measured 9 um (that one also holds the
+    sensor's noise and latency)."""
+    import re
+
+    code = re.search(r"## Example\n\n```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S).group(1)
+    exec(compile(code, "README.md", "exec"), {})
+    e_rms = float(capsys.readouterr().out.strip().splitlines()[-1])
+    assert 2.0 < e_rms < 9.0
