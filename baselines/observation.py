@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from dea_gym.envs.dea_actuator import X_CENTER, X_SCALE
+from dea_gym.envs.dea_actuator import OBS_MEASURED, X_CENTER, X_SCALE
 
 
 def measured_displacement(obs: np.ndarray) -> float:
-    """The sensor's latest reading in the observation (entry 0), m."""
-    return X_CENTER + X_SCALE * float(obs[0])
+    """The sensor's latest reading in the observation (entry ``OBS_MEASURED``), m."""
+    return X_CENTER + X_SCALE * float(obs[OBS_MEASURED])

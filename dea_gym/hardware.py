@@ -51,6 +51,11 @@ _read_one = numba.njit(cache=False, error_model="numpy")(reading) if ENABLED els
 """:func:`reading` of one displacement, compiled when numba is installed (cheaper per call than in Python)."""
 
 
+V_MAX = 10e3
+"""Output limit of the paper's Trek 10/40A amplifier, V: the default amplifier's, and the top of the
+env's action range (:func:`dea_gym.envs.dea_actuator.action_to_voltage`)."""
+
+
 @dataclass(frozen=True)
 class Amplifier:
     """High-voltage amplifier: output ``gain * input`` limited to ``[0, v_max]``, through a
@@ -60,7 +65,7 @@ class Amplifier:
 
     gain: float = 1000.0
     """Voltage gain (Trek 10/40A: 1000 V/V)."""
-    v_max: float = 10e3
+    v_max: float = V_MAX
     """Output limit, V (the output cannot go below 0 V)."""
     bandwidth: float = math.inf
     """-3 dB bandwidth of the first-order output stage, Hz (inf: instantaneous)."""

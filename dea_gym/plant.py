@@ -34,9 +34,6 @@ from dea_gym.physics import integrator, jit, model
 from dea_gym.physics.model import FAILURES
 from dea_gym.physics.params import PAPER, MembraneParams, check_range
 
-V_MAX = 10e3
-"""Output limit of the paper's Trek 10/40A amplifier, V."""
-
 
 @dataclass(frozen=True)
 class PlantConfig:

@@ -10,7 +10,7 @@ from gymnasium.utils.env_checker import check_env, data_equivalence
 
 import dea_gym  # noqa: F401  registers the env
 from dea_gym.envs import DEAActuatorEnv
-from dea_gym.plant import V_MAX
+from dea_gym.hardware import V_MAX
 from dea_gym.tasks import PAPER_TASKS, Sinusoid
 
 

@@ -23,9 +23,8 @@ from baselines.rl.residual import (
     FeedforwardResidual,
     residual_observation_space,
 )
-from dea_gym.envs.dea_actuator import ERROR_SCALE, X_SCALE
+from dea_gym.envs.dea_actuator import ERROR_SCALE, OBS_MEASURED, OBS_REFERENCE, X_SCALE, voltage_to_action
 from dea_gym.envs.sb3 import SB3VecEnv
-from dea_gym.plant import V_MAX
 
 
 class ResidualVecEnv(VecEnvWrapper):
@@ -53,7 +52,7 @@ class ResidualVecEnv(VecEnvWrapper):
         for i in rows:
             task = self._vector.tasks[i]
             volts, _ = feedforward_voltages(task, dt, task.steps(dt), template.public_params)
-            ffs.append(np.clip(2.0 * volts / V_MAX - 1.0, -1.0, 1.0))
+            ffs.append(voltage_to_action(volts))
         width = max([self._ff.shape[1], *(len(f) for f in ffs)])
         if width > self._ff.shape[1]:
             self._ff = np.concatenate(
@@ -68,7 +67,7 @@ class ResidualVecEnv(VecEnvWrapper):
 
     def _observe(self, obs: np.ndarray, rows: np.ndarray) -> np.ndarray:
         """:meth:`FeedforwardResidual.observe` of sub-envs ``rows`` (``obs``: one row each)."""
-        error = (obs[:, 2] - obs[:, 0]) * X_SCALE / ERROR_SCALE
+        error = (obs[:, OBS_REFERENCE] - obs[:, OBS_MEASURED]) * X_SCALE / ERROR_SCALE
         self._error_lp[rows] += self._lp_gain * (error - self._error_lp[rows])
         at, ff, last = np.arange(len(rows)), self._ff[rows], self._last[rows]
         now = ff[at, np.minimum(self._k[rows], last)]

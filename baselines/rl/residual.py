@@ -16,9 +16,15 @@ import numpy as np
 from gymnasium import spaces
 
 from baselines.feedforward import feedforward_voltages
-from dea_gym.envs.dea_actuator import ERROR_SCALE, X_SCALE
+from dea_gym.envs.dea_actuator import (
+    ERROR_SCALE,
+    N_OBS,
+    OBS_MEASURED,
+    OBS_REFERENCE,
+    X_SCALE,
+    voltage_to_action,
+)
 from dea_gym.physics.params import MembraneParams
-from dea_gym.plant import V_MAX
 from dea_gym.tasks import Trajectory
 
 FEATURES = (
@@ -30,7 +36,7 @@ FEATURES = (
 )
 """What a residual policy sees. Not the raw measurement: the twin's sensor noise (3.5 um rms) would
 pass straight into the correction; the low-passed error keeps the slow drift the feedforward misses."""
-REFERENCE_SLICE = slice(2, 10)
+REFERENCE_SLICE = slice(OBS_REFERENCE, N_OBS)
 """Entries of the env's observation the residual policy keeps: the reference, its preview, the previous action."""
 FF_PREVIEW = (1, 5, 20)
 """Periods ahead at which the feedforward's change is shown."""
@@ -58,14 +64,14 @@ class FeedforwardResidual:
     def reset(self, task: Trajectory, dt: float, params: MembraneParams) -> None:
         """Compute the feedforward of ``task`` with the public model ``params`` (Eq. (2))."""
         volts, _ = feedforward_voltages(task, dt, task.steps(dt), params)
-        self._ff = np.clip(2.0 * volts / V_MAX - 1.0, -1.0, 1.0)
+        self._ff = voltage_to_action(volts)
         self._k = 0
         self._error_lp = 0.0
         self._lp_gain = dt / (ERROR_LOWPASS + dt)
 
     def observe(self, obs: np.ndarray) -> np.ndarray:
         """The policy's input (:data:`FEATURES`) from the env's observation ``obs``; call once per period."""
-        error = (obs[2] - obs[0]) * X_SCALE / ERROR_SCALE
+        error = (obs[OBS_REFERENCE] - obs[OBS_MEASURED]) * X_SCALE / ERROR_SCALE
         self._error_lp += self._lp_gain * (error - self._error_lp)
         last = len(self._ff) - 1
         now = self._ff[min(self._k, last)]

@@ -17,8 +17,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from dea_gym.envs.dea_actuator import voltage_to_action
+from dea_gym.hardware import V_MAX
 from dea_gym.physics.params import PAPER, MembraneParams
-from dea_gym.plant import V_MAX, PlantConfig
+from dea_gym.plant import PlantConfig
 from dea_gym.plant import run_open_loop as simulate_open_loop
 from dea_gym.sysid import Record
 from dea_gym.tasks import Trajectory
@@ -150,7 +152,7 @@ class AgentContext:
 
     def voltage_to_action(self, voltage: float) -> float:
         """The env's action for a voltage (V), clipped to ``[-1, 1]``."""
-        return min(max(2.0 * voltage / self.v_max - 1.0, -1.0), 1.0)
+        return float(voltage_to_action(voltage, self.v_max))
 
 
 class Agent(ABC):

@@ -13,10 +13,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from dea_gym.hardware import V_MAX
 from dea_gym.physics import model
 from dea_gym.physics.jit import clip, jitable
 from dea_gym.physics.params import PAPER, MembraneParams
-from dea_gym.plant import V_MAX, Plant, PlantConfig, RandomizeArg, as_randomization, get_profile
+from dea_gym.plant import Plant, PlantConfig, RandomizeArg, as_randomization, get_profile
 from dea_gym.tasks import TRAIN_DURATION, Sampled, Trajectory, get_task, load_trajectory, sample_training_task
 
 X_CENTER = 55e-6
@@ -210,13 +211,13 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
     # -- conversions -------------------------------------------------------------------------
     @staticmethod
     def action_to_voltage(action) -> np.ndarray:
-        """Voltage (V) for an action: ``V_max (clip(a, -1, 1) + 1) / 2``."""
-        return V_MAX * 0.5 * (np.clip(action, -1.0, 1.0) + 1.0)
+        """Voltage (V) for an action: ``V_max (clip(a, -1, 1) + 1) / 2`` (:func:`action_to_voltage`)."""
+        return action_to_voltage(np.asarray(action, dtype=float))
 
     @staticmethod
     def voltage_to_action(voltage) -> np.ndarray:
         """Action for a voltage (V), the inverse of :meth:`action_to_voltage` on ``[0, V_max]``."""
-        return np.clip(2.0 * np.asarray(voltage) / V_MAX - 1.0, -1.0, 1.0)
+        return voltage_to_action(np.asarray(voltage, dtype=float))
 
     @property
     def t(self) -> float:
@@ -253,7 +254,7 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         a = _validate_action(action)
         plant = self.plant
         if plant.failure is None:
-            plant.step(V_MAX * 0.5 * (a + 1.0), self.dt)
+            plant.step(action_to_voltage(a), self.dt)
             self._k += 1
             self._x_meas_prev, self._x_meas = self._x_meas, plant.measure()
             row = self._k - self._ref_start
@@ -324,7 +325,17 @@ REFERENCE_OFFSETS = np.array([0.0, *PREVIEW])
 """Times (s) after the present at which the observation reads the reference: now, then ``PREVIEW``."""
 REFERENCE_CHUNK = 64
 """How many control periods of references an env computes at once."""
-N_OBS = 4 + len(PREVIEW)
+
+# The observation's layout (the table in the env's docstring), the one place that numbers its entries.
+OBS_MEASURED = 0
+"""Observation entry of the measured displacement now."""
+OBS_MEASURED_PREV = 1
+"""Observation entry of the measured displacement one period earlier."""
+OBS_REFERENCE = 2
+"""Observation entry of the reference now; the preview follows it, one entry per ``PREVIEW`` time."""
+OBS_PREVIOUS_ACTION = OBS_REFERENCE + len(REFERENCE_OFFSETS)
+"""Observation entry of the previous action, the last."""
+N_OBS = OBS_PREVIOUS_ACTION + 1
 """Length of the observation."""
 OBS_HIGH = np.array([OBS_LIMIT] * (N_OBS - 1) + [1.0])
 """Upper bounds of the observation (its lower bounds are their negatives)."""
@@ -361,6 +372,18 @@ def reference_rows(task: Trajectory, start: int, n: int, dt: float) -> np.ndarra
     ``REFERENCE_OFFSETS``."""
     stride, columns = reference_layout(dt)
     return reference_window(task, start, n, dt)[np.arange(n)[:, None] * stride + columns]
+
+
+def action_to_voltage(action):
+    """The voltage (V) an action asks for (a float or an array): ``V_MAX (clip(a, -1, 1) + 1) / 2``,
+    the one map from the action space to the amplifier's 0-10 kV."""
+    return V_MAX * 0.5 * (clip(action, -1.0, 1.0) + 1.0)
+
+
+def voltage_to_action(voltage, v_max: float = V_MAX):
+    """The action for a voltage (V; a float or an array), the inverse of :func:`action_to_voltage`
+    on ``[0, v_max]``, clipped to ``[-1, 1]``."""
+    return clip(2.0 * voltage / v_max - 1.0, -1.0, 1.0)
 
 
 @jitable

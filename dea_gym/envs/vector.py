@@ -50,7 +50,12 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from dea_gym.envs.dea_actuator import (
+    OBS_MEASURED,
+    OBS_MEASURED_PREV,
+    OBS_PREVIOUS_ACTION,
+    OBS_REFERENCE,
     DEAActuatorEnv,
+    action_to_voltage,
     real_array,
     reference_layout,
     reference_window,
@@ -60,7 +65,7 @@ from dea_gym.envs.dea_actuator import (
 from dea_gym.hardware import reading
 from dea_gym.physics.jit import ENABLED, clip, jitable, numba, select
 from dea_gym.physics.params import MembraneParams
-from dea_gym.plant import FAILURES, V_MAX, Plant, PlantConfig
+from dea_gym.plant import FAILURES, Plant, PlantConfig
 from dea_gym.tasks import Trajectory
 from dea_gym.tasks.trajectories import stack, stack_key
 
@@ -212,7 +217,7 @@ class DEAActuatorVectorEnv(VectorEnv):
         a = np.minimum(np.maximum(a, -1.0), 1.0)
         plant = self.plant
         alive = plant.failure_code == 0
-        plant.step(V_MAX * 0.5 * (a + 1.0), self.dt)
+        plant.step(action_to_voltage(a), self.dt)
         self._k += alive
         self._elapsed += 1
         self._phase += 1
@@ -460,11 +465,11 @@ def _settle(i, m: _Members, resolution, phase, stride, columns, max_steps) -> No
     m.action[i] = action
     m.terminated[i] = select(new, False, m.codes[i] > 0)
     m.truncated[i] = select(new, False, m.elapsed[i] >= max_steps)
-    m.obs[i, 0] = scaled(now)
-    m.obs[i, 1] = scaled(prev)
+    m.obs[i, OBS_MEASURED] = scaled(now)
+    m.obs[i, OBS_MEASURED_PREV] = scaled(prev)
     for j in range(len(columns)):
-        m.obs[i, 2 + j] = scaled(m.window[t + columns[j], i])
-    m.obs[i, 2 + len(columns)] = action
+        m.obs[i, OBS_REFERENCE + j] = scaled(m.window[t + columns[j], i])
+    m.obs[i, OBS_PREVIOUS_ACTION] = action
 
 
 if ENABLED:
