@@ -21,7 +21,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from importlib.resources import files
 from typing import Any
@@ -178,6 +178,56 @@ def get_profile(name: str) -> PlantConfig:
         return PROFILES[name]
     except KeyError:
         raise ValueError(f"plant must be one of {sorted(PROFILES)}; got {name!r}") from None
+
+
+EFFECTS = (
+    "viscoelastic",
+    "amplifier_dynamics",
+    "dac",
+    "sensor_noise",
+    "sensor_offset",
+    "sensor_resolution",
+    "sensor_latency",
+    "breakdown",
+)
+"""What a profile adds to Eq. (1), by name: each can be switched off (:func:`without_effects`; the
+keyword options of ``DEAActuator-v0``)."""
+
+
+def without_effects(config: PlantConfig, effects: Iterable[str]) -> PlantConfig:
+    """``config`` with each of ``effects`` (names of :data:`EFFECTS`) taken out:
+
+    - ``viscoelastic``: no Maxwell branches (the membrane is Eq. (1)'s neo-Hookean spring);
+    - ``amplifier_dynamics``: no first-order lag and no slew limit (gain and 0-10 kV stay);
+    - ``dac``: an ideal analog output (no 16-bit steps);
+    - ``sensor_noise``, ``sensor_offset``, ``sensor_resolution``, ``sensor_latency``: a sensor
+      without white noise, zero error, input quantisation or delay;
+    - ``breakdown``: the membrane never breaks down (loss of tension still ends an episode).
+
+    An effect the profile does not have (e.g. any of them on ``nominal``) leaves it unchanged."""
+    off = set(effects)
+    unknown = sorted(off - set(EFFECTS))
+    if unknown:
+        raise ValueError(f"unknown effects {unknown}; the effects are {list(EFFECTS)}")
+    membrane = config.membrane.replace(visco_mu=(), visco_tau=()) if "viscoelastic" in off else config.membrane
+    amplifier = config.amplifier
+    if "amplifier_dynamics" in off:
+        amplifier = replace(amplifier, bandwidth=math.inf, slew_rate=math.inf)
+    sensor = replace(
+        config.sensor,
+        noise=0.0 if "sensor_noise" in off else config.sensor.noise,
+        offset=0.0 if "sensor_offset" in off else config.sensor.offset,
+        resolution=0.0 if "sensor_resolution" in off else config.sensor.resolution,
+        latency=0 if "sensor_latency" in off else config.sensor.latency,
+    )
+    return replace(
+        config,
+        membrane=membrane,
+        amplifier=amplifier,
+        dac=None if "dac" in off else config.dac,
+        sensor=sensor,
+        breakdown_field=math.inf if "breakdown" in off else config.breakdown_field,
+    )
 
 
 RANDOMIZABLE = (

@@ -17,7 +17,7 @@ from dea_gym.hardware import V_MAX
 from dea_gym.physics import model
 from dea_gym.physics.jit import clip, jitable
 from dea_gym.physics.params import PAPER, MembraneParams
-from dea_gym.plant import Plant, PlantConfig, RandomizeArg, as_randomization, get_profile
+from dea_gym.plant import EFFECTS, Plant, PlantConfig, RandomizeArg, as_randomization, get_profile, without_effects
 from dea_gym.tasks import TRAIN_DURATION, Sampled, Trajectory, get_task, load_trajectory, sample_training_task
 
 X_CENTER = 55e-6
@@ -150,6 +150,13 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
       sensor_offset, amp_bandwidth``.
     - ``render_mode``: ``None``, ``"rgb_array"`` (a plot of reference, displacement and voltage) or
       ``"human"`` (the same plot in a window).
+    - The profile's effects beyond Eq. (1), each ``True`` (default: as the profile has it) or
+      ``False`` (switched off, before any randomisation; ``dea_gym.plant.without_effects``):
+      ``viscoelastic`` (the Maxwell branches), ``amplifier_dynamics`` (the amplifier's lag and slew
+      limit), ``dac`` (the 16-bit output steps), ``sensor_noise``, ``sensor_offset`` (its zero
+      error), ``sensor_resolution`` (the input's quantisation), ``sensor_latency`` and
+      ``breakdown``. For example ``gym.make("DEAActuator-v0", sensor_noise=False,
+      sensor_latency=False)`` is the twin with a perfect sensor. The vector env takes them too.
 
     ```python
     import gymnasium as gym
@@ -162,7 +169,8 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Version History
 
-    - v0: initial release.
+    - v0: initial release. Within v0, the keyword options that switch the profile's effects off
+      were added (their defaults leave every number as it was).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
@@ -174,8 +182,36 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         dt: float = 1e-3,
         randomize: RandomizeArg = True,
         render_mode: str | None = None,
+        *,
+        viscoelastic: bool = True,
+        amplifier_dynamics: bool = True,
+        dac: bool = True,
+        sensor_noise: bool = True,
+        sensor_offset: bool = True,
+        sensor_resolution: bool = True,
+        sensor_latency: bool = True,
+        breakdown: bool = True,
     ) -> None:
         dt = check_dt(dt)
+        switches = dict(
+            zip(
+                EFFECTS,
+                (
+                    viscoelastic,
+                    amplifier_dynamics,
+                    dac,
+                    sensor_noise,
+                    sensor_offset,
+                    sensor_resolution,
+                    sensor_latency,
+                    breakdown,
+                ),
+                strict=True,
+            )
+        )
+        for name, on in switches.items():
+            if not isinstance(on, (bool, np.bool_)):
+                raise ValueError(f"{name} must be True (the profile's own) or False (switched off); got {on!r:.40}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}; got {render_mode!r}")
         self.dt = dt
@@ -185,6 +221,9 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         self.base_plant = get_profile(plant) if isinstance(plant, str) else plant
         if not isinstance(self.base_plant, PlantConfig):
             raise ValueError(f"plant must be a profile name or a PlantConfig; got {plant!r}")
+        off = [name for name, on in switches.items() if not on]
+        if off:
+            self.base_plant = without_effects(self.base_plant, off)
         self.plant_name = plant if isinstance(plant, str) else "custom"
         self.randomization = as_randomization(randomize)
         if self.randomization is not None:
