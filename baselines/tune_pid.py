@@ -1,14 +1,16 @@
 """Tuning of the PID gains in ``baselines/configs/pid.yaml`` on the training distribution.
 
-``python -m baselines.tune_pid [--plant twin] [--episodes 6] [--iterations 120]`` runs a
+``python -m baselines.tune_pid [--plant twin,twin-offset,twin-creep,nominal] [--episodes 6] [--iterations 120]`` runs a
 Nelder-Mead search over ``log(kp, ki, kd, tf)`` (the anti-windup tracking time is set by the rule
 ``tt = sqrt(Ti Td)``, ``Ti = kp / ki``, ``Td = kd / kp``, floored at the derivative filter's ``tf``,
 which is itself kept above ``TF_MIN``)
 that minimises the mean true e_rms of the ``pid`` and of the ``feedforward+pid`` agent over
-``--episodes`` references drawn from ``sample_training_task`` on randomised instances of
-``--plant`` (seeds ``TUNING_SEEDS``, inside the training range below the validation and evaluation
-seeds of :mod:`baselines.rl.seeds`). It prints the gains as YAML; paste them into ``pid.yaml``.
-Never the paper tasks, never the evaluation plant seeds.
+``--episodes`` references drawn from ``sample_training_task`` on randomised instances of each
+profile of ``--plant`` (seeds ``TUNING_SEEDS``, inside the training range below the validation and
+evaluation seeds of :mod:`baselines.rl.seeds`). The default profiles are the three twins and the
+paper's own Eq. (1) (``nominal``: no latency, lag or viscoelastic damping, so gains tuned on the
+twins alone can leave it without margin). It prints the gains as YAML; paste them into
+``pid.yaml``. Never the paper tasks, never the evaluation plant seeds.
 """
 
 from __future__ import annotations
@@ -41,18 +43,19 @@ def gains_from(theta: np.ndarray) -> PIDGains:
     return PIDGains(kp=kp, ki=ki, kd=kd, tf=tf, tt=tt)
 
 
-def cost(theta: np.ndarray, agent_type: type[PIDAgent], plant: str, seeds: list[int]) -> float:
-    """Mean true e_rms (um) of the agent with these gains over the tuning episodes."""
+def cost(theta: np.ndarray, agent_type: type[PIDAgent], plants: list[str], seeds: list[int]) -> float:
+    """Mean true e_rms (um) of the agent with these gains over the tuning episodes of every plant."""
     total = 0.0
-    for s in seeds:
-        task = sample_training_task(np.random.default_rng(s))
-        m = run_episode(agent_type(gains_from(theta)), task, plant=plant, seed=s, randomize=True).metrics
-        total += FAILURE_COST if m["failure"] else min(m["e_rms"], FAILURE_COST)
-    return total / len(seeds)
+    for plant in plants:
+        for s in seeds:
+            task = sample_training_task(np.random.default_rng(s))
+            m = run_episode(agent_type(gains_from(theta)), task, plant=plant, seed=s, randomize=True).metrics
+            total += FAILURE_COST if m["failure"] else min(m["e_rms"], FAILURE_COST)
+    return total / (len(plants) * len(seeds))
 
 
 def tune(
-    agent_type: type[PIDAgent], start: PIDGains, plant: str, episodes: int, iterations: int
+    agent_type: type[PIDAgent], start: PIDGains, plants: list[str], episodes: int, iterations: int
 ) -> tuple[PIDGains, float]:
     """Nelder-Mead from ``start``; returns the best gains and their cost (um)."""
     seeds = list(range(TUNING_SEED_START, TUNING_SEED_START + episodes))
@@ -60,7 +63,7 @@ def tune(
     result = minimize(
         cost,
         theta0,
-        args=(agent_type, plant, seeds),
+        args=(agent_type, plants, seeds),
         method="Nelder-Mead",
         options={"maxfev": iterations, "xatol": 0.02, "fatol": 0.005},
     )
@@ -69,7 +72,11 @@ def tune(
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--plant", default="twin", help="plant profile whose randomised instances tune the gains")
+    parser.add_argument(
+        "--plant",
+        default="twin,twin-offset,twin-creep,nominal",
+        help="plant profiles (a comma list) whose randomised instances tune the gains",
+    )
     parser.add_argument("--episodes", type=int, default=6, help="training references (and plants) per cost")
     parser.add_argument("--iterations", type=int, default=120, help="cost evaluations per agent")
     parser.add_argument("--agents", default="pid,feedforward+pid", help="which gain sets to tune")
@@ -80,8 +87,9 @@ def main(argv: list[str] | None = None) -> None:
     }
     for name in args.agents.split(","):
         agent_type, start = starts[name]
-        gains, score = tune(agent_type, start, args.plant, args.episodes, args.iterations)
-        print(f"{name}:  # mean e_rms {score:.3f} um on {args.episodes} training episodes of {args.plant!r}")
+        plants = args.plant.split(",")
+        gains, score = tune(agent_type, start, plants, args.episodes, args.iterations)
+        print(f"{name}:  # mean e_rms {score:.3f} um on {args.episodes} training episodes of each of {plants}")
         for key in ("kp", "ki", "kd", "tf", "tt"):
             print(f"  {key}: {getattr(gains, key):.6g}")
 

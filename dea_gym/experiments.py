@@ -35,6 +35,7 @@ import numpy as np
 from dea_gym import sysid
 from dea_gym.evaluation import Episode, tracking_metrics
 from dea_gym.physics import PAPER, model
+from dea_gym.physics.feedforward import feedforward_voltages
 from dea_gym.plant import Plant, PlantConfig, Response, run_open_loop
 from dea_gym.tasks import PAPER_TASKS, VoltageChirp, VoltageRamp, VoltageStep
 
@@ -73,8 +74,6 @@ class PaperRun:
 
 def _programs() -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     """The voltage programs: (dynamic experiments at ``DT``, ramps at ``RAMP_DT``)."""
-    from baselines.feedforward import feedforward_voltages
-
     chirp = VoltageChirp()
     t = np.arange(round(chirp.duration / DT)) * DT
     dynamic = {"chirp": chirp(t + 0.5 * DT)}
