@@ -128,7 +128,7 @@ def test_ppo_training_smoke(tmp_path):
     entry = read_manifest(run)["ppo"]
     assert entry["run_timesteps"] == 2048 and entry["plant"] == "nominal" and entry["algorithm"] == "ppo"
     assert entry["env_seeds"] == [24, 31] and entry["n_envs"] == 8 and entry["normalize"] is None
-    assert entry["timesteps"] in [step for step, _, _ in entry["validation"]["history"]]
+    assert entry["timesteps"] == 2048  # the untrained start is scored (the curve's first point), never kept
     assert np.isfinite(entry["validation"]["e_rms_um"])
     curve = (run / "validation.csv").read_text().splitlines()
     assert curve[0] == "env_steps,wall_clock_s,e_rms_um" and [int(r.split(",")[0]) for r in curve[1:]] == [0, 2048]

@@ -38,7 +38,9 @@ class ValidationCallback(BaseCallback):
     ``VecNormalize`` statistics of that moment, frozen) on the validation episodes, log
     ``validation/e_rms_um``, append ``env_steps, wall_clock_s, e_rms_um`` to ``curve_path`` (the
     learning curve; seconds since the start of training, validation included) and save the best
-    model so far to ``best_path`` (and its statistics beside it, ``<best>.vecnormalize.pkl``)."""
+    trained model so far to ``best_path`` (and its statistics beside it, ``<best>.vecnormalize.pkl``).
+    The untrained start is scored, as the curve's first point, but never kept: a run whose training
+    never beat it ships its best trained policy all the same, so every seed is a trained model."""
 
     def __init__(
         self,
@@ -79,7 +81,7 @@ class ValidationCallback(BaseCallback):
             self.evaluate()
 
     def evaluate(self) -> float:
-        """Score the current policy now; keep it if it is the best so far."""
+        """Score the current policy now; keep it if it is the best trained one so far."""
         normalize = self.model.get_vec_normalize_env()
         normalization = normalization_from_vecnormalize(normalize) if normalize is not None else None
         agent = SB3Agent("validation", policy_from_model(self.model, normalization), self.residual_scale)
@@ -89,7 +91,7 @@ class ValidationCallback(BaseCallback):
         with self.curve_path.open("a") as f:
             f.write(f"{self.num_timesteps},{seconds:.2f},{score!r}\n")
         self.logger.record("validation/e_rms_um", score)
-        if score < self.best or not self.best_path.exists():
+        if self.num_timesteps > 0 and (score < self.best or not self.best_path.exists()):
             self.best, self.best_step = score, self.num_timesteps
             self.model.save(self.best_path)
             if normalize is not None:
