@@ -4,7 +4,8 @@
 Nelder-Mead search over ``log(kp, ki, kd, tf)`` (the anti-windup tracking time is set by the rule
 ``tt = sqrt(Ti Td)``, ``Ti = kp / ki``, ``Td = kd / kp``, floored at the derivative filter's ``tf``,
 which is itself kept above ``TF_MIN``)
-that minimises the mean true e_rms of the ``pid`` and of the ``feedforward+pid`` agent over
+that minimises the mean true e_rms of the ``pid`` and of the ``feedforward+pid`` agent, keeping
+3 dB of gain margin and 30 degrees of phase margin on every profile (:mod:`baselines.pid_margins`), over
 ``--episodes`` references drawn from ``sample_training_task`` on randomised instances of each
 profile of ``--plant`` (seeds ``TUNING_SEEDS``, inside the training range below the validation and
 evaluation seeds of :mod:`baselines.rl.seeds`). The default profiles are the three twins and the
@@ -23,6 +24,7 @@ from scipy.optimize import minimize
 
 from baselines.feedforward_pid import FeedforwardPID
 from baselines.pid import PIDAgent, PIDGains
+from baselines.pid_margins import loop_polynomials, margins
 from dea_gym.evaluation import run_episode
 from dea_gym.tasks import sample_training_task
 
@@ -33,6 +35,10 @@ TF_MIN = 0.5e-3
 stays a filtered one, rolled off below the Nyquist frequency)."""
 FAILURE_COST = 1e3
 """e_rms (um) charged for an episode that ends in a failure."""
+MIN_GAIN_MARGIN_DB = 3.0
+"""Least gain margin (dB) the tuned loop keeps on every tuning profile."""
+MIN_PHASE_MARGIN_DEG = 30.0
+"""Least phase margin (degrees) the tuned loop keeps on every tuning profile."""
 
 
 def gains_from(theta: np.ndarray) -> PIDGains:
@@ -44,12 +50,23 @@ def gains_from(theta: np.ndarray) -> PIDGains:
 
 
 def cost(theta: np.ndarray, agent_type: type[PIDAgent], plants: list[str], seeds: list[int]) -> float:
-    """Mean true e_rms (um) of the agent with these gains over the tuning episodes of every plant."""
+    """Mean true e_rms (um) of the agent with these gains over the tuning episodes of every plant;
+    gains whose linearised loop on one of the plants has less than ``MIN_GAIN_MARGIN_DB`` of gain
+    margin or ``MIN_PHASE_MARGIN_DEG`` of phase margin (:mod:`baselines.pid_margins`) cost
+    ``FAILURE_COST`` plus their shortfall, without an episode."""
+    gains = gains_from(theta)
+    shortfall = 0.0
+    for plant in plants:
+        gm, pm, pole = margins(*loop_polynomials(gains, plant))
+        shortfall += max(MIN_GAIN_MARGIN_DB - gm, 0.0) + max(MIN_PHASE_MARGIN_DEG - pm, 0.0) / 10.0
+        shortfall += 0.0 if pole < 1.0 else 10.0
+    if shortfall > 0.0:
+        return FAILURE_COST + shortfall
     total = 0.0
     for plant in plants:
         for s in seeds:
             task = sample_training_task(np.random.default_rng(s))
-            m = run_episode(agent_type(gains_from(theta)), task, plant=plant, seed=s, randomize=True).metrics
+            m = run_episode(agent_type(gains), task, plant=plant, seed=s, randomize=True).metrics
             total += FAILURE_COST if m["failure"] else min(m["e_rms"], FAILURE_COST)
     return total / (len(plants) * len(seeds))
 
@@ -82,7 +99,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--agents", default="pid,feedforward+pid", help="which gain sets to tune")
     args = parser.parse_args(argv)
     starts = {
-        "pid": (PIDAgent, PIDGains(kp=0.05, ki=15.0, kd=0.0001, tf=0.002, tt=0.01)),
+        "pid": (PIDAgent, PIDGains(kp=0.02, ki=8.0, kd=0.0001, tf=0.002, tt=0.01)),
         "feedforward+pid": (FeedforwardPID, PIDGains(kp=0.006, ki=13.0, kd=0.0002, tf=0.001, tt=0.01)),
     }
     for name in args.agents.split(","):

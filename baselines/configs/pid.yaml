@@ -1,20 +1,21 @@
 # Gains of the PID agents (baselines/pid.py, baselines/feedforward_pid.py), normalised by the
 # paper model's static stiffness k / L1A: kp dimensionless, ki 1/s, kd s, tf s (derivative filter),
 # tt s (back-calculation anti-windup tracking time).
-# Made by: python -m baselines.tune_pid --plant twin --agents NAME --iterations 40 --episodes 8
-# (Nelder-Mead on 8 training references on randomised twin plants, seeds 8000-8007; never the
-# paper tasks or the evaluation plants), on the twin calibrated 2026-12-14 20:25 UTC (2 ms sensor
-# latency, 148 Hz amplifier). With that latency a derivative soon removes damping instead of adding
-# it, which is why both searches ended with a small kd.
-pid:  # mean e_rms 11.600 um on the 8 training episodes
-  kp: 0.0448121
-  ki: 51.098
-  kd: 5.08572e-05
-  tf: 0.0227676
-  tt: 0.0227676
-feedforward+pid:  # mean e_rms 4.643 um on the 8 training episodes
-  kp: 0.000953027
-  ki: 9.63002
-  kd: 9.29173e-05
+# Made by: python -m baselines.tune_pid --agents NAME --episodes 6 --iterations 40
+# (Nelder-Mead on 6 training references on randomised instances of each of twin, twin-offset,
+# twin-creep and nominal, seeds 8000-8005; never the paper tasks or the evaluation plants; gains
+# with less than 3 dB of gain margin or 30 degrees of phase margin on one of those profiles'
+# linearised loops are refused), on the twins of twin data v2 (2026-12-16). The margins:
+# python -m baselines.pid_margins.
+pid:  # mean e_rms 13.165 um on 6 training episodes of each of the four profiles
+  kp: 0.0455758
+  ki: 25.2266
+  kd: 6.91248e-05
+  tf: 0.01681
+  tt: 0.01681
+feedforward+pid:  # mean e_rms 3.847 um on 6 training episodes of each of the four profiles
+  kp: 9.8928e-05
+  ki: 77.7484
+  kd: 0.00059067
   tf: 0.0005
-  tt: 0.00310624
+  tt: 0.0027563
