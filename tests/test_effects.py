@@ -93,3 +93,12 @@ def test_an_option_that_is_not_a_bool_is_refused_by_name(value):
 def test_an_unknown_effect_is_refused_with_the_list():
     with pytest.raises(ValueError, match=r"unknown effects \['hysteresis'\]; the effects are \['viscoelastic'"):
         without_effects(TWIN, ["hysteresis"])
+
+
+def test_the_env_has_one_keyword_per_effect():
+    import inspect
+
+    from dea_gym.envs.dea_actuator import DEAActuatorEnv
+
+    keywords = {n for n, p in inspect.signature(DEAActuatorEnv).parameters.items() if p.kind is p.KEYWORD_ONLY}
+    assert keywords == set(EFFECTS)

@@ -17,7 +17,7 @@ from dea_gym.hardware import V_MAX
 from dea_gym.physics import model
 from dea_gym.physics.jit import clip, jitable
 from dea_gym.physics.params import PAPER, MembraneParams
-from dea_gym.plant import EFFECTS, Plant, PlantConfig, RandomizeArg, as_randomization, get_profile, without_effects
+from dea_gym.plant import Plant, PlantConfig, RandomizeArg, as_randomization, get_profile, without_effects
 from dea_gym.tasks import TRAIN_DURATION, Sampled, Trajectory, get_task, load_trajectory, sample_training_task
 
 X_CENTER = 55e-6
@@ -193,22 +193,16 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         breakdown: bool = True,
     ) -> None:
         dt = check_dt(dt)
-        switches = dict(
-            zip(
-                EFFECTS,
-                (
-                    viscoelastic,
-                    amplifier_dynamics,
-                    dac,
-                    sensor_noise,
-                    sensor_offset,
-                    sensor_resolution,
-                    sensor_latency,
-                    breakdown,
-                ),
-                strict=True,
-            )
-        )
+        switches = {
+            "viscoelastic": viscoelastic,
+            "amplifier_dynamics": amplifier_dynamics,
+            "dac": dac,
+            "sensor_noise": sensor_noise,
+            "sensor_offset": sensor_offset,
+            "sensor_resolution": sensor_resolution,
+            "sensor_latency": sensor_latency,
+            "breakdown": breakdown,
+        }  # one keyword per name of dea_gym.plant.EFFECTS
         for name, on in switches.items():
             if not isinstance(on, (bool, np.bool_)):
                 raise ValueError(f"{name} must be True (the profile's own) or False (switched off); got {on!r:.40}")
