@@ -245,7 +245,7 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
     @staticmethod
     def action_to_voltage(action) -> np.ndarray:
         """Voltage (V) for an action: ``V_max (clip(a, -1, 1) + 1) / 2`` (:func:`action_to_voltage`)."""
-        return action_to_voltage(np.asarray(action, dtype=float))
+        return action_to_voltage(clip(np.asarray(action, dtype=float), -1.0, 1.0))
 
     @staticmethod
     def voltage_to_action(voltage) -> np.ndarray:
@@ -408,9 +408,10 @@ def reference_rows(task: Trajectory, start: int, n: int, dt: float) -> np.ndarra
 
 
 def action_to_voltage(action):
-    """The voltage (V) an action asks for (a float or an array): ``V_MAX (clip(a, -1, 1) + 1) / 2``,
-    the one map from the action space to the amplifier's 0-10 kV."""
-    return V_MAX * 0.5 * (clip(action, -1.0, 1.0) + 1.0)
+    """The voltage (V) an action in ``[-1, 1]`` asks for (a float or an array): ``V_MAX (a + 1) / 2``,
+    the one map from the action space to the amplifier's 0-10 kV. The caller clips: the step has
+    already (its action check), and :meth:`DEAActuatorEnv.action_to_voltage` does for users."""
+    return V_MAX * 0.5 * (action + 1.0)
 
 
 def voltage_to_action(voltage, v_max: float = V_MAX):
