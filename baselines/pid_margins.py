@@ -62,8 +62,8 @@ def margins(num: np.ndarray, den: np.ndarray, points: int = 200_000) -> tuple[fl
     crossings = np.flatnonzero(np.diff(np.sign(phase + math.pi)))
     gain_margin = min((-20.0 * math.log10(magnitude[i]) for i in crossings), default=math.inf, key=abs)
     unity = np.flatnonzero(np.diff(np.sign(magnitude - 1.0)))
-    phase_margin = min((math.degrees(phase[i] + math.pi) % 360.0 for i in unity), default=math.inf)
-    phase_margin = phase_margin - 360.0 if phase_margin > 180.0 else phase_margin
+    # each crossing's margin in (-180, 180] before the smallest is taken, so a negative one is never hidden
+    phase_margin = min((180.0 - (180.0 - math.degrees(phase[i] + math.pi)) % 360.0 for i in unity), default=math.inf)
     poles = np.roots(np.polyadd(den, num))
     return gain_margin, phase_margin, float(np.max(np.abs(poles)))
 
