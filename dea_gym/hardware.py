@@ -7,7 +7,7 @@ profile sets the calibrated values. Each effect switches off on its own: ``bandw
 ``slew_rate=inf``, ``DAC`` absent, ``noise=0``, ``resolution=0``, ``latency=0``.
 
 What each device does to a signal is a function marked ``@jitable`` (:func:`quantized`,
-:func:`slewed`, :func:`reading`): the steps of :mod:`dea_gym.kernels`, compiled or not, call the
+:func:`slewed`, :func:`reading`): the steps of :mod:`dea_gym.plant.period`, compiled or not, call the
 first two, and :meth:`Sensor.read` calls :func:`reading`.
 """
 
@@ -128,15 +128,19 @@ class Sensor:
         check_range("Sensor.offset", self.offset, low=-1e-3, high=1e-3, low_inclusive=True)
 
     def read(self, x, rng: np.random.Generator):
-        """One :func:`reading` of the (already delayed) true displacement ``x``, drawing the noise
-        from ``rng`` (nothing is drawn when there is none)."""
-        if type(x) is float and type(self.noise) is float:  # one plant: Python floats, cheaper
-            return _read_one(
-                x, rng.standard_normal() if self.noise > 0.0 else 0.0, self.noise, self.resolution, float(self.offset)
-            )
-        z = 0.0
-        if np.any(self.noise > 0.0):
-            z = rng.standard_normal() if np.ndim(x) == 0 else rng.standard_normal(np.shape(x))
-        with np.errstate(over="ignore"):
-            x = reading(x, z, self.noise, self.resolution, self.offset)
-        return x if np.ndim(x) else float(x)
+        """One :func:`sensor_reading` of the (already delayed) true displacement ``x``."""
+        return sensor_reading(x, rng, self.noise, self.resolution, self.offset)
+
+
+def sensor_reading(x, rng: np.random.Generator, noise, resolution: float, offset):
+    """One :func:`reading` of the (already delayed) true displacement ``x`` (a float, or an array
+    for a batch, ``noise`` and ``offset`` then one value per member), drawing the noise from
+    ``rng`` (nothing is drawn when there is none)."""
+    if type(x) is float and type(noise) is float:  # one plant: Python floats, cheaper
+        return _read_one(x, rng.standard_normal() if noise > 0.0 else 0.0, noise, resolution, float(offset))
+    z = 0.0
+    if np.any(noise > 0.0):
+        z = rng.standard_normal() if np.ndim(x) == 0 else rng.standard_normal(np.shape(x))
+    with np.errstate(over="ignore"):
+        x = reading(x, z, noise, resolution, offset)
+    return x if np.ndim(x) else float(x)

@@ -39,7 +39,8 @@ import gymnasium as gym
 import numpy as np
 
 import dea_gym  # noqa: F401  registers the env
-from dea_gym.plant import DEFAULT_RANGES, FAILURES, PROFILES, Randomization
+from dea_gym.physics.model import FAILURES
+from dea_gym.plant import DEFAULT_RANGES, PROFILES, Randomization
 
 STRESS_RANGES = {
     **DEFAULT_RANGES,

@@ -20,9 +20,9 @@ from typing import Any
 import gymnasium as gym
 
 import dea_gym  # noqa: F401  (registers DEAActuator-v0)
-from dea_gym import kernels
 from dea_gym.envs import vector
 from dea_gym.physics import jit
+from dea_gym.plant import period
 
 
 def _timed(owner: Any, name: str, label: str, totals: dict[str, float]) -> None:
@@ -50,7 +50,7 @@ def main() -> None:
     totals: dict[str, float] = defaultdict(float)
     env = gym.make_vec("DEAActuator-v0", num_envs=args.num_envs, vectorization_mode="vector_entry_point")
     parts = [
-        (kernels if jit.ENABLED else env.unwrapped.plant, "step_batch" if jit.ENABLED else "step", "plant period"),
+        (period if jit.ENABLED else env.unwrapped.plant, "step_batch" if jit.ENABLED else "step", "plant period"),
         (vector, "_settle_all" if jit.ENABLED else "_settle", "readings, rewards, observations"),
         (vector.DEAActuatorVectorEnv, "_fill", "reference windows (refills, new episodes)"),
         (vector.DEAActuatorVectorEnv, "_draw_noise", "sensor noise (refills, new episodes)"),

@@ -9,9 +9,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from dea_gym import kernels
 from dea_gym.physics import PAPER, MembraneParams, integrator, jit, model
-from dea_gym.plant import Plant, PlantConfig, get_profile
+from dea_gym.plant import Plant, PlantConfig, get_profile, period
 from dea_gym.sysid import chirp_resonance
 from dea_gym.tasks import VoltageChirp
 
@@ -129,7 +128,7 @@ def test_compiled_steps_give_the_python_numbers_bit_for_bit():
     batch = p.replace(mu=mu, visco_tau=tuple(tau))
     decays = np.exp(-np.array(integrator.stage_times(1e-3, 4)) * rng.uniform(1000.0, 2000.0, 5)[:, None, None])
     end = np.exp(-1e-3 * 1500.0 * np.ones(5))
-    rig = kernels.Rig(gain=1000.0, lsb=20.0 / 2**16, v_max=10e3, slew=3000.0, dynamic=True, breakdown_field=60e6)
+    rig = period.Rig(gain=1000.0, lsb=20.0 / 2**16, v_max=10e3, slew=3000.0, dynamic=True, breakdown_field=60e6)
     python = [[model.rest_state(m), 0.0, 0] for m in members]  # state, voltage, failure code
     state = np.array(model.rest_state(batch, np.full(5, p.prestretch1)))
     voltage, codes, x = np.zeros(5), np.zeros(5, dtype=np.int8), np.empty(5)
@@ -137,24 +136,24 @@ def test_compiled_steps_give_the_python_numbers_bit_for_bit():
     for k, commands in enumerate(rng.uniform(0.0, [4000.0, 4000.0, 10e3, 10e3, 10e3], (200, 5))):
         for i, m in enumerate(members):
             s, v, code = python[i]
-            v0, u = kernels.drive(float(commands[i]), v, rig)
+            v0, u = period.drive(float(commands[i]), v, rig)
             new = integrator.advance(s, v0, u, decays[i], m, 2.5e-4)
             v_end = integrator.lagged(v0, u, float(end[i]))
             new_code = int(model.failure_code(new[0], new[1], v_end, m, rig.breakdown_field))
-            assert kernels.step_one(
-                s, v, float(commands[i]), decays[i], float(end[i]), kernels.pack(m), tuple(rig), 2.5e-4
+            assert period.step_one(
+                s, v, float(commands[i]), decays[i], float(end[i]), period.pack(m), tuple(rig), 2.5e-4
             ) == (new, v_end, new_code)
             if code == 0:
                 python[i] = [s, v, new_code] if new_code == 3 else [new, v_end, new_code]
         table = np.ascontiguousarray(np.moveaxis(decays, 0, -1))
-        kernels.step_batch(
+        period.step_batch(
             state,
             voltage,
             codes,
             commands,
             table,
             end,
-            kernels.pack(batch, 5),
+            period.pack(batch, 5),
             tuple(rig),
             2.5e-4,
             (0.0,) * 5,

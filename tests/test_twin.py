@@ -14,8 +14,8 @@ from baselines import Feedforward
 from dea_gym.envs import DEAActuatorEnv
 from dea_gym.evaluation import run_episode
 from dea_gym.experiments import paper_numbers, run_paper_experiments
+from dea_gym.physics.model import FAILURES
 from dea_gym.plant import (
-    FAILURES,
     HARDWARE,
     HARDWARE_DATA,
     PROFILES,

@@ -25,7 +25,7 @@ sub-env that begins an episode fills its window from the current phase on; one t
 holds still (autoreset disabled) falls behind the phase and is read apart.
 
 A step is two compiled calls when numba is installed: the plant's period
-(:func:`dea_gym.kernels.step_batch`) and :func:`_settle` of every sub-env (sensor reading,
+(:func:`dea_gym.plant.period.step_batch`) and :func:`_settle` of every sub-env (sensor reading,
 reward, flags, observation), a function that Python runs on index arrays without numba, with the
 same numbers.
 
@@ -40,7 +40,6 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import replace
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -64,8 +63,8 @@ from dea_gym.envs.dea_actuator import (
 )
 from dea_gym.hardware import reading
 from dea_gym.physics.jit import ENABLED, clip, jitable, numba, select
-from dea_gym.physics.params import MembraneParams
-from dea_gym.plant import FAILURES, Plant, PlantConfig
+from dea_gym.physics.model import FAILURES
+from dea_gym.plant import Plant
 from dea_gym.tasks import Trajectory
 from dea_gym.tasks.trajectories import stack, stack_key
 
@@ -132,9 +131,8 @@ class DEAActuatorVectorEnv(VectorEnv):
         n, base = self.num_envs, self.template.base_plant
         self.tasks: list[Trajectory] = [self.template.task] * n
         self.rngs: list[np.random.Generator | None] = [None] * n
-        self.plant = Plant(_batch(base, n))  # its sensor is read by _settle, with each sub-env's noise
+        self.plant = Plant(base.batch(n))  # its sensor is read by _settle, with each sub-env's noise
         self._noisy = bool(np.any(base.sensor.noise > 0.0))
-        self._sensor_noise = self.plant.config.sensor.noise  # the batch's array, rewritten in place
         self._resolution = float(base.sensor.resolution)
         self._rows = np.arange(n)
         self._k = np.zeros(n, dtype=np.int64)
@@ -240,8 +238,8 @@ class DEAActuatorVectorEnv(VectorEnv):
         out = _Members(
             x=plant.x,
             delayed=plant.delayed,
-            noise=self._sensor_noise,
-            offset=self.plant.config.sensor.offset,
+            noise=plant.sensor_noise,
+            offset=plant.sensor_offset,
             normals=self._normals,
             noise_start=self._noise_start,
             noise_used=self._noise_used,
@@ -284,7 +282,7 @@ class DEAActuatorVectorEnv(VectorEnv):
             self._noise_used[i] = self._noise_len[i] = 0
         randomization = self.template.randomization
         if randomization is not None and factors:  # the plants of every row at once, a batch configuration
-            _write_rows(self.plant.config, rows, randomization.apply(self.template.base_plant, np.array(factors).T))
+            self.plant.set_members(rows, randomization.apply(self.template.base_plant, np.array(factors).T))
         mask = np.zeros(self.num_envs, dtype=bool)
         mask[rows] = True
         self.plant.reset_members(mask)
@@ -489,43 +487,6 @@ if ENABLED:
         n, shares = len(m.x), numba.get_num_threads()
         for k in numba.prange(shares):
             _settle_members(m, resolution, phase, stride, columns, max_steps, k * n // shares, (k + 1) * n // shares)
-
-
-def _batch(config: PlantConfig, n: int) -> PlantConfig:
-    """A batch configuration of ``n`` copies of ``config``, with an array of its own (one value per
-    sub-env) wherever a :class:`dea_gym.plant.Randomization` draws (membrane, sensor noise,
-    amplifier bandwidth)."""
-    m = config.membrane
-    col = lambda value: np.full(n, value, dtype=np.float64)  # noqa: E731
-    membrane = m.replace(
-        **{f: col(getattr(m, f)) for f in _SCALAR_FIELDS},
-        visco_mu=tuple(col(v) for v in m.visco_mu),
-        visco_tau=tuple(col(v) for v in m.visco_tau),
-    )
-    return replace(
-        config,
-        membrane=membrane,
-        sensor=replace(config.sensor, noise=col(config.sensor.noise), offset=col(config.sensor.offset)),
-        amplifier=replace(config.amplifier, bandwidth=col(config.amplifier.bandwidth)),
-    )
-
-
-_SCALAR_FIELDS = tuple(f for f in MembraneParams.field_names() if not f.startswith("visco"))
-
-
-def _write_rows(batch: PlantConfig, rows: np.ndarray, drawn: PlantConfig) -> None:
-    """Write the parameters of ``drawn`` (a configuration whose arrays hold one value per row) into
-    rows ``rows`` of the batch configuration's arrays (in place: the batch plant reads the same
-    arrays)."""
-    m, d = batch.membrane, drawn.membrane
-    for f in (*_SCALAR_FIELDS, "G"):
-        getattr(m, f)[rows] = getattr(d, f)
-    for b in range(m.n_branches):
-        m.visco_mu[b][rows] = d.visco_mu[b]
-        m.visco_tau[b][rows] = d.visco_tau[b]
-    batch.sensor.noise[rows] = drawn.sensor.noise
-    batch.sensor.offset[rows] = drawn.sensor.offset
-    batch.amplifier.bandwidth[rows] = drawn.amplifier.bandwidth
 
 
 def make_dea_actuator_vector(num_envs: int = 1, **kwargs: Any) -> DEAActuatorVectorEnv:

@@ -3,7 +3,7 @@ Eq. (1) driven by the amplifier's output.
 
 :func:`rk4_substep` is plain Python over a state tuple of floats (one plant) or of arrays (a
 batch, numpy evaluating every member at once); :func:`advance` chains it over a control period.
-With numba installed, :mod:`dea_gym.kernels` compiles the same functions.
+With numba installed, :mod:`dea_gym.plant.period` compiles the same functions.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The optional compiled path: numba, when it is installed (``pip install "dea-gym[fast]"``).
 
 The physics functions are plain Python, marked :func:`jitable`. Python calls them as they are, on
-floats or numpy arrays; the compiled kernels of :mod:`dea_gym.kernels` (and the vector env's step)
+floats or numpy arrays; the compiled kernels of :mod:`dea_gym.plant.period` (and the vector env's step)
 are built from the same source by numba. So there is one implementation, and the two paths give
 the same numbers (the tests compare them bit for bit). Without numba, or with the environment
 variable ``DEA_GYM_JIT=0``, everything runs in Python and numpy.

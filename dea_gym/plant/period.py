@@ -59,8 +59,10 @@ MAX_COMPILED_BRANCHES = 8
 
 
 class Constants(NamedTuple):
-    """What the physics reads of :class:`MembraneParams`, in the compiled kernels: plain numbers and
-    fixed-length tuples, passed by value (no array to reference-count)."""
+    """What the physics reads of :class:`MembraneParams`, as one period steps it: plain numbers (or
+    arrays, one value per member of a batch) and tuples of the branches' moduli and times. The
+    compiled kernels get them by value (no array to reference-count), their branches padded to
+    :data:`MAX_COMPILED_BRANCHES`. The field order is the row order of :func:`pack`."""
 
     G: float
     mu: float
@@ -75,44 +77,76 @@ class Constants(NamedTuple):
     visco_mu: tuple
     visco_tau: tuple
 
+    @property
+    def gent(self) -> bool:
+        """Whether the Gent factor is on (:attr:`MembraneParams.gent`; the Python path reads it)."""
+        return bool(np.any(np.isfinite(self.gent_jm)))
 
-_SCALARS = ("G", "mu", "eps", "H", "prestretch1", "prestretch2", "M", "c", "gent_jm", "L1")
+    @property
+    def n_branches(self) -> int:
+        """How many Maxwell branches (:attr:`MembraneParams.n_branches`)."""
+        return len(self.visco_mu)
 
 
-def pack(p: MembraneParams, size: int = 1, rows: np.ndarray | None = None) -> np.ndarray:
-    """The parameters of a plant (``size`` 1) or of a batch of ``size`` members (or of its members
-    ``rows``) as one float array of shape ``(26, members)`` for the compiled kernels (which take a
-    neo-Hookean membrane: see :func:`model.gent`): the fields of ``_SCALARS``, then the branches'
-    moduli and times, each padded to ``MAX_COMPILED_BRANCHES`` (the state's length says how many
-    are real)."""
-    if p.n_branches > MAX_COMPILED_BRANCHES:
-        raise ValueError(f"the compiled kernels take at most {MAX_COMPILED_BRANCHES} branches; got {p.n_branches}")
-    if p.gent:
-        raise ValueError("the compiled kernels take a neo-Hookean membrane (gent_jm = inf); a Gent one runs in Python")
-    pad = MAX_COMPILED_BRANCHES - p.n_branches
-    values = [getattr(p, f) for f in _SCALARS] + list(p.visco_mu) + [0.0] * pad + list(p.visco_tau) + [1.0] * pad
-    if rows is None:
-        return np.array([np.broadcast_to(np.asarray(v, dtype=float), (size,)) for v in values])
-    return np.array([v[rows] if type(v) is np.ndarray else np.full(len(rows), float(v)) for v in values])
+SCALARS = Constants._fields[:-2]
+"""The fields of :class:`Constants` that hold one number: rows ``0 .. len(SCALARS) - 1`` of :func:`pack`;
+the branches' moduli and then their times follow, :func:`branch_rows` rows each."""
+_SCALAR_ZEROS = (0.0,) * len(SCALARS)
+_BRANCH_ZEROS = (0.0,) * MAX_COMPILED_BRANCHES
+_PADDING = {"visco_mu": 0.0, "visco_tau": 1.0}
+"""What an unused branch row holds: no modulus, a time of 1 s (any positive time: nothing divides by 0)."""
+
+
+def compilable(p: MembraneParams) -> bool:
+    """Whether the compiled kernels take ``p``: a neo-Hookean membrane (see :func:`model.gent`) with
+    at most :data:`MAX_COMPILED_BRANCHES` branches."""
+    return p.n_branches <= MAX_COMPILED_BRANCHES and not p.gent
+
+
+def branch_rows(p: MembraneParams) -> int:
+    """Rows per branch field in :func:`pack`: :data:`MAX_COMPILED_BRANCHES`, or more for a membrane
+    with more branches (which runs in Python)."""
+    return max(MAX_COMPILED_BRANCHES, p.n_branches)
+
+
+def pack(p: MembraneParams, size: int = 1) -> np.ndarray:
+    """The parameters of a plant (``size`` 1) or of a batch of ``size`` members as one float array
+    of shape ``(fields, members)``, in the order of :class:`Constants`: a row per :data:`SCALARS`,
+    then the branches' moduli and their times, each padded to :func:`branch_rows`."""
+    pad = branch_rows(p) - p.n_branches
+    values = [getattr(p, f) for f in SCALARS]
+    for name in ("visco_mu", "visco_tau"):
+        values += [*getattr(p, name), *[_PADDING[name]] * pad]
+    return np.array([np.broadcast_to(np.asarray(v, dtype=float), (size,)) for v in values])
+
+
+def unpacked(packed: np.ndarray, n_branches: int) -> Constants:
+    """The :class:`Constants` of a :func:`pack` array, each field a view of its rows (one value per
+    member), with ``n_branches`` branches: what the Python path steps a batch with. The views see
+    what is later written into ``packed``."""
+    n, rows = len(SCALARS), (len(packed) - len(SCALARS)) // 2
+    return Constants(
+        *packed[:n],
+        visco_mu=tuple(packed[n : n + n_branches]),
+        visco_tau=tuple(packed[n + rows : n + rows + n_branches]),
+    )
+
+
+@jitable
+def _column(c, start, i, zeros: tuple) -> tuple:
+    """Rows ``start .. start + len(zeros) - 1`` of column ``i`` of ``c``, as a tuple."""
+    out = zeros
+    for k in range(len(zeros)):
+        out = replaced(out, k, c[start + k, i])
+    return out
 
 
 @jitable
 def _unpack(c, i) -> Constants:
-    """Member ``i`` of an array from :func:`pack`."""
-    return Constants(
-        c[0, i],
-        c[1, i],
-        c[2, i],
-        c[3, i],
-        c[4, i],
-        c[5, i],
-        c[6, i],
-        c[7, i],
-        c[8, i],
-        c[9, i],
-        (c[10, i], c[11, i], c[12, i], c[13, i], c[14, i], c[15, i], c[16, i], c[17, i]),
-        (c[18, i], c[19, i], c[20, i], c[21, i], c[22, i], c[23, i], c[24, i], c[25, i]),
-    )
+    """Member ``i`` of an array from :func:`pack` (of a compilable membrane), for the compiled kernels."""
+    n = len(_SCALAR_ZEROS)
+    visco_mu = _column(c, n, i, _BRANCH_ZEROS)
+    return Constants(*_column(c, 0, i, _SCALAR_ZEROS), visco_mu, _column(c, n + len(_BRANCH_ZEROS), i, _BRANCH_ZEROS))
 
 
 if ENABLED:

@@ -1,0 +1,133 @@
+"""The named plant profiles: ``nominal`` (exactly Eq. (1) with the paper's identified parameters,
+ideal hardware) and the calibrated digital twins of the paper's rig (:data:`TWIN_MEMBERS`), built
+from the committed data in ``dea_gym/data``: the rig's hardware (:data:`HARDWARE_DATA`) and each
+twin's calibration (written by ``scripts/calibrate_twin.py``)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Mapping
+from importlib.resources import files
+from typing import Any
+
+from dea_gym.hardware import DAC, Amplifier, Sensor
+from dea_gym.physics.params import PAPER
+from dea_gym.plant.config import PlantConfig
+
+HARDWARE_DATA = "hardware.json"
+"""The rig's hardware as the twin models it, each value with its unit and source, in ``dea_gym/data``."""
+TWIN_MEMBERS: dict[str, str] = {
+    "twin": "twin.json",
+    "twin-offset": "twin-offset.json",
+    "twin-creep": "twin-creep.json",
+}
+"""The ensemble of twins, profile name -> its calibration in ``dea_gym/data`` (written by
+``scripts/calibrate_twin.py``). Each reads what the paper cannot decide in its own way (the file's
+``reading``); ``twin`` is the default."""
+TWIN_FIELDS = ("mu", "M", "c", "visco_mu", "visco_tau", "sensor_noise", "sensor_offset", "sensor_latency")
+"""The values of one twin member (fitted or fixed by its reading; the hardware is :data:`HARDWARE_DATA`'s)."""
+
+
+def _data(name: str) -> dict[str, Any] | None:
+    """The JSON file ``name`` of ``dea_gym/data`` (``None`` if absent); a clear error if corrupt."""
+    resource = files("dea_gym") / "data" / name
+    if not resource.is_file():
+        return None
+    try:
+        return json.loads(resource.read_text())
+    except ValueError as e:
+        raise ValueError(
+            f"{resource}: corrupt JSON ({e}); restore it from git or rerun scripts/calibrate_twin.py"
+        ) from None
+
+
+def load_hardware() -> dict[str, Any]:
+    """The hardware values (SI units) of :data:`HARDWARE_DATA`, by name."""
+    data = _data(HARDWARE_DATA)
+    try:
+        return {k: v["value"] for k, v in data.items() if isinstance(v, dict)}
+    except (AttributeError, KeyError, TypeError) as e:
+        raise ValueError(f"dea_gym/data/{HARDWARE_DATA}: every entry needs a 'value' ({e!r})") from None
+
+
+HARDWARE = load_hardware()
+
+
+def twin_config(values: Mapping[str, Any], hw: Mapping[str, Any] = HARDWARE) -> PlantConfig:
+    """The twin's structure filled with ``values`` (keys ``TWIN_FIELDS``; SI units): Eq. (1) with
+    the paper's geometry and permittivity, Maxwell branches, the rig's DAC, amplifier (first-order
+    lag and slew limit), sensor resolution and breakdown field from the hardware ``hw``, and the
+    sensor's latency, zero error and noise from ``values``."""
+    missing = [k for k in TWIN_FIELDS if k not in values]
+    if missing:
+        raise ValueError(f"twin values miss {missing}; expected keys {list(TWIN_FIELDS)}")
+    membrane = PAPER.replace(
+        mu=values["mu"],
+        M=values["M"],
+        c=values["c"],
+        visco_mu=tuple(values["visco_mu"]),
+        visco_tau=tuple(values["visco_tau"]),
+    )
+    return PlantConfig(
+        membrane=membrane,
+        amplifier=Amplifier(
+            gain=hw["amp_gain"], v_max=hw["amp_v_max"], bandwidth=hw["amp_bandwidth"], slew_rate=hw["amp_slew_rate"]
+        ),
+        dac=DAC(bits=int(hw["dac_bits"]), span=hw["dac_span"]),
+        sensor=Sensor(
+            noise=values["sensor_noise"],
+            resolution=hw["sensor_resolution"],
+            latency=int(values["sensor_latency"]),
+            offset=values["sensor_offset"],
+        ),
+        breakdown_field=hw["breakdown_field"],
+        substeps=4,
+    )
+
+
+def load_twin_values(member: str = "twin") -> dict[str, Any] | None:
+    """The committed calibration of twin ``member`` (``None`` before the calibration script first
+    wrote it)."""
+    data = _data(TWIN_MEMBERS[member])
+    if data is None:
+        return None
+    try:
+        return dict(data["values"])
+    except (KeyError, TypeError) as e:
+        raise ValueError(
+            f"dea_gym/data/{TWIN_MEMBERS[member]}: corrupt twin calibration ({e!r}); rerun scripts/calibrate_twin.py"
+        ) from None
+
+
+def twin_data_sha256(member: str = "twin") -> str:
+    """sha256 over what defines twin ``member``: :data:`HARDWARE_DATA` and its calibration file (a
+    model trained on the twin records it, so a test can tell when the twin changed under it)."""
+    digest = hashlib.sha256()
+    for name in (HARDWARE_DATA, TWIN_MEMBERS[member]):
+        digest.update(name.encode() + b"\0" + (files("dea_gym") / "data" / name).read_bytes())
+    return digest.hexdigest()
+
+
+def twin_reading(member: str) -> str:
+    """How twin ``member`` reads what the paper cannot decide (its calibration file's ``reading``)."""
+    data = _data(TWIN_MEMBERS[member])
+    return "" if data is None else str(data.get("reading", ""))
+
+
+PROFILES: dict[str, PlantConfig] = {
+    "nominal": PlantConfig(),
+}
+"""Named plant profiles: ``nominal`` (exactly Eq. (1), ideal hardware) and the calibrated digital
+twins of the paper's rig (:data:`TWIN_MEMBERS`; ``twin`` is the default)."""
+for _member in TWIN_MEMBERS:
+    if (_values := load_twin_values(_member)) is not None:
+        PROFILES[_member] = twin_config(_values)
+
+
+def get_profile(name: str) -> PlantConfig:
+    """The plant profile called ``name``; a clear error lists the names otherwise."""
+    try:
+        return PROFILES[name]
+    except KeyError:
+        raise ValueError(f"plant must be one of {sorted(PROFILES)}; got {name!r}") from None

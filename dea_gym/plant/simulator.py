@@ -1,0 +1,271 @@
+"""The :class:`Plant`: the state of one plant instance (or of a batch) advanced one control period
+at a time with the voltage held (zero-order hold), through :mod:`dea_gym.plant.period`: compiled
+when numba is installed, in Python otherwise, with the same numbers; and :func:`run_open_loop`,
+which records a plant's response to a voltage sequence."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from dea_gym.hardware import Amplifier, sensor_reading
+from dea_gym.physics import integrator, jit, model
+from dea_gym.physics.model import FAILURES
+from dea_gym.plant import period
+from dea_gym.plant.config import PlantConfig
+
+
+class Plant:
+    """The state of one plant instance, or of a batch when the configuration has array fields.
+
+    ``step`` takes the demanded amplifier output (V) and holds the DAC output over the period;
+    ``measure`` reads the sensor. A plant that failed keeps its last physical state.
+
+    One plant keeps its state as a tuple of Python floats, which is what makes a scalar env's step
+    cheap; a batch keeps an array of shape ``(n, batch)``. The stepper for the one or the other,
+    compiled or in Python, is chosen when the plant is built. A batch owns its members' parameters:
+    :attr:`params` (the membrane, as :func:`period.pack` lays it out), :attr:`sensor_noise`,
+    :attr:`sensor_offset` and :attr:`amp_bandwidth`, copied from the configuration and rewritten
+    member by member by :meth:`set_members` (the configuration itself is never written).
+    """
+
+    def __init__(self, config: PlantConfig, rng: np.random.Generator | None = None) -> None:
+        self.config = config
+        self.batch_shape: tuple[int, ...] = config.batch_shape
+        m, amp, sensor = config.membrane, config.amplifier, config.sensor
+        self._compiled = jit.ENABLED and period.compilable(m)
+        self._dynamic = amp.dynamic
+        if self.batch_shape:
+            shape = self.batch_shape
+            self.params = period.pack(m, shape[0])
+            self.p = period.unpacked(self.params, m.n_branches)
+            self.sensor_noise, self.sensor_offset, self.amp_bandwidth = (
+                np.array(np.broadcast_to(np.asarray(v, dtype=float), shape))
+                for v in (sensor.noise, sensor.offset, amp.bandwidth)
+            )
+            self._step = self._step_batch_compiled if self._compiled else self._step_batch_python
+        else:
+            self.params = period.pack(m) if self._compiled else None
+            self.p = m
+            self.sensor_noise, self.sensor_offset, self.amp_bandwidth = sensor.noise, sensor.offset, amp.bandwidth
+            self._step = self._step_one_compiled if self._compiled else self._step_one_python
+        self._periods: dict[float, tuple[Any, Any, period.Rig, tuple]] = {}
+        self.reset(rng)
+
+    def reset(self, rng: np.random.Generator | None = None) -> None:
+        """Back to rest at the prestretch, every branch relaxed, no voltage. ``rng`` draws the
+        sensor noise (default: a fixed seed)."""
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+        lam0 = np.array(self.p.prestretch1) if self.batch_shape else self.p.prestretch1
+        rest = model.rest_state(self.p, lam0)
+        self.state = np.array(rest, dtype=float) if self.batch_shape else tuple(float(v) for v in rest)
+        self._x = self._displacement()
+        self.voltage = 0.0 * lam0
+        self.failure: str | None = None
+        self.failure_code = np.zeros(self.batch_shape, dtype=np.int8) if self.batch_shape else 0
+        self._past = [self._x] * (self.config.sensor.latency + 1)
+        """The sensor's delay line: the displacements of the last ``latency + 1`` periods, the
+        oldest at ``_head``, where the next one is written (for a batch, an array of one row each)."""
+        if self.batch_shape:
+            self._past = np.array(self._past)
+            self._next = np.empty_like(self.state)  # the batch kernel's scratch
+            self._drives = np.empty((3, *self.batch_shape))
+        self._zeros = (0.0,) * len(self.state)  # the state's length, as the batch kernel compiles for it
+        self._head = 0
+
+    def set_members(self, rows: np.ndarray, drawn: PlantConfig) -> None:
+        """Give the members ``rows`` of a batch the parameters of ``drawn``, a batch configuration of
+        ``len(rows)`` members with the same structure (its membrane, sensor noise and zero error,
+        amplifier bandwidth); call :meth:`reset_members` for them next."""
+        self.params[:, rows] = period.pack(drawn.membrane, len(rows))
+        self.sensor_noise[rows] = drawn.sensor.noise
+        self.sensor_offset[rows] = drawn.sensor.offset
+        self.amp_bandwidth[rows] = drawn.amplifier.bandwidth
+        if self._dynamic:
+            amp = replace(self.config.amplifier, bandwidth=self.amp_bandwidth[rows])
+            for dt, (table, end, *_) in self._periods.items():
+                table[..., rows], end[rows] = self._decays(dt, amp, (len(rows),))
+
+    def reset_members(self, mask: np.ndarray) -> None:
+        """Back to rest for the members of a batch where ``mask`` is true, as :meth:`reset` does for all."""
+        rows = np.flatnonzero(mask)
+        self.state[:, rows] = np.array(model.rest_state(self.p, self.p.prestretch1[rows]))
+        self.voltage = np.where(mask, 0.0, self.voltage)
+        self.failure_code = np.where(mask, 0, self.failure_code).astype(np.int8)
+        x = self._x = self._displacement()
+        self._past[:, rows] = x[rows]
+
+    def _period(self, dt: float) -> tuple[Any, Any, period.Rig, tuple]:
+        """The amplifier's decays at the RK4 stage times of a period ``dt`` (rows of
+        :func:`integrator.stage_times`) and at its end, and the rig's numbers for such a period (also
+        as a plain tuple, as the kernels take them), remembered: every period has the same, and the
+        exponential is the costliest part of a stage."""
+        found = self._periods.get(dt)
+        if found is None:
+            amp, dac = self.config.amplifier, self.config.dac
+            rig = period.Rig(
+                gain=float(amp.gain),
+                lsb=0.0 if dac is None else float(dac.lsb),
+                v_max=float(amp.v_max),
+                slew=float(amp.slew_rate * dt),
+                dynamic=self._dynamic,
+                breakdown_field=float(self.config.breakdown_field),
+            )
+            amp = replace(amp, bandwidth=self.amp_bandwidth)
+            found = self._periods[dt] = (*self._decays(dt, amp, self.batch_shape), rig, tuple(rig))
+        return found
+
+    def _decays(self, dt: float, amp: Amplifier, shape: tuple[int, ...]) -> tuple[Any, Any]:
+        """:meth:`_period` for ``amp`` (one plant, or a batch of ``shape``: one column per member)."""
+        times = integrator.stage_times(dt, self.config.substeps)
+        if shape:  # every stage time at once: shape (substeps, 3, *shape)
+            if not self._dynamic:
+                return np.zeros((len(times), 3, *shape)), np.zeros(shape)
+            table = amp.decay(np.array(times).reshape(len(times), 3, *([1] * len(shape))))
+            return np.array(np.broadcast_to(table, (len(times), 3, *shape))), np.array(
+                np.broadcast_to(amp.decay(dt), shape)
+            )
+        if not self._dynamic:  # an ideal amplifier is at the demand
+            table, end = [tuple(0.0 for _ in row) for row in times], 0.0
+        else:
+            table, end = [tuple(float(amp.decay(t)) for t in row) for row in times], float(amp.decay(dt))
+        return (np.array(table) if self._compiled else table), end
+
+    @property
+    def x(self):
+        """True displacement of the mass, m."""
+        return self._x
+
+    def _displacement(self):
+        x = model.displacement(self.state[0], self.p)
+        return x if self.batch_shape else float(x)
+
+    def step(self, command, dt: float) -> None:
+        """Demand ``command`` volts from the amplifier, held for ``dt`` s (zero-order hold): the DAC
+        quantises it and the amplifier limits it to ``[0, v_max]`` (:func:`period.drive`).
+
+        A step that ends in a failure (field above ``breakdown_field``, Part B slack or a
+        non-finite state) sets ``failure`` (``failure_code`` for a batch); a failed plant no
+        longer moves, and a non-finite step is discarded, so the state is always finite.
+        """
+        if self.failure is not None:
+            return
+        self._step(command, dt)
+
+    def _step_one_compiled(self, command, dt: float) -> None:
+        decays, end_decay, _, rig_values = self._period(dt)
+        new, v, code = period.step_one(
+            self.state,
+            self.voltage,
+            float(command),
+            decays,
+            end_decay,
+            self.params,
+            rig_values,
+            dt / self.config.substeps,
+        )
+        self._settle_one(new, v, code)
+
+    def _step_one_python(self, command, dt: float) -> None:
+        decays, end_decay, rig, _ = self._period(dt)
+        v0, u = period.drive(float(command), self.voltage, rig)
+        v = integrator.lagged(v0, u, end_decay)
+        new = integrator.advance(self.state, v0, u, decays, self.p, dt / self.config.substeps)
+        self._settle_one(new, v, int(model.failure_code(new[0], new[1], v, self.p, rig.breakdown_field)))
+
+    def _settle_one(self, new: tuple, v: float, code: int) -> None:
+        """Take one plant's new state ``new`` and output ``v`` and move the sensor's delay line on,
+        unless ``code`` says the step was non-finite (discarded: the plant holds still, and so does
+        the delay line); any failure is recorded."""
+        if code == 3:
+            self.failure, self.failure_code = "numerical", 3
+            return
+        if code:
+            self.failure, self.failure_code = FAILURES[code - 1], code
+        self.state, self.voltage = new, v
+        self._x = self._past[self._head] = self._displacement()
+        self._head = (self._head + 1) % len(self._past)
+
+    def _step_batch_compiled(self, command, dt: float) -> None:
+        decays, end_decay, _, rig_values = self._period(dt)
+        n = self.batch_shape[0]
+        x = self._x = np.empty(n)  # a new array: the last step's may still be read
+        period.step_batch(
+            self.state,
+            self.voltage,
+            self.failure_code,
+            _members(command, n),
+            decays,
+            end_decay,
+            self.params,
+            rig_values,
+            dt / self.config.substeps,
+            self._zeros,
+            self._past,
+            self._head,
+            x,
+            self._drives,
+            self._next,
+        )
+        self._head = (self._head + 1) % len(self._past)
+
+    def _step_batch_python(self, command, dt: float) -> None:
+        decays, end_decay, rig, _ = self._period(dt)
+        v0, u = period.drive(np.asarray(command, dtype=float), self.voltage, rig)
+        v = integrator.lagged(v0, u, end_decay)
+        new = integrator.advance(tuple(self.state), v0, u, decays, self.p, dt / self.config.substeps)
+        code = model.failure_code(new[0], new[1], v, self.p, rig.breakdown_field)
+        failed_before = self.failure_code > 0
+        keep = failed_before | (code == 3)  # a failed member holds still; a non-finite step is discarded
+        self.failure_code = np.where(failed_before, self.failure_code, code).astype(np.int8)
+        np.copyto(self.state, np.array(new), where=~keep)
+        self.voltage = np.where(keep, self.voltage, v)
+        x = self._x = self._displacement()
+        self._past[self._head] = x
+        self._head = (self._head + 1) % len(self._past)
+
+    @property
+    def delayed(self):
+        """The displacement that the sensor reads now, ``latency`` periods old, m."""
+        return self._past[self._head]
+
+    def measure(self):
+        """One sensor reading of the displacement, m."""
+        sensor = self.config.sensor
+        return sensor_reading(
+            self._past[self._head], self.rng, self.sensor_noise, sensor.resolution, self.sensor_offset
+        )
+
+
+def _members(values, n: int) -> np.ndarray:
+    """``values`` as a contiguous float array of one value per member, as the kernels take them."""
+    if type(values) is np.ndarray and values.shape == (n,) and values.dtype == np.float64 and values.flags.c_contiguous:
+        return values
+    return np.ascontiguousarray(np.broadcast_to(values, (n,)), dtype=float)
+
+
+@dataclass
+class Response:
+    """Samples at the end of each control period: true and measured displacement (m) and the
+    applied voltage (V); arrays of shape ``(n_steps,)``, or ``(n_steps, batch)`` for a batch."""
+
+    t: np.ndarray
+    x: np.ndarray
+    x_meas: np.ndarray
+    voltage: np.ndarray
+
+
+def run_open_loop(config: PlantConfig, voltages, dt: float, rng: np.random.Generator | int = 0) -> Response:
+    """Demand one voltage per period of ``dt`` from a fresh plant at rest, open loop, and record it.
+
+    A failed plant (e.g. breakdown) holds its last state for the rest of the record.
+    """
+    plant = Plant(config, rng=np.random.default_rng(rng) if isinstance(rng, int) else rng)
+    shape = (len(voltages), *plant.batch_shape)
+    x, x_meas, v = np.empty(shape), np.empty(shape), np.empty(shape)
+    for k, u in enumerate(voltages):
+        plant.step(u, dt)
+        x[k], x_meas[k], v[k] = plant.x, plant.measure(), plant.voltage
+    return Response(t=(np.arange(len(voltages)) + 1) * dt, x=x, x_meas=x_meas, voltage=v)
