@@ -6,12 +6,20 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from importlib.metadata import entry_points
 from pathlib import Path
 
 from dea_gym.benchmark.executors import EXECUTORS
 from dea_gym.plant import PROFILES
 from dea_gym.tables import markdown_table
 from dea_gym.tasks import PAPER_TASKS
+
+CLI_GROUP = "dea_gym.cli"
+"""Entry-point group of functions ``extend(subcommands)`` that add to the command line. Each gets
+argparse's subparsers action (``subcommands.choices``: the parsers by name) and may add subcommands
+or options. An extension that adds options to ``evaluate`` sets its default ``agent_from_options``:
+a function of the parsed arguments that returns ``(description, Agent)``, or ``None`` to run
+``--agent``. dea-gym's baselines add ``train`` and ``evaluate --model`` (``baselines.rl.cli``)."""
 
 AGENT_PATH = "module:factory (e.g. mymod:make_agent for mymod.py in the current directory)"
 """How the help names an agent given by import path."""
@@ -26,18 +34,23 @@ def _tasks(arg: str) -> list[str]:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    if args.model is not None:
-        return cmd_evaluate_model(args)
     from dea_gym.agents import make_agent
     from dea_gym.evaluation import run_episode
 
     tasks = _tasks(args.task)
-    make_agent(args.agent)  # a broken agent fails here, before any episode
+    from_options = getattr(args, "agent_from_options", None)  # an extension's (CLI_GROUP): its own options
+    given = from_options(args) if from_options is not None else None
+    if given is not None:
+        what, agent = given
+        new_agent = lambda: agent  # noqa: E731  one agent for every task, as given
+    else:
+        what = f"agent {args.agent}"
+        make_agent(args.agent)  # a broken agent fails here, before any episode
+        new_agent = lambda: make_agent(args.agent)  # noqa: E731  a new one per task
     results = {}
     for name in tasks:
-        episode = run_episode(make_agent(args.agent), name, plant=args.plant, dt=args.dt * 1e-3, seed=args.seed)
-        results[name] = episode.metrics
-    _print_evaluation(f"agent {args.agent}", results, args)
+        results[name] = run_episode(new_agent(), name, plant=args.plant, dt=args.dt * 1e-3, seed=args.seed).metrics
+    _print_evaluation(what, results, args)
     return 0
 
 
@@ -69,28 +82,6 @@ def _print_evaluation(what: str, results: dict[str, dict], args: argparse.Namesp
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
         print(f"\nwrote {args.json}")
-
-
-def cmd_evaluate_model(args: argparse.Namespace) -> int:
-    """``dea-gym evaluate --model PATH.zip --algo ALGO [--residual]``: a user's SB3 model on the paper tasks."""
-    from baselines.rl.agent import SB3Agent, model_companions
-    from dea_gym.evaluation import run_episode
-
-    if args.algo is None:
-        raise ValueError("--model needs --algo (ppo, sac or td3: the SB3 algorithm that trained it)")
-    model = Path(args.model)
-    if not model.is_file():
-        raise ValueError(f"--model: no file {model}")
-    scale, vecnormalize = model_companions(model, args.residual, args.residual_scale, args.vecnormalize)
-    agent = SB3Agent.from_file(model, args.algo, scale, vecnormalize)
-    used = [f"residual scale {scale:g}"] if scale is not None else []
-    used += [f"VecNormalize statistics {vecnormalize}"] if vecnormalize is not None else []
-    print(f"model {model} ({args.algo}{', ' + ', '.join(used) if used else ''})", file=sys.stderr)
-    results = {}
-    for name in _tasks(args.task):
-        results[name] = run_episode(agent, name, plant=args.plant, dt=args.dt * 1e-3, seed=args.seed).metrics
-    _print_evaluation(f"model {model}", results, args)
-    return 0
 
 
 def cmd_benchmark(args: argparse.Namespace) -> int:
@@ -141,15 +132,6 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_train(args: argparse.Namespace) -> int:
-    from baselines.rl.options import from_namespace
-    from baselines.rl.train import train, train_seeds
-
-    opts = from_namespace(args)
-    train(opts) if opts.seeds is None else train_seeds(opts)
-    return 0
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dea-gym", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -165,28 +147,6 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--dt", type=float, default=1.0, help="control period in ms (default 1)")
     ev.add_argument("--seed", type=int, default=0, help="reset seed (plant noise and randomisation)")
     ev.add_argument("--json", metavar="PATH", help="also write task -> metrics as JSON")
-    ev.add_argument(
-        "--model",
-        metavar="PATH.zip",
-        help="evaluate this saved SB3 model instead of --agent (loaded without unpickling its data)",
-    )
-    ev.add_argument("--algo", choices=("ppo", "sac", "td3"), help="with --model: the SB3 algorithm that trained it")
-    ev.add_argument(
-        "--residual",
-        action="store_true",
-        help="with --model: a residual policy (a correction of the paper's feedforward)",
-    )
-    ev.add_argument(
-        "--residual-scale",
-        type=float,
-        help="with --residual: its action range (default: from the run's manifest.json beside the model)",
-    )
-    ev.add_argument(
-        "--vecnormalize",
-        metavar="PATH",
-        help="with --model: VecNormalize.save statistics "
-        "(default: <model>.vecnormalize.pkl or vecnormalize.pkl beside it, if there)",
-    )
     ev.set_defaults(func=cmd_evaluate)
 
     rp = sub.add_parser("reproduce", help="the paper's experiments on the twin: figures and a paper-vs-twin table")
@@ -199,12 +159,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rp.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
     rp.set_defaults(func=cmd_reproduce)
-
-    from baselines.rl.options import add_arguments as add_train_arguments
-
-    tr = sub.add_parser("train", help="train an SB3 agent (ppo, sac, td3, residual-<algo>) on randomised plants")
-    add_train_arguments(tr)
-    tr.set_defaults(func=cmd_train)
 
     bm = sub.add_parser("benchmark", help="every agent x paper task x evaluation plant -> leaderboard (resumable)")
     bm.add_argument(
@@ -241,6 +195,8 @@ def build_parser() -> argparse.ArgumentParser:
     bs = sub.add_parser("bench-speed", help="steps per second (scalar and vector env) next to Pendulum-v1")
     speed.build_parser(bs)
     bs.set_defaults(func=speed.run)
+    for extension in sorted(entry_points(group=CLI_GROUP), key=lambda ep: ep.name):
+        extension.load()(sub)
     return parser
 
 

@@ -177,3 +177,35 @@ def test_agent_lives_in_dea_gym_and_baselines_keeps_the_name():
 def test_knowledge_is_validated(kwargs, message):
     with pytest.raises(ValueError, match=message):
         Knowledge(**kwargs)
+
+
+def test_no_module_of_dea_gym_imports_baselines() -> None:
+    """The layering: dea_gym finds the built-in agents and the SB3 commands through its entry-point
+    groups, so no module of it imports ``baselines`` (a scan of every import statement)."""
+    import ast
+    from pathlib import Path
+
+    import dea_gym
+
+    offenders = []
+    for path in sorted(Path(dea_gym.__file__).parent.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            names = (
+                [a.name for a in node.names]
+                if isinstance(node, ast.Import)
+                else [node.module or ""]
+                if isinstance(node, ast.ImportFrom) and node.level == 0
+                else []
+            )
+            offenders += [f"{path.name}:{node.lineno} {n}" for n in names if n.partition(".")[0] == "baselines"]
+    assert offenders == []
+
+
+def test_the_built_in_agents_come_from_the_entry_point_group() -> None:
+    """``baselines.AGENTS`` reaches the registry through dea-gym's own entry point, and nothing else
+    is built in."""
+    import baselines
+    from dea_gym.agents.registry import builtin_agents, builtin_packages
+
+    assert builtin_agents() == baselines.AGENTS
+    assert builtin_packages() == ["baselines"]

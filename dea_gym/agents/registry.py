@@ -2,7 +2,10 @@
 
 An agent is asked for by a string, its *spec*, in one of three forms, tried in this order:
 
-1. a built-in name, a key of ``baselines.AGENTS`` (``"feedforward"``, ``"mpc"``, ...);
+1. a built-in name (``"feedforward"``, ``"mpc"``, ``"ppo@seed0"``, ...): the agents of the
+   collections in the entry-point group :data:`COLLECTION_GROUP`, where dea-gym registers its
+   baselines (``baselines = "baselines:AGENTS"``, a mapping of names to factories); nothing in
+   ``dea_gym`` imports ``baselines``;
 2. a name registered by an installed package in the entry-point group :data:`ENTRY_POINT_GROUP`
    (``[project.entry-points."dea_gym.agents"]`` in its ``pyproject.toml``: ``myagent =
    "mypkg.agents:make_agent"``); a built-in name cannot be taken over;
@@ -21,7 +24,7 @@ import os
 import re
 import sys
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from importlib import import_module
 from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
@@ -32,6 +35,9 @@ from dea_gym.agents.base import Agent, Knowledge
 
 ENTRY_POINT_GROUP = "dea_gym.agents"
 """The entry-point group through which installed packages register agents by name."""
+COLLECTION_GROUP = "dea_gym.agent_collections"
+"""The entry-point group of the built-in agents: each entry point names a mapping of agent names to
+factories (dea-gym's own: ``baselines = "baselines:AGENTS"``)."""
 
 IMPORT_PATH = re.compile(r"(?P<module>[A-Za-z_]\w*(?:\.[A-Za-z_]\w*)*):(?P<attribute>[A-Za-z_]\w*(?:\.[A-Za-z_]\w*)*)")
 """An import path ``module:factory``: dotted Python names on both sides of one colon (the factory
@@ -45,10 +51,29 @@ class AgentSpecError(ValueError):
 
 
 def builtin_agents() -> dict[str, Callable[[], Agent]]:
-    """The built-in agents, ``baselines.AGENTS``: name -> factory."""
-    from baselines import AGENTS
+    """The built-in agents, name -> factory: every collection of :data:`COLLECTION_GROUP`, loaded
+    (and so imported) on first use. ``AgentSpecError`` if there is none: dea-gym is not installed."""
+    if not _collections:
+        found = sorted(entry_points(group=COLLECTION_GROUP), key=lambda ep: ep.name)
+        if not found:
+            raise AgentSpecError(
+                f"no built-in agents: the entry-point group {COLLECTION_GROUP!r} is empty, so dea-gym is not "
+                'installed in this environment; install it (pip install -c constraints.txt -e ".[rl,fast]")'
+            )
+        _collections.extend(ep.load() for ep in found)
+    return {name: factory for collection in _collections for name, factory in collection.items()}
 
-    return AGENTS
+
+def builtin_packages() -> list[str]:
+    """The top-level packages that hold the built-in agents (dea-gym's: ``baselines``), from the
+    entry points of :data:`COLLECTION_GROUP`, without importing them."""
+    names = (ep.value.partition(":")[0].partition(".")[0] for ep in entry_points(group=COLLECTION_GROUP))
+    return sorted(set(names))
+
+
+_collections: list[Mapping[str, Callable[[], Agent]]] = []
+"""The loaded collections of :data:`COLLECTION_GROUP` (each as its package keeps it, so the built-in
+agents are what the package holds at each call)."""
 
 
 def registered_agents() -> dict[str, EntryPoint]:

@@ -27,6 +27,7 @@ from dea_gym.agents.registry import (
     agent_factory,
     agent_module,
     agent_names,
+    builtin_packages,
     make_agent,
     module_fingerprint,
     module_root,
@@ -161,15 +162,17 @@ class CellFailed(RuntimeError):
     """An agent or the episode raised inside a cell; the message names the cell."""
 
 
-SOURCE_PACKAGES = ("dea_gym", "baselines")
-"""Packages whose files (code, configs, trained models) define what a cell computes."""
+def source_packages() -> list[str]:
+    """Packages whose files (code, configs, trained models) define what a cell computes: ``dea_gym``
+    and those of the built-in agents (:func:`dea_gym.agents.registry.builtin_packages`)."""
+    return ["dea_gym", *builtin_packages()]
 
 
 def source_fingerprint() -> str:
-    """sha256 over the paths and contents of every file of :data:`SOURCE_PACKAGES` (``__pycache__``
+    """sha256 over the paths and contents of every file of :func:`source_packages` (``__pycache__``
     left out): cells computed from other code, configs or models are recomputed, not reused."""
     digest = hashlib.sha256()
-    for package in SOURCE_PACKAGES:
+    for package in source_packages():
         root = Path(import_module(package).__file__).resolve().parent
         for path in sorted(p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts):
             digest.update(f"{package}/{path.relative_to(root).as_posix()}\0".encode())
