@@ -115,10 +115,10 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from dea_gym.benchmark.grid import default_profiles, select
+    from dea_gym.benchmark.grid import default_profiles, names_from
     from dea_gym.reproduce import reproduce, reproduce_ensemble
 
-    plants = select(args.plant or ",".join(default_profiles()), PROFILES, "--plant")
+    plants = names_from(args.plant or ",".join(default_profiles()), PROFILES, "--plant")
     if len(plants) == 1:
         text, figures, _ = reproduce(Path(args.out), plant=plants[0], seed=args.seed)
         print(text)

@@ -51,7 +51,7 @@ def main() -> None:
     env = gym.make_vec("DEAActuator-v0", num_envs=args.num_envs, vectorization_mode="vector_entry_point")
     parts = [
         (period if jit.ENABLED else env.unwrapped.plant, "step_batch" if jit.ENABLED else "step", "plant period"),
-        (vector, "_settle_all" if jit.ENABLED else "_settle", "readings, rewards, observations"),
+        (vector, "_step_results" if jit.ENABLED else "_step_result", "readings, rewards, observations"),
         (vector.DEAActuatorVectorEnv, "_fill", "reference windows (refills, new episodes)"),
         (vector.DEAActuatorVectorEnv, "_draw_noise", "sensor noise (refills, new episodes)"),
         (vector.DEAActuatorVectorEnv, "_begin_episodes", "episode draws (resets)"),

@@ -17,7 +17,7 @@ ALL_OFF = dict.fromkeys(EFFECTS, False)
 
 
 def test_the_defaults_leave_the_profile_as_it_is():
-    assert gym.make("DEAActuator-v0", plant="twin").unwrapped.base_plant is TWIN
+    assert gym.make("DEAActuator-v0", plant="twin").unwrapped.base_config is TWIN
 
 
 @pytest.mark.parametrize(
@@ -39,7 +39,7 @@ def test_the_defaults_leave_the_profile_as_it_is():
 def test_each_option_takes_out_its_effect_and_nothing_else(effect, expected):
     profile = get_profile("twin-offset")  # the member with a zero error, so every effect is there
     env = gym.make("DEAActuator-v0", plant="twin-offset", **{effect: False})
-    assert env.unwrapped.base_plant == expected(profile) != profile
+    assert env.unwrapped.base_config == expected(profile) != profile
 
 
 def test_the_twin_without_its_effects_holds_eq1s_static_displacement():

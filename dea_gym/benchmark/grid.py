@@ -51,7 +51,7 @@ def default_profiles() -> tuple[str, ...]:
     return tuple(m for m in TWIN_MEMBERS if m in PROFILES) or ("nominal",)
 
 
-def select(arg: str | Sequence[str], choices: Iterable[str], option: str) -> list[str]:
+def names_from(arg: str | Sequence[str], choices: Iterable[str], option: str) -> list[str]:
     """Names from ``arg`` (``"all"``, a comma list or a sequence), checked against ``choices``."""
     choices = list(choices)
     names = choices if arg == "all" else [n.strip() for n in arg.split(",")] if isinstance(arg, str) else list(arg)
@@ -125,14 +125,14 @@ class BenchmarkSpec:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "agents", tuple(select_agents(self.agents)))
-        object.__setattr__(self, "tasks", tuple(select(self.tasks, PAPER_TASKS, "tasks")))
+        object.__setattr__(self, "tasks", tuple(names_from(self.tasks, PAPER_TASKS, "tasks")))
         if (
             isinstance(self.plants, bool)
             or not isinstance(self.plants, int)
             or not 0 <= self.plants <= MAX_EVALUATION_PLANTS
         ):
             raise ValueError(f"plants must be an integer in [0, {MAX_EVALUATION_PLANTS}]; got {self.plants!r}")
-        object.__setattr__(self, "profiles", tuple(select(self.profiles, PROFILES, "plant")))
+        object.__setattr__(self, "profiles", tuple(names_from(self.profiles, PROFILES, "plant")))
         object.__setattr__(self, "dt", check_dt(self.dt))
 
     def cells(self) -> list[Cell]:

@@ -212,17 +212,19 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         self.render_mode = render_mode
         self.train = isinstance(task, str) and task == "train"
         self.task: Trajectory = sample_training_task(np.random.default_rng(0)) if self.train else _as_task(task)
-        self.base_plant = get_profile(plant) if isinstance(plant, str) else plant
-        if not isinstance(self.base_plant, PlantConfig):
+        self.base_config: PlantConfig = get_profile(plant) if isinstance(plant, str) else plant
+        """The plant's configuration, which a reset draws around (``randomize``); ``plant_name``
+        names it and :attr:`plant` is the :class:`~dea_gym.plant.Plant` an episode steps."""
+        if not isinstance(self.base_config, PlantConfig):
             raise ValueError(f"plant must be a profile name or a PlantConfig; got {plant!r}")
         off = [name for name, on in switches.items() if not on]
         if off:
-            self.base_plant = without_effects(self.base_plant, off)
+            self.base_config = without_effects(self.base_config, off)
         self.plant_name = plant if isinstance(plant, str) else "custom"
         self.randomization = as_randomization(randomize)
         if self.randomization is not None:
-            self.randomization.check(self.base_plant)
-        self.plant = Plant(self.base_plant)
+            self.randomization.check(self.base_config)
+        self.plant = Plant(self.base_config)
         if self.plant.batch_shape:
             raise ValueError(
                 f"plant must be one plant (scalar fields); got a batch of shape {self.plant.batch_shape} "
@@ -230,7 +232,7 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
             )
         self.max_episode_steps = round(TRAIN_DURATION / dt) if self.train else self.task.steps(dt)
         if not self.train:
-            warn_if_unreachable(self.task, self.base_plant, dt)
+            warn_if_unreachable(self.task, self.base_config, dt)
 
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         high = OBS_HIGH.astype(np.float32)
@@ -273,7 +275,7 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         except gym.error.Error as e:  # Gymnasium's own seed check
             raise ValueError(f"seed must be None or an integer >= 0 ({e})") from None
         factors, self.task = self.draw_episode(self.np_random)
-        config = self.base_plant if factors is None else self.randomization.apply(self.base_plant, factors)
+        config = self.base_config if factors is None else self.randomization.apply(self.base_config, factors)
         self.plant = Plant(config, rng=self.np_random)
         self._k = 0
         self._action = -1.0
@@ -325,7 +327,7 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         """What a reset draws from ``rng``, in order: the plant's scale factors (with ``randomize``:
         :meth:`dea_gym.plant.Randomization.draw`; ``None`` without), then the reference (with
         ``task="train"``). The vector env draws its sub-envs' episodes here too."""
-        factors = self.randomization.draw(self.base_plant, rng) if self.randomization is not None else None
+        factors = self.randomization.draw(self.base_config, rng) if self.randomization is not None else None
         task = sample_training_task(rng) if self.train else self.task
         return factors, task
 
@@ -337,7 +339,9 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         self._ref_start, self._x_ref, self._ref_obs = k, self._x_ref_rows[0], self._ref_obs_rows[0]
 
     def _observation(self) -> np.ndarray:
-        return observation(self._x_meas, self._x_meas_prev, self._ref_obs, self._action)
+        obs = np.empty((1, N_OBS), dtype=np.float32)
+        write_observation(obs, 0, self._x_meas, self._x_meas_prev, self._ref_obs, self._action)
+        return obs[0]
 
     def _info(self) -> dict[str, Any]:
         return {
@@ -427,12 +431,18 @@ def scaled(x):
     return clip((x - X_CENTER) / X_SCALE, -OBS_LIMIT, OBS_LIMIT)
 
 
-def observation(x_meas: float, x_meas_prev: float, scaled_refs, action: float) -> np.ndarray:
-    """The observation (float32): the measured displacements now and one period earlier (as
-    :func:`scaled`), the references (a sequence of floats, already :func:`scaled`, one per
-    ``REFERENCE_OFFSETS``) and the previous action (in [-1, 1]). The vector env writes the same
-    entries in its compiled step."""
-    return np.array((scaled(x_meas), scaled(x_meas_prev), *scaled_refs, action), dtype=np.float32)
+@jitable(inline=True)  # into the vector env's compiled step, which calls it per sub-env
+def write_observation(obs, i, x_meas, x_meas_prev, scaled_refs, action) -> None:
+    """Write row ``i`` of ``obs`` (float32, one row per env), the observation laid out as the
+    ``OBS_*`` entries say: the measured displacements now and one period earlier (as
+    :func:`scaled`), the references (one per ``REFERENCE_OFFSETS``, already :func:`scaled`) and
+    the previous action (in [-1, 1]). The one place that writes an observation: the scalar env calls
+    it for its one row, the vector env for every sub-env (compiled, or on index arrays)."""
+    obs[i, OBS_MEASURED] = scaled(x_meas)
+    obs[i, OBS_MEASURED_PREV] = scaled(x_meas_prev)
+    for j in range(len(scaled_refs)):
+        obs[i, OBS_REFERENCE + j] = scaled_refs[j]
+    obs[i, OBS_PREVIOUS_ACTION] = action
 
 
 @jitable

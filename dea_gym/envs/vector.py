@@ -16,16 +16,13 @@ sub-envs, with a boolean ``_key`` array beside it.
 
 References: a sub-env does not store its whole reference. Each keeps a window of the references
 its observations read over the next ``reference_chunk`` control periods (at the default ``dt``, the
-trajectory sampled once per period: the previews are later samples), and the standard normals of
-its sensor noise for them, drawn from its generator, which is put back where the scalar env's would
-be at the end of an episode. Every window is refilled at once when the shared phase has run
-through them, so a step reads one row of all of them. Sub-envs whose trajectories are of one kind
-and shape are evaluated together (:func:`dea_gym.tasks.trajectories.stack`, same numbers); a
-sub-env that begins an episode fills its window from the current phase on; one that failed and
-holds still (autoreset disabled) falls behind the phase and is read apart.
+trajectory sampled once per period: the previews are later samples;
+:class:`~dea_gym.envs.vector_buffers.ReferenceWindows`), and the standard normals of its sensor
+noise for them, drawn from its generator, which is put back where the scalar env's would be at the
+end of an episode (:class:`~dea_gym.envs.vector_buffers.NoiseBuffer`).
 
 A step is two compiled calls when numba is installed: the plant's period
-(:func:`dea_gym.plant.period.step_batch`) and :func:`_settle` of every sub-env (sensor reading,
+(:func:`dea_gym.plant.period.step_batch`) and :func:`_step_result` of every sub-env (sensor reading,
 reward, flags, observation), a function that Python runs on index arrays without numba, with the
 same numbers.
 
@@ -37,9 +34,7 @@ whole 3 s reference with its previews would be 168 KiB.
 
 from __future__ import annotations
 
-import os
-from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Mapping, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -49,35 +44,26 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from dea_gym.envs.dea_actuator import (
-    OBS_MEASURED,
-    OBS_MEASURED_PREV,
-    OBS_PREVIOUS_ACTION,
-    OBS_REFERENCE,
+    REFERENCE_OFFSETS,
     DEAActuatorEnv,
     action_to_voltage,
     real_array,
-    reference_layout,
-    reference_window,
     scaled,
     tracking_reward,
+    write_observation,
 )
+from dea_gym.envs.vector_buffers import NoiseBuffer, ReferenceWindows
 from dea_gym.hardware import reading
-from dea_gym.physics.jit import ENABLED, clip, jitable, numba, select
+from dea_gym.physics.jit import ENABLED, clip, jitable, numba, replaced, select
 from dea_gym.physics.model import FAILURES
 from dea_gym.plant import Plant
 from dea_gym.tasks import Trajectory
-from dea_gym.tasks.trajectories import stack, stack_key
 
 VECTOR_REFERENCE_CHUNK = 512
 """How many control periods of references and noise a sub-env holds: memory against how often
 the windows are refilled and each sub-env's noise drawn (a call of its own generator)."""
-_FILL_BLOCK = 256
-"""Sub-envs whose references are evaluated in one stacked call (a block's arrays stay in cache)."""
-_FILL_THREADS = min(4, os.cpu_count() or 1)
-"""Threads that evaluate the blocks of a refill of many windows (each block writes its own rows,
-so the result does not depend on their number or order; a pool lives for one refill only)."""
-_COPY_BLOCK = 64
-"""Columns that :func:`_put_columns` copies at a time."""
+_REFERENCE_ZEROS = (0.0,) * len(REFERENCE_OFFSETS)
+"""A tuple of one zero per reference the observation reads (its length fixes the compiled loop's)."""
 _FAILURE_NAMES = np.array([None, *FAILURES], dtype=object)
 """``info["failure"]`` for each failure code of a batch plant (0: none)."""
 
@@ -128,11 +114,10 @@ class DEAActuatorVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
 
-        n, base = self.num_envs, self.template.base_plant
+        n, base = self.num_envs, self.template.base_config
         self.tasks: list[Trajectory] = [self.template.task] * n
         self.rngs: list[np.random.Generator | None] = [None] * n
-        self.plant = Plant(base.batch(n))  # its sensor is read by _settle, with each sub-env's noise
-        self._noisy = bool(np.any(base.sensor.noise > 0.0))
+        self.plant = Plant(base.batch(n))  # its sensor is read by _step_result, with each sub-env's noise
         self._resolution = float(base.sensor.resolution)
         self._rows = np.arange(n)
         self._k = np.zeros(n, dtype=np.int64)
@@ -141,25 +126,8 @@ class DEAActuatorVectorEnv(VectorEnv):
         self._x_meas = np.zeros(n)
         self._x_meas_prev = np.zeros(n)
         self._autoreset = np.zeros(n, dtype=bool)
-        self._layout = reference_layout(self.dt)
-        stride, columns = self._layout
-        length = self.chunk * stride if stride > 1 else self.chunk + columns[-1]
-        self._window = np.zeros((length, n))
-        """Column ``i``: sub-env ``i``'s references (m), a :func:`reference_window` whose period
-        ``phase - lag[i]`` is the current one. Every sub-env's window is refilled together, when the
-        phase reaches ``chunk``, so that a step reads the same rows of all of them."""
-        self._phase = self.chunk  # the first _prepare fills every window
-        self._lag = np.zeros(n, dtype=np.int64)
-        """Periods that a failed sub-env (which holds still) has fallen behind the phase."""
-        self._keys: list[tuple | None] = [None] * n
-        self._normals = np.zeros((self.chunk if self._noisy else 1, n))
-        """Column ``i``: sub-env ``i``'s sensor noise (standard normals from its generator), drawn
-        for its measurements from period ``_noise_start[i]`` of the windows on: every active
-        sub-env's when the windows are refilled, a sub-env's own when it begins an episode."""
-        self._noise_start = np.zeros(n, dtype=np.int64)
-        self._noise_used = np.zeros(n, dtype=np.int64)
-        self._noise_len = np.zeros(n, dtype=np.int64)
-        self._noise_state: list[dict | None] = [None] * n
+        self.references = ReferenceWindows(n, self.chunk, self.dt)
+        self.noise = NoiseBuffer(n, self.chunk, noisy=bool(np.any(base.sensor.noise > 0.0)))
         self._started = False
 
     # -- Gymnasium API -----------------------------------------------------------------------
@@ -218,8 +186,8 @@ class DEAActuatorVectorEnv(VectorEnv):
         plant.step(action_to_voltage(a), self.dt)
         self._k += alive
         self._elapsed += 1
-        self._phase += 1
-        self._lag += ~alive
+        self.references.phase += 1
+        self.references.lag += ~alive
         new = self._autoreset
         rows = np.flatnonzero(new)
         if rows.size:
@@ -231,40 +199,40 @@ class DEAActuatorVectorEnv(VectorEnv):
         return out.obs, out.reward, out.terminated, out.truncated, self._info(out.x_ref)
 
     # -- internals ---------------------------------------------------------------------------
-    def _observe(self, a: np.ndarray, alive: np.ndarray, new: np.ndarray) -> _Members:
+    def _observe(self, a: np.ndarray, alive: np.ndarray, new: np.ndarray) -> _StepArrays:
         """Every sub-env's reading, reward, flags and observation after the plant's period
-        (:func:`_settle`), for actions ``a``; ``alive`` and ``new`` as :class:`_Members` says."""
+        (:func:`_step_result`), for actions ``a``; ``alive`` and ``new`` as :class:`_StepArrays` says."""
         n, plant = self.num_envs, self.plant
-        out = _Members(
+        out = _StepArrays(
             x=plant.x,
             delayed=plant.delayed,
             noise=plant.sensor_noise,
             offset=plant.sensor_offset,
-            normals=self._normals,
-            noise_start=self._noise_start,
-            noise_used=self._noise_used,
+            normals=self.noise.normals,
+            noise_start=self.noise.start,
+            noise_used=self.noise.used,
             alive=alive,
             new=new,
             codes=plant.failure_code,
             elapsed=self._elapsed,
-            lag=self._lag,
+            lag=self.references.lag,
             a=a,
             x_meas=self._x_meas,
             x_meas_prev=self._x_meas_prev,
             action=self._action,
-            window=self._window,
+            window=self.references.window,
             obs=np.empty((n, self.single_observation_space.shape[0]), dtype=np.float32),
             reward=np.empty(n),
             x_ref=np.empty(n),
             terminated=np.empty(n, dtype=bool),
             truncated=np.empty(n, dtype=bool),
         )
-        stride, columns = self._layout
-        period = (self._resolution, self._phase, stride, columns, self.max_episode_steps)
+        stride, columns = self.references.layout
+        period = (self._resolution, self.references.phase, stride, columns, self.max_episode_steps)
         if ENABLED:
-            _settle_all(out, *period)
+            _step_results(out, *period)
         else:
-            _settle(self._rows, out, *period)
+            _step_result(self._rows, out, *period)
         return out
 
     def _begin_episodes(self, rows: np.ndarray, seeds: Sequence[int | None]) -> None:
@@ -275,81 +243,33 @@ class DEAActuatorVectorEnv(VectorEnv):
             if seed is not None or self.rngs[i] is None:
                 self.rngs[i], _ = seeding.np_random(seed)
             else:
-                self._rewind_noise(i)
+                self.noise.rewind(i, self.rngs[i])
             drawn, self.tasks[i] = self.template.draw_episode(self.rngs[i])
             factors.append(drawn)
-            self._keys[i] = stack_key(self.tasks[i])
-            self._noise_used[i] = self._noise_len[i] = 0
+            self.references.begin(i, self.tasks[i])
+            self.noise.begin(i)
         randomization = self.template.randomization
         if randomization is not None and factors:  # the plants of every row at once, a batch configuration
-            self.plant.set_members(rows, randomization.apply(self.template.base_plant, np.array(factors).T))
+            self.plant.set_members(rows, randomization.apply(self.template.base_config, np.array(factors).T))
         mask = np.zeros(self.num_envs, dtype=bool)
         mask[rows] = True
         self.plant.reset_members(mask)
-        self._k[rows] = self._elapsed[rows] = self._lag[rows] = 0
+        self._k[rows] = self._elapsed[rows] = 0
         self._action[rows] = -1.0
-
-    def _rewind_noise(self, i: int) -> None:
-        """Put sub-env ``i``'s generator back where the scalar env's would be: the noise drawn ahead
-        of an episode that ended early was never used by it."""
-        if self._noise_used[i] < self._noise_len[i]:
-            rng = self.rngs[i]
-            rng.bit_generator.state = self._noise_state[i]
-            rng.standard_normal(int(self._noise_used[i]))
 
     def _prepare(self, active: np.ndarray, new: np.ndarray) -> None:
         """Fill the reference windows and draw the noise: of every ``active`` sub-env (a boolean
         mask) when the phase has run through the windows, else of the sub-envs ``new`` that began
         an episode."""
-        if self._phase >= self.chunk:
-            self._phase = 0
-            self._lag[:] = 0
-            self._fill(self._rows, 0)
+        refs = self.references
+        if refs.phase >= self.chunk:
+            refs.phase = 0
+            refs.lag[:] = 0
+            refs.fill(self._rows, 0, self.tasks, self._k)
             new = np.flatnonzero(active)
         elif new.size:
-            self._fill(new, self._phase)
-        if self._noisy and new.size:
-            self._draw_noise(new)
-
-    def _draw_noise(self, rows: np.ndarray) -> None:
-        """Draw the noise of sub-envs ``rows`` for their measurements from the current phase to the
-        end of the windows, or to the end of their episode if it comes first."""
-        phase = self._phase
-        lengths = np.minimum(np.maximum(self.max_episode_steps + 1 - self._k[rows], 1), self.chunk - phase)
-        drawn = np.empty((len(rows), self.chunk - phase))  # one row per sub-env
-        for j, (i, n) in enumerate(zip(rows.tolist(), lengths.tolist(), strict=True)):
-            rng = self.rngs[i]
-            self._noise_state[i] = rng.bit_generator.state
-            rng.standard_normal(out=drawn[j, :n])
-        _put_columns(self._normals, phase, rows, drawn)
-        self._noise_start[rows], self._noise_used[rows], self._noise_len[rows] = phase, 0, lengths
-
-    def _fill(self, rows: np.ndarray, phase: int) -> None:
-        """Write the references of sub-envs ``rows`` from their current period on into their
-        windows, from period ``phase`` of the window to its end. Sub-envs whose trajectories stack
-        (:func:`dea_gym.tasks.trajectories.stack`) are evaluated together, with the same numbers."""
-        groups: dict[tuple | None, list[int]] = {}
-        for j, i in enumerate(rows):
-            groups.setdefault(self._keys[i], []).append(j)
-        n = self.chunk - phase
-        windows = np.empty((len(rows), self._window.shape[0] - phase * self._layout[0]))  # one row per sub-env
-        blocks = []
-        for key, members in groups.items():
-            if key is None:  # not stackable: one by one
-                blocks += [[j] for j in members]
-            else:
-                blocks += [members[b : b + _FILL_BLOCK] for b in range(0, len(members), _FILL_BLOCK)]
-
-        def evaluate(block: list[int]) -> None:
-            if len(block) == 1:
-                j = block[0]
-                windows[j] = reference_window(self.tasks[rows[j]], int(self._k[rows[j]]), n, self.dt)
-            else:
-                tasks = stack([self.tasks[rows[j]] for j in block])
-                windows[block] = reference_window(tasks, self._k[rows[block]][:, None], n, self.dt)
-
-        _in_threads(evaluate, blocks)
-        _put_columns(self._window, phase * self._layout[0], rows, windows)
+            refs.fill(new, refs.phase, self.tasks, self._k)
+        self.noise.draw(new, refs.phase, self.rngs, self.max_episode_steps + 1 - self._k[new])
 
     def _info(self, x_ref: np.ndarray) -> dict[str, Any]:
         plant = self.plant
@@ -367,30 +287,8 @@ class DEAActuatorVectorEnv(VectorEnv):
         return {**info, **{f"_{key}": every for key in info}}
 
 
-def _in_threads(work: Callable[[Any], None], parts: Sequence[Any]) -> None:
-    """``work`` of every part, on ``_FILL_THREADS`` threads when there are several parts (numpy lets
-    go of the GIL on large arrays; each part writes its own rows, so the result does not depend on
-    the order; a pool lives for one call only)."""
-    if len(parts) > 1 and _FILL_THREADS > 1:
-        with ThreadPoolExecutor(_FILL_THREADS) as pool:
-            list(pool.map(work, parts))
-    else:
-        for part in parts:
-            work(part)
-
-
-def _put_columns(target: np.ndarray, start: int, rows: np.ndarray, values: np.ndarray) -> None:
-    """``target[start:, rows] = values.T``; when ``rows`` are all the columns, a few at a time (a
-    transposed copy that stays in cache: twice as fast)."""
-    if len(rows) < target.shape[1]:
-        target[start:, rows] = values.T
-        return
-    for b in range(0, len(rows), _COPY_BLOCK):
-        target[start:, b : b + _COPY_BLOCK] = values[b : b + _COPY_BLOCK].T
-
-
-class _Members(NamedTuple):
-    """What :func:`_settle` reads and writes of a vector env's step: arrays of one entry per sub-env."""
+class _StepArrays(NamedTuple):
+    """What :func:`_step_result` reads and writes of a vector env's step: arrays of one entry per sub-env."""
 
     x: np.ndarray
     """True displacement at the end of the period, m."""
@@ -439,7 +337,7 @@ class _Members(NamedTuple):
 
 
 @jitable(inline=True)  # not inlined, each call would pass (and count references to) every array
-def _settle(i, m: _Members, resolution, phase, stride, columns, max_steps) -> None:
+def _step_result(i, m: _StepArrays, resolution, phase, stride, columns, max_steps) -> None:
     """Sub-env ``i`` (an index, or an array of them) after the plant's period, as the scalar env
     computes it: the sensor's reading, the measured displacements, the reward, the flags and the
     observation. A sub-env that began an episode (``m.new``) shows its first reading, reward 0 and
@@ -463,30 +361,36 @@ def _settle(i, m: _Members, resolution, phase, stride, columns, max_steps) -> No
     m.action[i] = action
     m.terminated[i] = select(new, False, m.codes[i] > 0)
     m.truncated[i] = select(new, False, m.elapsed[i] >= max_steps)
-    m.obs[i, OBS_MEASURED] = scaled(now)
-    m.obs[i, OBS_MEASURED_PREV] = scaled(prev)
-    for j in range(len(columns)):
-        m.obs[i, OBS_REFERENCE + j] = scaled(m.window[t + columns[j], i])
-    m.obs[i, OBS_PREVIOUS_ACTION] = action
+    refs = _REFERENCE_ZEROS
+    for j in range(len(refs)):
+        refs = replaced(refs, j, scaled(m.window[t + columns[j], i]))
+    write_observation(m.obs, i, now, prev, refs, action)
 
 
 if ENABLED:
 
     @numba.njit(cache=False, error_model="numpy", nogil=True)
-    def _settle_members(
-        m: _Members, resolution: float, phase: int, stride: int, columns: np.ndarray, max_steps: int, lo: int, hi: int
+    def _step_share(
+        m: _StepArrays,
+        resolution: float,
+        phase: int,
+        stride: int,
+        columns: np.ndarray,
+        max_steps: int,
+        lo: int,
+        hi: int,
     ) -> None:
         for i in range(lo, hi):
-            _settle(i, m, resolution, phase, stride, columns, max_steps)
+            _step_result(i, m, resolution, phase, stride, columns, max_steps)
 
     @numba.njit(cache=False, parallel=True)
-    def _settle_all(
-        m: _Members, resolution: float, phase: int, stride: int, columns: np.ndarray, max_steps: int
+    def _step_results(
+        m: _StepArrays, resolution: float, phase: int, stride: int, columns: np.ndarray, max_steps: int
     ) -> None:
-        """:func:`_settle` of every sub-env, compiled: one contiguous share of them per thread."""
+        """:func:`_step_result` of every sub-env, compiled: one contiguous share of them per thread."""
         n, shares = len(m.x), numba.get_num_threads()
         for k in numba.prange(shares):
-            _settle_members(m, resolution, phase, stride, columns, max_steps, k * n // shares, (k + 1) * n // shares)
+            _step_share(m, resolution, phase, stride, columns, max_steps, k * n // shares, (k + 1) * n // shares)
 
 
 def make_dea_actuator_vector(num_envs: int = 1, **kwargs: Any) -> DEAActuatorVectorEnv:

@@ -203,7 +203,7 @@ if ENABLED:
                     state[j, i] = x[j]
 
     @numba.njit(cache=False, error_model="numpy", nogil=True)
-    def _settle_members(state, new, voltage, codes, drives, constants, rig, past, head, x, lo, hi) -> None:
+    def _commit_members(state, new, voltage, codes, drives, constants, rig, past, head, x, lo, hi) -> None:
         for i in range(lo, hi):
             p = _unpack(constants, i)
             if codes[i] == 0:  # a failed member holds still
@@ -233,4 +233,4 @@ if ENABLED:
             lo, hi = np.uint64(k * n // shares), np.uint64((k + 1) * n // shares)
             _drive_members(state, new, voltage, command, end_decay, rig, drives, lo, hi)
             _advance_members(new, drives[0], drives[1], decays, constants, h, zeros, lo, hi)
-            _settle_members(state, new, voltage, codes, drives, constants, rig, past, head, x, lo, hi)
+            _commit_members(state, new, voltage, codes, drives, constants, rig, past, head, x, lo, hi)

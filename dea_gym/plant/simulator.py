@@ -166,16 +166,16 @@ class Plant:
             rig_values,
             dt / self.config.substeps,
         )
-        self._settle_one(new, v, code)
+        self._commit_one(new, v, code)
 
     def _step_one_python(self, command, dt: float) -> None:
         decays, end_decay, rig, _ = self._period(dt)
         v0, u = period.drive(float(command), self.voltage, rig)
         v = integrator.lagged(v0, u, end_decay)
         new = integrator.advance(self.state, v0, u, decays, self.p, dt / self.config.substeps)
-        self._settle_one(new, v, int(model.failure_code(new[0], new[1], v, self.p, rig.breakdown_field)))
+        self._commit_one(new, v, int(model.failure_code(new[0], new[1], v, self.p, rig.breakdown_field)))
 
-    def _settle_one(self, new: tuple, v: float, code: int) -> None:
+    def _commit_one(self, new: tuple, v: float, code: int) -> None:
         """Take one plant's new state ``new`` and output ``v`` and move the sensor's delay line on,
         unless ``code`` says the step was non-finite (discarded: the plant holds still, and so does
         the delay line); any failure is recorded."""
