@@ -9,6 +9,7 @@ from baselines.feedforward import Feedforward
 from baselines.feedforward_pid import FeedforwardPID
 from baselines.ilc import ILC
 from baselines.mpc import MPC
+from baselines.nmpc import NMPC
 from baselines.pid import PIDAgent
 from baselines.rl.agent import rl_agent_factories
 from baselines.shaped_feedforward import ShapedFeedforward
@@ -22,6 +23,7 @@ AGENTS: dict[str, Callable[[], Agent]] = {
     FeedforwardPID.name: FeedforwardPID,
     ILC.name: ILC,
     MPC.name: MPC,
+    NMPC.name: NMPC,
     ViscoFeedforward.name: ViscoFeedforward,
 }
 """Name -> factory of every built-in agent (:func:`dea_gym.agents.make_agent`, also ``baselines.make_agent``,

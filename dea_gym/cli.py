@@ -42,14 +42,14 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     given = from_options(args) if from_options is not None else None
     if given is not None:
         what, agent = given
-        new_agent = lambda: agent  # noqa: E731  one agent for every task, as given
+        agents = (agent for _ in tasks)  # the one agent given, for every task
     else:
         what = f"agent {args.agent}"
         make_agent(args.agent)  # a broken agent fails here, before any episode
-        new_agent = lambda: make_agent(args.agent)  # noqa: E731  a new one per task
+        agents = (make_agent(args.agent) for _ in tasks)  # a new one per task
     results = {}
-    for name in tasks:
-        results[name] = run_episode(new_agent(), name, plant=args.plant, dt=args.dt * 1e-3, seed=args.seed).metrics
+    for name, agent in zip(tasks, agents, strict=True):
+        results[name] = run_episode(agent, name, plant=args.plant, dt=args.dt * 1e-3, seed=args.seed).metrics
     _print_evaluation(what, results, args)
     return 0
 

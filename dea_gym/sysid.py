@@ -129,7 +129,10 @@ def _resonance_peak(t, voltage, x, band, smoothing: float = RESONANCE_SMOOTHING)
     i = np.argmax(h, axis=0)
     # a parabola through the peak bin and its neighbours refines the frequency below the bin width
     i = np.clip(i, 1, len(f) - 2)
-    take = lambda j: np.take_along_axis(h, np.atleast_1d(j)[None], 0)[0] if h.ndim == 2 else h[j]  # noqa: E731
+
+    def take(j):
+        return np.take_along_axis(h, np.atleast_1d(j)[None], 0)[0] if h.ndim == 2 else h[j]
+
     y0, y1, y2 = take(i - 1), take(i), take(i + 1)
     shift = 0.5 * (y0 - y2) / (y0 - 2 * y1 + y2)
     df = f[1] - f[0]

@@ -19,6 +19,9 @@ def markdown_table(headers: Sequence[str], rows: Sequence[Sequence[Any]], digits
     """A GitHub-flavoured Markdown table; floats get ``digits`` decimals, ``None`` shows as ``-``."""
     cells = [[_cell(v, digits) for v in row] for row in rows]
     widths = [max(len(h), *(len(r[i]) for r in cells)) if cells else len(h) for i, h in enumerate(headers)]
-    line = lambda items: "| " + " | ".join(s.ljust(w) for s, w in zip(items, widths, strict=True)) + " |"  # noqa: E731
+
+    def line(items: Sequence[str]) -> str:
+        return "| " + " | ".join(s.ljust(w) for s, w in zip(items, widths, strict=True)) + " |"
+
     sep = "|" + "|".join("-" * (w + 2) for w in widths) + "|"
     return "\n".join([line(headers), sep, *(line(r) for r in cells)])

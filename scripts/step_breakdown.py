@@ -71,7 +71,10 @@ def main() -> None:
             env.step(env.action_space.sample())
         total = time.perf_counter() - start
         rest = total - sum(totals.values())
-        per = lambda t: f"{1e3 * t / args.steps:.3f}"  # noqa: E731
+
+        def per(t: float) -> str:
+            return f"{1e3 * t / args.steps:.3f}"
+
         print(
             f"run {run + 1}: {per(total)} ms per step "
             f"({args.num_envs * args.steps / total / 1e6:.2f} M env-steps/s, sampling included)"

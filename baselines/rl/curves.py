@@ -45,7 +45,10 @@ def read_run(folder: Path) -> Run:
     rows = list(csv.DictReader((folder / "validation.csv").open()))
     if not rows:
         raise ValueError(f"{folder / 'validation.csv'}: no validation rows")
-    column = lambda key: np.array([float(r[key]) for r in rows])  # noqa: E731
+
+    def column(key: str) -> np.ndarray:
+        return np.array([float(r[key]) for r in rows])
+
     return Run(
         agent,
         int(entry["seed"]),

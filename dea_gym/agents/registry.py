@@ -58,7 +58,7 @@ def builtin_agents() -> dict[str, Callable[[], Agent]]:
         if not found:
             raise AgentSpecError(
                 f"no built-in agents: the entry-point group {COLLECTION_GROUP!r} is empty, so dea-gym is not "
-                'installed in this environment; install it (pip install -c constraints.txt -e ".[rl,fast]")'
+                'installed in this environment; install it (pip install -c constraints.txt -e ".[rl,fast,nmpc]")'
             )
         _collections.extend(ep.load() for ep in found)
     return {name: factory for collection in _collections for name, factory in collection.items()}

@@ -511,7 +511,10 @@ def seeded_markdown(board: dict[str, Any]) -> list[str]:
     if not seeded:
         return []
     tasks = board["spec"]["tasks"]
-    ci = lambda s: f"{s['iqm']:.3f} [{s['ci_low']:.3f}, {s['ci_high']:.3f}]"  # noqa: E731
+
+    def ci(s: dict[str, float]) -> str:
+        return f"{s['iqm']:.3f} [{s['ci_low']:.3f}, {s['ci_high']:.3f}]"
+
     lines = ["", "## RL agents over training seeds", ""]
     lines.append(
         "Each seed's model is evaluated as its own agent (`<agent>@seed<k>` above); here they are gathered: the "
