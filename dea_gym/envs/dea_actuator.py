@@ -335,13 +335,11 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         """The references of periods ``k`` to ``k + REFERENCE_CHUNK - 1``, as read (m) and as observed."""
         rows = reference_rows(self.task, k, REFERENCE_CHUNK, self.dt)
         self._x_ref_rows = rows[:, 0].tolist()  # Python floats: one env reads one row per step
-        self._ref_obs_rows = scaled(rows).tolist()
+        self._ref_obs_rows = [tuple(row) for row in scaled(rows).tolist()]
         self._ref_start, self._x_ref, self._ref_obs = k, self._x_ref_rows[0], self._ref_obs_rows[0]
 
     def _observation(self) -> np.ndarray:
-        obs = np.empty((1, N_OBS), dtype=np.float32)
-        write_observation(obs, 0, self._x_meas, self._x_meas_prev, self._ref_obs, self._action)
-        return obs[0]
+        return np.array(observation_entries(self._x_meas, self._x_meas_prev, self._ref_obs, self._action), np.float32)
 
     def _info(self) -> dict[str, Any]:
         return {
@@ -431,18 +429,14 @@ def scaled(x):
     return clip((x - X_CENTER) / X_SCALE, -OBS_LIMIT, OBS_LIMIT)
 
 
-@jitable(inline=True)  # into the vector env's compiled step, which calls it per sub-env
-def write_observation(obs, i, x_meas, x_meas_prev, scaled_refs, action) -> None:
-    """Write row ``i`` of ``obs`` (float32, one row per env), the observation laid out as the
-    ``OBS_*`` entries say: the measured displacements now and one period earlier (as
-    :func:`scaled`), the references (one per ``REFERENCE_OFFSETS``, already :func:`scaled`) and
-    the previous action (in [-1, 1]). The one place that writes an observation: the scalar env calls
-    it for its one row, the vector env for every sub-env (compiled, or on index arrays)."""
-    obs[i, OBS_MEASURED] = scaled(x_meas)
-    obs[i, OBS_MEASURED_PREV] = scaled(x_meas_prev)
-    for j in range(len(scaled_refs)):
-        obs[i, OBS_REFERENCE + j] = scaled_refs[j]
-    obs[i, OBS_PREVIOUS_ACTION] = action
+@jitable
+def observation_entries(x_meas, x_meas_prev, scaled_refs: tuple, action) -> tuple:
+    """The entries of an observation in the order of the ``OBS_*`` indices: the measured
+    displacements now and one period earlier (as :func:`scaled`), the references (a tuple of one
+    per ``REFERENCE_OFFSETS``, already :func:`scaled`) and the previous action (in [-1, 1]). The one
+    place that lays an observation out: the scalar env makes its array of them, the vector env's
+    compiled step writes them into each sub-env's row (on floats, or on arrays of sub-envs)."""
+    return (scaled(x_meas), scaled(x_meas_prev)) + scaled_refs + (action,)
 
 
 @jitable

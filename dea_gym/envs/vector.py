@@ -47,10 +47,10 @@ from dea_gym.envs.dea_actuator import (
     REFERENCE_OFFSETS,
     DEAActuatorEnv,
     action_to_voltage,
+    observation_entries,
     real_array,
     scaled,
     tracking_reward,
-    write_observation,
 )
 from dea_gym.envs.vector_buffers import NoiseBuffer, ReferenceWindows
 from dea_gym.hardware import reading
@@ -364,7 +364,9 @@ def _step_result(i, m: _StepArrays, resolution, phase, stride, columns, max_step
     refs = _REFERENCE_ZEROS
     for j in range(len(refs)):
         refs = replaced(refs, j, scaled(m.window[t + columns[j], i]))
-    write_observation(m.obs, i, now, prev, refs, action)
+    entries = observation_entries(now, prev, refs, action)
+    for j in range(len(entries)):
+        m.obs[i, j] = entries[j]
 
 
 if ENABLED:
