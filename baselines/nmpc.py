@@ -43,7 +43,6 @@ period costs about 0.2 ms on one core.
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 from scipy.linalg import solve_discrete_are
@@ -195,10 +194,11 @@ class NMPC(Agent):
     identification's starting point (``context.model``), the sensor's readings, and the open-loop
     experiments of ``feedforward-visco`` plus 0.2 s at 0 V (the sensor's zero and noise). No trials.
 
-    Real time: ``stats["solve_ms_mean"]`` and ``["solve_ms_max"]`` time each period's work (observer,
-    prediction, Jacobian and QP; CasADi's virtual machine and numpy, one core). At 0.2-0.25 ms mean
-    the computation fits the 1 kHz loop four times over, but not hard real time as it runs here: in
-    Python on a shared, non-real-time OS a few periods per episode take 1-10 ms (``solve_ms_max``).
+    Real time: the benchmark times every agent's ``act``, here each period's whole work (observer,
+    prediction, Jacobian and QP; CasADi's virtual machine and numpy, one core): the leaderboard's
+    *act ms* columns. At 0.2-0.25 ms mean the computation fits the 1 kHz loop four times over, but
+    not hard real time as it runs here: in Python on a shared, non-real-time OS a few periods per
+    episode take 1-10 ms (the worst period).
     On the rig the same CasADi function would be generated as C (``Function.generate``) and run on
     a real-time target, where a fixed instruction count and a bounded number of QP iterations give
     a bounded time. ``stats`` also holds the identified values (as ``feedforward-visco``'s), the
@@ -265,7 +265,6 @@ class NMPC(Agent):
         self._n = n
         self._top = context.v_max**2
         self._k = 0
-        self._total_ms = 0.0
         self.stats = {
             "clipped": clipped,
             "constrained": 0,
@@ -277,15 +276,12 @@ class NMPC(Agent):
             "mu_kpa": fitted.mu / 1e3,
             "M_g": fitted.M * 1e3,
             "c": fitted.c,
-            "solve_ms_mean": 0.0,
-            "solve_ms_max": 0.0,
         }
         for i, (mu_k, tau_k) in enumerate(zip(fitted.visco_mu, fitted.visco_tau, strict=True)):
             self.stats[f"branch{i + 1}_kpa"] = mu_k / 1e3
             self.stats[f"branch{i + 1}_tau_s"] = tau_k
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        start = time.perf_counter()
         k, horizon = min(self._k, self._n), self.horizon
         self._k += 1
         self._y[0] = measured_displacement(obs) - self._zero
@@ -303,8 +299,4 @@ class NMPC(Agent):
         self._applied[-1] = w[0]
         self._guess[:-1] = w[1:]
         self._guess[-1] = self._w_ff[k + horizon]
-        elapsed = 1e3 * (time.perf_counter() - start)
-        self._total_ms += elapsed
-        self.stats["solve_ms_mean"] = self._total_ms / self._k
-        self.stats["solve_ms_max"] = max(self.stats["solve_ms_max"], elapsed)
         return np.array([self._context.voltage_to_action(math.sqrt(w[0]))], dtype=np.float32)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -37,6 +38,10 @@ class Episode:
     voltage: np.ndarray
     failure: str | None
     metrics: dict[str, Any] = field(default_factory=dict)
+    act_ms_mean: float = math.nan
+    """Wall-clock time of the agent's ``act`` per control period, ms: the mean over the episode ..."""
+    act_ms_max: float = math.nan
+    """... and the worst (machine-dependent, so never part of ``metrics``)."""
 
 
 def tracking_metrics(episode: Episode, task: Trajectory) -> dict[str, Any]:
@@ -109,13 +114,17 @@ def run_episode(
     obs, info = env.reset(seed=seed)
     context = AgentContext.for_plant(env.plant.config, dt, seed)
     agent.reset(env.task, context)
-    rows = []
+    rows, act_s = [], []
     for _ in range(env.max_episode_steps):
-        obs, _, terminated, _, info = env.step(agent.act(obs))
+        start = time.perf_counter()
+        action = agent.act(obs)
+        act_s.append(time.perf_counter() - start)
+        obs, _, terminated, _, info = env.step(action)
         rows.append((info["t"], info["x"], info["x_meas"], info["x_ref"], info["voltage"]))
         if terminated:
             break
     episode = Episode(*np.array(rows).T, failure=info["failure"])
+    episode.act_ms_mean, episode.act_ms_max = 1e3 * float(np.mean(act_s)), 1e3 * float(np.max(act_s))
     episode.metrics = tracking_metrics(episode, env.task) | dict(agent.stats)
     episode.metrics["experiment_s"] = context.experiments.seconds
     env.close()

@@ -22,7 +22,14 @@ from dea_gym.agents import Knowledge
 from dea_gym.benchmark import EVALUATION_SEED_BASE, BenchmarkSpec, OutputLocked, evaluation_seed, run_benchmark
 from dea_gym.benchmark.executors import run_cells
 from dea_gym.benchmark.grid import default_profiles, library_versions, run_cell, source_fingerprint
-from dea_gym.benchmark.leaderboard import SIMULATOR_FAMILY_MARK, TRIALS_MARK, aggregate, to_csv, to_markdown
+from dea_gym.benchmark.leaderboard import (
+    COMPUTE_HEADING,
+    SIMULATOR_FAMILY_MARK,
+    TRIALS_MARK,
+    aggregate,
+    to_csv,
+    to_markdown,
+)
 from dea_gym.benchmark.store import CellStore, atomic_write, git_commit, output_lock, verify
 from dea_gym.evaluation import run_episode
 
@@ -63,6 +70,21 @@ def test_cells_are_run_episode_on_the_evaluation_seeds(reference):
     assert board["results"]["feedforward"][TASK]["e_rms_worst"] == max(e)
 
 
+def test_each_cell_times_its_agent_apart_from_its_metrics(reference):
+    """Every cell records the agent's wall-clock ``act`` time per period (mean <= worst) outside
+    its metrics, which stay deterministic; the leaderboard shows it per agent."""
+    out, board = reference
+    store = CellStore(out)
+    source = json.loads((out / "manifest.json").read_text())["source"]
+    for cell in SPEC.cells():
+        payload = store.load(cell, source)[0]
+        assert 0.0 < payload["act_ms"]["mean"] <= payload["act_ms"]["max"]
+        assert not any(k.startswith("act_ms") for k in payload["metrics"])
+    compute = board["compute"]["feedforward"]
+    assert 0.0 < compute["act_ms_mean"] <= compute["act_ms_max"]
+    assert "act ms mean" in to_markdown(board) and "act_ms" not in to_csv(board)
+
+
 def test_evaluation_seeds_are_above_every_training_seed():
     assert EVALUATION_SEED_BASE == 10_000 and evaluation_seed(0) == EVALUATION_SEED_BASE
     with pytest.raises(ValueError, match="evaluation plant index"):
@@ -101,11 +123,10 @@ def _cli_args(out: Path, plants: int, executor: str = "serial") -> list[str]:
 def _leaderboard_numbers(out: Path) -> tuple[dict, list[str]]:
     """The leaderboard without what names the run (command, commit, versions): its numbers and table lines."""
     board = json.loads((out / "leaderboard.json").read_text())
-    md = [
-        line
-        for line in (out / "leaderboard.md").read_text().splitlines()
-        if not line.startswith(("Made by", "Commit", "Libraries", "**Warning"))
-    ]
+    text = (out / "leaderboard.md").read_text()
+    head, _, rest = text.partition(COMPUTE_HEADING)  # the wall-clock section differs from run to run
+    text = head + rest[rest.find("\n## ") :] if rest else text
+    md = [line for line in text.splitlines() if not line.startswith(("Made by", "Commit", "Libraries", "**Warning"))]
     return {k: board[k] for k in ("spec", "ranking", "results")}, md
 
 

@@ -87,7 +87,7 @@ class Recorder(NMPC):
 def test_tracks_the_twin_within_the_amplifier_range():
     """On the twin the 5 Hz sine is tracked to 1.0 um rms (feedforward-visco: 1.07, mpc: 2.33;
     bound 1.5 um), with no failure. Its bottoms need 0 V, where the bound is active: every demand
-    stays inside 0-10 kV. Each period's work is timed, finite and well under a period on average."""
+    stays inside 0-10 kV."""
     agent = Recorder()
     ep = run_episode(agent, "sine-5hz", plant="twin")
     assert ep.failure is None
@@ -97,9 +97,6 @@ def test_tracks_the_twin_within_the_amplifier_range():
     actions = np.array(agent.actions)
     assert np.all(np.abs(actions) <= 1.0) and np.all((ep.voltage >= 0.0) & (ep.voltage <= 10e3))
     assert ep.metrics["latency"] == 4
-    mean, worst = ep.metrics["solve_ms_mean"], ep.metrics["solve_ms_max"]
-    assert math.isfinite(mean) and math.isfinite(worst) and 0.0 < mean <= worst
-    assert mean < 1.0
 
 
 def test_without_casadi_the_error_says_how_to_install_it(monkeypatch):

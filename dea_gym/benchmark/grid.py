@@ -246,6 +246,7 @@ def run_cell(cell: Cell, search_path: Sequence[str] = ()) -> dict[str, Any]:
         "knowledge": agent.knowledge.as_dict(),
         "versions": library_versions(),
         "seconds": time.perf_counter() - start,
+        "act_ms": {"mean": episode.act_ms_mean, "max": episode.act_ms_max},
         "trace": trace,
     }
 

@@ -82,7 +82,15 @@ def aggregate(spec: BenchmarkSpec, payloads: dict[tuple[str, str, str, int], dic
         "agreement": agreement({p: b["ranking"] for p, b in per_profile.items()}),
         "seeded": seeded_stats(spec, payloads),
         "provenance": _provenance(payloads.values()),
+        "compute": {agent: _compute([p for k, p in payloads.items() if k[0] == agent]) for agent in spec.agents},
     }
+
+
+def _compute(cells: Sequence[dict[str, Any]]) -> dict[str, float]:
+    """An agent's wall-clock ``act`` time per control period over its cells, ms: the mean of their
+    means and the worst period (NaN for cells stored before it was measured)."""
+    act = [c.get("act_ms", {"mean": math.nan, "max": math.nan}) for c in cells]
+    return {"act_ms_mean": _mean(a["mean"] for a in act), "act_ms_max": max((a["max"] for a in act), default=math.nan)}
 
 
 TOP = 3
@@ -298,6 +306,7 @@ def to_markdown(board: dict[str, Any], command: str | None = None) -> str:
             3,
         )
     )
+    lines += _compute_section(board, name)
     lines += ["", "## Mean e_rms per task (µm)", ""]
     order = [r["agent"] for r in ranking]
     lines.append(
@@ -400,6 +409,33 @@ def to_markdown(board: dict[str, Any], command: str | None = None) -> str:
             "would only approximate it."
         )
     return "\n".join(lines) + "\n"
+
+
+COMPUTE_HEADING = "## Compute per control period"
+"""The leaderboard's one machine-dependent section (the tests leave it out when they compare runs)."""
+
+
+def _compute_section(board: dict[str, Any], name: dict[str, str]) -> list[str]:
+    """Each agent's wall-clock ``act`` time per control period (:func:`_compute`), as measured."""
+    compute = board.get("compute", {})
+    rows = [
+        [
+            name[r["agent"]],
+            compute.get(r["agent"], {}).get("act_ms_mean"),
+            compute.get(r["agent"], {}).get("act_ms_max"),
+        ]
+        for r in board["ranking"]
+    ]
+    return [
+        "",
+        COMPUTE_HEADING,
+        "",
+        "The wall-clock time of each agent's `act` per control period, in ms: its mean and its worst period over "
+        "every cell, on the machine that ran them (so machine-dependent, and not in `leaderboard.csv`). A "
+        "controller of the rig has the period to compute its output in.",
+        "",
+        markdown_table(["agent", "act ms mean", "act ms worst"], rows, 3),
+    ]
 
 
 def _ensemble_section(board: dict[str, Any], name: dict[str, str]) -> list[str]:

@@ -75,7 +75,7 @@ class ReferenceWindows:
                 stacked = stack([tasks[rows[j]] for j in block])
                 windows[block] = reference_window(stacked, periods[rows[block]][:, None], n, self.dt)
 
-        in_threads(evaluate, blocks)
+        in_threads(evaluate, blocks, len(rows) >= FILL_BLOCK)
         put_columns(self.window, phase * self.layout[0], rows, windows)
 
 
@@ -122,11 +122,12 @@ class NoiseBuffer:
         self.start[rows], self.used[rows], self.length[rows] = phase, 0, lengths
 
 
-def in_threads(work: Callable[[Any], None], parts: Sequence[Any]) -> None:
-    """``work`` of every part, on ``FILL_THREADS`` threads when there are several parts (numpy lets
-    go of the GIL on large arrays; each part writes its own rows, so the result does not depend on
-    the order; a pool lives for one call only)."""
-    if len(parts) > 1 and FILL_THREADS > 1:
+def in_threads(work: Callable[[Any], None], parts: Sequence[Any], large: bool) -> None:
+    """``work`` of every part, on ``FILL_THREADS`` threads when the work is ``large`` and in several
+    parts (numpy lets go of the GIL on large arrays; each part writes its own rows, so the result
+    does not depend on the order). A pool lives for one call only: starting it costs about as much
+    as filling a few windows, so the few sub-envs that begin an episode at a step fill theirs here."""
+    if large and len(parts) > 1 and FILL_THREADS > 1:
         with ThreadPoolExecutor(FILL_THREADS) as pool:
             list(pool.map(work, parts))
     else:

@@ -34,6 +34,11 @@ def check_range(
             and v <= high
         ):
             return
+    if type(value) is np.ndarray and value.dtype == np.float64:  # a batch's field: two comparisons
+        above = value >= low if low_inclusive else value > low  # (NaN fails every comparison)
+        below = value <= high if allow_inf or high < math.inf else value < math.inf
+        if np.logical_and(above, below).all():
+            return
     arr = None
     if isinstance(value, (numbers.Real, np.ndarray)) and not isinstance(value, bool):
         try:

@@ -117,7 +117,10 @@ def pack(p: MembraneParams, size: int = 1) -> np.ndarray:
     values = [getattr(p, f) for f in SCALARS]
     for name in ("visco_mu", "visco_tau"):
         values += [*getattr(p, name), *[_PADDING[name]] * pad]
-    return np.array([np.broadcast_to(np.asarray(v, dtype=float), (size,)) for v in values])
+    packed = np.empty((len(values), size))
+    for row, v in zip(packed, values, strict=True):
+        row[:] = v  # a number or an array of one value per member, broadcast
+    return packed
 
 
 def unpacked(packed: np.ndarray, n_branches: int) -> Constants:
