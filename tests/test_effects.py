@@ -101,4 +101,4 @@ def test_the_env_has_one_keyword_per_effect():
     from dea_gym.envs.dea_actuator import DEAActuatorEnv
 
     keywords = {n for n, p in inspect.signature(DEAActuatorEnv).parameters.items() if p.kind is p.KEYWORD_ONLY}
-    assert keywords == set(EFFECTS)
+    assert keywords == {*EFFECTS, "disturbance"}  # one switch per effect, and what happens during an episode

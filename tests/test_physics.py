@@ -141,7 +141,7 @@ def test_compiled_steps_give_the_python_numbers_bit_for_bit():
             v_end = integrator.lagged(v0, u, float(end[i]))
             new_code = int(model.failure_code(new[0], new[1], v_end, m, rig.breakdown_field))
             assert period.step_one(
-                s, v, float(commands[i]), decays[i], float(end[i]), period.pack(m), tuple(rig), 2.5e-4
+                s, v, float(commands[i]), decays[i], float(end[i]), period.pack(m), tuple(rig), 2.5e-4, 0.0
             ) == (new, v_end, new_code)
             if code == 0:
                 python[i] = [s, v, new_code] if new_code == 3 else [new, v_end, new_code]
@@ -156,6 +156,7 @@ def test_compiled_steps_give_the_python_numbers_bit_for_bit():
             period.pack(batch, 5),
             tuple(rig),
             2.5e-4,
+            np.zeros(5),
             (0.0,) * 5,
             past,
             k % 2,

@@ -14,10 +14,19 @@ from gymnasium.wrappers.vector import RecordEpisodeStatistics
 
 import dea_gym  # noqa: F401
 from dea_gym.envs.vector import DEAActuatorVectorEnv
+from dea_gym.plant import Disturbance
 from dea_gym.tasks import Sinusoid
 
 SHORT = Sinusoid(duration=0.2, frequency=5.0)
 """A 200-step reference, so that every sub-env autoresets within the test."""
+EARLY = Disturbance(
+    load_steps=((0.05, 20e-3), (0.12, -30e-3)),
+    load_amplitude=5e-3,
+    load_frequency=20.0,
+    offset_drift=50e-6,
+    mass_step=(0.08, 1.3),
+)
+"""Every kind of disturbance at once, within :data:`SHORT`'s 0.2 s."""
 INFO_KEYS = ("t", "x", "x_meas", "x_ref", "voltage")
 
 
@@ -43,8 +52,16 @@ def _relative(a, b) -> float:
         dict(task=SHORT, plant="nominal", randomize=False),
         dict(task=SHORT, plant="twin", randomize=True, dt=7e-4),
         dict(task=SHORT, plant="twin-offset", randomize=True),
+        dict(task=SHORT, plant="twin", randomize=True, disturbance=EARLY),
     ],
-    ids=["twin-randomized-short", "twin-train", "nominal", "previews-off-the-period-grid", "twin-offset-randomized"],
+    ids=[
+        "twin-randomized-short",
+        "twin-train",
+        "nominal",
+        "previews-off-the-period-grid",
+        "twin-offset-randomized",
+        "twin-disturbed",
+    ],
 )
 def test_vector_env_reproduces_scalar_envs_across_autoresets(kwargs):
     # Same seeds (seed + i) -> the same plant, reference and noise draws in every sub-env, so the

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -134,9 +134,11 @@ class AgentContext:
     def for_plant(
         cls, config: PlantConfig, dt: float, seed: int = 0, model: MembraneParams = PAPER, v_max: float = V_MAX
     ) -> AgentContext:
-        """A context whose ``run_open_loop`` runs on ``config``, experiment ``j`` (1, 2, ...) with the
+        """A context whose ``run_open_loop`` runs on ``config`` without its disturbance (the
+        experiments come before the episode it happens in), experiment ``j`` (1, 2, ...) with the
         sensor noise of the generator seeded ``[seed, 1000003, j]``."""
         log = ExperimentLog()
+        config = replace(config, disturbance=None)
 
         def run_open_loop(voltages: ArrayLike) -> Record:
             """Run ``voltages`` (V, one per control period) open loop on a fresh copy of the plant

@@ -6,6 +6,7 @@ import math
 import os
 import warnings
 from collections.abc import Mapping
+from dataclasses import replace
 from functools import lru_cache
 from typing import Any
 
@@ -17,7 +18,16 @@ from dea_gym.hardware import V_MAX
 from dea_gym.physics import model
 from dea_gym.physics.jit import clip, jitable
 from dea_gym.physics.params import PAPER, MembraneParams
-from dea_gym.plant import Plant, PlantConfig, RandomizeArg, as_randomization, get_profile, without_effects
+from dea_gym.plant import (
+    Disturbance,
+    Plant,
+    PlantConfig,
+    RandomizeArg,
+    as_disturbance,
+    as_randomization,
+    get_profile,
+    without_effects,
+)
 from dea_gym.tasks import TRAIN_DURATION, Sampled, Trajectory, get_task, load_trajectory, sample_training_task
 
 X_CENTER = 55e-6
@@ -157,6 +167,13 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
       error), ``sensor_resolution`` (the input's quantisation), ``sensor_latency`` and
       ``breakdown``. For example ``gym.make("DEAActuator-v0", sensor_noise=False,
       sensor_latency=False)`` is the twin with a perfect sensor. The vector env takes them too.
+    - ``disturbance``: ``None`` (default: nothing happens during an episode, as in the paper), a
+      name of ``dea_gym.plant.DISTURBANCES`` (``"load-step"``: 20 mN on the mass from 0.5 s to
+      1.5 s; ``"load-sine"``: 10 mN at 3 Hz; ``"offset-drift"``: the sensor's zero drifting by
+      2 um/s; ``"mass-step"``: the moving mass +30 % at 1 s) or a ``dea_gym.plant.Disturbance`` of
+      your own (load steps and a sinusoidal load in N, a drift in m/s, a mass step). It runs on
+      the episode's clock; the agent's open-loop experiments before the episode do not see it.
+      Train with it as with any option; the vector env takes it too.
 
     ```python
     import gymnasium as gym
@@ -169,8 +186,8 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Version History
 
-    - v0: initial release. Within v0, the keyword options that switch the profile's effects off
-      were added (their defaults leave every number as it was).
+    - v0: initial release. Within v0, the keyword options that switch the profile's effects off,
+      and ``disturbance``, were added (their defaults leave every number as it was).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
@@ -191,6 +208,7 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         sensor_resolution: bool = True,
         sensor_latency: bool = True,
         breakdown: bool = True,
+        disturbance: str | Disturbance | None = None,
     ) -> None:
         dt = check_dt(dt)
         switches = {
@@ -220,6 +238,8 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         off = [name for name, on in switches.items() if not on]
         if off:
             self.base_config = without_effects(self.base_config, off)
+        if disturbance is not None:
+            self.base_config = replace(self.base_config, disturbance=as_disturbance(disturbance))
         self.plant_name = plant if isinstance(plant, str) else "custom"
         self.randomization = as_randomization(randomize)
         if self.randomization is not None:

@@ -207,7 +207,7 @@ class DEAActuatorVectorEnv(VectorEnv):
             x=plant.x,
             delayed=plant.delayed,
             noise=plant.sensor_noise,
-            offset=plant.sensor_offset,
+            offset=plant.reading_offset,
             normals=self.noise.normals,
             noise_start=self.noise.start,
             noise_used=self.noise.used,

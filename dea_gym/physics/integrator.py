@@ -41,13 +41,14 @@ def _moved(state: tuple, a, rates: tuple) -> tuple:
 
 
 @jitable(inline=True)
-def rk4_substep(state: tuple, v_start, v_mid, v_end, p, h: float) -> tuple:
+def rk4_substep(state: tuple, v_start, v_mid, v_end, p, h: float, load=0.0) -> tuple:
     """``state`` (see :func:`model.derivatives`) after one RK4 substep of length ``h``, the input
-    being ``v_start``, ``v_mid`` and ``v_end`` at its start, middle and end."""
-    k1 = model.derivatives(state, v_start, p)
-    k2 = model.derivatives(_moved(state, 0.5 * h, k1), v_mid, p)
-    k3 = model.derivatives(_moved(state, 0.5 * h, k2), v_mid, p)
-    k4 = model.derivatives(_moved(state, h, k3), v_end, p)
+    being ``v_start``, ``v_mid`` and ``v_end`` at its start, middle and end, the external ``load``
+    (N) held."""
+    k1 = model.derivatives(state, v_start, p, load)
+    k2 = model.derivatives(_moved(state, 0.5 * h, k1), v_mid, p, load)
+    k3 = model.derivatives(_moved(state, 0.5 * h, k2), v_mid, p, load)
+    k4 = model.derivatives(_moved(state, h, k3), v_end, p, load)
     out = state
     sixth = h / 6.0
     for j in range(len(state)):
@@ -56,11 +57,11 @@ def rk4_substep(state: tuple, v_start, v_mid, v_end, p, h: float) -> tuple:
 
 
 @jitable
-def advance(state: tuple, v0, u, decays, p, h: float) -> tuple:
+def advance(state: tuple, v0, u, decays, p, h: float, load=0.0) -> tuple:
     """``state`` after one RK4 substep of length ``h`` per row of ``decays``; each row holds the
     amplifier's decay (see :func:`lagged`) at the substep's stage times (:func:`stage_times`), the
     output going from ``v0`` towards the demand ``u``."""
     for i in range(len(decays)):
         d = decays[i]
-        state = rk4_substep(state, lagged(v0, u, d[0]), lagged(v0, u, d[1]), lagged(v0, u, d[2]), p, h)
+        state = rk4_substep(state, lagged(v0, u, d[0]), lagged(v0, u, d[1]), lagged(v0, u, d[2]), p, h, load)
     return state

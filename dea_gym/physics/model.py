@@ -118,8 +118,9 @@ def failure_code(lam, lam_dot, voltage, p: MembraneParams, breakdown_field):
 
 
 @jitable
-def derivatives(state: tuple, voltage, p: MembraneParams) -> tuple:
-    """Right-hand side of Eq. (1) with the viscoelastic branches, for a voltage on Part A.
+def derivatives(state: tuple, voltage, p: MembraneParams, load=0.0) -> tuple:
+    """Right-hand side of Eq. (1) with the viscoelastic branches, for a voltage on Part A and an
+    external ``load`` on the mass (N, positive the way the voltage pushes it; 0 in the paper).
 
     ``state`` is the tuple ``(lam, lam_dot, q_1, ..., q_n)``, of floats (one plant) or of arrays (a
     batch); the result is the tuple of their rates. The branches relax as ``q_k' = (lam - q_k) / tau_k``.
@@ -127,7 +128,7 @@ def derivatives(state: tuple, voltage, p: MembraneParams) -> tuple:
     lam = state[0]
     lam_dot = state[1]
     shape = spring_shape(lam, p)
-    force = p.G * p.mu * shape + electrostatic_factor(lam, p) * voltage * voltage - p.c * lam_dot
+    force = p.G * p.mu * shape + electrostatic_factor(lam, p) * voltage * voltage - p.c * lam_dot + load / p.L1
     rates = state
     for k in range(len(state) - 2):
         q_k = state[2 + k]

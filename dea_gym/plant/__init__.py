@@ -8,6 +8,8 @@ One module per part:
 - :mod:`~dea_gym.plant.profiles`: the named configurations users refer to, ``nominal`` (exactly
   Eq. (1) with the paper's identified parameters, ideal hardware) and the calibrated digital twins
   of the paper's rig (:data:`TWIN_MEMBERS`), read from ``dea_gym/data``;
+- :mod:`~dea_gym.plant.disturbance`: :class:`Disturbance`, what happens to a plant during an
+  episode (a load on the mass, a drifting sensor zero, a mass step), and the named scenarios;
 - :mod:`~dea_gym.plant.randomization`: :class:`Randomization`, which draws a configuration around
   a profile;
 - :mod:`~dea_gym.plant.period`: one control period, DAC, amplifier, RK4 over Eq. (1) and the
@@ -17,6 +19,7 @@ One module per part:
 """
 
 from dea_gym.plant.config import EFFECTS, PlantConfig, without_effects
+from dea_gym.plant.disturbance import DISTURBANCES, Disturbance, as_disturbance
 from dea_gym.plant.profiles import (
     HARDWARE,
     HARDWARE_DATA,
@@ -41,6 +44,7 @@ from dea_gym.plant.simulator import Plant, Response, run_open_loop
 
 __all__ = [
     "DEFAULT_RANGES",
+    "DISTURBANCES",
     "EFFECTS",
     "HARDWARE",
     "HARDWARE_DATA",
@@ -48,11 +52,13 @@ __all__ = [
     "RANDOMIZABLE",
     "TWIN_FIELDS",
     "TWIN_MEMBERS",
+    "Disturbance",
     "Plant",
     "PlantConfig",
     "Randomization",
     "RandomizeArg",
     "Response",
+    "as_disturbance",
     "as_randomization",
     "get_profile",
     "load_hardware",

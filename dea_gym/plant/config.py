@@ -11,6 +11,7 @@ import numpy as np
 
 from dea_gym.hardware import DAC, Amplifier, Sensor
 from dea_gym.physics.params import PAPER, MembraneParams, check_range
+from dea_gym.plant.disturbance import Disturbance
 
 
 @dataclass(frozen=True)
@@ -33,11 +34,18 @@ class PlantConfig:
     """True field Phi lam1A lam2p / H (V/m) above which the membrane breaks down; inf: never."""
     substeps: int = 8
     """RK4 substeps per control period (8 at 1 ms keeps the error below 1 nm; see the tests)."""
+    disturbance: Disturbance | None = None
+    """What happens to the plant during an episode (a load, a drifting sensor zero, a mass change);
+    ``None``: nothing, as in the paper."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.substeps, (int, np.integer)) or not 1 <= self.substeps <= 1000:
             raise ValueError(f"PlantConfig.substeps must be an integer in [1, 1000]; got {self.substeps!r}")
         check_range("PlantConfig.breakdown_field", self.breakdown_field, allow_inf=True)
+        if self.disturbance is not None and not isinstance(self.disturbance, Disturbance):
+            raise ValueError(
+                f"PlantConfig.disturbance must be None or a dea_gym.plant.Disturbance; got {self.disturbance!r:.60}"
+            )
 
     def batch(self, n: int) -> PlantConfig:
         """``n`` copies of this plant as one batch configuration (its mass an array of ``n``; a

@@ -164,15 +164,17 @@ if ENABLED:
         constants: np.ndarray,
         rig: tuple,
         h: float,
+        load: float,
     ) -> tuple[tuple, float, int]:
         """One period of one plant (``state`` a tuple of floats, ``voltage`` the amplifier's output,
         ``decays`` of shape ``(substeps, 3)``, ``constants`` from :func:`pack`, ``rig`` the values of
-        a :class:`Rig` as a plain tuple: numba types a named one much slower): the new state, the
-        output at the period's end and the new state's :func:`model.failure_code`."""
+        a :class:`Rig` as a plain tuple: numba types a named one much slower, ``load`` the external
+        force on the mass, N): the new state, the output at the period's end and the new state's
+        :func:`model.failure_code`."""
         rig = Rig(*rig)
         p = _unpack(constants, 0)
         v0, u = drive(command, voltage, rig)
-        new = advance(state, v0, u, decays, p, h)
+        new = advance(state, v0, u, decays, p, h, load)
         v = lagged(v0, u, end_decay)
         return new, v, model.failure_code(new[0], new[1], v, p, rig.breakdown_field)
 
@@ -185,7 +187,7 @@ if ENABLED:
                 new[j, i] = state[j, i]
 
     @numba.njit(cache=False, error_model="numpy", nogil=True)
-    def _advance_members(state, v0, u, decays, constants, h, zeros, lo, hi) -> None:
+    def _advance_members(state, v0, u, decays, constants, h, load, zeros, lo, hi) -> None:
         # lo and hi are unsigned, so the indices need no wrap-around of negative values: with that,
         # and each member's state a tuple, LLVM vectorises the loop over members.
         for s in range(decays.shape[0]):
@@ -201,6 +203,7 @@ if ENABLED:
                     lagged(a, b, decays[s, 2, i]),
                     _unpack(constants, i),
                     h,
+                    load[i],
                 )
                 for j in range(len(zeros)):
                     state[j, i] = x[j]
@@ -219,12 +222,13 @@ if ENABLED:
 
     @numba.njit(cache=False, parallel=True)
     def step_batch(
-        state, voltage, codes, command, decays, end_decay, constants, rig, h, zeros, past, head, x, drives, new
+        state, voltage, codes, command, decays, end_decay, constants, rig, h, load, zeros, past, head, x, drives, new
     ) -> None:
         """One period of every member of a batch, in place: ``state`` of shape ``(n, batch)``,
         ``voltage`` (the amplifier's outputs), ``codes`` (failure codes: a member that failed
         holds still), ``command`` ``(batch,)``, ``decays`` ``(substeps, 3, batch)``, ``end_decay``
-        ``(batch,)``, ``constants`` from :func:`pack`, ``rig`` as for :func:`step_one`, ``zeros`` a
+        ``(batch,)``, ``constants`` from :func:`pack`, ``rig`` as for :func:`step_one`, ``load``
+        ``(batch,)`` the external forces on the masses (N), ``zeros`` a
         tuple of ``n`` zeros (it fixes the state's length when compiling). The new displacements go
         into ``x`` and row ``head`` of the sensor's delay line ``past``; ``drives`` ``(3, batch)`` and
         ``new`` (like ``state``) are scratch. The members are split into one contiguous share per
@@ -235,5 +239,5 @@ if ENABLED:
         for k in numba.prange(shares):
             lo, hi = np.uint64(k * n // shares), np.uint64((k + 1) * n // shares)
             _drive_members(state, new, voltage, command, end_decay, rig, drives, lo, hi)
-            _advance_members(new, drives[0], drives[1], decays, constants, h, zeros, lo, hi)
+            _advance_members(new, drives[0], drives[1], decays, constants, h, load, zeros, lo, hi)
             _commit_members(state, new, voltage, codes, drives, constants, rig, past, head, x, lo, hi)

@@ -16,6 +16,9 @@ from dea_gym.physics.model import FAILURES
 from dea_gym.plant import period
 from dea_gym.plant.config import PlantConfig
 
+_MASS = period.SCALARS.index("M")
+"""The row of the moving mass in a plant's parameters (:func:`period.pack`)."""
+
 
 class Plant:
     """The state of one plant instance, or of a batch when the configuration has array fields.
@@ -29,6 +32,10 @@ class Plant:
     :attr:`params` (the membrane, as :func:`period.pack` lays it out), :attr:`sensor_noise`,
     :attr:`sensor_offset` and :attr:`amp_bandwidth`, copied from the configuration and rewritten
     member by member by :meth:`set_members` (the configuration itself is never written).
+
+    A configuration's :class:`~dea_gym.plant.Disturbance` runs on :attr:`elapsed`, the periods since
+    each member's reset: its load goes into every period's physics, its mass step rewrites the mass
+    (of the plant's own parameters), and its drift is added to the sensor's zero error.
     """
 
     def __init__(self, config: PlantConfig, rng: np.random.Generator | None = None) -> None:
@@ -41,6 +48,7 @@ class Plant:
             shape = self.batch_shape
             self.params = period.pack(m, shape[0])
             self.p = period.unpacked(self.params, m.n_branches)
+            self._mass = self.params[_MASS].copy()  # each member's mass before any mass step
             self.sensor_noise, self.sensor_offset, self.amp_bandwidth = (
                 np.array(np.broadcast_to(np.asarray(v, dtype=float), shape))
                 for v in (sensor.noise, sensor.offset, amp.bandwidth)
@@ -52,6 +60,8 @@ class Plant:
             self.sensor_noise, self.sensor_offset, self.amp_bandwidth = sensor.noise, sensor.offset, amp.bandwidth
             self._step = self._step_one_compiled if self._compiled else self._step_one_python
         self._periods: dict[float, tuple[Any, Any, period.Rig, tuple]] = {}
+        self.disturbance = config.disturbance
+        self._dt = 0.0  # the control period, from the first step on (the disturbance's clock)
         self.reset(rng)
 
     def reset(self, rng: np.random.Generator | None = None) -> None:
@@ -74,12 +84,27 @@ class Plant:
             self._drives = np.empty((3, *self.batch_shape))
         self._zeros = (0.0,) * len(self.state)  # the state's length, as the batch kernel compiles for it
         self._head = 0
+        self.elapsed = np.zeros(self.batch_shape, dtype=np.int64) if self.batch_shape else 0
+        """Control periods since the reset (of each member of a batch)."""
+        self._load = np.zeros(self.batch_shape) if self.batch_shape else 0.0
+        self._mass_stepped = np.zeros(self.batch_shape, dtype=bool) if self.batch_shape else False
+        self._set_mass(self._mass if self.batch_shape else self.config.membrane.M)
+
+    def _set_mass(self, mass, rows: np.ndarray | None = None) -> None:
+        """The moving mass (kg) of the plant, or of the members ``rows`` of a batch."""
+        if self.batch_shape:
+            self.params[_MASS, slice(None) if rows is None else rows] = mass
+        elif mass != self.p.M:
+            self.p = self.p.replace(M=mass)
+            if self.params is not None:
+                self.params[_MASS, 0] = mass
 
     def set_members(self, rows: np.ndarray, drawn: PlantConfig) -> None:
         """Give the members ``rows`` of a batch the parameters of ``drawn``, a batch configuration of
         ``len(rows)`` members with the same structure (its membrane, sensor noise and zero error,
         amplifier bandwidth); call :meth:`reset_members` for them next."""
         self.params[:, rows] = period.pack(drawn.membrane, len(rows))
+        self._mass[rows] = self.params[_MASS, rows]
         self.sensor_noise[rows] = drawn.sensor.noise
         self.sensor_offset[rows] = drawn.sensor.offset
         self.amp_bandwidth[rows] = drawn.amplifier.bandwidth
@@ -91,6 +116,11 @@ class Plant:
     def reset_members(self, mask: np.ndarray) -> None:
         """Back to rest for the members of a batch where ``mask`` is true, as :meth:`reset` does for all."""
         rows = np.flatnonzero(mask)
+        stepped = rows[self._mass_stepped[rows]]
+        if stepped.size:
+            self._set_mass(self._mass[stepped], stepped)
+            self._mass_stepped[stepped] = False
+        self.elapsed[rows] = 0
         self.state[:, rows] = np.array(model.rest_state(self.p, self.p.prestretch1[rows]))
         self.voltage = np.where(mask, 0.0, self.voltage)
         self.failure_code = np.where(mask, 0, self.failure_code).astype(np.int8)
@@ -152,7 +182,34 @@ class Plant:
         """
         if self.failure is not None:
             return
+        self._dt = dt
+        if self.disturbance is not None:
+            self._disturb(self.elapsed * dt)
         self._step(command, dt)
+        self.elapsed += 1
+
+    def _disturb(self, t) -> None:
+        """Apply the disturbance at the start of a period at time ``t`` (s since each reset): the
+        load over the period and, once its time has come, the mass step."""
+        d = self.disturbance
+        if d.has_load:
+            self._load = d.load(t) if self.batch_shape else float(d.load(t))
+        if d.mass_step is not None:
+            start, factor = d.mass_step
+            due = (t >= start) & ~self._mass_stepped
+            if self.batch_shape and due.any():
+                rows = np.flatnonzero(due)
+                self._set_mass(self._mass[rows] * factor, rows)
+            elif not self.batch_shape and due:
+                self._set_mass(self.config.membrane.M * factor)
+            self._mass_stepped = self._mass_stepped | due
+
+    @property
+    def reading_offset(self):
+        """The sensor's zero error now, m: :attr:`sensor_offset`, plus the disturbance's drift."""
+        if self.disturbance is None or self.disturbance.offset_drift == 0.0:
+            return self.sensor_offset
+        return self.sensor_offset + self.disturbance.offset_drift * self.elapsed * self._dt
 
     def _step_one_compiled(self, command, dt: float) -> None:
         decays, end_decay, _, rig_values = self._period(dt)
@@ -165,6 +222,7 @@ class Plant:
             self.params,
             rig_values,
             dt / self.config.substeps,
+            self._load,
         )
         self._commit_one(new, v, code)
 
@@ -172,7 +230,7 @@ class Plant:
         decays, end_decay, rig, _ = self._period(dt)
         v0, u = period.drive(float(command), self.voltage, rig)
         v = integrator.lagged(v0, u, end_decay)
-        new = integrator.advance(self.state, v0, u, decays, self.p, dt / self.config.substeps)
+        new = integrator.advance(self.state, v0, u, decays, self.p, dt / self.config.substeps, self._load)
         self._commit_one(new, v, int(model.failure_code(new[0], new[1], v, self.p, rig.breakdown_field)))
 
     def _commit_one(self, new: tuple, v: float, code: int) -> None:
@@ -202,6 +260,7 @@ class Plant:
             self.params,
             rig_values,
             dt / self.config.substeps,
+            self._load,
             self._zeros,
             self._past,
             self._head,
@@ -215,7 +274,7 @@ class Plant:
         decays, end_decay, rig, _ = self._period(dt)
         v0, u = period.drive(np.asarray(command, dtype=float), self.voltage, rig)
         v = integrator.lagged(v0, u, end_decay)
-        new = integrator.advance(tuple(self.state), v0, u, decays, self.p, dt / self.config.substeps)
+        new = integrator.advance(tuple(self.state), v0, u, decays, self.p, dt / self.config.substeps, self._load)
         code = model.failure_code(new[0], new[1], v, self.p, rig.breakdown_field)
         failed_before = self.failure_code > 0
         keep = failed_before | (code == 3)  # a failed member holds still; a non-finite step is discarded
@@ -235,7 +294,7 @@ class Plant:
         """One sensor reading of the displacement, m."""
         sensor = self.config.sensor
         return sensor_reading(
-            self._past[self._head], self.rng, self.sensor_noise, sensor.resolution, self.sensor_offset
+            self._past[self._head], self.rng, self.sensor_noise, sensor.resolution, self.reading_offset
         )
 
 
