@@ -53,7 +53,7 @@ from baselines.latency import LATENCY_FAMILY, identify_step
 from baselines.mpc import NOISE_EXPERIMENT, box_qp
 from baselines.observation import measured_displacement
 from baselines.shaped_feedforward import ShapedFeedforward, smoothed_reference
-from baselines.visco_feedforward import identify, identify_dynamics, visco_voltages
+from baselines.visco_feedforward import identified_stats, identify, identify_dynamics, visco_voltages
 from dea_gym.agents import AgentContext, Knowledge
 from dea_gym.physics import model
 from dea_gym.physics.params import MembraneParams
@@ -265,21 +265,11 @@ class NMPC(Agent):
         self._n = n
         self._top = context.v_max**2
         self._k = 0
-        self.stats = {
-            "clipped": clipped,
+        self.stats = identified_stats(fitted, step, residual, clipped) | {
             "constrained": 0,
-            "latency": step.latency,
-            "amp_bandwidth_hz": step.bandwidth,
             "sensor_noise_um": noise / 1e-6,
             "sensor_zero_um": self._zero / 1e-6,
-            "fit_residual": residual,
-            "mu_kpa": fitted.mu / 1e3,
-            "M_g": fitted.M * 1e3,
-            "c": fitted.c,
         }
-        for i, (mu_k, tau_k) in enumerate(zip(fitted.visco_mu, fitted.visco_tau, strict=True)):
-            self.stats[f"branch{i + 1}_kpa"] = mu_k / 1e3
-            self.stats[f"branch{i + 1}_tau_s"] = tau_k
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         k, horizon = min(self._k, self._n), self.horizon

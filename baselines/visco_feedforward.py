@@ -38,7 +38,7 @@ from scipy.optimize import nnls
 from scipy.signal import butter, filtfilt, lfilter
 
 from baselines.feedforward import Feedforward, feedforward_voltages, lag_inverse
-from baselines.latency import LATENCY_FAMILY, identify_step, run_aligned
+from baselines.latency import LATENCY_FAMILY, StepFit, identify_step, run_aligned
 from baselines.shaped_feedforward import ShapedFeedforward, smoothed_reference
 from dea_gym.agents import AgentContext, Knowledge
 from dea_gym.physics import model
@@ -218,6 +218,25 @@ def visco_voltages(task: Trajectory, dt: float, n: int, p: MembraneParams) -> tu
     return np.sqrt(np.maximum(phi_sq, 0.0)), int(np.count_nonzero(phi_sq < 0.0))
 
 
+def identified_stats(fitted: MembraneParams, step: StepFit, residual: float, clipped: int) -> dict[str, float]:
+    """The ``stats`` of an agent built on :func:`identify_dynamics`: the periods its feedforward
+    clips at 0 V, the step experiment's latency and bandwidth, the staircase fit's residual, and the
+    identified values (moduli kPa, times s, mass g, damping N s/m)."""
+    stats = {
+        "clipped": clipped,
+        "latency": step.latency,
+        "amp_bandwidth_hz": step.bandwidth,
+        "fit_residual": residual,
+        "mu_kpa": fitted.mu / 1e3,
+        "M_g": fitted.M * 1e3,
+        "c": fitted.c,
+    }
+    for i, (mu_k, tau_k) in enumerate(zip(fitted.visco_mu, fitted.visco_tau, strict=True)):
+        stats[f"branch{i + 1}_kpa"] = mu_k / 1e3
+        stats[f"branch{i + 1}_tau_s"] = tau_k
+    return stats
+
+
 class ViscoFeedforward(Feedforward):
     """Eq. (2) with viscoelastic branches identified on the plant instance (module doc).
 
@@ -250,16 +269,5 @@ class ViscoFeedforward(Feedforward):
         )
         volts, clipped = visco_voltages(reference, context.dt, task.steps(context.dt), fitted)
         self._voltages = lag_inverse(volts * volts, step.bandwidth, context.dt, context.v_max)
-        self.stats = {
-            "clipped": clipped,
-            "latency": step.latency,
-            "amp_bandwidth_hz": step.bandwidth,
-            "fit_residual": residual,
-            "mu_kpa": fitted.mu / 1e3,
-            "M_g": fitted.M * 1e3,
-            "c": fitted.c,
-        }
-        for i, (mu_k, tau_k) in enumerate(zip(fitted.visco_mu, fitted.visco_tau, strict=True)):
-            self.stats[f"branch{i + 1}_kpa"] = mu_k / 1e3
-            self.stats[f"branch{i + 1}_tau_s"] = tau_k
+        self.stats = identified_stats(fitted, step, residual, clipped)
         self._k = 0

@@ -85,24 +85,39 @@ def _print_evaluation(what: str, results: dict[str, dict], args: argparse.Namesp
 
 
 def cmd_benchmark(args: argparse.Namespace) -> int:
-    from dea_gym.benchmark import BenchmarkSpec, CellFailed, OutputLocked, run_benchmark
-    from dea_gym.benchmark.grid import DEFAULT_PLANTS, default_profiles
+    from dea_gym.benchmark.grid import TRACKS
 
     if args.quick and args.plants is not None:
         raise ValueError("--quick runs 0 randomised plants; leave out --plants or --quick")
-    plants = 0 if args.quick else DEFAULT_PLANTS if args.plants is None else args.plants
-    out = args.out or ("results/quick" if args.quick else "results")
+    tracks = list(TRACKS) if args.track == "all" else [args.track]
+    if args.plant and len(tracks) > 1:
+        raise ValueError("--plant picks the plants of one track; with --track all leave it out")
+    base = Path(args.out or ("results/quick" if args.quick else "results"))
+    for track in tracks:
+        status = _benchmark_track(args, track, base if track == TRACKS[0] else base / track)
+        if status:
+            return status
+    return 0
+
+
+def _benchmark_track(args: argparse.Namespace, track: str, out: Path) -> int:
+    """``dea-gym benchmark`` of one track into ``out`` (the in-distribution track into the output
+    folder itself, every other into a folder of its name inside it)."""
+    from dea_gym.benchmark import BenchmarkSpec, CellFailed, OutputLocked, run_benchmark
+    from dea_gym.benchmark.grid import track_plants, track_profiles
+
+    plants = 0 if args.quick else track_plants(track) if args.plants is None else args.plants
     spec = BenchmarkSpec(
         agents=args.agents,
         tasks=args.tasks,
         plants=plants,
-        profiles=args.plant or default_profiles(),
+        profiles=args.plant or track_profiles(track),
         dt=args.dt * 1e-3,
     )
     if args.agents == "all":
-        print(f"agents: {', '.join(spec.agents)}", file=sys.stderr)
+        print(f"track {track}, agents: {', '.join(spec.agents)}", file=sys.stderr)
     command = (
-        f"dea-gym benchmark --agents {args.agents} --tasks {args.tasks} --plants {plants} "
+        f"dea-gym benchmark --track {track} --agents {args.agents} --tasks {args.tasks} --plants {plants} "
         f"--plant {','.join(spec.profiles)} --dt {args.dt:g} --out {out}"
     )
     try:
@@ -110,7 +125,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     except (OutputLocked, CellFailed) as e:
         print(f"dea-gym benchmark: {e}", file=sys.stderr)
         return 1
-    print((Path(out) / "leaderboard.md").read_text())
+    print((out / "leaderboard.md").read_text())
     return 0
 
 
@@ -166,18 +181,26 @@ def build_parser() -> argparse.ArgumentParser:
         default="all",
         help=f"'all' (every named agent) or a comma list of agent names and factories {AGENT_PATH}",
     )
+    bm.add_argument(
+        "--track",
+        default="in-distribution",
+        choices=("in-distribution", "out-of-distribution", "disturbance", "all"),
+        help="which plants: in-distribution (default: the twins and randomised draws from the training ranges), "
+        "out-of-distribution (nominal and the twin changed beyond those ranges, into OUT/out-of-distribution), "
+        "disturbance (the twin with a load, a drifting sensor zero or a mass step, into OUT/disturbance), or all",
+    )
     bm.add_argument("--tasks", default="all", help=f"'all' or a comma list of {list(PAPER_TASKS)}")
     bm.add_argument(
         "--plants",
         type=int,
         default=None,
-        help="held-out randomised plants of each profile besides its calibrated one (default 3)",
+        help="held-out randomised plants of each profile besides its calibrated one "
+        "(default: 3 in distribution, 0 on the other tracks)",
     )
     bm.add_argument(
         "--plant",
         default=None,
-        help=f"plant profile or comma list of profiles of {sorted(PROFILES)} "
-        "(default: the ensemble of twins, else nominal)",
+        help=f"plant profile or comma list of profiles of {sorted(PROFILES)} (default: the track's)",
     )
     bm.add_argument("--dt", type=float, default=1.0, help="control period in ms (default 1)")
     bm.add_argument("--executor", default="process", choices=EXECUTORS, help="where cells run (default: process pool)")

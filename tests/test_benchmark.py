@@ -383,3 +383,24 @@ def test_no_damaged_cell_file_is_taken_for_a_sound_one(reference):
     for i in range(len(good)):
         payload, problem = verify(good[:i] + bytes([good[i] ^ 0x01]) + good[i + 1 :], cell, source)
         assert payload == expected if problem is None else payload is None
+
+
+def test_track_all_writes_a_leaderboard_per_track_and_the_tracks_table(tmp_path, capsys):
+    """``--track all``: the in-distribution leaderboard in OUT, the other two in OUT/<track>, each on
+    its track's plants; the tracks table ranks the agent on each, from those files."""
+    from dea_gym.benchmark.grid import TRACKS, track_profiles
+    from dea_gym.publish import _tracks
+
+    args = ["benchmark", "--track", "all", "--agents", "feedforward,pid", "--tasks", TASK, "--plants", "0"]
+    assert cli.main([*args, "--executor", "serial", "--out", str(tmp_path)]) == 0
+    for i, track in enumerate(TRACKS):
+        board = json.loads(((tmp_path if i == 0 else tmp_path / track) / "leaderboard.json").read_text())
+        assert board["spec"]["profiles"] == list(track_profiles(track))
+        assert f"--track {track} " in board["command"]
+    assert track_profiles("out-of-distribution")[0] == "nominal"
+    assert all(p.startswith("twin+") for p in track_profiles("disturbance"))
+    table = _tracks(tmp_path)
+    assert "| feedforward " in table and "| pid " in table and "rank OOD" in table
+    capsys.readouterr()
+    assert cli.main([*args, "--plant", "twin", "--out", str(tmp_path / "x")]) == 2
+    assert "--plant picks the plants of one track" in capsys.readouterr().err

@@ -34,7 +34,7 @@ from dea_gym.agents.registry import (
 )
 from dea_gym.benchmark.seeds import MAX_EVALUATION_PLANTS, evaluation_seed
 from dea_gym.envs.dea_actuator import check_dt
-from dea_gym.plant import PROFILES, TWIN_MEMBERS
+from dea_gym.plant import DISTURBED, OUT_OF_DISTRIBUTION, PROFILES, TWIN_MEMBERS
 from dea_gym.tasks import PAPER_TASKS
 
 DEFAULT_PLANTS = 3
@@ -49,6 +49,29 @@ def default_profiles() -> tuple[str, ...]:
     """The leaderboard's plant profiles: the ensemble of calibrated twins
     (:data:`dea_gym.plant.TWIN_MEMBERS`, ``twin`` first) where it exists, else ``("nominal",)``."""
     return tuple(m for m in TWIN_MEMBERS if m in PROFILES) or ("nominal",)
+
+
+TRACKS = ("in-distribution", "out-of-distribution", "disturbance")
+"""The benchmark's tracks: today's plants (the twins and randomised draws from the training ranges),
+plants beyond those ranges (:data:`dea_gym.plant.OUT_OF_DISTRIBUTION` and Eq. (1) itself), and the
+twin disturbed during the episode (:data:`dea_gym.plant.DISTURBED`)."""
+
+
+def track_profiles(track: str) -> tuple[str, ...]:
+    """The plant profiles of ``track`` (one of :data:`TRACKS`)."""
+    if track == "in-distribution":
+        return default_profiles()
+    if track == "out-of-distribution":
+        return ("nominal", *(n for n in OUT_OF_DISTRIBUTION if n in PROFILES))
+    if track == "disturbance":
+        return tuple(n for n in DISTURBED if n in PROFILES)
+    raise ValueError(f"track must be one of {list(TRACKS)}; got {track!r}")
+
+
+def track_plants(track: str) -> int:
+    """Randomised evaluation plants per profile of ``track``: :data:`DEFAULT_PLANTS` in distribution;
+    none on the others, whose plants are each named, fixed instances."""
+    return DEFAULT_PLANTS if track == "in-distribution" else 0
 
 
 def names_from(arg: str | Sequence[str], choices: Iterable[str], option: str) -> list[str]:

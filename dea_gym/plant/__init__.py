@@ -21,8 +21,10 @@ One module per part:
 from dea_gym.plant.config import EFFECTS, PlantConfig, without_effects
 from dea_gym.plant.disturbance import DISTURBANCES, Disturbance, as_disturbance
 from dea_gym.plant.profiles import (
+    DISTURBED,
     HARDWARE,
     HARDWARE_DATA,
+    OUT_OF_DISTRIBUTION,
     PROFILES,
     TWIN_FIELDS,
     TWIN_MEMBERS,
@@ -47,7 +49,9 @@ __all__ = [
     "DISTURBANCES",
     "EFFECTS",
     "HARDWARE",
+    "DISTURBED",
     "HARDWARE_DATA",
+    "OUT_OF_DISTRIBUTION",
     "PROFILES",
     "RANDOMIZABLE",
     "TWIN_FIELDS",

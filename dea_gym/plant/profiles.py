@@ -8,12 +8,14 @@ from __future__ import annotations
 import hashlib
 import json
 from collections.abc import Mapping
+from dataclasses import replace
 from importlib.resources import files
 from typing import Any
 
 from dea_gym.hardware import DAC, Amplifier, Sensor
 from dea_gym.physics.params import PAPER
 from dea_gym.plant.config import PlantConfig
+from dea_gym.plant.disturbance import DISTURBANCES
 
 HARDWARE_DATA = "hardware.json"
 """The rig's hardware as the twin models it, each value with its unit and source, in ``dea_gym/data``."""
@@ -118,11 +120,45 @@ def twin_reading(member: str) -> str:
 PROFILES: dict[str, PlantConfig] = {
     "nominal": PlantConfig(),
 }
-"""Named plant profiles: ``nominal`` (exactly Eq. (1), ideal hardware) and the calibrated digital
-twins of the paper's rig (:data:`TWIN_MEMBERS`; ``twin`` is the default)."""
+"""Named plant profiles: ``nominal`` (exactly Eq. (1), ideal hardware), the calibrated digital
+twins of the paper's rig (:data:`TWIN_MEMBERS`; ``twin`` is the default), and the twin changed
+beyond the training ranges (:data:`OUT_OF_DISTRIBUTION`) or disturbed (:data:`DISTURBED`)."""
 for _member in TWIN_MEMBERS:
     if (_values := load_twin_values(_member)) is not None:
         PROFILES[_member] = twin_config(_values)
+
+
+def _changed_twin(twin: PlantConfig, change: str) -> PlantConfig:
+    """The twin's calibrated plant with one of :data:`OUT_OF_DISTRIBUTION`'s changes."""
+    m, sensor, amp = twin.membrane, twin.sensor, twin.amplifier
+    changes = {
+        "ood-heavy": lambda: replace(twin, membrane=m.replace(M=1.3 * m.M)),
+        "ood-aged": lambda: replace(twin, membrane=m.replace(mu=0.85 * m.mu)),
+        "ood-visco": lambda: replace(twin, membrane=m.replace(visco_mu=tuple(2.0 * v for v in m.visco_mu))),
+        "ood-slow-amp": lambda: replace(twin, amplifier=replace(amp, bandwidth=0.5 * amp.bandwidth)),
+        "ood-noisy": lambda: replace(twin, sensor=replace(sensor, noise=2.0 * sensor.noise)),
+        "ood-late": lambda: replace(twin, sensor=replace(sensor, latency=sensor.latency + 1)),
+    }
+    return changes[change]()
+
+
+OUT_OF_DISTRIBUTION: dict[str, str] = {
+    "ood-heavy": "the moving mass +30 % (training draws +-5 %)",
+    "ood-aged": "an aged membrane: shear modulus -15 % (training draws +-10 %)",
+    "ood-visco": "the viscoelastic branches' moduli x2 (training draws 0.8-1.2x)",
+    "ood-slow-amp": "the amplifier's bandwidth x0.5 (training draws 0.7-1.4x)",
+    "ood-noisy": "the sensor's noise x2 (training draws 0.7-1.3x)",
+    "ood-late": "the sensor's latency +1 period (fixed in training)",
+}
+"""The plants of the benchmark's out-of-distribution track besides ``nominal``, name -> what differs
+from the twin's calibrated plant: each changes one thing beyond the ranges the RL agents were
+trained on (:data:`dea_gym.plant.DEFAULT_RANGES`)."""
+DISTURBED: dict[str, str] = {f"twin+{name}": name for name in DISTURBANCES}
+"""The plants of the benchmark's disturbance track, name -> its disturbance
+(:data:`dea_gym.plant.DISTURBANCES`): the twin's calibrated plant, disturbed during the episode."""
+if "twin" in PROFILES:
+    PROFILES.update({name: _changed_twin(PROFILES["twin"], name) for name in OUT_OF_DISTRIBUTION})
+    PROFILES.update({name: replace(PROFILES["twin"], disturbance=DISTURBANCES[d]) for name, d in DISTURBED.items()})
 
 
 def get_profile(name: str) -> PlantConfig:
