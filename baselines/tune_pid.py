@@ -5,7 +5,8 @@ Nelder-Mead search over ``log(kp, ki, kd, tf)`` (the anti-windup tracking time i
 ``tt = sqrt(Ti Td)``, ``Ti = kp / ki``, ``Td = kd / kp``, floored at the derivative filter's ``tf``,
 which is itself kept above ``TF_MIN``)
 that minimises the mean true e_rms of the ``pid`` and of the ``feedforward+pid`` agent, keeping
-3 dB of gain margin and 30 degrees of phase margin on every profile (:mod:`baselines.pid_margins`), over
+3 dB of gain margin and 30 degrees of phase margin on every plant profile, those of the
+out-of-distribution and disturbance tracks included (:mod:`baselines.pid_margins`), over
 ``--episodes`` references drawn from ``sample_training_task`` on randomised instances of each
 profile of ``--plant`` (seeds ``TUNING_SEEDS``, inside the training range below the validation and
 evaluation seeds of :mod:`baselines.rl.seeds`). The default profiles are the three twins and the
@@ -26,6 +27,7 @@ from baselines.feedforward_pid import FeedforwardPID
 from baselines.pid import PIDAgent, PIDGains
 from baselines.pid_margins import loop_polynomials, margins
 from dea_gym.evaluation import run_episode
+from dea_gym.plant import PROFILES
 from dea_gym.tasks import sample_training_task
 
 TUNING_SEED_START = 8_000
@@ -36,9 +38,9 @@ stays a filtered one, rolled off below the Nyquist frequency)."""
 FAILURE_COST = 1e3
 """e_rms (um) charged for an episode that ends in a failure."""
 MIN_GAIN_MARGIN_DB = 3.0
-"""Least gain margin (dB) the tuned loop keeps on every tuning profile."""
+"""Least gain margin (dB) the tuned loop keeps on every plant profile."""
 MIN_PHASE_MARGIN_DEG = 30.0
-"""Least phase margin (degrees) the tuned loop keeps on every tuning profile."""
+"""Least phase margin (degrees) the tuned loop keeps on every plant profile."""
 
 
 def gains_from(theta: np.ndarray) -> PIDGains:
@@ -51,12 +53,12 @@ def gains_from(theta: np.ndarray) -> PIDGains:
 
 def cost(theta: np.ndarray, agent_type: type[PIDAgent], plants: list[str], seeds: list[int]) -> float:
     """Mean true e_rms (um) of the agent with these gains over the tuning episodes of every plant;
-    gains whose linearised loop on one of the plants has less than ``MIN_GAIN_MARGIN_DB`` of gain
-    margin or ``MIN_PHASE_MARGIN_DEG`` of phase margin (:mod:`baselines.pid_margins`) cost
-    ``FAILURE_COST`` plus their shortfall, without an episode."""
+    gains whose linearised loop on one of the plant profiles (:data:`dea_gym.plant.PROFILES`) has
+    less than ``MIN_GAIN_MARGIN_DB`` of gain margin or ``MIN_PHASE_MARGIN_DEG`` of phase margin
+    (:mod:`baselines.pid_margins`) cost ``FAILURE_COST`` plus their shortfall, without an episode."""
     gains = gains_from(theta)
     shortfall = 0.0
-    for plant in plants:
+    for plant in PROFILES:
         gm, pm, pole = margins(*loop_polynomials(gains, plant))
         shortfall += max(MIN_GAIN_MARGIN_DB - gm, 0.0) + max(MIN_PHASE_MARGIN_DEG - pm, 0.0) / 10.0
         shortfall += 0.0 if pole < 1.0 else 10.0

@@ -25,9 +25,9 @@ from hypothesis.extra import numpy as hnp
 
 import dea_gym  # noqa: F401  registers the env
 from dea_gym.envs import DEAActuatorEnv
-from dea_gym.hardware import DAC
+from dea_gym.hardware import DAC, Amplifier, Sensor
 from dea_gym.physics.params import MembraneParams
-from dea_gym.plant import PROFILES, RANDOMIZABLE, Amplifier, PlantConfig, Sensor
+from dea_gym.plant import PROFILES, RANDOMIZABLE, PlantConfig
 from dea_gym.tasks import PAPER_TASKS, Chirp, Multisine, Sinusoid, Stair, Triangle
 
 SAYS_WHAT_IS_ALLOWED = re.compile(r"must|one of|allowed|takes none|unexpected keyword")

@@ -24,7 +24,8 @@ def test_a_gain_behind_two_periods_of_delay_has_its_closed_form_margins():
 
 @pytest.mark.parametrize("name", ["pid", "feedforward+pid"])
 def test_the_shipped_gains_are_stable_with_margin_on_every_profile(name):
-    """At least 3 dB of gain margin and 30 degrees of phase margin on Eq. (1) and on every twin."""
+    """At least 3 dB of gain margin and 30 degrees of phase margin on every plant profile: Eq. (1), the
+    twins, and the out-of-distribution and disturbance tracks' plants."""
     for plant in PROFILES:
         gm, pm, pole = margins(*loop_polynomials(load_gains(name), plant))
         assert pole < 1.0 and gm >= 3.0 and pm >= 30.0, (name, plant, gm, pm, pole)

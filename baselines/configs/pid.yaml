@@ -4,15 +4,15 @@
 # Made by: python -m baselines.tune_pid --agents NAME --episodes 6 --iterations 40
 # (Nelder-Mead on 6 training references on randomised instances of each of twin, twin-offset,
 # twin-creep and nominal, seeds 8000-8005; never the paper tasks or the evaluation plants; gains
-# with less than 3 dB of gain margin or 30 degrees of phase margin on one of those profiles'
-# linearised loops are refused), on the twins of twin data v2 (2026-12-16). The margins:
-# python -m baselines.pid_margins.
-pid:  # mean e_rms 13.165 um on 6 training episodes of each of the four profiles
-  kp: 0.0455758
-  ki: 25.2266
-  kd: 6.91248e-05
-  tf: 0.01681
-  tt: 0.01681
+# with less than 3 dB of gain margin or 30 degrees of phase margin on the linearised loop of one
+# plant profile, those of the out-of-distribution and disturbance tracks included, are refused),
+# on the twins of twin data v2 (2026-12-16). The margins: python -m baselines.pid_margins.
+pid:  # mean e_rms 13.400 um on 6 training episodes of each of the four profiles
+  kp: 0.0475592
+  ki: 22.3812
+  kd: 7.45654e-05
+  tf: 0.0168307
+  tt: 0.0168307
 feedforward+pid:  # mean e_rms 3.847 um on 6 training episodes of each of the four profiles
   kp: 9.8928e-05
   ki: 77.7484
