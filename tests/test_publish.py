@@ -12,8 +12,11 @@ def _copy(tmp_path: Path) -> Path:
     """A scratch root with the README, the docs pages and the generated files they copy from."""
     shutil.copy(ROOT / "README.md", tmp_path / "README.md")
     shutil.copytree(ROOT / "docs", tmp_path / "docs")
-    (tmp_path / "results" / "reproduce").mkdir(parents=True)
-    for name in ("leaderboard.md", "manifest.json", "reproduce/ensemble.md"):
+    for folder in ("reproduce", "out-of-distribution", "disturbance"):
+        (tmp_path / "results" / folder).mkdir(parents=True)
+    names = ["leaderboard.md", "leaderboard.json", "manifest.json", "reproduce/ensemble.md"]
+    names += [f"{track}/leaderboard.json" for track in ("out-of-distribution", "disturbance")]
+    for name in names:
         shutil.copy(ROOT / "results" / name, tmp_path / "results" / name)
     return tmp_path
 
