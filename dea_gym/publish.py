@@ -119,9 +119,8 @@ def _tracks(results: Path) -> str:
         + "`: rank and mean e_rms (µm) on each track (`in`: in distribution), the agent's mean on the twin's own "
         "plants in distribution (`twin`: the calibrated twin and the draws around it), and its out-of-distribution "
         "(OOD) and disturbance (dist.) means as multiples of that one (`x twin`): each plant of those tracks changes "
-        "the twin in one way. Per plant: [results/out-of-distribution/leaderboard.md]"
-        "(results/out-of-distribution/leaderboard.md), [results/disturbance/leaderboard.md]"
-        "(results/disturbance/leaderboard.md).",
+        "the twin in one way. Per plant: `results/out-of-distribution/leaderboard.md`, "
+        "`results/disturbance/leaderboard.md`.",
         "",
         markdown_table(headers, rows, 3),
         "",
