@@ -194,15 +194,18 @@ class Plant:
         d = self.disturbance
         if d.has_load:
             self._load = d.load(t) if self.batch_shape else float(d.load(t))
-        if d.mass_step is not None:
-            start, factor = d.mass_step
-            due = (t >= start) & ~self._mass_stepped
-            if self.batch_shape and due.any():
-                rows = np.flatnonzero(due)
-                self._set_mass(self._mass[rows] * factor, rows)
-            elif not self.batch_shape and due:
+        if d.mass_step is None:
+            return
+        start, factor = d.mass_step
+        if not self.batch_shape:
+            if t >= start and not self._mass_stepped:
                 self._set_mass(self.config.membrane.M * factor)
-            self._mass_stepped = self._mass_stepped | due
+                self._mass_stepped = True
+            return
+        rows = np.flatnonzero((t >= start) & ~self._mass_stepped)
+        if rows.size:
+            self._set_mass(self._mass[rows] * factor, rows)
+            self._mass_stepped[rows] = True
 
     @property
     def reading_offset(self):
