@@ -127,10 +127,6 @@ class Sensor:
             raise ValueError(f"Sensor.latency must be an integer number of samples in [0, 100]; got {self.latency!r}")
         check_range("Sensor.offset", self.offset, low=-1e-3, high=1e-3, low_inclusive=True)
 
-    def read(self, x, rng: np.random.Generator):
-        """One :func:`sensor_reading` of the (already delayed) true displacement ``x``."""
-        return sensor_reading(x, rng, self.noise, self.resolution, self.offset)
-
 
 def sensor_reading(x, rng: np.random.Generator, noise, resolution: float, offset):
     """One :func:`reading` of the (already delayed) true displacement ``x`` (a float, or an array

@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 from scipy.optimize import lsq_linear
+from sine_floor import Replay  # the script's folder is on sys.path when it runs
 
 from baselines.visco_feedforward import visco_voltages
 from dea_gym.benchmark.grid import DEFAULT_PLANTS, default_profiles
@@ -125,21 +126,6 @@ def floor(config: PlantConfig, task: Trajectory, dt: float, window: int, commit:
         for j in range(k, min(n, k + commit)):
             plant.step(float(np.sqrt(w[j] * KV2)), dt)
     return np.sqrt(w * KV2)
-
-
-class Replay:
-    """An agent that plays back a fixed voltage sequence (for the benchmark's own metrics)."""
-
-    def __init__(self, voltages: np.ndarray) -> None:
-        self.voltages, self.stats = voltages, {}
-
-    def reset(self, task: Trajectory, context) -> None:
-        self._context, self._k = context, 0
-
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        v = self.voltages[min(self._k, len(self.voltages) - 1)]
-        self._k += 1
-        return np.array([self._context.voltage_to_action(float(v))], dtype=np.float32)
 
 
 def main() -> None:

@@ -25,7 +25,7 @@ from hypothesis.extra import numpy as hnp
 
 import dea_gym  # noqa: F401  registers the env
 from dea_gym.envs import DEAActuatorEnv
-from dea_gym.hardware import DAC, Amplifier, Sensor
+from dea_gym.hardware import DAC, Amplifier, Sensor, sensor_reading
 from dea_gym.physics.params import MembraneParams
 from dea_gym.plant import PROFILES, RANDOMIZABLE, PlantConfig
 from dea_gym.tasks import PAPER_TASKS, Chirp, Multisine, Sinusoid, Stair, Triangle
@@ -597,5 +597,9 @@ def test_reset_arguments_the_fuzzer_found_are_refused(kwargs, error, message):
 def test_sensor_reads_a_displacement_beyond_its_rounding_range():
     """``round(x / resolution)`` overflowed for a displacement near float range (a diverged user plant)."""
     sensor = Sensor(resolution=1e-7)
-    assert sensor.read(1e305, np.random.default_rng(0)) == 1e305
-    assert sensor.read(np.array([1e305, 1.23e-6]), np.random.default_rng(0)).tolist() == [1e305, 1.2e-6]
+
+    def read(x):
+        return sensor_reading(x, np.random.default_rng(0), sensor.noise, sensor.resolution, sensor.offset)
+
+    assert read(1e305) == 1e305
+    assert read(np.array([1e305, 1.23e-6])).tolist() == [1e305, 1.2e-6]
