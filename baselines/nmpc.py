@@ -53,9 +53,10 @@ from baselines.latency import LATENCY_FAMILY, identify_step
 from baselines.mpc import NOISE_EXPERIMENT, box_qp
 from baselines.observation import measured_displacement
 from baselines.shaped_feedforward import ShapedFeedforward, smoothed_reference
-from baselines.visco_feedforward import identified_stats, identify, identify_dynamics, visco_voltages
+from baselines.visco_feedforward import identified_stats, identify, identify_dynamics
 from dea_gym.agents import AgentContext, Knowledge
 from dea_gym.physics import model
+from dea_gym.physics.feedforward import visco_voltages
 from dea_gym.physics.params import MembraneParams
 from dea_gym.tasks import Trajectory
 

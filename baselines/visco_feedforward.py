@@ -35,13 +35,14 @@ import math
 
 import numpy as np
 from scipy.optimize import nnls
-from scipy.signal import butter, filtfilt, lfilter
+from scipy.signal import butter, filtfilt
 
-from baselines.feedforward import Feedforward, feedforward_voltages, lag_inverse
+from baselines.feedforward import Feedforward, lag_inverse
 from baselines.latency import LATENCY_FAMILY, StepFit, identify_step, run_aligned
 from baselines.shaped_feedforward import ShapedFeedforward, smoothed_reference
 from dea_gym.agents import AgentContext, Knowledge
 from dea_gym.physics import model
+from dea_gym.physics.feedforward import branch_states, visco_voltages
 from dea_gym.physics.params import MembraneParams
 from dea_gym.tasks import Trajectory
 
@@ -72,17 +73,6 @@ CHIRP_AMPLITUDE = 15 * UM
 """Static displacement amplitude of the swept force, m (several times more at the resonance)."""
 FAST_TAU_GRID = tuple(float(v) for v in np.geomspace(2e-3, 0.1, 25))
 """Relaxation times searched for the fast branch, s."""
-
-
-def branch_states(lam: np.ndarray, taus: tuple[float, ...], dt: float, start: float) -> list[np.ndarray]:
-    """Stretch of each branch driven by the stretch record ``lam`` (one sample per ``dt``, starting
-    from ``start`` relaxed): the exact solution of ``q' = (lam - q) / tau`` for a held ``lam``."""
-    out = []
-    for tau in taus:
-        a = np.exp(-dt / tau)
-        q, _ = lfilter([1.0 - a], [1.0, -a], lam, zi=[a * start])
-        out.append(q)
-    return out
 
 
 def identify(context: AgentContext, latency: int = 0) -> tuple[MembraneParams, float]:
@@ -200,22 +190,6 @@ def identify_dynamics(
     mass = float(mass) if mass > 0.0 else p.M
     damping = float(damping) if damping > 0.0 else p.c
     return p.replace(M=mass, c=damping, visco_mu=tuple(m for m, _ in branches), visco_tau=tuple(t for _, t in branches))
-
-
-def visco_voltages(task: Trajectory, dt: float, n: int, p: MembraneParams) -> tuple[np.ndarray, int]:
-    """Eq. (2) of ``p`` with its Maxwell branches: the voltage per period that makes the model follow
-    ``task``; returns ``(voltages V, periods clipped at 0 V)``."""
-    elastic_only = p.replace(visco_mu=(), visco_tau=())
-    volts, _ = feedforward_voltages(task, dt, n, elastic_only)
-    mid = (np.arange(n) + 0.5) * dt
-    lam = model.stretch(task.position(mid), p)
-    shape = model.spring_shape(lam, p)
-    branches = sum(
-        model.branch_force(shape, q, mu_k, p)
-        for q, mu_k in zip(branch_states(lam, p.visco_tau, dt, p.prestretch1), p.visco_mu, strict=True)
-    )
-    phi_sq = volts * volts - branches / model.electrostatic_factor(lam, p)
-    return np.sqrt(np.maximum(phi_sq, 0.0)), int(np.count_nonzero(phi_sq < 0.0))
 
 
 def identified_stats(fitted: MembraneParams, step: StepFit, residual: float, clipped: int) -> dict[str, float]:

@@ -10,6 +10,7 @@ from importlib.metadata import entry_points
 from pathlib import Path
 
 from dea_gym.benchmark.executors import EXECUTORS
+from dea_gym.benchmark.oracle import DEFAULT_STORE
 from dea_gym.plant import PROFILES
 from dea_gym.tables import markdown_table
 from dea_gym.tasks import PAPER_TASKS
@@ -103,29 +104,56 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
 def _benchmark_track(args: argparse.Namespace, track: str, out: Path) -> int:
     """``dea-gym benchmark`` of one track into ``out`` (the in-distribution track into the output
     folder itself, every other into a folder of its name inside it)."""
-    from dea_gym.benchmark import BenchmarkSpec, CellFailed, OutputLocked, run_benchmark
-    from dea_gym.benchmark.grid import track_plants, track_profiles
+    from dea_gym.benchmark import CellFailed, OutputLocked, run_benchmark
+    from dea_gym.benchmark.oracle import FloorStore
 
-    plants = 0 if args.quick else track_plants(track) if args.plants is None else args.plants
-    spec = BenchmarkSpec(
-        agents=args.agents,
-        tasks=args.tasks,
-        plants=plants,
-        profiles=args.plant or track_profiles(track),
-        dt=args.dt * 1e-3,
-    )
+    spec = _track_spec(args, track, args.agents)
     if args.agents == "all":
         print(f"track {track}, agents: {', '.join(spec.agents)}", file=sys.stderr)
     command = (
-        f"dea-gym benchmark --track {track} --agents {args.agents} --tasks {args.tasks} --plants {plants} "
+        f"dea-gym benchmark --track {track} --agents {args.agents} --tasks {args.tasks} --plants {spec.plants} "
         f"--plant {','.join(spec.profiles)} --dt {args.dt:g} --out {out}"
     )
+    if args.oracle != "none":
+        command += f" --oracle {args.oracle}"
+    oracle = None if args.oracle == "none" else FloorStore(args.oracle)
     try:
-        run_benchmark(spec, out, args.executor, args.workers, args.address, command=command, fresh=args.fresh)
+        run_benchmark(
+            spec, out, args.executor, args.workers, args.address, command=command, fresh=args.fresh, oracle=oracle
+        )
     except (OutputLocked, CellFailed) as e:
         print(f"dea-gym benchmark: {e}", file=sys.stderr)
         return 1
     print((out / "leaderboard.md").read_text())
+    return 0
+
+
+def _track_spec(args: argparse.Namespace, track: str, agents: str):
+    """The grid of ``agents`` on ``track``'s plants (or ``--plant``'s) with the tasks, plants and dt of ``args``."""
+    from dea_gym.benchmark import BenchmarkSpec
+    from dea_gym.benchmark.grid import track_plants, track_profiles
+
+    plants = 0 if getattr(args, "quick", False) else track_plants(track) if args.plants is None else args.plants
+    profiles = args.plant or track_profiles(track)
+    return BenchmarkSpec(agents=agents, tasks=args.tasks, plants=plants, profiles=profiles, dt=args.dt * 1e-3)
+
+
+def cmd_oracle(args: argparse.Namespace) -> int:
+    from dea_gym.benchmark.grid import TRACKS
+    from dea_gym.benchmark.leaderboard import REFERENCE_AGENT
+    from dea_gym.benchmark.oracle import FloorStore, OracleSettings, floors
+
+    tracks = list(TRACKS) if args.track == "all" else [args.track]
+    if args.plant and len(tracks) > 1:
+        raise ValueError("--plant picks the plants of one track; with --track all leave it out")
+    store = FloorStore(args.store, OracleSettings(args.window, args.commit, args.iterations))
+
+    for track in tracks:
+        spec = _track_spec(args, track, REFERENCE_AGENT)  # the grid's plants; no agent runs
+        floor = floors(spec, store, lambda msg: print(msg, file=sys.stderr))
+        rows = [[task, profile, i, floor[(task, profile, i)]] for task, profile, i in floor]
+        print(f"oracle floor, track {track} ({store.path}):\n")
+        print(markdown_table(["task", "profile", "plant", "e_rms µm"], rows, 3) + "\n")
     return 0
 
 
@@ -145,6 +173,32 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         f"{Path(args.out)}/<plant>/reproduction.md and its figures"
     )
     return 0
+
+
+def _grid_options(parser: argparse.ArgumentParser) -> None:
+    """The options that pick a grid's plants and tasks (``benchmark`` and ``oracle``)."""
+    parser.add_argument(
+        "--track",
+        default="in-distribution",
+        choices=("in-distribution", "out-of-distribution", "disturbance", "all"),
+        help="which plants: in-distribution (default: the twins and randomised draws from the training ranges), "
+        "out-of-distribution (nominal and the twin changed beyond those ranges), disturbance (the twin with a "
+        "load, a drifting sensor zero or a mass step), or all",
+    )
+    parser.add_argument("--tasks", default="all", help=f"'all' or a comma list of {list(PAPER_TASKS)}")
+    parser.add_argument(
+        "--plants",
+        type=int,
+        default=None,
+        help="held-out randomised plants of each profile besides its calibrated one "
+        "(default: 3 in distribution, 0 on the other tracks)",
+    )
+    parser.add_argument(
+        "--plant",
+        default=None,
+        help=f"plant profile or comma list of profiles of {sorted(PROFILES)} (default: the track's)",
+    )
+    parser.add_argument("--dt", type=float, default=1.0, help="control period in ms (default 1)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -181,37 +235,38 @@ def build_parser() -> argparse.ArgumentParser:
         default="all",
         help=f"'all' (every named agent) or a comma list of agent names and factories {AGENT_PATH}",
     )
-    bm.add_argument(
-        "--track",
-        default="in-distribution",
-        choices=("in-distribution", "out-of-distribution", "disturbance", "all"),
-        help="which plants: in-distribution (default: the twins and randomised draws from the training ranges), "
-        "out-of-distribution (nominal and the twin changed beyond those ranges, into OUT/out-of-distribution), "
-        "disturbance (the twin with a load, a drifting sensor zero or a mass step, into OUT/disturbance), or all",
-    )
-    bm.add_argument("--tasks", default="all", help=f"'all' or a comma list of {list(PAPER_TASKS)}")
-    bm.add_argument(
-        "--plants",
-        type=int,
-        default=None,
-        help="held-out randomised plants of each profile besides its calibrated one "
-        "(default: 3 in distribution, 0 on the other tracks)",
-    )
-    bm.add_argument(
-        "--plant",
-        default=None,
-        help=f"plant profile or comma list of profiles of {sorted(PROFILES)} (default: the track's)",
-    )
-    bm.add_argument("--dt", type=float, default=1.0, help="control period in ms (default 1)")
+    _grid_options(bm)
     bm.add_argument("--executor", default="process", choices=EXECUTORS, help="where cells run (default: process pool)")
     bm.add_argument("--workers", type=int, default=None, help="parallel workers (default: all cores)")
     bm.add_argument(
         "--address", default=None, help="Ray cluster to join (with --executor ray; default: start a local one)"
     )
-    bm.add_argument("--out", default=None, help="output folder (default results/, or results/quick/ with --quick)")
+    bm.add_argument(
+        "--out",
+        default=None,
+        help="output folder (default results/, or results/quick/ with --quick); every track but "
+        "in-distribution into OUT/<track>",
+    )
     bm.add_argument("--quick", action="store_true", help="each profile's calibrated plant only (no randomised plants)")
     bm.add_argument("--fresh", action="store_true", help="discard the cells already in the output folder")
+    bm.add_argument(
+        "--oracle",
+        default=str(DEFAULT_STORE),
+        metavar="PATH|none",
+        help=f"the oracle floor's file, reused and completed (default {DEFAULT_STORE}; computing a missing "
+        "entry takes about 40 s per task and plant); 'none' leaves the oracle out",
+    )
     bm.set_defaults(func=cmd_benchmark)
+
+    op = sub.add_parser(
+        "oracle", help="the oracle floor of each paper task and evaluation plant (stored, resumable; a diagnostic)"
+    )
+    _grid_options(op)
+    op.add_argument("--window", type=int, default=300, help="periods optimised at a time (default 300)")
+    op.add_argument("--commit", type=int, default=150, help="periods kept of each window (default 150)")
+    op.add_argument("--iterations", type=int, default=6, help="Gauss-Newton iterations per window (default 6)")
+    op.add_argument("--store", default=str(DEFAULT_STORE), help=f"the floor's file (default {DEFAULT_STORE})")
+    op.set_defaults(func=cmd_oracle)
 
     from dea_gym import speed
 

@@ -1,4 +1,6 @@
-"""The physical floor of the 5 Hz sine: the least e_rms any voltage sequence in [0, 10 kV] can reach.
+"""The physical floor of the 5 Hz sine: the least e_rms any voltage sequence in [0, 10 kV] can reach,
+by one dense optimisation over the whole task, with where its error lies (the oracle floor of every
+task, :mod:`dea_gym.benchmark.oracle`, optimises by receding windows and reaches the same values here).
 
     PYTHONPATH=. python scripts/sine_floor.py [--plants 4] [--profile twin] [--iterations 12]
 
@@ -16,7 +18,7 @@ amplifier's ``[0, v_max]``):
   each step is a bounded linear least squares (:func:`baselines.ilc.bounded_least_squares`),
   halved until the true cost falls;
 - it starts from Eq. (2) of the true membrane with its Maxwell branches
-  (:func:`baselines.visco_feedforward.visco_voltages`, amplifier lag not inverted).
+  (:func:`dea_gym.physics.feedforward.visco_voltages`, amplifier lag not inverted).
 
 The optimum is then replayed through ``dea_gym.evaluation.run_episode`` on the plant as the
 benchmark runs it (DAC, sensor noise, latency: open loop, so noise and latency cannot change the
@@ -39,12 +41,13 @@ from dataclasses import replace
 import numpy as np
 
 from baselines.ilc import bounded_least_squares
-from baselines.visco_feedforward import visco_voltages
+from dea_gym.benchmark.oracle import Replay
 from dea_gym.benchmark.seeds import evaluation_seed
 from dea_gym.envs.dea_actuator import DEAActuatorEnv
 from dea_gym.evaluation import run_episode
+from dea_gym.physics.feedforward import visco_voltages
 from dea_gym.plant import PlantConfig, run_open_loop
-from dea_gym.tasks import Trajectory, get_task
+from dea_gym.tasks import get_task
 
 UM = 1e-6
 KV2 = 1e6
@@ -118,21 +121,6 @@ def optimise(
         if gain < 1e-4 * current:
             break
     return w
-
-
-class Replay:
-    """An agent that plays back a fixed voltage sequence (for the benchmark's own metrics)."""
-
-    def __init__(self, voltages: np.ndarray) -> None:
-        self.voltages, self.stats = voltages, {}
-
-    def reset(self, task: Trajectory, context) -> None:
-        self._context, self._k = context, 0
-
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        v = self.voltages[min(self._k, len(self.voltages) - 1)]
-        self._k += 1
-        return np.array([self._context.voltage_to_action(float(v))], dtype=np.float32)
 
 
 def rms(a: np.ndarray) -> float:

@@ -117,6 +117,8 @@ def _cli_args(out: Path, plants: int, executor: str = "serial") -> list[str]:
         "2",
         "--out",
         str(out),
+        "--oracle",
+        "none",
     ]
 
 
@@ -391,7 +393,19 @@ def test_track_all_writes_a_leaderboard_per_track_and_the_tracks_table(tmp_path,
     from dea_gym.benchmark.grid import TRACKS, track_profiles
     from dea_gym.publish import _tracks
 
-    args = ["benchmark", "--track", "all", "--agents", "feedforward,pid", "--tasks", TASK, "--plants", "0"]
+    args = [
+        "benchmark",
+        "--track",
+        "all",
+        "--agents",
+        "feedforward,pid",
+        "--tasks",
+        TASK,
+        "--plants",
+        "0",
+        "--oracle",
+        "none",
+    ]
     assert cli.main([*args, "--executor", "serial", "--out", str(tmp_path)]) == 0
     for i, track in enumerate(TRACKS):
         board = json.loads(((tmp_path if i == 0 else tmp_path / track) / "leaderboard.json").read_text())

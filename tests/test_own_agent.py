@@ -109,6 +109,8 @@ def _bench_args(agents: str, out: Path, executor: str = "serial") -> list[str]:
         "2",
         "--out",
         str(out),
+        "--oracle",
+        "none",
     ]
 
 

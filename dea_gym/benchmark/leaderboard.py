@@ -47,43 +47,65 @@ REFERENCE_AGENT = "feedforward"
 TRIALS_MARK = "†"
 """Appended to the names of agents that use earlier trials of the task on the same plant."""
 
+ORACLE_ROW = "oracle (floor)"
+"""The reference row of the oracle floor in the per-task table."""
+
 SIMULATOR_FAMILY_MARK = "‡"
 """Appended to the model of agents that identify a model family that is the simulator's own."""
 
 _SPECIAL = {"e_rms", "e_rms_meas", "max_abs_e", "rel_e_rms", "v_rms", "dv_rms", "steps", "failure", "experiment_s"}
 
 
-def aggregate(spec: BenchmarkSpec, payloads: dict[tuple[str, str, str, int], dict[str, Any]]) -> dict[str, Any]:
+def aggregate(
+    spec: BenchmarkSpec,
+    payloads: dict[tuple[str, str, str, int], dict[str, Any]],
+    floor: dict[tuple[str, str, int], float] | None = None,
+) -> dict[str, Any]:
     """The leaderboard of ``spec`` from its cells' payloads (keyed by agent, task, profile, plant
     index): statistics and ranking over every evaluation plant of every profile, the same per
-    profile, and how far the profiles' rankings agree (:func:`agreement`)."""
+    profile, and how far the profiles' rankings agree (:func:`agreement`). With ``floor``, the
+    oracle floor's e_rms (µm) keyed by task, profile and plant index
+    (:func:`dea_gym.benchmark.oracle.floors`), also the floor's statistics (``oracle``) and every
+    agent's ratio to it (``vs_oracle``)."""
     knowledge = {agent: payloads[(agent, spec.tasks[0], spec.profiles[0], 0)]["knowledge"] for agent in spec.agents}
 
-    def board(profiles: Sequence[str]) -> tuple[dict[str, dict[str, dict[str, Any]]], list[dict[str, Any]]]:
+    def board(profiles: Sequence[str]) -> dict[str, Any]:
+        plants = [(p, i) for p in profiles for i in range(spec.plants + 1)]
         results = {
-            agent: {
-                task: _task_stats([payloads[(agent, task, p, i)] for p in profiles for i in range(spec.plants + 1)])
-                for task in spec.tasks
-            }
+            agent: {task: _task_stats([payloads[(agent, task, p, i)] for p, i in plants]) for task in spec.tasks}
             for agent in spec.agents
         }
-        return results, _ranking(spec, results, knowledge)
+        oracle = None if floor is None else _oracle_stats(spec.tasks, plants, floor)
+        for tasks in results.values():
+            for task, stats in tasks.items():
+                stats["vs_oracle"] = stats["e_rms_mean"] / oracle[task]["e_rms_mean"] if oracle else None
+        return {"results": results, "ranking": _ranking(spec, results, knowledge, oracle), "oracle": oracle}
 
-    results, ranking = board(spec.profiles)
-    per_profile = {}
-    for profile in spec.profiles:
-        r, k = board([profile])
-        per_profile[profile] = {"results": r, "ranking": k}
+    overall = board(spec.profiles)
+    per_profile = {profile: board([profile]) for profile in spec.profiles}
     return {
         "spec": spec_dict(spec),
-        "ranking": ranking,
-        "results": results,
+        "ranking": overall["ranking"],
+        "results": overall["results"],
+        "oracle": overall["oracle"],
         "profiles": per_profile,
         "agreement": agreement({p: b["ranking"] for p, b in per_profile.items()}),
         "seeded": seeded_stats(spec, payloads),
         "provenance": _provenance(payloads.values()),
         "compute": {agent: _compute([p for k, p in payloads.items() if k[0] == agent]) for agent in spec.agents},
     }
+
+
+def _oracle_stats(
+    tasks: Sequence[str], plants: Sequence[tuple[str, int]], floor: dict[tuple[str, str, int], float]
+) -> dict[str, dict[str, float]]:
+    """Per task, the oracle floor's mean and worst e_rms (µm) over ``plants``; NaN where a plant has
+    no floor."""
+    stats = {}
+    for task in tasks:
+        e = np.array([floor.get((task, p, i), math.nan) for p, i in plants], dtype=float)
+        stats[task] = {"e_rms_mean": float(np.mean(e)), "e_rms_worst": float(np.max(e))}
+    return stats
 
 
 def _compute(cells: Sequence[dict[str, Any]]) -> dict[str, float]:
@@ -152,10 +174,14 @@ def _mean(values) -> float:
 
 
 def _ranking(
-    spec: BenchmarkSpec, results: dict[str, dict[str, dict[str, Any]]], knowledge: dict[str, dict[str, Any]]
+    spec: BenchmarkSpec,
+    results: dict[str, dict[str, dict[str, Any]]],
+    knowledge: dict[str, dict[str, Any]],
+    oracle: dict[str, dict[str, float]] | None,
 ) -> list[dict[str, Any]]:
     ref = results.get(REFERENCE_AGENT)
     ref_score = _mean(ref[t]["e_rms_mean"] for t in spec.tasks) if ref else math.nan
+    oracle_score = _mean(oracle[t]["e_rms_mean"] for t in spec.tasks) if oracle else None
     rows = []
     for agent, tasks in results.items():
         score = _mean(s["e_rms_mean"] for s in tasks.values())
@@ -165,6 +191,7 @@ def _ranking(
                 "mean_e_rms": score,
                 "worst_e_rms": max(s["e_rms_worst"] for s in tasks.values()),
                 "vs_feedforward": score / ref_score if ref else math.nan,
+                "vs_oracle": score / oracle_score if oracle_score else None,
                 "tasks_better": sum(s["e_rms_mean"] < ref[t]["e_rms_mean"] for t, s in tasks.items()) if ref else None,
                 "failures": sum(s["failures"] for s in tasks.values()),
                 "trials": max(s["trials"] for s in tasks.values()),
@@ -258,6 +285,7 @@ def to_markdown(board: dict[str, Any], command: str | None = None) -> str:
             "**Warning:** these cells were computed from more than one commit or library set "
             "(a resumed run on changed code); rerun with `--fresh` for a single-source leaderboard."
         )
+    oracle = board.get("oracle")
     lines += ["", "## Ranking", ""]
     lines.append(
         markdown_table(
@@ -267,6 +295,7 @@ def to_markdown(board: dict[str, Any], command: str | None = None) -> str:
                 "mean e_rms µm",
                 "worst e_rms µm",
                 f"vs {REFERENCE_AGENT}",
+                *(["vs oracle"] if oracle else []),
                 "tasks better",
                 "failures",
                 "trials",
@@ -281,6 +310,7 @@ def to_markdown(board: dict[str, Any], command: str | None = None) -> str:
                     r["mean_e_rms"],
                     r["worst_e_rms"],
                     r["vs_feedforward"],
+                    *([r["vs_oracle"]] if oracle else []),
                     None if r["tasks_better"] is None else f"{r['tasks_better']}/{len(spec['tasks'])}",
                     r["failures"],
                     r["trials"],
@@ -309,13 +339,31 @@ def to_markdown(board: dict[str, Any], command: str | None = None) -> str:
     lines += _compute_section(board, name)
     lines += ["", "## Mean e_rms per task (µm)", ""]
     order = [r["agent"] for r in ranking]
+    by_agent = {r["agent"]: r["vs_oracle"] for r in ranking}
+    floor_row = [[ORACLE_ROW, *(oracle[t]["e_rms_mean"] for t in spec["tasks"])]] if oracle else []
     lines.append(
         markdown_table(
             ["agent", *spec["tasks"]],
-            [[name[a], *(results[a][t]["e_rms_mean"] for t in spec["tasks"])] for a in order],
+            floor_row + [[name[a], *(results[a][t]["e_rms_mean"] for t in spec["tasks"])] for a in order],
             3,
         )
     )
+    if oracle:
+        lines += ["", "## Ratio to the oracle floor", ""]
+        lines.append(
+            "Each agent's mean e_rms on a task divided by the oracle floor's on the same plants (`oracle` above, "
+            "`dea_gym.benchmark.oracle`): the lowest e_rms that any 0-10 kV voltage sequence was found to reach on "
+            "each plant with full knowledge of it. 1 means nothing left to gain; the floor is an achievable value, "
+            "so a ratio below 1 means the agent beat the optimiser where it stopped short."
+        )
+        lines.append("")
+        lines.append(
+            markdown_table(
+                ["agent", *spec["tasks"], "mean e_rms"],
+                [[name[a], *(results[a][t]["vs_oracle"] for t in spec["tasks"]), by_agent[a]] for a in order],
+                2,
+            )
+        )
     if len(spec["profiles"]) > 1:
         lines += _ensemble_section(board, name)
     lines += ["", "## Per agent and task", ""]
@@ -498,6 +546,7 @@ CSV_FIELDS = (
     "identified",
     "simulator_family",
     "preview",
+    "vs_oracle",
 )
 
 

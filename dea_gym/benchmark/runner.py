@@ -28,6 +28,7 @@ from dea_gym.benchmark.grid import (
     library_versions,
     source_fingerprint,
 )
+from dea_gym.benchmark.oracle import FloorStore, floors
 from dea_gym.benchmark.store import CellStore, atomic_write, git_commit, output_lock, utc_now, write_json
 
 MAX_REPORTED = 10
@@ -44,12 +45,16 @@ def run_benchmark(
     fresh: bool = False,
     progress: bool = True,
     log: Callable[[str], None] | None = None,
+    oracle: FloorStore | None = None,
 ) -> dict[str, Any]:
     """Run ``spec`` into ``out`` and return the leaderboard (also written to ``out/leaderboard.{md,csv,json}``
     with one plot per task in ``out/plots/``). ``fresh`` discards the cells already in ``out``;
     ``command`` is recorded as the command that made the leaderboard; ``log`` receives the reports
-    (default: standard error). An agent from outside ``baselines`` whose factory raises or does not
-    return an Agent raises :class:`~dea_gym.agents.AgentSpecError` before any cell runs."""
+    (default: standard error). With ``oracle``, the leaderboard compares every agent with the oracle
+    floor of each task and plant (:mod:`dea_gym.benchmark.oracle`): the entries found there are
+    reused, the missing ones computed (in this process, one at a time) and added. An
+    agent from outside ``baselines`` whose factory raises or does not return an Agent raises
+    :class:`~dea_gym.agents.AgentSpecError` before any cell runs."""
     out = Path(out)
     say = log or (lambda msg: print(msg, file=sys.stderr))
     check_agents(spec.agents)
@@ -114,23 +119,13 @@ def run_benchmark(
             if payload is None:
                 raise RuntimeError(f"cell {store.cell_path(cell)} could not be read back after writing: {problem}")
             stored[(cell.agent, cell.task, cell.profile, cell.plant_index)] = payload
-        board = leaderboard.aggregate(spec, stored)
+        floor = None if oracle is None else floors(spec, oracle, say)
+        board = leaderboard.aggregate(spec, stored, floor)
         board["command"] = command
         write_json(out / "leaderboard.json", board)
         atomic_write(out / "leaderboard.md", leaderboard.to_markdown(board, command).encode())
         atomic_write(out / "leaderboard.csv", leaderboard.to_csv(board).encode())
-        for task in spec.tasks:
-            by_agent = {
-                cell.agent: cell
-                for cell in cells
-                if cell.task == task and cell.profile == spec.profiles[0] and cell.plant_index == 0
-            }
-            plots.plot_task(
-                task,
-                plots.plotted_agents(board, task),
-                lambda a, by_agent=by_agent: store.trace(by_agent[a]),  # called within plot_task
-                out / "plots" / f"{task}.png",
-            )
+        _plot_tasks(spec, cells, board, store, out)
         cell_seconds: dict[str, float] = {}
         for payload in stored.values():
             agent = payload["cell"]["agent"]
@@ -145,6 +140,22 @@ def run_benchmark(
         write_json(out / "manifest.json", manifest)
         say(f"{len(todo)} cells computed, {len(payloads)} reused; leaderboard in {out / 'leaderboard.md'}")
         return board
+
+
+def _plot_tasks(spec: BenchmarkSpec, cells: list[Cell], board: dict[str, Any], store: CellStore, out: Path) -> None:
+    """One plot per task of the plotted agents' traces on the first profile's calibrated plant."""
+    for task in spec.tasks:
+        by_agent = {
+            cell.agent: cell
+            for cell in cells
+            if cell.task == task and cell.profile == spec.profiles[0] and cell.plant_index == 0
+        }
+        plots.plot_task(
+            task,
+            plots.plotted_agents(board, task),
+            lambda a, by_agent=by_agent: store.trace(by_agent[a]),  # called within plot_task
+            out / "plots" / f"{task}.png",
+        )
 
 
 def _progress(total: int, done: int, enabled: bool) -> Callable[[Cell | None], None]:

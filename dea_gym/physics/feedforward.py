@@ -1,12 +1,15 @@
 """The paper's Eq. (2) sampled for a zero-order hold: the voltage of each control period that makes
-Eq. (1) follow a reference. The feedforward agent (``baselines.feedforward``) and the paper's
-experiments (:mod:`dea_gym.experiments`) both use it."""
+Eq. (1) follow a reference (:func:`feedforward_voltages`), and the same with the membrane's Maxwell
+branches (:func:`visco_voltages`). The feedforward agents (``baselines.feedforward``,
+``baselines.visco_feedforward``), the paper's experiments (:mod:`dea_gym.experiments`) and the
+oracle floor's starting point (:mod:`dea_gym.benchmark.oracle`) use them."""
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
 import numpy as np
+from scipy.signal import lfilter
 
 from dea_gym.physics import model
 from dea_gym.physics.params import MembraneParams
@@ -45,3 +48,30 @@ def feedforward_voltages(task: Trajectory, dt: float, n_steps: int, p: MembraneP
     phi_sq = force / factor
     clipped = int(np.count_nonzero(phi_sq < 0.0))
     return np.sqrt(np.maximum(phi_sq, 0.0)), clipped
+
+
+def branch_states(lam: np.ndarray, taus: tuple[float, ...], dt: float, start: float) -> list[np.ndarray]:
+    """Stretch of each branch driven by the stretch record ``lam`` (one sample per ``dt``, starting
+    from ``start`` relaxed): the exact solution of ``q' = (lam - q) / tau`` for a held ``lam``."""
+    out = []
+    for tau in taus:
+        a = np.exp(-dt / tau)
+        q, _ = lfilter([1.0 - a], [1.0, -a], lam, zi=[a * start])
+        out.append(q)
+    return out
+
+
+def visco_voltages(task: Trajectory, dt: float, n: int, p: MembraneParams) -> tuple[np.ndarray, int]:
+    """Eq. (2) of ``p`` with its Maxwell branches: the voltage per period that makes the model follow
+    ``task``; returns ``(voltages V, periods clipped at 0 V)``."""
+    elastic_only = p.replace(visco_mu=(), visco_tau=())
+    volts, _ = feedforward_voltages(task, dt, n, elastic_only)
+    mid = (np.arange(n) + 0.5) * dt
+    lam = model.stretch(task.position(mid), p)
+    shape = model.spring_shape(lam, p)
+    branches = sum(
+        model.branch_force(shape, q, mu_k, p)
+        for q, mu_k in zip(branch_states(lam, p.visco_tau, dt, p.prestretch1), p.visco_mu, strict=True)
+    )
+    phi_sq = volts * volts - branches / model.electrostatic_factor(lam, p)
+    return np.sqrt(np.maximum(phi_sq, 0.0)), int(np.count_nonzero(phi_sq < 0.0))

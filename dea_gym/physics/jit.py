@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any, TypeVar
 
 import numpy as np
@@ -36,6 +37,24 @@ except ImportError:
 
 ENABLED: bool = numba is not None
 """Whether the compiled path is in use."""
+
+
+@contextmanager
+def one_thread() -> Iterator[None]:
+    """Compiled kernels run on one thread inside the block (numba's thread count is restored
+    after). For many small batches, such as the oracle floor's Jacobians: there a parallel kernel
+    spends more on waking its threads than it saves, and two of them on the same cores, in two
+    processes, wait on each other. The numbers are the same on any number of threads (each member
+    of a batch is computed alone)."""
+    if not ENABLED:
+        yield
+        return
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
 
 
 def jitable(f: F | None = None, *, inline: bool = False) -> Any:

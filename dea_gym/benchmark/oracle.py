@@ -1,0 +1,314 @@
+"""The oracle floor: the lowest true-displacement e_rms a 0-10 kV voltage sequence reaches on a
+paper task and evaluation plant, found with full knowledge of that plant.
+
+A DIAGNOSTIC, not an agent: it reads the evaluation plant's hidden configuration (made exactly as
+:func:`dea_gym.evaluation.run_episode` makes it for the cell's seed), its disturbance included. It
+generalises ``scripts/sine_floor.py`` (a dense Gauss-Newton over the whole 2 s sine) to the 5-8 s
+tasks by a receding horizon (:class:`OracleSettings`):
+
+- the variable is the squared voltage per period, in kV^2, bounded to the amplifier's range;
+- from the plant's state at period ``k`` it optimises the next ``window`` periods: Gauss-Newton, the
+  Jacobian by forward differences, every column simulated in one batch of the true plant started
+  from that state, each step a bounded linear least squares (``scipy.optimize.lsq_linear``) halved
+  until the true cost of the window falls;
+- it keeps the first ``commit`` periods, advances the plant over them, and moves on;
+- it starts from Eq. (2) of the true membrane with its Maxwell branches
+  (:func:`dea_gym.physics.feedforward.visco_voltages`, amplifier lag not inverted);
+- the DAC is off while optimising (its steps would drown the differences) and the optimum is
+  replayed through ``run_episode`` on the plant as the benchmark runs it, whose e_rms is stored.
+
+The plant is deterministic and its sensor only reads it, so whatever an agent does, closed loop or
+not, its true displacement is that of some voltage sequence. The stored e_rms is one such
+sequence's: an achievable value, an upper bound of the true floor (a receding horizon and a local
+optimiser need not find the global optimum), which an agent beats only where this optimiser
+stopped short.
+
+:class:`FloorStore` keeps one entry per task x profile x plant index in a JSON file (by default
+``results/oracle/floor.json``, :data:`DEFAULT_STORE`) with the sha256 of the twin data the plant
+was made from, the control period and the settings; an entry counts only while all three match, so
+a changed twin is recomputed. ``dea-gym oracle`` fills it; ``dea-gym benchmark`` reuses it and
+computes what is missing.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.optimize import lsq_linear
+
+from dea_gym.agents import Agent, AgentContext
+from dea_gym.benchmark.grid import BenchmarkSpec, Cell
+from dea_gym.benchmark.store import atomic_write
+from dea_gym.envs.dea_actuator import DEAActuatorEnv
+from dea_gym.physics import jit
+from dea_gym.physics.feedforward import visco_voltages
+from dea_gym.plant import DISTURBED, OUT_OF_DISTRIBUTION, TWIN_MEMBERS, Plant, PlantConfig, twin_data_sha256
+from dea_gym.tasks import PAPER_TASKS, Trajectory
+
+UM = 1e-6
+KV2 = 1e6
+"""The optimisation variable's unit, V^2 (kV^2)."""
+STEP_KV2 = 1e-2
+"""Forward-difference step of the Jacobian, kV^2."""
+ORACLE = "oracle"
+"""The agent name of the oracle's cells (:class:`dea_gym.benchmark.grid.Cell`) and its rows."""
+DEFAULT_STORE = Path("results/oracle/floor.json")
+"""Where the benchmark and ``dea-gym oracle`` keep the floor, relative to the working directory."""
+
+
+@dataclass(frozen=True)
+class OracleSettings:
+    """The receding horizon: ``window`` periods optimised at a time, the first ``commit`` of them
+    kept, ``iterations`` Gauss-Newton iterations at most per window."""
+
+    window: int = 300
+    commit: int = 150
+    iterations: int = 6
+
+    def __post_init__(self) -> None:
+        for name in ("window", "commit", "iterations"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 10_000:
+                raise ValueError(f"OracleSettings.{name} must be an integer in [1, 10000]; got {value!r}")
+        if self.commit > self.window:
+            raise ValueError(f"OracleSettings.commit must be <= window ({self.window}); got {self.commit}")
+
+
+class Replay(Agent):
+    """Plays back a fixed voltage sequence (V, one per period), so that the benchmark's own metrics
+    score it."""
+
+    name = "replay"
+
+    def __init__(self, voltages: np.ndarray) -> None:
+        super().__init__()
+        self.voltages = np.asarray(voltages, dtype=float)
+
+    def reset(self, task: Trajectory, context: AgentContext) -> None:
+        self._context, self._k = context, 0
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        v = self.voltages[min(self._k, len(self.voltages) - 1)]
+        self._k += 1
+        return np.array([self._context.voltage_to_action(float(v))], dtype=np.float32)
+
+
+def evaluation_plant(cell: Cell) -> PlantConfig:
+    """The hidden configuration of the cell's evaluation plant, made as ``run_episode`` makes it."""
+    env = DEAActuatorEnv(task=cell.task, plant=cell.profile, randomize=cell.randomize, dt=cell.dt)
+    env.reset(seed=cell.seed)
+    return env.plant.config
+
+
+@dataclass(frozen=True)
+class Start:
+    """Where a window starts: a one-plant state, the amplifier's output (V) and the periods since
+    the reset (the disturbance's clock)."""
+
+    state: tuple[float, ...]
+    voltage: float
+    elapsed: int
+
+    @classmethod
+    def of(cls, plant: Plant) -> Start:
+        return cls(tuple(plant.state), float(plant.voltage), int(plant.elapsed))
+
+
+def run_from(config: PlantConfig, start: Start, w: np.ndarray, dt: float) -> np.ndarray:
+    """True displacement (m) after each period of the columns of ``w`` (kV^2, shape ``(periods,
+    members)``), every member started from ``start``."""
+    plant = Plant(config.batch(w.shape[1]))
+    plant.state[:] = np.array(start.state)[:, None]
+    plant.voltage = np.full(w.shape[1], start.voltage)
+    plant.elapsed[:] = start.elapsed
+    x = np.empty_like(w)
+    volts = np.sqrt(w * KV2)
+    for k in range(len(w)):
+        plant.step(volts[k], dt)
+        x[k] = plant.x
+    return x
+
+
+def optimise_window(
+    config: PlantConfig, start: Start, target: np.ndarray, w: np.ndarray, dt: float, iterations: int
+) -> np.ndarray:
+    """Gauss-Newton on the squared voltages ``w`` (kV^2) of one window from ``start`` towards
+    ``target`` (µm, one per period) (module doc)."""
+    w_max = (config.amplifier.v_max / 1e3) ** 2
+
+    def cost(w_: np.ndarray) -> float:
+        return float(np.sum((run_from(config, start, w_[:, None], dt)[:, 0] / UM - target) ** 2))
+
+    current = cost(w)
+    for _ in range(iterations):
+        n = len(w)
+        perturbed = np.repeat(w[:, None], n + 1, axis=1)
+        perturbed[np.arange(n), np.arange(n)] += STEP_KV2
+        x = run_from(config, start, perturbed, dt) / UM
+        jac = (x[:, :-1] - x[:, -1:]) / STEP_KV2
+        step = lsq_linear(jac, target - x[:, -1], bounds=(-w, w_max - w), method="bvls", max_iter=200).x
+        for _ in range(12):
+            trial = np.clip(w + step, 0.0, w_max)
+            new = cost(trial)
+            if new < current:
+                break
+            step = 0.5 * step
+        else:
+            break
+        gain, current, w = current - new, new, trial
+        if gain < 1e-4 * current:
+            break
+    return w
+
+
+def floor_voltages(config: PlantConfig, task: Trajectory, dt: float, settings: OracleSettings) -> np.ndarray:
+    """The receding-horizon optimum's voltages (V, one per period) for ``task`` on ``config``."""
+    smooth = replace(config, dac=None)
+    n = task.steps(dt)
+    target = task.position((np.arange(n) + 1) * dt) / UM
+    w_max = (config.amplifier.v_max / 1e3) ** 2
+    start_volts, _ = visco_voltages(task, dt, n, config.membrane)
+    w = np.minimum((start_volts / 1e3) ** 2, w_max)
+    plant = Plant(smooth)
+    for k in range(0, n, settings.commit):
+        end = min(n, k + settings.window)
+        w[k:end] = optimise_window(smooth, Start.of(plant), target[k:end], w[k:end], dt, settings.iterations)
+        for j in range(k, min(n, k + settings.commit)):
+            plant.step(float(np.sqrt(w[j] * KV2)), dt)
+    return np.sqrt(w * KV2)
+
+
+def profile_data_sha256(profile: str) -> str:
+    """sha256 of the twin data ``profile`` is made from (:func:`dea_gym.plant.twin_data_sha256`):
+    its own for a twin, the ``twin``'s for the out-of-distribution and disturbed plants, ``"none"``
+    for the paper's ``nominal``."""
+    if profile in TWIN_MEMBERS:
+        return twin_data_sha256(profile)
+    if profile in OUT_OF_DISTRIBUTION or profile in DISTURBED:
+        return twin_data_sha256("twin")
+    return "none"
+
+
+def entry_key(cell: Cell) -> str:
+    """The store's key of a cell: ``task/profile/plant index``."""
+    return f"{cell.task}/{cell.profile}/{cell.plant_index}"
+
+
+def compute_floor(cell: Cell, settings: OracleSettings = OracleSettings()) -> dict[str, Any]:
+    """The oracle floor of ``cell`` (its agent is ignored) as a store entry: the e_rms (µm) of the
+    optimum replayed through ``run_episode``, its failure, the seconds it took and what it depends
+    on (twin data, control period, settings)."""
+    from dea_gym.evaluation import run_episode  # evaluation imports the agents, which import this package
+
+    began = time.perf_counter()
+    with jit.one_thread():
+        volts = floor_voltages(evaluation_plant(cell), PAPER_TASKS[cell.task], cell.dt, settings)
+    metrics = run_episode(
+        Replay(volts), cell.task, plant=cell.profile, dt=cell.dt, seed=cell.seed, randomize=cell.randomize
+    ).metrics
+    return {
+        "task": cell.task,
+        "profile": cell.profile,
+        "plant": cell.plant_index,
+        "seed": cell.seed,
+        "e_rms": metrics["e_rms"],
+        "failure": metrics["failure"],
+        "seconds": time.perf_counter() - began,
+        "twin_data_sha256": profile_data_sha256(cell.profile),
+        "dt": cell.dt,
+        **asdict(settings),
+    }
+
+
+class FloorStore:
+    """The floor entries of one JSON file (module doc), as computed with ``settings``. Each
+    :meth:`put` rereads the file and replaces it atomically, so runs that share it keep each
+    other's entries and an interrupted run keeps every finished one."""
+
+    def __init__(self, path: str | Path = DEFAULT_STORE, settings: OracleSettings | None = None) -> None:
+        self.path = Path(path)
+        self.settings = settings or OracleSettings()
+
+    def entries(self) -> dict[str, dict[str, Any]]:
+        """Every entry in the file (none if there is no file); a file that is not a JSON object of
+        entries raises ``ValueError`` naming it."""
+        if not self.path.is_file():
+            return {}
+        try:
+            data = json.loads(self.path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
+            raise ValueError(
+                f"oracle floor file {self.path} is corrupt ({e}); move it away to recompute the floor"
+            ) from None
+        if not isinstance(data, dict) or not all(isinstance(v, dict) for v in data.values()):
+            raise ValueError(f"oracle floor file {self.path} must hold a JSON object of entries; move it away")
+        return data
+
+    def get(self, cell: Cell, entries: dict[str, dict[str, Any]] | None = None) -> dict[str, Any] | None:
+        """The entry of ``cell`` if it was computed on today's twin data at the cell's control
+        period with the store's settings, else ``None``."""
+        entry = (self.entries() if entries is None else entries).get(entry_key(cell))
+        wanted = {"twin_data_sha256": profile_data_sha256(cell.profile), "dt": cell.dt, **asdict(self.settings)}
+        if entry is None or any(entry.get(k) != v for k, v in wanted.items()):
+            return None
+        return entry
+
+    def put(self, cell: Cell, entry: dict[str, Any]) -> None:
+        """Add (or replace) the entry of ``cell``."""
+        entries = self.entries()
+        entries[entry_key(cell)] = entry
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(self.path, (json.dumps(dict(sorted(entries.items())), indent=1) + "\n").encode())
+
+
+def oracle_cells(spec: BenchmarkSpec) -> list[Cell]:
+    """The oracle's cells of the grid ``spec``: one per task x evaluation plant (its agents aside)."""
+    return [
+        Cell(ORACLE, task, profile, i, spec.dt)
+        for task in spec.tasks
+        for profile in spec.profiles
+        for i in range(spec.plants + 1)
+    ]
+
+
+def oracle_command(spec: BenchmarkSpec, store: FloorStore) -> str:
+    """The ``dea-gym oracle`` command that computes the floor of the grid ``spec`` into ``store``."""
+    settings = store.settings
+    return (
+        f"dea-gym oracle --tasks {','.join(spec.tasks)} --plants {spec.plants} --plant {','.join(spec.profiles)} "
+        f"--dt {spec.dt * 1e3:g} --window {settings.window} --commit {settings.commit} "
+        f"--iterations {settings.iterations} --store {store.path}"
+    )
+
+
+def floors(spec: BenchmarkSpec, store: FloorStore, say: Callable[[str], None]) -> dict[tuple[str, str, int], float]:
+    """The floor e_rms (µm) of every task x evaluation plant of ``spec``, keyed by ``(task, profile,
+    plant index)``: the stored ones, and the missing ones computed with the store's settings
+    (:func:`compute_floor`) and stored with the command that computes them (:func:`oracle_command`).
+    A floor whose replay failed is NaN.
+
+    The missing entries are computed one at a time in this process, each in about 10 s of one core
+    (the 8 s stair, on the machine of the committed floor)."""
+    wanted = oracle_cells(spec)
+    entries = store.entries()
+    found = {c: store.get(c, entries) for c in wanted}
+    todo = [c for c, e in found.items() if e is None]
+    if todo:
+        say(f"oracle floor: computing {len(todo)} of {len(wanted)} task x plant entries into {store.path}")
+    command = oracle_command(spec, store)
+    for cell in todo:
+        entry = compute_floor(cell, store.settings) | {"command": command}
+        store.put(cell, entry)
+        found[cell] = entry
+        say(f"oracle floor {entry_key(cell)}: e_rms {entry['e_rms']:.3f} um ({entry['seconds']:.0f} s)")
+    return {
+        (c.task, c.profile, c.plant_index): math.nan if e["failure"] is not None else float(e["e_rms"])
+        for c, e in found.items()
+    }
