@@ -47,6 +47,9 @@ def _leaderboard(results: Path) -> str:
         f"`{manifest['commit']['commit'][:7]}` in {seconds // 60} min {seconds % 60} s on a {manifest['cores']}-core "
         f"machine: e_rms on the true displacement (µm), mean over the {len(spec['tasks'])} paper tasks and the "
         f"{plants} evaluation plants. "
+        "`vs oracle` is the mean e_rms over the oracle floor's on the same plants: the lowest e_rms any 0-10 kV "
+        "voltage sequence was found to reach with full knowledge of each plant "
+        "([benchmark page](docs/benchmark.md#the-oracle-floor)). "
         "The full tables (per task, per twin, std, worst case, effort, failures, what each agent knows) are in "
         "[results/leaderboard.md](results/leaderboard.md).\n\n"
         + _section((results / "leaderboard.md").read_text(), "Ranking")
@@ -63,6 +66,8 @@ def _leaderboard_details(results: Path) -> str:
             _section(board, "What each agent knows"),
             "### Mean e_rms per task (µm)",
             _section(board, "Mean e_rms per task (µm)"),
+            "### Ratio to the oracle floor",
+            _section(board, "Ratio to the oracle floor"),
             "### Ranking per twin",
             _section(board, "Ranking per profile"),
             "### RL agents over training seeds",
