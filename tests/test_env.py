@@ -198,6 +198,33 @@ def test_a_plant_draw_scales_each_value_by_one_uniform_draw_in_a_fixed_order():
     assert batch.membrane.mu[1] == randomization.sample(twin, np.random.default_rng(12)).membrane.mu
 
 
+def test_an_unchecked_draw_is_the_checked_one():
+    """The envs' resets build their plants with ``apply(checked=False)``: for draws of one plant and
+    of a batch, on every twin, every field (the derived ``G`` and ``gent`` too) is the one the
+    checked path gives, and a check of the result passes."""
+    from dataclasses import fields
+
+    from dea_gym.plant import TWIN_MEMBERS, Randomization, get_profile
+
+    def same(a, b) -> bool:
+        if hasattr(a, "__dataclass_fields__"):
+            return type(a) is type(b) and all(same(getattr(a, f.name), getattr(b, f.name)) for f in fields(a))
+        if isinstance(a, tuple):
+            return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
+        return type(a) is type(b) and np.array_equal(a, b)
+
+    randomization = Randomization()
+    for member in TWIN_MEMBERS:
+        config = get_profile(member)
+        randomization.check(config)
+        draws = [randomization.draw(config, np.random.default_rng(s)) for s in range(4)]
+        for factors in (draws[0], np.column_stack(draws)):
+            checked = randomization.apply(config, factors)
+            unchecked = randomization.apply(config, factors, checked=False)
+            assert same(unchecked, checked)  # fields() lists the derived G and gent too
+    assert not same(randomization.apply(config, draws[0]), randomization.apply(config, draws[1]))
+
+
 def test_rgb_array_render_shows_a_plot():
     env = gym.make("DEAActuator-v0", task=Sinusoid(duration=0.2, frequency=5.0), render_mode="rgb_array")
     env.reset(seed=0)

@@ -295,7 +295,9 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         except gym.error.Error as e:  # Gymnasium's own seed check
             raise ValueError(f"seed must be None or an integer >= 0 ({e})") from None
         factors, self.task = self.draw_episode(self.np_random)
-        config = self.base_config if factors is None else self.randomization.apply(self.base_config, factors)
+        config = self.base_config
+        if factors is not None:  # unchecked: every draw of the ranges that the constructor's check() accepted is valid
+            config = self.randomization.apply(config, factors, checked=False)
         self.plant = Plant(config, rng=self.np_random)
         self._k = 0
         self._action = -1.0

@@ -250,7 +250,8 @@ class DEAActuatorVectorEnv(VectorEnv):
             self.noise.begin(i)
         randomization = self.template.randomization
         if randomization is not None and factors:  # the plants of every row at once, a batch configuration
-            self.plant.set_members(rows, randomization.apply(self.template.base_config, np.array(factors).T))
+            drawn = randomization.apply(self.template.base_config, np.array(factors).T, checked=False)  # as reset's
+            self.plant.set_members(rows, drawn)
         mask = np.zeros(self.num_envs, dtype=bool)
         mask[rows] = True
         self.plant.reset_members(mask)

@@ -6,9 +6,11 @@ import math
 import numbers
 from dataclasses import dataclass, field, fields, replace
 from functools import cache
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
+
+T = TypeVar("T")
 
 
 def check_range(
@@ -132,7 +134,10 @@ class MembraneParams:
         i1_prestretched = self.prestretch1**2 + self.prestretch2**2 + (self.prestretch1 * self.prestretch2) ** -2
         i1_max = float(np.max(i1_prestretched)) if np.ndim(i1_prestretched) else i1_prestretched
         check_range("MembraneParams.gent_jm", self.gent_jm, low=i1_max - 3.0, allow_inf=True)
-        # Derived constants, cached because the integrator evaluates the model millions of times.
+        self._derive()
+
+    def _derive(self) -> None:
+        """The derived constants, cached because the integrator evaluates the model millions of times."""
         object.__setattr__(self, "G", self.L2 * self.H / self.L1)
         gent = math.isfinite(self.gent_jm) if type(self.gent_jm) is float else bool(np.any(np.isfinite(self.gent_jm)))
         object.__setattr__(self, "gent", gent)
@@ -154,6 +159,22 @@ class MembraneParams:
     @classmethod
     def field_names(cls) -> tuple[str, ...]:
         return init_field_names(cls)
+
+
+def replace_valid(obj: T, **changes: Any) -> T:
+    """``dataclasses.replace`` of a frozen dataclass without the checks of its ``__post_init__``,
+    for values already known to be valid; its derived fields are recomputed (its ``_derive()``
+    where it has one), so it is the object the checked path makes. For the plants of a randomised
+    reset: :meth:`dea_gym.plant.Randomization.check` proved that every draw of its ranges is a
+    valid plant (at the ranges' ends, where each constraint is tightest), and the checks would
+    cost more than the rest of the reset."""
+    new = object.__new__(type(obj))
+    new.__dict__.update(obj.__dict__)
+    new.__dict__.update(changes)
+    derive = getattr(new, "_derive", None)
+    if derive is not None:
+        derive()
+    return new
 
 
 @cache

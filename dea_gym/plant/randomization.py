@@ -8,7 +8,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from dea_gym.physics.params import check_range
+from dea_gym.physics.params import check_range, replace_valid
 from dea_gym.plant.config import PlantConfig
 
 RANDOMIZABLE = (
@@ -97,9 +97,11 @@ class Randomization:
             bounds = self._bounds[n_branches] = (low, high - low)
         return bounds
 
-    def apply(self, config: PlantConfig, factors: np.ndarray) -> PlantConfig:
+    def apply(self, config: PlantConfig, factors: np.ndarray, checked: bool = True) -> PlantConfig:
         """``config`` with its values scaled by ``factors`` from :meth:`draw`; with factors of
-        shape ``(len, n)`` (a column per draw), the batch of ``n`` configurations."""
+        shape ``(len, n)`` (a column per draw), the batch of ``n`` configurations. ``checked=False``
+        skips the checks of the new configuration, for factors from :meth:`draw` around a
+        ``config`` that :meth:`check` accepted (every such draw is valid): the envs' resets."""
         factors = iter(
             factors.tolist() if factors.ndim == 1 else factors
         )  # one draw: Python floats, as the scalar paths take
@@ -111,15 +113,16 @@ class Randomization:
                 return tuple(v * next(factors) for v in value)
             return value * next(factors)
 
+        new = replace if checked else replace_valid
         m = config.membrane
-        membrane = m.replace(**{n: scale(n, getattr(m, n)) for n in RANDOMIZABLE if hasattr(m, n)})
-        sensor = replace(
+        membrane = new(m, **{n: scale(n, getattr(m, n)) for n in RANDOMIZABLE if hasattr(m, n)})
+        sensor = new(
             config.sensor,
             noise=scale("sensor_noise", config.sensor.noise),
             offset=scale("sensor_offset", config.sensor.offset),
         )
-        amplifier = replace(config.amplifier, bandwidth=scale("amp_bandwidth", config.amplifier.bandwidth))
-        return replace(config, membrane=membrane, sensor=sensor, amplifier=amplifier)
+        amplifier = new(config.amplifier, bandwidth=scale("amp_bandwidth", config.amplifier.bandwidth))
+        return new(config, membrane=membrane, sensor=sensor, amplifier=amplifier)
 
     def check(self, config: PlantConfig) -> None:
         """``ValueError`` if a draw around ``config`` can be an invalid plant (e.g. a prestretch

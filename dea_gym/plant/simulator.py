@@ -13,6 +13,7 @@ import numpy as np
 from dea_gym.hardware import Amplifier, sensor_reading
 from dea_gym.physics import integrator, jit, model
 from dea_gym.physics.model import FAILURES
+from dea_gym.physics.params import replace_valid
 from dea_gym.plant import period
 from dea_gym.plant.config import PlantConfig
 
@@ -109,7 +110,7 @@ class Plant:
         self.sensor_offset[rows] = drawn.sensor.offset
         self.amp_bandwidth[rows] = drawn.amplifier.bandwidth
         if self._dynamic:
-            amp = replace(self.config.amplifier, bandwidth=self.amp_bandwidth[rows])
+            amp = replace_valid(self.config.amplifier, bandwidth=self.amp_bandwidth[rows])  # drawn's values: valid
             for dt, (table, end, *_) in self._periods.items():
                 table[..., rows], end[rows] = self._decays(dt, amp, (len(rows),))
 
@@ -214,19 +215,15 @@ class Plant:
             return self.sensor_offset
         return self.sensor_offset + self.disturbance.offset_drift * self.elapsed * self._dt
 
-    def _step_one_compiled(self, command, dt: float) -> None:
+    def _kernel_period(self, dt: float) -> tuple:
+        """What the compiled kernels take of a period of ``dt`` after the state, the output and the
+        command: the amplifier's decays (every stage, the period's end), the parameters, the rig,
+        the substep and the load."""
         decays, end_decay, _, rig_values = self._period(dt)
-        new, v, code = period.step_one(
-            self.state,
-            self.voltage,
-            float(command),
-            decays,
-            end_decay,
-            self.params,
-            rig_values,
-            dt / self.config.substeps,
-            self._load,
-        )
+        return decays, end_decay, self.params, rig_values, dt / self.config.substeps, self._load
+
+    def _step_one_compiled(self, command, dt: float) -> None:
+        new, v, code = period.step_one(self.state, self.voltage, float(command), *self._kernel_period(dt))
         self._commit_one(new, v, code)
 
     def _step_one_python(self, command, dt: float) -> None:
@@ -250,7 +247,6 @@ class Plant:
         self._head = (self._head + 1) % len(self._past)
 
     def _step_batch_compiled(self, command, dt: float) -> None:
-        decays, end_decay, _, rig_values = self._period(dt)
         n = self.batch_shape[0]
         x = self._x = np.empty(n)  # a new array: the last step's may still be read
         period.step_batch(
@@ -258,12 +254,7 @@ class Plant:
             self.voltage,
             self.failure_code,
             _members(command, n),
-            decays,
-            end_decay,
-            self.params,
-            rig_values,
-            dt / self.config.substeps,
-            self._load,
+            *self._kernel_period(dt),
             self._zeros,
             self._past,
             self._head,
