@@ -24,6 +24,7 @@ from dea_gym.benchmark.executors import run_cells
 from dea_gym.benchmark.grid import default_profiles, library_versions, run_cell, source_fingerprint
 from dea_gym.benchmark.leaderboard import (
     COMPUTE_HEADING,
+    ORACLE_ROW,
     SIMULATOR_FAMILY_MARK,
     TRIALS_MARK,
     aggregate,
@@ -341,6 +342,42 @@ def test_leaderboard_ranks_marks_trials_and_compares_with_feedforward(monkeypatc
     assert re.search(r"\| breaker +\| 0 +\| 0\.000 +\| not declared +\| - +\| not declared +\|", md)
     assert f"{SIMULATOR_FAMILY_MARK} identifies a model family that is the simulator's own" in md
     assert len(to_csv(board).splitlines()) == 1 + 3 * 2
+
+
+def test_the_leaderboard_divides_each_agent_by_the_floor_of_the_same_plants(monkeypatch):
+    import baselines
+
+    monkeypatch.setitem(baselines.AGENTS, "better", Feedforward)
+    spec = BenchmarkSpec(agents=("feedforward", "better"), tasks=("triangle-1", "stair"), plants=1)
+    e = {
+        "feedforward": {"triangle-1": (4.0, 6.0), "stair": (8.0, 8.0)},
+        "better": {"triangle-1": (1.0, 1.0), "stair": (2.0, 4.0)},
+    }
+    payloads = {
+        (agent, task, "nominal", i): _payload(agent, task, e[agent][task][i])
+        for agent in e
+        for task in e[agent]
+        for i in (0, 1)
+    }
+    floor = {("triangle-1", "nominal", 0): 0.5, ("triangle-1", "nominal", 1): 1.5, ("stair", "nominal", 0): 1.0}
+    floor[("stair", "nominal", 1)] = 2.0
+    board = aggregate(spec, payloads, floor)
+    assert board["oracle"] == {
+        "triangle-1": {"e_rms_mean": 1.0, "e_rms_worst": 1.5},
+        "stair": {"e_rms_mean": 1.5, "e_rms_worst": 2.0},
+    }
+    assert board["results"]["feedforward"]["triangle-1"]["vs_oracle"] == 5.0
+    assert board["results"]["better"]["stair"]["vs_oracle"] == 2.0
+    ranking = {r["agent"]: r for r in board["ranking"]}
+    assert ranking["better"]["vs_oracle"] == pytest.approx(((1.0 + 3.0) / 2) / ((1.0 + 1.5) / 2))
+    md = to_markdown(board)
+    assert re.search(rf"\| {re.escape(ORACLE_ROW)} +\| 1\.000 +\| 1\.500 +\|", md)
+    assert "## Ratio to the oracle floor" in md and "| all tasks |" in md
+    assert re.search(r"\| better +\| 1\.00 +\| 2\.00 +\| 1\.60 +\|", md)
+    assert to_csv(board).splitlines()[0].endswith(",vs_oracle")
+    without = aggregate(spec, payloads)
+    assert without["oracle"] is None and "oracle" not in to_markdown(without)
+    assert without["ranking"][0]["vs_oracle"] is None
 
 
 def test_leaderboard_ranks_per_profile_and_measures_their_agreement(monkeypatch):

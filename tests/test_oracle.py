@@ -11,11 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from baselines import Feedforward
 from dea_gym import cli
 from dea_gym.benchmark import BenchmarkSpec
 from dea_gym.benchmark.grid import Cell
-from dea_gym.benchmark.leaderboard import ORACLE_ROW, aggregate, to_csv, to_markdown
+from dea_gym.benchmark.leaderboard import ORACLE_ROW
 from dea_gym.benchmark.oracle import (
     FloorStore,
     OracleSettings,
@@ -154,67 +153,6 @@ def test_floors_reuse_the_store_and_compute_only_what_is_missing(tmp_path, monke
     assert stored["command"].startswith("dea-gym oracle --tasks sine-5hz --plants 2 --plant twin --dt 1 ")
     floors(spec, store, lambda msg: None)
     assert len(computed) == 1  # all three reused now
-
-
-def _payload(agent: str, task: str, e: float) -> dict:
-    metrics = {
-        "e_rms": e,
-        "e_rms_meas": e,
-        "max_abs_e": 3 * e,
-        "rel_e_rms": e,
-        "v_rms": 2.0,
-        "dv_rms": 0.01,
-        "steps": 10,
-        "failure": None,
-        "experiment_s": 0.0,
-    }
-    from dea_gym.agents import Knowledge
-
-    return {
-        "cell": {"agent": agent, "task": task},
-        "metrics": metrics,
-        "trials": 0,
-        "knowledge": Knowledge().as_dict(),
-        "seconds": 1.0,
-        "versions": {"numpy": "x"},
-        "commit": {"commit": "abc", "dirty": False},
-        "source": "f",
-    }
-
-
-def test_the_leaderboard_divides_each_agent_by_the_floor_of_the_same_plants(monkeypatch):
-    import baselines
-
-    monkeypatch.setitem(baselines.AGENTS, "better", Feedforward)
-    spec = BenchmarkSpec(agents=("feedforward", "better"), tasks=("triangle-1", "stair"), plants=1)
-    e = {
-        "feedforward": {"triangle-1": (4.0, 6.0), "stair": (8.0, 8.0)},
-        "better": {"triangle-1": (1.0, 1.0), "stair": (2.0, 4.0)},
-    }
-    payloads = {
-        (agent, task, "nominal", i): _payload(agent, task, e[agent][task][i])
-        for agent in e
-        for task in e[agent]
-        for i in (0, 1)
-    }
-    floor = {("triangle-1", "nominal", 0): 0.5, ("triangle-1", "nominal", 1): 1.5, ("stair", "nominal", 0): 1.0}
-    floor[("stair", "nominal", 1)] = 2.0
-    board = aggregate(spec, payloads, floor)
-    assert board["oracle"] == {
-        "triangle-1": {"e_rms_mean": 1.0, "e_rms_worst": 1.5},
-        "stair": {"e_rms_mean": 1.5, "e_rms_worst": 2.0},
-    }
-    assert board["results"]["feedforward"]["triangle-1"]["vs_oracle"] == 5.0
-    assert board["results"]["better"]["stair"]["vs_oracle"] == 2.0
-    ranking = {r["agent"]: r for r in board["ranking"]}
-    assert ranking["better"]["vs_oracle"] == pytest.approx(((1.0 + 3.0) / 2) / ((1.0 + 1.5) / 2))
-    md = to_markdown(board)
-    assert re.search(rf"\| {re.escape(ORACLE_ROW)} +\| 1\.000 +\| 1\.500 +\|", md)
-    assert "## Ratio to the oracle floor" in md and re.search(r"\| better +\| 1\.00 +\| 2\.00 +\| 1\.60 +\|", md)
-    assert to_csv(board).splitlines()[0].endswith(",vs_oracle")
-    without = aggregate(spec, payloads)
-    assert without["oracle"] is None and "oracle" not in to_markdown(without)
-    assert without["ranking"][0]["vs_oracle"] is None
 
 
 def test_dea_gym_oracle_prints_the_stored_floor_and_checks_its_settings(tmp_path, capsys):

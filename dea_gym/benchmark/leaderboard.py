@@ -351,15 +351,16 @@ def to_markdown(board: dict[str, Any], command: str | None = None) -> str:
     if oracle:
         lines += ["", "## Ratio to the oracle floor", ""]
         lines.append(
-            "Each agent's mean e_rms on a task divided by the oracle floor's on the same plants (`oracle` above, "
-            "`dea_gym.benchmark.oracle`): the lowest e_rms that any 0-10 kV voltage sequence was found to reach on "
-            "each plant with full knowledge of it. 1 means nothing left to gain; the floor is an achievable value, "
-            "so a ratio below 1 means the agent beat the optimiser where it stopped short."
+            "Each agent's mean e_rms on a task divided by the oracle floor's on the same plants (`oracle (floor)` "
+            "above, `dea_gym.benchmark.oracle`), and its mean over the tasks divided by the floor's (`all tasks`). "
+            "The floor is the lowest e_rms that any 0-10 kV voltage sequence was found to reach on each plant with "
+            "full knowledge of it: 1 means nothing left to gain, and since the floor is an achievable value, a ratio "
+            "below 1 means the agent beat the optimiser where it stopped short."
         )
         lines.append("")
         lines.append(
             markdown_table(
-                ["agent", *spec["tasks"], "mean e_rms"],
+                ["agent", *spec["tasks"], "all tasks"],
                 [[name[a], *(results[a][t]["vs_oracle"] for t in spec["tasks"]), by_agent[a]] for a in order],
                 2,
             )

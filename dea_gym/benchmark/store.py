@@ -200,7 +200,8 @@ def verify(data: bytes, cell: Cell, source: str) -> tuple[dict[str, Any] | None,
 
 
 def git_commit() -> dict[str, Any]:
-    """The git commit of the source tree dea-gym runs from, and whether tracked files differ from it."""
+    """The git commit of the source tree dea-gym runs from, and whether tracked files other than the
+    generated ``results/`` (which the benchmark itself rewrites) differ from it."""
     root = Path(__file__).resolve().parents[2]
 
     def git(*args: str) -> str | None:
@@ -211,5 +212,5 @@ def git_commit() -> dict[str, Any]:
         return done.stdout.strip() if done.returncode == 0 else None
 
     sha = git("rev-parse", "HEAD")
-    status = git("status", "--porcelain", "--untracked-files=no") if sha else None
+    status = git("status", "--porcelain", "--untracked-files=no", "--", ".", ":(exclude)results") if sha else None
     return {"commit": sha, "dirty": bool(status)}
