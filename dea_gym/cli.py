@@ -253,8 +253,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--oracle",
         default=str(DEFAULT_STORE),
         metavar="PATH|none",
-        help=f"the oracle floor's file, reused and completed (default {DEFAULT_STORE}; computing a missing "
-        "entry takes about 40 s per task and plant); 'none' leaves the oracle out",
+        help=f"the oracle floor's file, reused and completed (default {DEFAULT_STORE}; a missing entry "
+        "takes tens of seconds per task and plant to compute); 'none' leaves the oracle out",
     )
     bm.set_defaults(func=cmd_benchmark)
 

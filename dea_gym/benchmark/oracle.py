@@ -47,6 +47,7 @@ from dea_gym.agents import Agent, AgentContext
 from dea_gym.benchmark.grid import BenchmarkSpec, Cell
 from dea_gym.benchmark.store import atomic_write
 from dea_gym.envs.dea_actuator import DEAActuatorEnv
+from dea_gym.evaluation import run_episode
 from dea_gym.physics import jit
 from dea_gym.physics.feedforward import visco_voltages
 from dea_gym.plant import DISTURBED, OUT_OF_DISTRIBUTION, TWIN_MEMBERS, Plant, PlantConfig, twin_data_sha256
@@ -205,8 +206,6 @@ def compute_floor(cell: Cell, settings: OracleSettings = OracleSettings()) -> di
     """The oracle floor of ``cell`` (its agent is ignored) as a store entry: the e_rms (µm) of the
     optimum replayed through ``run_episode``, its failure, the seconds it took and what it depends
     on (twin data, control period, settings)."""
-    from dea_gym.evaluation import run_episode  # evaluation imports the agents, which import this package
-
     began = time.perf_counter()
     with jit.one_thread():
         volts = floor_voltages(evaluation_plant(cell), PAPER_TASKS[cell.task], cell.dt, settings)
@@ -294,8 +293,8 @@ def floors(spec: BenchmarkSpec, store: FloorStore, say: Callable[[str], None]) -
     (:func:`compute_floor`) and stored with the command that computes them (:func:`oracle_command`).
     A floor whose replay failed is NaN.
 
-    The missing entries are computed one at a time in this process, each in about 10 s of one core
-    (the 8 s stair, on the machine of the committed floor)."""
+    The missing entries are computed one at a time in this process, each on one thread
+    (:func:`dea_gym.physics.jit.one_thread`)."""
     wanted = oracle_cells(spec)
     entries = store.entries()
     found = {c: store.get(c, entries) for c in wanted}
