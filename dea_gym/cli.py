@@ -8,12 +8,16 @@ import sys
 from collections.abc import Sequence
 from importlib.metadata import entry_points
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from dea_gym.benchmark.executors import EXECUTORS
 from dea_gym.benchmark.oracle import DEFAULT_STORE
 from dea_gym.plant import PROFILES
 from dea_gym.tables import markdown_table
 from dea_gym.tasks import PAPER_TASKS
+
+if TYPE_CHECKING:
+    from dea_gym.benchmark import BenchmarkSpec
 
 CLI_GROUP = "dea_gym.cli"
 """Entry-point group of functions ``extend(subcommands)`` that add to the command line. Each gets
@@ -128,7 +132,7 @@ def _benchmark_track(args: argparse.Namespace, track: str, out: Path) -> int:
     return 0
 
 
-def _track_spec(args: argparse.Namespace, track: str, agents: str):
+def _track_spec(args: argparse.Namespace, track: str, agents: str) -> BenchmarkSpec:
     """The grid of ``agents`` on ``track``'s plants (or ``--plant``'s) with the tasks, plants and dt of ``args``."""
     from dea_gym.benchmark import BenchmarkSpec
     from dea_gym.benchmark.grid import track_plants, track_profiles
@@ -147,7 +151,6 @@ def cmd_oracle(args: argparse.Namespace) -> int:
     if args.plant and len(tracks) > 1:
         raise ValueError("--plant picks the plants of one track; with --track all leave it out")
     store = FloorStore(args.store, OracleSettings(args.window, args.commit, args.iterations))
-
     for track in tracks:
         spec = _track_spec(args, track, REFERENCE_AGENT)  # the grid's plants; no agent runs
         floor = floors(spec, store, lambda msg: print(msg, file=sys.stderr))
