@@ -90,7 +90,7 @@ def _print_evaluation(what: str, results: dict[str, dict], args: argparse.Namesp
 
 
 def cmd_benchmark(args: argparse.Namespace) -> int:
-    from dea_gym.benchmark.grid import TRACKS
+    from dea_gym.benchmark.grid import TRACKS, track_folder
 
     if args.quick and args.plants is not None:
         raise ValueError("--quick runs 0 randomised plants; leave out --plants or --quick")
@@ -99,7 +99,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
         raise ValueError("--plant picks the plants of one track; with --track all leave it out")
     base = Path(args.out or ("results/quick" if args.quick else "results"))
     for track in tracks:
-        status = _benchmark_track(args, track, base if track == TRACKS[0] else base / track)
+        status = _benchmark_track(args, track, track_folder(base, track))
         if status:
             return status
     return 0

@@ -92,12 +92,12 @@ def _tracks(results: Path) -> str:
     against its mean on the twin in distribution (the calibrated twin and draws around it: the
     plants of the other tracks each change it in one way), and, from those numbers, the agents that
     degrade most and those that fail."""
-    from dea_gym.benchmark.grid import TRACKS
+    from dea_gym.benchmark.grid import TRACKS, track_folder
     from dea_gym.tables import markdown_table
 
     boards = {}
-    for i, track in enumerate(TRACKS):
-        path = (results if i == 0 else results / track) / "leaderboard.json"
+    for track in TRACKS:
+        path = track_folder(results, track) / "leaderboard.json"
         if not path.is_file():
             raise ValueError(f"no {path}; run dea-gym benchmark --track all --out {results}")
         boards[track] = json.loads(path.read_text())

@@ -68,6 +68,12 @@ def track_profiles(track: str) -> tuple[str, ...]:
     raise ValueError(f"track must be one of {list(TRACKS)}; got {track!r}")
 
 
+def track_folder(out: Path, track: str) -> Path:
+    """Where ``dea-gym benchmark --out OUT`` writes ``track``'s leaderboard: ``OUT`` itself for the
+    first of :data:`TRACKS`, ``OUT/<track>`` for the others."""
+    return out if track == TRACKS[0] else out / track
+
+
 def track_plants(track: str) -> int:
     """Randomised evaluation plants per profile of ``track``: :data:`DEFAULT_PLANTS` in distribution;
     none on the others, whose plants are each named, fixed instances."""

@@ -47,9 +47,9 @@ from dea_gym.plant.simulator import Plant, Response, run_open_loop
 __all__ = [
     "DEFAULT_RANGES",
     "DISTURBANCES",
+    "DISTURBED",
     "EFFECTS",
     "HARDWARE",
-    "DISTURBED",
     "HARDWARE_DATA",
     "OUT_OF_DISTRIBUTION",
     "PROFILES",
