@@ -13,7 +13,7 @@ from baselines import AGENTS, Feedforward  # noqa: E402
 from baselines.rl.agent import MAX_VS_FEEDFORWARD, SB3Agent, read_manifest, sha256_of, shipped_model_problems  # noqa: E402
 from baselines.rl.hyperparams import ALGOS, load_hyperparams  # noqa: E402
 from baselines.rl.inference import policy_from_model  # noqa: E402
-from baselines.rl.residual import ResidualWrapper, start_at_feedforward  # noqa: E402
+from baselines.rl.residual import N_FEATURES, ResidualWrapper, start_at_feedforward  # noqa: E402
 from baselines.rl.seeds import parse_seeds, training_env_seeds  # noqa: E402
 from baselines.rl.train import install  # noqa: E402
 from dea_gym.cli import main  # noqa: E402
@@ -38,7 +38,7 @@ def test_yaml_configs_make_valid_sb3_models(algo):
     assert (hp.residual_scale is not None) == algo.startswith("residual-")
     assert hp.n_timesteps >= 1 and hp.n_envs >= 1
     model = hp.algorithm_class()(env=_env(hp.residual_scale), device="cpu", **hp.kwargs)
-    assert model.observation_space.shape == ((13,) if hp.residual_scale else (10,))
+    assert model.observation_space.shape == ((N_FEATURES,) if hp.residual_scale else (10,))
 
 
 def test_config_without_env_entry_is_rejected(tmp_path):
@@ -231,6 +231,11 @@ def test_the_shipped_model_check_names_each_disqualification():
     assert shipped_model_problems("m", on_twin) == []
     (stale,) = shipped_model_problems("m", on_twin | {"plant_data": {"sha256": "f" * 64}})
     assert "the twin changed under it" in stale and twin_data_sha256("twin") in stale
+    names = ("twin", "twin-offset")
+    on_both = good | {"plant": ",".join(names), "plant_data": {n: {"sha256": twin_data_sha256(n)} for n in names}}
+    assert shipped_model_problems("m", on_both) == []
+    (one_stale,) = shipped_model_problems("m", on_both | {"plant_data": {"twin": {"sha256": twin_data_sha256("twin")}}})
+    assert "trained on twin-offset data of sha256 None" in one_stale
 
 
 def test_a_packaged_model_with_one_byte_changed_is_refused_by_its_sha256(tmp_path):
@@ -346,3 +351,153 @@ def test_a_corrupt_packaged_manifest_registers_no_rl_agent_and_says_so(tmp_path,
     monkeypatch.setattr(agent_module, "models_dir", lambda: tmp_path)
     with pytest.warns(UserWarning, match=r"no RL agents registered: .*corrupt model manifest"):
         assert agent_module.rl_agent_factories() == {}
+
+
+def test_failure_cost_charges_a_failure_the_discounted_cap_and_nothing_else(tmp_path):
+    """A full 10 kV step breaks the calibrated twin down in its 7th period (the overshoot): with the
+    wrapper that step costs ERROR_COST_CAP / (1 - gamma) more, the other sub-env's rewards and
+    every observation are unchanged; a time-limit end costs nothing extra; td3.yml asks for it."""
+    from baselines.rl.envs import FailureCost
+    from dea_gym.envs.dea_actuator import ERROR_COST_CAP
+    from dea_gym.envs.sb3 import SB3VecEnv
+
+    task = Sinusoid(duration=0.01, mean=55 * UM, amplitude=40 * UM, frequency=5.0)
+    runs = []
+    for wrapped in (False, True):
+        env = SB3VecEnv(2, plant="twin", randomize=False, task=task)
+        env = FailureCost(env, gamma=0.98) if wrapped else env
+        env.seed(0)
+        steps = [env.reset()]
+        for _ in range(10):
+            obs, reward, done, info = env.step(np.array([[1.0], [-1.0]], dtype=np.float32))
+            steps.append((obs, reward.copy(), done, [i.get("TimeLimit.truncated") for i in info]))
+        runs.append(steps)
+    plain, charged = runs
+    np.testing.assert_array_equal(plain[0], charged[0])
+    ends = []
+    for k, ((o1, r1, d1, t1), (o2, r2, d2, t2)) in enumerate(zip(plain[1:], charged[1:], strict=True)):
+        np.testing.assert_array_equal(o1, o2)
+        assert list(d1) == list(d2) and t1 == t2
+        expected = r1 - np.where(d1 & ~np.array([bool(t) for t in t1]), ERROR_COST_CAP / (1 - 0.98), 0.0)
+        np.testing.assert_allclose(r2, expected.astype(np.float32), rtol=1e-6)
+        ends += [(k, i, t1[i]) for i in np.flatnonzero(d1)]
+    assert (6, 0, False) in ends  # the breakdown
+    assert (9, 1, True) in ends  # the 10-period time limit of the sub-env at 0 V
+    hp = load_hyperparams("td3")
+    assert [(w.__name__, kw) for w, kw in hp.vec_env_wrappers] == [("FailureCost", {"gamma": 0.98})]
+
+
+def test_a_vec_env_wrapper_that_cannot_be_imported_is_named(tmp_path):
+    bad = tmp_path / "td3.yml"
+    bad.write_text("DEAActuator-v0:\n  n_timesteps: 1000\n  policy: MlpPolicy\n  vec_env_wrapper: nowhere.Wrapper\n")
+    with pytest.raises(ValueError, match=r"vec_env_wrapper must be .*got 'nowhere.Wrapper'"):
+        load_hyperparams("td3", bad)
+
+
+def test_the_residual_features_compiled_and_in_python_are_the_same_bits():
+    """ResidualRows' kernels, compiled by numba and run as Python, over random observations of
+    random subsets of rows and episode restarts: the same features and actions, bit for bit (numba's
+    ``float()`` of a float32 stays float32; the kernel widens with ``np.float64``)."""
+    from baselines.rl import residual
+
+    if not residual.ENABLED:
+        pytest.skip("numba is not installed: only the Python path runs")
+    rng = np.random.default_rng(0)
+    n = 5
+    state = [
+        np.zeros((n, 40)),
+        np.zeros(n, np.int64),
+        np.full(n, 39),
+        np.zeros((n, 2)),
+        np.full((n, 3), -1.0),
+        np.zeros(n),
+    ]
+    state[0][:] = rng.uniform(-1, 1, size=(n, 40))
+    copies = [[a.copy() for a in state] for _ in range(2)]
+    gains = (np.array([0.01, 0.001]), np.array([0.02, 0.002, 0.0002]))
+    for _ in range(200):
+        rows = np.sort(rng.choice(n, size=int(rng.integers(1, n + 1)), replace=False))
+        obs = rng.normal(0.0, 3.0, size=(len(rows), 10)).astype(np.float32)
+        actions = rng.uniform(-1, 1, size=n)
+        results = []
+        for kernel, act, (ff, k, last, error_lp, reference_lp, zero) in zip(
+            (residual._observe, residual._observe_rows), (residual._act, residual._act_rows), copies, strict=True
+        ):
+            features, env_actions = np.empty((len(rows), residual.N_FEATURES), np.float32), np.empty(n, np.float32)
+            kernel(obs, rows, ff, k, last, error_lp, reference_lp, zero, *gains, features)
+            act(actions, ff, k, last, 0.1, env_actions)
+            results.append((features, env_actions))
+        (f1, a1), (f2, a2) = results
+        np.testing.assert_array_equal(f1, f2)
+        np.testing.assert_array_equal(a1, a2)
+    assert np.any(copies[0][3] != 0.0) and np.any(copies[0][5] != 0.0) and copies[0][1].max() == 200
+
+
+def test_sensor_offset_shifts_only_the_readings_by_one_constant_per_episode():
+    """SensorOffset against the plain batched env on the same seeds and actions, across episode
+    ends: the measured entries (now and a period earlier) differ by one constant per sub-env and
+    episode, within the range, redrawn when an episode ends (terminal observations shifted by the
+    ending episode's); everything else, rewards included, is the same; the same seed, the same draws."""
+    from baselines.rl.envs import SensorOffset
+    from dea_gym.envs.dea_actuator import OBS_MEASURED, OBS_MEASURED_PREV, X_SCALE
+    from dea_gym.envs.sb3 import SB3VecEnv
+
+    task = Sinusoid(duration=0.05, mean=55 * UM, amplitude=40 * UM, frequency=5.0)
+
+    def run(wrapped: bool):
+        env = SB3VecEnv(3, task=task, plant="twin", randomize=True)
+        env = SensorOffset(env, 5 * UM) if wrapped else env
+        env.seed(3)
+        steps = [(env.reset(), None, None, None)]
+        for a in np.random.default_rng(0).uniform(-0.5, 0.5, size=(120, 3, 1)).astype(np.float32):
+            steps.append(env.step(a))
+        return steps
+
+    plain, shifted, again = run(False), run(True), run(True)
+    measured, other = [OBS_MEASURED, OBS_MEASURED_PREV], np.arange(10)[2:]
+    tol = 2e-11  # m: three float32 roundings (reading, offset, sum) of scaled values below 2, 6.6e-12 m each
+    offsets = []
+    for (o1, r1, d1, i1), (o2, r2, d2, i2), (o3, *_) in zip(plain, shifted, again, strict=True):
+        np.testing.assert_array_equal(o2, o3)
+        np.testing.assert_array_equal(o1[:, other], o2[:, other])
+        if r1 is not None:
+            np.testing.assert_array_equal(r1, r2)
+            np.testing.assert_array_equal(d1, d2)
+            for i in np.flatnonzero(d1):
+                end = (i2[i]["terminal_observation"] - i1[i]["terminal_observation"])[measured] * X_SCALE
+                np.testing.assert_allclose(end, offsets[-1][i], atol=tol)
+        delta = (o2 - o1)[:, measured] * X_SCALE  # m; the float32 sum of a reading and an offset
+        np.testing.assert_allclose(delta[:, 0], delta[:, 1], atol=tol)
+        offsets.append(delta[:, 0])
+    offsets = np.array(offsets)
+    assert np.all(np.abs(offsets) <= 5 * UM + tol)
+    assert len({round(v, 9) for v in offsets[:, 0]}) == 3  # episodes of 50 periods: 3 episodes in 121 observations
+
+
+def test_a_profile_mix_is_its_profiles_batched_envs_side_by_side():
+    """ProfileMix(5, [twin, twin-creep]) against SB3VecEnv(3, twin) and SB3VecEnv(2, twin-creep)
+    seeded as its parts (sub-env i gets seed + i): the same observations, rewards, flags and
+    terminal observations, through episode ends; its tasks are the parts' in order."""
+    from baselines.rl.envs import ProfileMix
+    from dea_gym.envs.sb3 import SB3VecEnv
+
+    task = Sinusoid(duration=0.04, mean=55 * UM, amplitude=40 * UM, frequency=5.0)
+    mix = ProfileMix(5, ["twin", "twin-creep"], task=task, randomize=True)
+    parts = [SB3VecEnv(n, plant=plant, task=task, randomize=True) for n, plant in ((3, "twin"), (2, "twin-creep"))]
+    mix.seed(7)
+    parts[0].seed(7)
+    parts[1].seed(10)
+    np.testing.assert_array_equal(mix.reset(), np.concatenate([p.reset() for p in parts]))
+    assert mix.tasks == [*parts[0].venv.tasks, *parts[1].venv.tasks]
+    ended = 0
+    for a in np.random.default_rng(1).uniform(-0.5, 0.5, size=(90, 5, 1)).astype(np.float32):
+        o1, r1, d1, i1 = mix.step(a)
+        (o2, r2, d2, i2), (o3, r3, d3, i3) = parts[0].step(a[:3]), parts[1].step(a[3:])
+        np.testing.assert_array_equal(o1, np.concatenate([o2, o3]))
+        np.testing.assert_array_equal(r1, np.concatenate([r2, r3]))
+        np.testing.assert_array_equal(d1, np.concatenate([d2, d3]))
+        for x, y in zip(i1, [*i2, *i3], strict=True):
+            if "terminal_observation" in y:
+                ended += 1
+                np.testing.assert_array_equal(x["terminal_observation"], y["terminal_observation"])
+    assert ended == 10  # 2 episodes of 40 periods in 90 steps, 5 sub-envs

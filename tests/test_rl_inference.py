@@ -15,7 +15,7 @@ import dea_gym  # noqa: F401,E402 - registers DEAActuator-v0
 from baselines.rl.agent import ACTION_HIGH, ACTION_LOW, SB3Agent, models_dir, read_manifest  # noqa: E402
 from baselines.rl.inference import normalization_from_vecnormalize, policy_from_model  # noqa: E402
 from baselines.rl.loading import ModelFileError, load_policy, read_sb3_zip, read_vecnormalize  # noqa: E402
-from baselines.rl.residual import ResidualWrapper  # noqa: E402
+from baselines.rl.residual import N_FEATURES, ResidualWrapper  # noqa: E402
 from dea_gym.cli import main  # noqa: E402
 from dea_gym.evaluation import run_episode  # noqa: E402
 from dea_gym.tasks import Sinusoid  # noqa: E402
@@ -168,7 +168,7 @@ def test_a_model_of_another_observation_shape_is_refused_with_exit_code_2(tmp_pa
     assert main(["evaluate", "--model", str(tmp_path / "pendulum.zip"), "--algo", "ppo"]) == 2
     assert "takes observations of shape (3,), the env gives (10,)" in capsys.readouterr().err
     assert main(["evaluate", "--model", str(models_dir() / "residual-ppo@seed0.zip"), "--algo", "ppo"]) == 2
-    assert "takes observations of shape (13,), the env gives (10,)" in capsys.readouterr().err
+    assert f"takes observations of shape ({N_FEATURES},), the env gives (10,)" in capsys.readouterr().err
 
 
 def test_a_model_of_another_algorithm_is_refused_with_exit_code_2(capsys):

@@ -95,14 +95,24 @@ def shipped_model_problems(name: str, entry: dict[str, Any]) -> list[str]:
         )
     if not isinstance(entry.get("sha256"), str) or len(entry["sha256"]) != 64:
         problems.append(f"{name}: sha256 of the zip must be recorded (64 hex digits); got {entry.get('sha256')!r}")
-    plant, data = entry.get("plant"), entry.get("plant_data")
-    if plant in TWIN_MEMBERS and (not isinstance(data, dict) or data.get("sha256") != twin_data_sha256(plant)):
-        problems.append(
-            f"{name}: trained on {plant} data of sha256 {(data or {}).get('sha256')!r}, "
-            f"not today's {twin_data_sha256(plant)} "
-            f"(the twin changed under it: retrain with `{entry.get('command', 'dea-gym train')}`)"
-        )
+    for plant, data in training_plants(entry).items():
+        if plant in TWIN_MEMBERS and (not isinstance(data, dict) or data.get("sha256") != twin_data_sha256(plant)):
+            problems.append(
+                f"{name}: trained on {plant} data of sha256 {(data or {}).get('sha256')!r}, "
+                f"not today's {twin_data_sha256(plant)} "
+                f"(the twin changed under it: retrain with `{entry.get('command', 'dea-gym train')}`)"
+            )
     return problems
+
+
+def training_plants(entry: dict[str, Any]) -> dict[str, Any]:
+    """The plants a manifest entry was trained on, each with its recorded data provenance
+    (``plant`` is a profile or a comma list of them; ``plant_data`` that one's, or one per name)."""
+    plants = str(entry.get("plant")).split(",")
+    data = entry.get("plant_data")
+    if len(plants) == 1:
+        return {plants[0]: data}
+    return {plant: (data or {}).get(plant) if isinstance(data, dict) else None for plant in plants}
 
 
 def library_versions() -> dict[str, str]:

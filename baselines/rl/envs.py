@@ -7,102 +7,207 @@ one batched plant), wrapped in :class:`ResidualVecEnv` for a residual algorithm 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecNormalize
 
-from baselines.feedforward import feedforward_voltages
 from baselines.rl.hyperparams import Hyperparams
-from baselines.rl.residual import (
-    ERROR_LOWPASS,
-    FEATURE_LIMIT,
-    FF_PREVIEW,
-    FF_PREVIEW_GAIN,
-    REFERENCE_SLICE,
-    FeedforwardResidual,
-    residual_observation_space,
-)
-from dea_gym.envs.dea_actuator import ERROR_SCALE, OBS_MEASURED, OBS_REFERENCE, X_SCALE, voltage_to_action
+from baselines.rl.residual import ResidualRows, feedforward_actions, residual_observation_space
+from dea_gym.envs.dea_actuator import ERROR_COST_CAP, OBS_MEASURED, OBS_MEASURED_PREV, X_SCALE
 from dea_gym.envs.sb3 import SB3VecEnv
 
 
 class ResidualVecEnv(VecEnvWrapper):
-    """:class:`baselines.rl.residual.ResidualWrapper` for a whole :class:`SB3VecEnv`: the residual
-    features and actions of every sub-env in array operations, with the same numbers as N wrapped
-    scalar envs. Each sub-env's feedforward is computed once per episode from its reference, as
-    :meth:`FeedforwardResidual.reset` does, into a row of one array (padded with its last value,
-    which is what ``min(k, last)`` reads past the end)."""
+    """:class:`baselines.rl.residual.ResidualWrapper` for a whole :class:`SB3VecEnv` (or a wrapper of one): the residual
+    features and actions of every sub-env through one :class:`ResidualRows`, the arithmetic that a
+    wrapped scalar env runs on a single row, so both give the same numbers. Each sub-env's
+    feedforward is computed once per episode from its reference."""
 
-    def __init__(self, venv: SB3VecEnv, residual_scale: float) -> None:
+    def __init__(self, venv: VecEnv, residual_scale: float) -> None:
         super().__init__(venv, observation_space=residual_observation_space(venv.observation_space))
-        self.scale = FeedforwardResidual(residual_scale).scale  # checks the scale
-        n = venv.num_envs
-        self._vector = venv.venv
-        self._ff = np.zeros((n, 1))
-        self._last = np.zeros(n, dtype=np.int64)
-        self._k = np.zeros(n, dtype=np.int64)
-        self._error_lp = np.zeros(n, dtype=np.float32)  # float32, as the scalar arithmetic's is
-        self._lp_gain = self._vector.dt / (ERROR_LOWPASS + self._vector.dt)
+        inner = venv.unwrapped
+        self._vector = inner if isinstance(inner, ProfileMix) else inner.venv  # tasks, template, dt
+        self._rows = ResidualRows(residual_scale, venv.num_envs, self._vector.dt)
+        self.scale = self._rows.scale
 
     def _begin(self, rows: np.ndarray) -> None:
         """New episodes of sub-envs ``rows``: their feedforward, from the start."""
         template, dt = self._vector.template, self._vector.dt
-        ffs = []
-        for i in rows:
-            task = self._vector.tasks[i]
-            volts, _ = feedforward_voltages(task, dt, task.steps(dt), template.public_params)
-            ffs.append(voltage_to_action(volts))
-        width = max([self._ff.shape[1], *(len(f) for f in ffs)])
-        if width > self._ff.shape[1]:
-            self._ff = np.concatenate(
-                [self._ff, np.repeat(self._ff[:, -1:], width - self._ff.shape[1], axis=1)], axis=1
-            )
-        for i, f in zip(rows, ffs, strict=True):
-            self._ff[i, : len(f)] = f
-            self._ff[i, len(f) :] = f[-1]
-        self._last[rows] = self._ff.shape[1] - 1
-        self._k[rows] = 0
-        self._error_lp[rows] = 0.0
-
-    def _observe(self, obs: np.ndarray, rows: np.ndarray) -> np.ndarray:
-        """:meth:`FeedforwardResidual.observe` of sub-envs ``rows`` (``obs``: one row each)."""
-        error = (obs[:, OBS_REFERENCE] - obs[:, OBS_MEASURED]) * X_SCALE / ERROR_SCALE
-        self._error_lp[rows] += self._lp_gain * (error - self._error_lp[rows])
-        at, ff, last = np.arange(len(rows)), self._ff[rows], self._last[rows]
-        now = ff[at, np.minimum(self._k[rows], last)]
-        ahead = [FF_PREVIEW_GAIN * (ff[at, np.minimum(self._k[rows] + n, last)] - now) for n in FF_PREVIEW]
-        extra = np.clip(np.stack([now, *ahead, self._error_lp[rows]], axis=1), -FEATURE_LIMIT, FEATURE_LIMIT)
-        return np.concatenate([obs[:, REFERENCE_SLICE], extra], axis=1).astype(np.float32)
+        self._rows.begin(rows, [feedforward_actions(self._vector.tasks[i], dt, template.public_params) for i in rows])
 
     def reset(self) -> np.ndarray:
         obs = self.venv.reset()
         rows = np.arange(self.num_envs)
         self._begin(rows)
-        return self._observe(obs, rows)
+        return self._rows.observe(obs, rows)
 
     def step_async(self, actions: np.ndarray) -> None:
-        now = self._ff[np.arange(self.num_envs), np.minimum(self._k, self._last)]
-        a = now + self.scale * np.asarray(actions, dtype=np.float64).reshape(self.num_envs)
-        self._k += 1
-        self.venv.step_async(np.clip(a, -1.0, 1.0).astype(np.float32).reshape(self.num_envs, 1))
+        self.venv.step_async(self._rows.act(actions).reshape(self.num_envs, 1))
 
     def step_wait(self):
         obs, rewards, dones, infos = self.venv.step_wait()
         done = np.flatnonzero(dones)
         if done.size:  # the last observation with the ending episode's feedforward, then the next episode's
-            last = self._observe(np.stack([infos[i]["terminal_observation"] for i in done]), done)
+            last = self._rows.observe(np.stack([infos[i]["terminal_observation"] for i in done]), done)
             for j, i in enumerate(done):
                 infos[i]["terminal_observation"] = last[j]
             self._begin(done)
-        return self._observe(obs, np.arange(self.num_envs)), rewards, dones, infos
+        return self._rows.observe(obs, np.arange(self.num_envs)), rewards, dones, infos
 
 
-def make_training_env(hp: Hyperparams, env_kwargs: dict[str, Any], n_envs: int | None = None) -> VecEnv:
-    """``SB3VecEnv(n_envs or hp.n_envs, **env_kwargs)``, residual and normalised as ``hp`` says."""
-    env: VecEnv = SB3VecEnv(n_envs or hp.n_envs, **env_kwargs)
+class ProfileMix(VecEnv):
+    """Training envs on several plant profiles at once: one :class:`SB3VecEnv` per profile, their
+    sub-envs side by side (the first ``sizes[0]`` on the first profile, and so on), seen by SB3 as
+    one ``VecEnv``. ``seed(s)`` gives sub-env ``i`` seed ``s + i`` whatever its profile, as one
+    :class:`SB3VecEnv` would. For the twins' ensemble (``dea-gym train --plant twin,twin-offset,twin-creep``):
+    what the paper cannot decide between, a policy should be trained on."""
+
+    def __init__(self, num_envs: int, plants: Sequence[str], **kwargs: Any) -> None:
+        if not plants or num_envs < len(plants):
+            raise ValueError(
+                f"a profile mix needs at least one plant and one env per plant; got {plants!r}, {num_envs}"
+            )
+        sizes = [num_envs // len(plants) + (k < num_envs % len(plants)) for k in range(len(plants))]
+        self.parts = [SB3VecEnv(n, plant=plant, **kwargs) for n, plant in zip(sizes, plants, strict=True)]
+        self._starts = np.cumsum([0, *sizes])
+        first = self.parts[0]
+        self.template, self.dt = first.venv.template, first.venv.dt  # before VecEnv's init reads render_mode
+        super().__init__(num_envs, first.observation_space, first.action_space)
+
+    @property
+    def tasks(self) -> list[Any]:
+        """The reference of each sub-env's episode, in order."""
+        return [task for part in self.parts for task in part.venv.tasks]
+
+    def seed(self, seed: int | None = None) -> list[int | None]:
+        return [
+            s
+            for k, part in enumerate(self.parts)
+            for s in part.seed(None if seed is None else seed + int(self._starts[k]))
+        ]
+
+    def reset(self) -> np.ndarray:
+        return np.concatenate([part.reset() for part in self.parts])
+
+    def step_async(self, actions: np.ndarray) -> None:
+        for k, part in enumerate(self.parts):
+            part.step_async(actions[self._starts[k] : self._starts[k + 1]])
+
+    def step_wait(self):
+        results = [part.step_wait() for part in self.parts]
+        obs, rewards, dones = (np.concatenate([r[j] for r in results]) for j in range(3))
+        return obs, rewards, dones, [info for r in results for info in r[3]]
+
+    def close(self) -> None:
+        for part in self.parts:
+            part.close()
+
+    def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+        return [getattr(self.template, attr_name) for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+        raise AttributeError(f"ProfileMix: the sub-envs' attributes are fixed ({attr_name!r})")
+
+    def env_method(self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any) -> list[Any]:
+        raise AttributeError(f"ProfileMix: the sub-envs have no methods to call ({method_name!r})")
+
+    def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+
+class SensorOffset(VecEnvWrapper):
+    """Training plants with a sensor zero error: each episode's readings (the observation's measured
+    entries) are off by a constant drawn uniformly from ``[-limit, limit]`` m, as a sensor offset
+    would make them. The twin's own offset is 0 and randomisation scales it, so without this no
+    training episode has one, and a policy that drives the measured error to zero leaves the
+    offset as its tracking error on a plant that has one (the `twin-offset` profile's 3.3 um).
+    Training only. The draws come from a generator of their own, seeded by :meth:`seed`."""
+
+    def __init__(self, venv: VecEnv, limit: float) -> None:
+        super().__init__(venv)
+        if not 0.0 < limit <= 1e-4:
+            raise ValueError(f"sensor_offset must be in (0, 1e-4] m; got {limit!r}")
+        self.limit = float(limit)
+        self._rng = np.random.default_rng()
+        self._offset = np.zeros(venv.num_envs)
+
+    def seed(self, seed: int | None = None):
+        self._rng = np.random.default_rng(None if seed is None else (seed, SENSOR_OFFSET_STREAM))
+        return self.venv.seed(seed)
+
+    def _draw(self, rows: np.ndarray) -> None:
+        self._offset[rows] = self._rng.uniform(-self.limit, self.limit, size=len(rows)) / X_SCALE
+
+    def _shifted(self, obs: np.ndarray, offset: np.ndarray) -> np.ndarray:
+        obs = obs.copy()
+        obs[..., MEASURED] += offset[..., None].astype(np.float32)
+        return obs
+
+    def reset(self) -> np.ndarray:
+        obs = self.venv.reset()
+        self._draw(np.arange(self.num_envs))
+        return self._shifted(obs, self._offset)
+
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        done = np.flatnonzero(dones)
+        for i in done:
+            infos[i]["terminal_observation"] = self._shifted(infos[i]["terminal_observation"], self._offset[i])
+        self._draw(done)
+        return self._shifted(obs, self._offset), rewards, dones, infos
+
+
+SENSOR_OFFSET_STREAM = 0x5E50
+"""Second word of the seed of :class:`SensorOffset`'s generator, so its stream is not a sub-env's."""
+MEASURED = [OBS_MEASURED, OBS_MEASURED_PREV]
+"""The observation's measured entries."""
+
+
+class FailureCost(VecEnvWrapper):
+    """A training reward that makes breaking the membrane the worst thing a policy can do.
+
+    ``DEAActuator-v0`` ends an episode on a failure (breakdown, loss of tension) and its reward is
+    at most 0 a step, so a failure stops the costs: a policy that tracks badly collects more by
+    breaking the membrane early, which off-policy learners find. This wrapper charges a terminated
+    (not truncated) episode's last step the discounted cost of the env's largest per-step cost for
+    ever after, ``ERROR_COST_CAP / (1 - gamma)``, so no failure pays. Training only: evaluation
+    and the leaderboard use the env's own reward and metrics. rl-zoo3 applies it from the YAML
+    key ``vec_env_wrapper`` (``- baselines.rl.envs.FailureCost: {gamma: 0.98}``), as ``dea-gym train`` does.
+    """
+
+    def __init__(self, venv: VecEnv, gamma: float) -> None:
+        super().__init__(venv)
+        if not 0.0 < gamma < 1.0:
+            raise ValueError(f"FailureCost gamma must be in (0, 1); got {gamma!r}")
+        self.cost = ERROR_COST_CAP / (1.0 - gamma)
+
+    def reset(self) -> np.ndarray:
+        return self.venv.reset()
+
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        for i in np.flatnonzero(dones):
+            if not infos[i].get("TimeLimit.truncated", False):
+                rewards[i] -= self.cost
+        return obs, rewards, dones, infos
+
+
+def make_training_env(
+    hp: Hyperparams, env_kwargs: dict[str, Any], n_envs: int | None = None, plants: Sequence[str] = ()
+) -> VecEnv:
+    """``SB3VecEnv(n_envs or hp.n_envs, **env_kwargs)`` (a :class:`ProfileMix` of them for several
+    ``plants``): with sensor offsets, residual, wrapped
+    (``vec_env_wrapper``) and normalised as ``hp`` says (the last two in rl-zoo3's order)."""
+    n = n_envs or hp.n_envs
+    env: VecEnv = ProfileMix(n, plants, **env_kwargs) if len(plants) > 1 else SB3VecEnv(n, **env_kwargs)
+    if hp.sensor_offset is not None:
+        env = SensorOffset(env, hp.sensor_offset)
     if hp.residual_scale is not None:
         env = ResidualVecEnv(env, hp.residual_scale)
+    for wrapper, kwargs in hp.vec_env_wrappers:
+        env = wrapper(env, **kwargs)
     if hp.normalize is not None:
         env = VecNormalize(env, **hp.normalize)
     return env

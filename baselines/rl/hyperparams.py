@@ -5,13 +5,18 @@ A file holds one entry per env id (here ``DEAActuator-v0``), as rl-zoo3's ``hype
 ``policy_kwargs`` as a string ``"dict(...)"`` (``nn`` is ``torch.nn``); ``learning_rate`` as a
 number or ``"lin_<value>"`` (linear decay to 0); ``noise_type: normal`` and ``noise_std`` for
 TD3's action noise; ``normalize``: ``true`` or a string ``"dict(norm_obs=..., norm_reward=...)"``
-of ``VecNormalize`` arguments (its ``gamma`` defaults to the algorithm's). One key is ours:
-``residual_scale`` (residual agents only), the action range of the policy's correction. The
-packaged files live in ``baselines/rl/hyperparams/<algo>.yml``.
+of ``VecNormalize`` arguments (its ``gamma`` defaults to the algorithm's); ``vec_env_wrapper``: a
+``VecEnvWrapper``'s import path, or a list of them, each a string or ``{path: {kwargs}}`` (applied
+around the training envs before ``VecNormalize``, as rl-zoo3 does). Two keys are ours:
+``residual_scale`` (residual agents only), the action range of the policy's correction, and
+``sensor_offset`` (m), the range of the sensor zero errors of the training episodes
+(:class:`baselines.rl.envs.SensorOffset`). The packaged files live in
+``baselines/rl/hyperparams/<algo>.yml``.
 """
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
@@ -42,8 +47,12 @@ class Hyperparams:
     """Constructor arguments of the SB3 algorithm (``policy`` included)."""
     residual_scale: float | None = None
     """Action range of the policy's correction (residual agents), else ``None``."""
+    sensor_offset: float | None = None
+    """Range (m) of the training episodes' sensor zero errors, else ``None`` (none)."""
     normalize: dict[str, Any] | None = None
     """Arguments of ``VecNormalize`` around the training envs (``None``: no normalisation)."""
+    vec_env_wrappers: tuple[tuple[type, dict[str, Any]], ...] = ()
+    """``VecEnvWrapper`` classes with their keyword arguments (``vec_env_wrapper``), innermost first."""
     raw: dict[str, Any] = field(default_factory=dict)
     """The YAML entry as written, for the manifest."""
 
@@ -83,6 +92,7 @@ def load_hyperparams(algo: str, path: str | Path | None = None) -> Hyperparams:
     n_timesteps = int(float(entry.pop("n_timesteps")))
     n_envs = int(entry.pop("n_envs", 1))
     residual_scale = entry.pop("residual_scale", None)
+    sensor_offset = entry.pop("sensor_offset", None)
     if (residual_scale is not None) != algo.startswith(RESIDUAL_PREFIX):
         raise ValueError(f"{path}: residual_scale must be given for residual algorithms only (algo {algo!r})")
     if n_timesteps < 1 or n_envs < 1:
@@ -92,6 +102,7 @@ def load_hyperparams(algo: str, path: str | Path | None = None) -> Hyperparams:
     if isinstance(entry.get("learning_rate"), str):
         entry["learning_rate"] = _schedule(entry["learning_rate"])
     normalize = _normalize(entry.pop("normalize", False), entry.get("gamma"), path)
+    wrappers = _vec_env_wrappers(entry.pop("vec_env_wrapper", None), path)
     noise_type = entry.pop("noise_type", None)
     noise_std = float(entry.pop("noise_std", 0.1))
     if noise_type is not None:
@@ -102,7 +113,9 @@ def load_hyperparams(algo: str, path: str | Path | None = None) -> Hyperparams:
         n_envs=n_envs,
         kwargs=entry,
         residual_scale=None if residual_scale is None else float(residual_scale),
+        sensor_offset=None if sensor_offset is None else float(sensor_offset),
         normalize=normalize,
+        vec_env_wrappers=wrappers,
         raw=raw,
     )
 
@@ -132,6 +145,24 @@ def _normalize(value: Any, gamma: Any, path: Path) -> dict[str, Any] | None:
             f'{path}: normalize must be true, false or "dict(...)" of {list(NORMALIZE_KEYS)}; got {value!r}'
         )
     return ({"gamma": float(gamma)} if gamma is not None else {}) | kwargs
+
+
+def _vec_env_wrappers(value: Any, path: Path) -> tuple[tuple[type, dict[str, Any]], ...]:
+    """rl-zoo3's ``vec_env_wrapper``: ``None``, an import path ``"module.Class"``, ``{path: {kwargs}}``,
+    or a list of them."""
+    wrappers = []
+    for item in [] if value is None else value if isinstance(value, list) else [value]:
+        name, kwargs = next(iter(item.items())) if isinstance(item, dict) and len(item) == 1 else (item, {})
+        module, _, attr = name.rpartition(".") if isinstance(name, str) else ("", "", "")
+        try:
+            wrapper = getattr(importlib.import_module(module), attr)
+        except (ImportError, AttributeError, ValueError):
+            raise ValueError(
+                f'{path}: vec_env_wrapper must be "module.Class" or {{"module.Class": {{kwargs}}}} (or a list); '
+                f"got {item!r}"
+            ) from None
+        wrappers.append((wrapper, dict(kwargs or {})))
+    return tuple(wrappers)
 
 
 def _schedule(text: str) -> Callable[[float], float]:

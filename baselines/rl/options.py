@@ -35,7 +35,11 @@ class TrainOptions:
     address: str | None = _opt(
         None, "with --seeds --executor ray: the Ray cluster to join (default: start a local one)"
     )
-    plant: str | None = _opt(None, "plant profile to train on, randomised (default: the env's default profile)")
+    plant: str | None = _opt(
+        None,
+        "plant profile to train on, randomised, or a comma list that the envs split between (e.g. "
+        "twin,twin-offset,twin-creep; default: the env's default profile)",
+    )
     tensorboard: Path | None = _opt(None, "folder for TensorBoard logs (needs the tensorboard package)")
     out: Path = _opt(Path("runs"), "folder of the run directories (checkpoints, best and final model, manifest)")
     eval_freq: int = _opt(20_000, "environment steps between validation scores")

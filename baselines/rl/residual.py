@@ -1,14 +1,18 @@
 """The residual agent's action: the paper's feedforward plus a scaled policy correction.
 
-:class:`FeedforwardResidual` computes the feedforward actions of a reference once per episode
-(:func:`baselines.feedforward.feedforward_voltages`), shows the policy the reference, the
-feedforward it corrects and the slow part of the measured error, and turns a policy
-action into the env's action, ``clip(a_ff[k] + scale * a_policy, -1, 1)``. :class:`ResidualWrapper`
-uses it in training and :class:`baselines.rl.agent.SB3Agent` uses it in evaluation, so both act alike.
+:class:`ResidualRows` holds the feedforward actions of a batch of episodes (one row each, computed
+once per episode with :func:`baselines.feedforward.feedforward_voltages`), shows the policy the
+reference, the feedforward it corrects, the slow part of the measured error and the reference's
+recent history (:data:`FEATURES`), and turns policy actions into env actions,
+``clip(a_ff[k] + scale * a_policy, -1, 1)``. It is the one implementation of that arithmetic:
+:class:`FeedforwardResidual` is its single-episode view, used by :class:`ResidualWrapper` and by
+:class:`baselines.rl.agent.SB3Agent` in evaluation, and :class:`baselines.rl.envs.ResidualVecEnv`
+uses it for every sub-env of the batched training env at once.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -21,76 +25,194 @@ from dea_gym.envs.dea_actuator import (
     N_OBS,
     OBS_MEASURED,
     OBS_REFERENCE,
+    X_CENTER,
     X_SCALE,
     voltage_to_action,
 )
+from dea_gym.physics.jit import ENABLED, numba
 from dea_gym.physics.params import MembraneParams
 from dea_gym.tasks import Trajectory
 
 FEATURES = (
-    "reference now and 1, 2, 5, 10, 20, 50 ms ahead (the env's scaling)",
-    "previous action",
+    "the env's observation: measured displacement now and a period earlier, reference now and"
+    " 1, 2, 5, 10, 20, 50 ms ahead, previous action",
     "feedforward action of the coming period",
     "feedforward action 1, 5 and 20 periods ahead minus now, x10",
-    "measured tracking error, low-passed (0.1 s), in 10 um",
+    "measured tracking error, low-passed over 0.1 s and over 1 s, in 10 um",
+    "the episode's first reading (the membrane at rest, x = 0: the sensor's zero), in 10 um",
+    "reference now minus its low-pass over 0.05, 0.5 and 5 s (the env's scaling), x5",
 )
-"""What a residual policy sees. Not the raw measurement: the twin's sensor noise (3.5 um rms) would
-pass straight into the correction; the low-passed error keeps the slow drift the feedforward misses."""
-REFERENCE_SLICE = slice(OBS_REFERENCE, N_OBS)
-"""Entries of the env's observation the residual policy keeps: the reference, its preview, the previous action."""
+"""What a residual policy sees. The measurement serves fast feedback (damping the ringing the
+feedforward leaves), the low-passed errors the drift it misses through the twin's sensor noise
+(2.4 um rms); without the raw measurement the policy validated at 3.2 um, with it 1.8 um (2.4 M
+steps of residual-ppo, seed 0; the feedforward 6.3 um). The reference's history stands for the
+hidden viscoelastic state: a Maxwell branch's strain is the stretch minus its low-pass over the
+branch's time constant (the twin's are 0.04, 0.5 and 32 s), and the stretch follows the
+reference; the filters start where a relaxed membrane at rest is (x = 0). The first reading is the
+sensor's zero error plus one sample of its noise: with it a policy trained on sensor offsets
+(:class:`baselines.rl.envs.SensorOffset`) can tell a zero error from a tracking error."""
 FF_PREVIEW = (1, 5, 20)
 """Periods ahead at which the feedforward's change is shown."""
 FF_PREVIEW_GAIN = 10.0
 """Scale of the feedforward's changes (a 5 Hz full-range sine changes the action by ~0.03 per period)."""
-ERROR_LOWPASS = 0.1
-"""Time constant of the error's low-pass, s."""
+ERROR_LOWPASS = (0.1, 1.0)
+"""Time constants of the error's low-passes, s."""
+REFERENCE_HISTORY = (0.05, 0.5, 5.0)
+"""Time constants of the reference's low-passes, s."""
+REFERENCE_HISTORY_GAIN = 5.0
+"""Scale of the reference minus its low-passes (a full-range step is 2 before it)."""
 FEATURE_LIMIT = 10.0
 """Bound of the extra features (an error of 100 um)."""
-N_FEATURES = 8 + 1 + len(FF_PREVIEW) + 1
+N_FEATURES = N_OBS + 1 + len(FF_PREVIEW) + len(ERROR_LOWPASS) + 1 + len(REFERENCE_HISTORY)
+"""Length of a residual policy's observation."""
+AT_REST = -X_CENTER / X_SCALE
+"""The scaled displacement of the membrane at rest (x = 0), where the reference's low-passes start."""
 
 
-class FeedforwardResidual:
-    """Feedforward actions of one episode and the residual arithmetic around them."""
+class ResidualRows:
+    """The residual arithmetic of ``n`` episodes at once, one row each (a batched env's sub-envs,
+    or one episode). Every method takes the rows it concerns; the others keep their state. The
+    arithmetic runs row by row in :func:`_observe_rows` and :func:`_act_rows`, compiled by numba
+    when it is installed, so one episode costs about what it did as Python floats."""
 
-    def __init__(self, scale: float) -> None:
+    def __init__(self, scale: float, n: int, dt: float) -> None:
         if not 0.0 < scale <= 2.0:
             raise ValueError(f"residual_scale must be in (0, 2]; got {scale!r}")
         self.scale = float(scale)
-        self._ff = np.zeros(1)
-        self._k = 0
-        self._error_lp = 0.0
-        self._lp_gain = 1.0
+        self._ff = np.zeros((n, 1))
+        self._last = np.zeros(n, dtype=np.int64)
+        self._k = np.zeros(n, dtype=np.int64)
+        self._error_gain = np.array([dt / (tau + dt) for tau in ERROR_LOWPASS])
+        self._history_gain = np.array([dt / (tau + dt) for tau in REFERENCE_HISTORY])
+        self._error_lp = np.zeros((n, len(ERROR_LOWPASS)))
+        self._reference_lp = np.full((n, len(REFERENCE_HISTORY)), AT_REST)
+        self._zero = np.zeros(n)
+
+    def begin(self, rows: Sequence[int] | np.ndarray, actions: Sequence[np.ndarray]) -> None:
+        """New episodes of ``rows`` with the feedforward actions ``actions`` (one array per row),
+        kept in one array padded with each row's last value, which is what a period past the end reads."""
+        rows = np.asarray(rows, dtype=np.int64)
+        width = max([self._ff.shape[1], *(len(a) for a in actions)])
+        if width > self._ff.shape[1]:
+            pad = np.repeat(self._ff[:, -1:], width - self._ff.shape[1], axis=1)
+            self._ff = np.concatenate([self._ff, pad], axis=1)
+        for i, a in zip(rows, actions, strict=True):
+            self._ff[i, : len(a)] = a
+            self._ff[i, len(a) :] = a[-1]
+        self._last[rows] = self._ff.shape[1] - 1
+        self._k[rows] = 0
+        self._error_lp[rows] = 0.0
+        self._reference_lp[rows] = AT_REST
+
+    def observe(self, obs: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """The policy's inputs (:data:`FEATURES`, one row per row of ``rows``) from the env's
+        observations ``obs`` of those rows; call once per period of each."""
+        out = np.empty((len(rows), N_FEATURES), dtype=np.float32)
+        _observe(
+            np.asarray(obs, dtype=np.float32),
+            np.asarray(rows, dtype=np.int64),
+            self._ff,
+            self._k,
+            self._last,
+            self._error_lp,
+            self._reference_lp,
+            self._zero,
+            self._error_gain,
+            self._history_gain,
+            out,
+        )
+        return out
+
+    def act(self, policy_actions: np.ndarray) -> np.ndarray:
+        """The env actions of every row for ``policy_actions`` (one per row); advances each to its next period."""
+        out = np.empty(len(self._k), dtype=np.float32)
+        actions = np.asarray(policy_actions, dtype=np.float64).reshape(len(self._k))
+        _act(actions, self._ff, self._k, self._last, self.scale, out)
+        return out
+
+
+FF_AHEAD = np.array(FF_PREVIEW, dtype=np.int64)
+ERROR_UNITS = X_SCALE / ERROR_SCALE
+"""Observation units of displacement per unit of the error features."""
+
+
+def _observe_rows(obs, rows, ff, k, last, error_lp, reference_lp, zero, error_gain, history_gain, out) -> None:
+    """:meth:`ResidualRows.observe` into ``out``: row ``j`` of ``obs`` is episode ``rows[j]``'s;
+    an episode's first observation (period 0) sets its ``zero``."""
+    n_obs = obs.shape[1]
+    for j in range(rows.shape[0]):
+        i = rows[j]
+        reference = np.float64(obs[j, OBS_REFERENCE])
+        error = (reference - np.float64(obs[j, OBS_MEASURED])) * ERROR_UNITS
+        for c in range(n_obs):
+            out[j, c] = obs[j, c]
+        now = ff[i, min(k[i], last[i])]
+        c = n_obs
+        out[j, c] = min(max(now, -FEATURE_LIMIT), FEATURE_LIMIT)
+        for n in FF_AHEAD:
+            c += 1
+            change = FF_PREVIEW_GAIN * (ff[i, min(k[i] + n, last[i])] - now)
+            out[j, c] = min(max(change, -FEATURE_LIMIT), FEATURE_LIMIT)
+        for m in range(error_gain.shape[0]):
+            error_lp[i, m] += error_gain[m] * (error - error_lp[i, m])
+            c += 1
+            out[j, c] = min(max(error_lp[i, m], -FEATURE_LIMIT), FEATURE_LIMIT)
+        if k[i] == 0:
+            zero[i] = (np.float64(obs[j, OBS_MEASURED]) - AT_REST) * ERROR_UNITS
+        c += 1
+        out[j, c] = min(max(zero[i], -FEATURE_LIMIT), FEATURE_LIMIT)
+        for m in range(history_gain.shape[0]):
+            reference_lp[i, m] += history_gain[m] * (reference - reference_lp[i, m])
+            c += 1
+            history = REFERENCE_HISTORY_GAIN * (reference - reference_lp[i, m])
+            out[j, c] = min(max(history, -FEATURE_LIMIT), FEATURE_LIMIT)
+
+
+def _act_rows(actions, ff, k, last, scale, out) -> None:
+    """:meth:`ResidualRows.act` into ``out``: ``clip(a_ff[k] + scale * action, -1, 1)`` per row."""
+    for i in range(k.shape[0]):
+        a = ff[i, min(k[i], last[i])] + scale * actions[i]
+        out[i] = min(max(a, -1.0), 1.0)
+        k[i] += 1
+
+
+_observe = numba.njit(cache=False, error_model="numpy")(_observe_rows) if ENABLED else _observe_rows
+_act = numba.njit(cache=False, error_model="numpy")(_act_rows) if ENABLED else _act_rows
+
+
+def feedforward_actions(task: Trajectory, dt: float, params: MembraneParams) -> np.ndarray:
+    """The paper's feedforward (Eq. (2) with the public model ``params``) of ``task``, as env actions."""
+    volts, _ = feedforward_voltages(task, dt, task.steps(dt), params)
+    return voltage_to_action(volts)
+
+
+class FeedforwardResidual:
+    """:class:`ResidualRows` of one episode: reset with a task, observe and act one period at a time."""
+
+    def __init__(self, scale: float) -> None:
+        self.scale = ResidualRows(scale, 1, 1e-3).scale  # checks the scale
+        self._rows: ResidualRows | None = None
+        self._row = np.zeros(1, dtype=np.int64)
 
     def reset(self, task: Trajectory, dt: float, params: MembraneParams) -> None:
         """Compute the feedforward of ``task`` with the public model ``params`` (Eq. (2))."""
-        volts, _ = feedforward_voltages(task, dt, task.steps(dt), params)
-        self._ff = voltage_to_action(volts)
-        self._k = 0
-        self._error_lp = 0.0
-        self._lp_gain = dt / (ERROR_LOWPASS + dt)
+        self._rows = ResidualRows(self.scale, 1, dt)
+        self._rows.begin(self._row, [feedforward_actions(task, dt, params)])
 
     def observe(self, obs: np.ndarray) -> np.ndarray:
         """The policy's input (:data:`FEATURES`) from the env's observation ``obs``; call once per period."""
-        error = (obs[OBS_REFERENCE] - obs[OBS_MEASURED]) * X_SCALE / ERROR_SCALE
-        self._error_lp += self._lp_gain * (error - self._error_lp)
-        last = len(self._ff) - 1
-        now = self._ff[min(self._k, last)]
-        ahead = [FF_PREVIEW_GAIN * (self._ff[min(self._k + n, last)] - now) for n in FF_PREVIEW]
-        extra = np.clip([now, *ahead, self._error_lp], -FEATURE_LIMIT, FEATURE_LIMIT)
-        return np.concatenate([obs[REFERENCE_SLICE], extra]).astype(np.float32)
+        return self._rows.observe(np.asarray(obs)[None, :], self._row)[0]
 
     def act(self, policy_action: np.ndarray) -> np.ndarray:
         """The env action for ``policy_action``; advances to the next period."""
-        a = self._ff[min(self._k, len(self._ff) - 1)] + self.scale * np.asarray(policy_action, dtype=np.float64)
-        self._k += 1
-        return np.clip(a, -1.0, 1.0).astype(np.float32)
+        return self._rows.act(policy_action)
 
 
 def residual_observation_space(space: spaces.Box) -> spaces.Box:
     """The space of :meth:`FeedforwardResidual.observe` for the env's observation ``space``."""
-    bound = np.full(N_FEATURES - 8, FEATURE_LIMIT)
-    low = np.concatenate([space.low[REFERENCE_SLICE], -bound]).astype(np.float32)
-    return spaces.Box(low, np.concatenate([space.high[REFERENCE_SLICE], bound]).astype(np.float32), dtype=np.float32)
+    bound = np.full(N_FEATURES - N_OBS, FEATURE_LIMIT)
+    low = np.concatenate([space.low, -bound]).astype(np.float32)
+    return spaces.Box(low, np.concatenate([space.high, bound]).astype(np.float32), dtype=np.float32)
 
 
 def start_at_feedforward(model: Any) -> None:

@@ -28,7 +28,7 @@ from stable_baselines3.common.callbacks import CheckpointCallback
 import dea_gym  # noqa: F401 - registers DEAActuator-v0
 from baselines.feedforward import Feedforward
 from baselines.rl.agent import SEED_MARK, VECNORMALIZE_SUFFIX, library_versions, models_dir, read_manifest, sha256_of
-from baselines.rl.envs import make_training_env
+from baselines.rl.envs import ProfileMix, make_training_env
 from baselines.rl.hyperparams import ENV_ID, load_hyperparams
 from baselines.rl.options import TrainOptions
 from baselines.rl.residual import start_at_feedforward
@@ -56,12 +56,15 @@ def train(opts: TrainOptions) -> dict[str, Any]:
     run_dir.mkdir(parents=True, exist_ok=True)
 
     # Training envs: one batched env; a new training-distribution reference and randomised plant every reset.
+    # Several profiles (a comma list): the envs split between them (ProfileMix).
     env_kwargs: dict[str, Any] = {"task": "train", "randomize": True}
-    if opts.plant is not None:
-        env_kwargs["plant"] = opts.plant
-    vec_env = make_training_env(hp, env_kwargs)
-    template = vec_env.unwrapped.venv.template
-    plant, dt = template.plant_name, template.dt
+    plants = opts.plant.split(",") if opts.plant is not None else []
+    if len(plants) == 1:
+        env_kwargs["plant"] = plants[0]
+    vec_env = make_training_env(hp, env_kwargs, plants=plants)
+    inner = vec_env.unwrapped
+    template = inner.template if isinstance(inner, ProfileMix) else inner.venv.template
+    plant, dt = ",".join(plants) or template.plant_name, template.dt
 
     # The algorithm, with the YAML's arguments; then the envs' seeds (SB3 seeds them seed + i).
     model = hp.algorithm_class()(
@@ -165,7 +168,9 @@ def train_seeds(opts: TrainOptions) -> list[dict[str, Any]]:
 
 def _plant_provenance(plant: str) -> dict[str, Any] | None:
     """For a twin: the hash of its data (:func:`dea_gym.plant.twin_data_sha256`) and its
-    calibration record."""
+    calibration record; for several plants (a comma list), that of each, by name."""
+    if "," in plant:
+        return {name: _plant_provenance(name) for name in plant.split(",")}
     if plant not in TWIN_MEMBERS:
         return None
     text = (resources.files("dea_gym") / "data" / TWIN_MEMBERS[plant]).read_text()

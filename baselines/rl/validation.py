@@ -23,11 +23,13 @@ from dea_gym.tasks import sample_training_task
 
 def validation_score(agent: Agent, plant: str, n_episodes: int) -> float:
     """Mean e_rms (µm, true displacement) of ``agent`` over the ``n_episodes`` validation episodes;
-    an episode that ends in a failure counts as ``inf``."""
+    an episode that ends in a failure counts as ``inf``. For several plants (``plant`` a comma
+    list, as trained on), episode ``j`` is on plant ``j`` modulo their number."""
     scores = []
-    for seed in validation_seeds(n_episodes):
+    plants = plant.split(",")
+    for j, seed in enumerate(validation_seeds(n_episodes)):
         task = sample_training_task(np.random.default_rng(seed))
-        metrics = run_episode(agent, task, plant=plant, seed=seed, randomize=True).metrics
+        metrics = run_episode(agent, task, plant=plants[j % len(plants)], seed=seed, randomize=True).metrics
         scores.append(np.inf if metrics["failure"] else metrics["e_rms"])
     return float(np.mean(scores))
 

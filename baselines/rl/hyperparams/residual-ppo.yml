@@ -1,9 +1,10 @@
 # Residual PPO: the policy's action, scaled by residual_scale, corrects the paper's feedforward.
 # Batched as ppo.yml: 1024 envs x 32 steps a rollout, 0.0012 gradient steps per env step.
 DEAActuator-v0:
-  n_timesteps: !!float 2e7
+  n_timesteps: !!float 6e6
   n_envs: 1024
   residual_scale: 0.1
+  sensor_offset: !!float 5e-6  # training episodes read off by up to 5 um (baselines.rl.envs.SensorOffset)
   policy: 'MlpPolicy'
   n_steps: 32
   batch_size: 4096

@@ -2,9 +2,10 @@
 # rl-zoo3 format (hyperparams/<algo>.yml, one entry per env id); residual_scale is dea-gym's key.
 # Batched as sac.yml: 64 envs, 4 gradient steps of 512 per step of all of them (1/16 per env step).
 DEAActuator-v0:
-  n_timesteps: !!float 2e6
+  n_timesteps: !!float 2e5
   n_envs: 64
   residual_scale: 0.1
+  sensor_offset: !!float 5e-6  # training episodes read off by up to 5 um (baselines.rl.envs.SensorOffset)
   policy: 'MlpPolicy'
   learning_rate: 'lin_1e-3'
   buffer_size: 1000000
