@@ -1,8 +1,12 @@
 """The training envs of ``dea-gym train``: the batched env for SB3, its residual view, VecNormalize.
 
 :func:`make_training_env` builds ``SB3VecEnv(n_envs)`` (:mod:`dea_gym.envs.sb3`: every sub-env in
-one batched plant), wrapped in :class:`ResidualVecEnv` for a residual algorithm and in SB3's
-``VecNormalize`` when the hyperparameters ask for it (``normalize``, rl-zoo3's key).
+one batched plant; :class:`ProfileMix` of several for several plant profiles) and wraps it, as the
+hyperparameters say, in :class:`SensorOffset` (``sensor_offset``: training episodes whose sensor
+reads off by a constant), :class:`ResidualVecEnv` (a residual algorithm), the ``vec_env_wrapper``
+classes (rl-zoo3's key; :class:`FailureCost` for SAC and TD3) and SB3's ``VecNormalize``
+(``normalize``, rl-zoo3's key). The wrappers change what the learner sees and is paid, never the
+plant: validation and the benchmark run the plain env.
 """
 
 from __future__ import annotations
@@ -20,10 +24,11 @@ from dea_gym.envs.sb3 import SB3VecEnv
 
 
 class ResidualVecEnv(VecEnvWrapper):
-    """:class:`baselines.rl.residual.ResidualWrapper` for a whole :class:`SB3VecEnv` (or a wrapper of one): the residual
-    features and actions of every sub-env through one :class:`ResidualRows`, the arithmetic that a
-    wrapped scalar env runs on a single row, so both give the same numbers. Each sub-env's
-    feedforward is computed once per episode from its reference."""
+    """:class:`baselines.rl.residual.ResidualWrapper` for a whole :class:`SB3VecEnv` (or a
+    :class:`ProfileMix`, or a wrapper of either): the residual features and actions of every sub-env
+    through one :class:`ResidualRows`, the arithmetic that a wrapped scalar env runs on a single
+    row, so both give the same numbers. Each sub-env's feedforward is computed once per episode
+    from its reference."""
 
     def __init__(self, venv: VecEnv, residual_scale: float) -> None:
         super().__init__(venv, observation_space=residual_observation_space(venv.observation_space))

@@ -2,8 +2,8 @@
 
 :class:`ResidualRows` holds the feedforward actions of a batch of episodes (one row each, computed
 once per episode with :func:`baselines.feedforward.feedforward_voltages`), shows the policy the
-reference, the feedforward it corrects, the slow part of the measured error and the reference's
-recent history (:data:`FEATURES`), and turns policy actions into env actions,
+env's observation, the feedforward it corrects, the slow part of the measured error, the sensor's
+zero and the reference's recent history (:data:`FEATURES`), and turns policy actions into env actions,
 ``clip(a_ff[k] + scale * a_policy, -1, 1)``. It is the one implementation of that arithmetic:
 :class:`FeedforwardResidual` is its single-episode view, used by :class:`ResidualWrapper` and by
 :class:`baselines.rl.agent.SB3Agent` in evaluation, and :class:`baselines.rl.envs.ResidualVecEnv`
@@ -73,7 +73,8 @@ class ResidualRows:
     """The residual arithmetic of ``n`` episodes at once, one row each (a batched env's sub-envs,
     or one episode). Every method takes the rows it concerns; the others keep their state. The
     arithmetic runs row by row in :func:`_observe_rows` and :func:`_act_rows`, compiled by numba
-    when it is installed, so one episode costs about what it did as Python floats."""
+    when it is installed (then a period of one episode costs a few microseconds, less than the
+    policy's forward pass)."""
 
     def __init__(self, scale: float, n: int, dt: float) -> None:
         if not 0.0 < scale <= 2.0:
