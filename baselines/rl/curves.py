@@ -104,6 +104,9 @@ def write_curves(runs: Sequence[Run], out: Path) -> list[Path]:
             ax.fill_between(x, low, high, color=color, alpha=0.2, linewidth=0)
             ax.axhline(group[0].feedforward, color=color, linestyle="--", linewidth=0.8)
         ax.set_yscale("log")
+        if axis == "env_steps":  # budgets from 200 k to 12 M steps: logarithmic beyond 10 k, linear from 0 to it
+            ax.set_xscale("symlog", linthresh=1e4)
+            ax.set_xlim(left=0)
         ax.set_xlabel(label)
         ax.set_ylabel("validation e_rms (µm, true displacement)")
         ax.set_title("Learning curves: median over seeds, band min-max; dashed: feedforward")
