@@ -32,15 +32,14 @@ class ResidualVecEnv(VecEnvWrapper):
 
     def __init__(self, venv: VecEnv, residual_scale: float) -> None:
         super().__init__(venv, observation_space=residual_observation_space(venv.observation_space))
-        inner = venv.unwrapped
-        self._vector = inner if isinstance(inner, ProfileMix) else inner.venv  # tasks, template, dt
+        self._vector = episode_source(venv)
         self._rows = ResidualRows(residual_scale, venv.num_envs, self._vector.dt)
         self.scale = self._rows.scale
 
     def _begin(self, rows: np.ndarray) -> None:
         """New episodes of sub-envs ``rows``: their feedforward, from the start."""
-        template, dt = self._vector.template, self._vector.dt
-        self._rows.begin(rows, [feedforward_actions(self._vector.tasks[i], dt, template.public_params) for i in rows])
+        tasks, dt, params = self._vector.tasks, self._vector.dt, self._vector.template.public_params
+        self._rows.begin(rows, [feedforward_actions(tasks[i], dt, params) for i in rows])
 
     def reset(self) -> np.ndarray:
         obs = self.venv.reset()
@@ -120,6 +119,14 @@ class ProfileMix(VecEnv):
 
     def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
         return [False for _ in self._get_indices(indices)]
+
+
+def episode_source(venv: VecEnv) -> Any:
+    """What holds the episodes of a training env's sub-envs (their ``tasks``, the ``template`` env
+    and ``dt``), under any wrappers: the :class:`~dea_gym.envs.vector.DEAActuatorVectorEnv` inside
+    an :class:`SB3VecEnv`, or a :class:`ProfileMix`."""
+    inner = venv.unwrapped
+    return inner if isinstance(inner, ProfileMix) else inner.venv
 
 
 class SensorOffset(VecEnvWrapper):

@@ -29,7 +29,7 @@ from dea_gym.envs.dea_actuator import (
     X_SCALE,
     voltage_to_action,
 )
-from dea_gym.physics.jit import ENABLED, numba
+from dea_gym.physics.jit import ENABLED, clip, numba
 from dea_gym.physics.params import MembraneParams
 from dea_gym.tasks import Trajectory
 
@@ -77,9 +77,7 @@ class ResidualRows:
     policy's forward pass)."""
 
     def __init__(self, scale: float, n: int, dt: float) -> None:
-        if not 0.0 < scale <= 2.0:
-            raise ValueError(f"residual_scale must be in (0, 2]; got {scale!r}")
-        self.scale = float(scale)
+        self.scale = check_residual_scale(scale)
         self._ff = np.zeros((n, 1))
         self._last = np.zeros(n, dtype=np.int64)
         self._k = np.zeros(n, dtype=np.int64)
@@ -133,6 +131,7 @@ class ResidualRows:
 
 
 FF_AHEAD = np.array(FF_PREVIEW, dtype=np.int64)
+""":data:`FF_PREVIEW` as the kernel reads it."""
 ERROR_UNITS = X_SCALE / ERROR_SCALE
 """Observation units of displacement per unit of the error features."""
 
@@ -149,36 +148,43 @@ def _observe_rows(obs, rows, ff, k, last, error_lp, reference_lp, zero, error_ga
             out[j, c] = obs[j, c]
         now = ff[i, min(k[i], last[i])]
         c = n_obs
-        out[j, c] = min(max(now, -FEATURE_LIMIT), FEATURE_LIMIT)
+        out[j, c] = clip(now, -FEATURE_LIMIT, FEATURE_LIMIT)
         for n in FF_AHEAD:
             c += 1
             change = FF_PREVIEW_GAIN * (ff[i, min(k[i] + n, last[i])] - now)
-            out[j, c] = min(max(change, -FEATURE_LIMIT), FEATURE_LIMIT)
+            out[j, c] = clip(change, -FEATURE_LIMIT, FEATURE_LIMIT)
         for m in range(error_gain.shape[0]):
             error_lp[i, m] += error_gain[m] * (error - error_lp[i, m])
             c += 1
-            out[j, c] = min(max(error_lp[i, m], -FEATURE_LIMIT), FEATURE_LIMIT)
+            out[j, c] = clip(error_lp[i, m], -FEATURE_LIMIT, FEATURE_LIMIT)
         if k[i] == 0:
             zero[i] = (np.float64(obs[j, OBS_MEASURED]) - AT_REST) * ERROR_UNITS
         c += 1
-        out[j, c] = min(max(zero[i], -FEATURE_LIMIT), FEATURE_LIMIT)
+        out[j, c] = clip(zero[i], -FEATURE_LIMIT, FEATURE_LIMIT)
         for m in range(history_gain.shape[0]):
             reference_lp[i, m] += history_gain[m] * (reference - reference_lp[i, m])
             c += 1
             history = REFERENCE_HISTORY_GAIN * (reference - reference_lp[i, m])
-            out[j, c] = min(max(history, -FEATURE_LIMIT), FEATURE_LIMIT)
+            out[j, c] = clip(history, -FEATURE_LIMIT, FEATURE_LIMIT)
 
 
 def _act_rows(actions, ff, k, last, scale, out) -> None:
     """:meth:`ResidualRows.act` into ``out``: ``clip(a_ff[k] + scale * action, -1, 1)`` per row."""
     for i in range(k.shape[0]):
         a = ff[i, min(k[i], last[i])] + scale * actions[i]
-        out[i] = min(max(a, -1.0), 1.0)
+        out[i] = clip(a, -1.0, 1.0)
         k[i] += 1
 
 
 _observe = numba.njit(cache=False, error_model="numpy")(_observe_rows) if ENABLED else _observe_rows
 _act = numba.njit(cache=False, error_model="numpy")(_act_rows) if ENABLED else _act_rows
+
+
+def check_residual_scale(scale: float) -> float:
+    """``scale`` as a float if it is a valid correction range, in ``(0, 2]``; ``ValueError`` otherwise."""
+    if not 0.0 < scale <= 2.0:
+        raise ValueError(f"residual_scale must be in (0, 2]; got {scale!r}")
+    return float(scale)
 
 
 def feedforward_actions(task: Trajectory, dt: float, params: MembraneParams) -> np.ndarray:
@@ -191,7 +197,7 @@ class FeedforwardResidual:
     """:class:`ResidualRows` of one episode: reset with a task, observe and act one period at a time."""
 
     def __init__(self, scale: float) -> None:
-        self.scale = ResidualRows(scale, 1, 1e-3).scale  # checks the scale
+        self.scale = check_residual_scale(scale)
         self._rows: ResidualRows | None = None
         self._row = np.zeros(1, dtype=np.int64)
 

@@ -28,7 +28,7 @@ from stable_baselines3.common.callbacks import CheckpointCallback
 import dea_gym  # noqa: F401 - registers DEAActuator-v0
 from baselines.feedforward import Feedforward
 from baselines.rl.agent import SEED_MARK, VECNORMALIZE_SUFFIX, library_versions, models_dir, read_manifest, sha256_of
-from baselines.rl.envs import ProfileMix, make_training_env
+from baselines.rl.envs import episode_source, make_training_env
 from baselines.rl.hyperparams import ENV_ID, load_hyperparams
 from baselines.rl.options import TrainOptions
 from baselines.rl.residual import start_at_feedforward
@@ -62,8 +62,7 @@ def train(opts: TrainOptions) -> dict[str, Any]:
     if len(plants) == 1:
         env_kwargs["plant"] = plants[0]
     vec_env = make_training_env(hp, env_kwargs, plants=plants)
-    inner = vec_env.unwrapped
-    template = inner.template if isinstance(inner, ProfileMix) else inner.venv.template
+    template = episode_source(vec_env).template
     plant, dt = ",".join(plants) or template.plant_name, template.dt
 
     # The algorithm, with the YAML's arguments; then the envs' seeds (SB3 seeds them seed + i).
