@@ -146,6 +146,9 @@ def test_a_killed_run_resumes_to_the_same_leaderboard(reference, tmp_path, capsy
     deadline = time.monotonic() + 120
     while not list((killed / "cells").glob("*.json")) and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.01)
+    # frozen as soon as its first cell is written (SIGSTOP to its process group, pool workers included): it
+    # keeps the lock and does no more cells while the check below runs, so the kill lands mid-run
+    os.killpg(proc.pid, signal.SIGSTOP)
     # a second run on the folder, while the first one holds it, is refused and names the holder
     assert cli.main(_cli_args(killed, PLANTS)) == 1
     assert f"is in use by another dea-gym benchmark run (pid {proc.pid} " in capsys.readouterr().err
