@@ -20,7 +20,7 @@ from typing import Any
 import gymnasium as gym
 
 import dea_gym  # noqa: F401  (registers DEAActuator-v0)
-from dea_gym.envs import vector
+from dea_gym.envs import vector, vector_buffers
 from dea_gym.physics import jit
 from dea_gym.plant import period
 
@@ -39,21 +39,21 @@ def _timed(owner: Any, name: str, label: str, totals: dict[str, float]) -> None:
     setattr(owner, name, timed)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--num-envs", type=int, default=4096)
     parser.add_argument(
         "--steps", type=int, default=4000, help="default 4000: one wave of resets ends the 3 s episodes"
     )
     parser.add_argument("--runs", type=int, default=3)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     totals: dict[str, float] = defaultdict(float)
     env = gym.make_vec("DEAActuator-v0", num_envs=args.num_envs, vectorization_mode="vector_entry_point")
     parts = [
         (period if jit.ENABLED else env.unwrapped.plant, "step_batch" if jit.ENABLED else "step", "plant period"),
         (vector, "_step_results" if jit.ENABLED else "_step_result", "readings, rewards, observations"),
-        (vector.DEAActuatorVectorEnv, "_fill", "reference windows (refills, new episodes)"),
-        (vector.DEAActuatorVectorEnv, "_draw_noise", "sensor noise (refills, new episodes)"),
+        (vector_buffers.ReferenceWindows, "fill", "reference windows (refills, new episodes)"),
+        (vector_buffers.NoiseBuffer, "draw", "sensor noise (refills, new episodes)"),
         (vector.DEAActuatorVectorEnv, "_begin_episodes", "episode draws (resets)"),
         (vector.DEAActuatorVectorEnv, "_info", "info"),
         (env.action_space, "sample", "action_space.sample (the benchmark's)"),

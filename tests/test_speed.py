@@ -36,3 +36,15 @@ def test_cli_bench_speed_prints_json(capsys):
     assert main(["bench-speed", "--duration", "0.05", "--sizes", "8", "--no-memory", "--no-profile", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert [f["num_envs"] for f in out["figures"]] == [1, 1, 1, 256, 8]
+
+
+def test_the_step_breakdown_script_times_parts_that_exist(capsys):
+    """``scripts/step_breakdown.py`` wraps parts of the vector env by name: a renamed part fails here,
+    not when someone next wants the breakdown."""
+    import runpy
+    from pathlib import Path
+
+    script = runpy.run_path(str(Path(__file__).parents[1] / "scripts" / "step_breakdown.py"), run_name="step_breakdown")
+    script["main"](["--num-envs", "8", "--steps", "20", "--runs", "1"])
+    out = capsys.readouterr().out
+    assert "ms per step" in out and "episode draws (resets)" in out and "reference windows" in out
