@@ -236,6 +236,12 @@ def test_the_shipped_model_check_names_each_disqualification():
     assert shipped_model_problems("m", on_both) == []
     (one_stale,) = shipped_model_problems("m", on_both | {"plant_data": {"twin": {"sha256": twin_data_sha256("twin")}}})
     assert "trained on twin-offset data of sha256 None" in one_stale
+    from baselines.rl.residual import features_sha256
+
+    residual = good | {"residual_scale": 0.1, "residual_features_sha256": features_sha256()}
+    assert shipped_model_problems("m", residual) == []
+    (old_features,) = shipped_model_problems("m", residual | {"residual_features_sha256": "e" * 64})
+    assert "trained on residual features of sha256 'eeee" in old_features and features_sha256() in old_features
 
 
 def test_a_packaged_model_with_one_byte_changed_is_refused_by_its_sha256(tmp_path):
@@ -411,26 +417,58 @@ def test_the_residual_features_compiled_and_in_python_are_the_same_bits():
         np.zeros((n, 2)),
         np.full((n, 3), -1.0),
         np.zeros(n),
+        np.zeros(n),
+        np.zeros(n),
     ]
     state[0][:] = rng.uniform(-1, 1, size=(n, 40))
     copies = [[a.copy() for a in state] for _ in range(2)]
-    gains = (np.array([0.01, 0.001]), np.array([0.02, 0.002, 0.0002]))
+    gains = (np.array([0.01, 0.001]), np.array([0.02, 0.002, 0.0002]), 0.01)
     for _ in range(200):
         rows = np.sort(rng.choice(n, size=int(rng.integers(1, n + 1)), replace=False))
         obs = rng.normal(0.0, 3.0, size=(len(rows), 10)).astype(np.float32)
         actions = rng.uniform(-1, 1, size=n)
         results = []
-        for kernel, act, (ff, k, last, error_lp, reference_lp, zero) in zip(
+        for kernel, act, (ff, k, last, error_lp, reference_lp, zero, before, noise_lp) in zip(
             (residual._observe, residual._observe_rows), (residual._act, residual._act_rows), copies, strict=True
         ):
             features, env_actions = np.empty((len(rows), residual.N_FEATURES), np.float32), np.empty(n, np.float32)
-            kernel(obs, rows, ff, k, last, error_lp, reference_lp, zero, *gains, features)
+            kernel(obs, rows, ff, k, last, error_lp, reference_lp, zero, before, noise_lp, *gains, features)
             act(actions, ff, k, last, 0.1, env_actions)
             results.append((features, env_actions))
         (f1, a1), (f2, a2) = results
         np.testing.assert_array_equal(f1, f2)
         np.testing.assert_array_equal(a1, a2)
-    assert np.any(copies[0][3] != 0.0) and np.any(copies[0][5] != 0.0) and copies[0][1].max() == 200
+    assert np.any(copies[0][3] != 0.0) and np.any(copies[0][5] != 0.0) and np.all(copies[0][7] > 0.0)
+    assert copies[0][1].max() == 200
+
+
+def test_the_noise_feature_estimates_the_sensor_noise_of_readings_at_rest():
+    """Readings of a membrane at rest with white noise of 2.4 um (``twin``'s) and 0.15 um
+    (``twin-offset``'s): the feature is 0 until an episode's third reading, then the rms of the
+    second differences / sqrt(6). Averaged over its last 2000 periods it is the noise level to 3 %:
+    the estimate's own scatter is about 7 % (an effective 200 samples of squared second differences,
+    correlated 4/9 and 1/36 at lags 1 and 2), 0.2 % over 2000 periods, and its bias (the square root
+    of a mean) about 0.25 %."""
+    from baselines.rl import residual
+    from dea_gym.envs.dea_actuator import OBS_MEASURED, OBS_MEASURED_PREV, X_SCALE
+
+    sigma = np.array([2.4 * UM, 0.15 * UM])
+    rng = np.random.default_rng(1)
+    rows = residual.ResidualRows(0.1, 2, 1e-3)
+    rows.begin(np.arange(2), [np.zeros(3000), np.zeros(3000)])
+    readings = residual.AT_REST + rng.standard_normal((3000, 2)) * sigma / X_SCALE
+    features = []
+    for k in range(3000):
+        obs = np.zeros((2, 10), np.float32)
+        obs[:, OBS_MEASURED] = readings[k]
+        obs[:, OBS_MEASURED_PREV] = readings[max(k - 1, 0)]
+        features.append(rows.observe(obs, np.arange(2))[:, -1])
+        rows.act(np.zeros(2))
+    features = np.array(features, dtype=np.float64)
+    assert np.all(features[:2] == 0.0)
+    second = (np.float64(np.float32(readings[2])) - 2 * np.float32(readings[1]) + np.float32(readings[0])) * X_SCALE
+    np.testing.assert_allclose(features[2], np.abs(second) / np.sqrt(6) / UM, rtol=1e-5)
+    np.testing.assert_allclose(features[1000:].mean(axis=0), sigma / UM, rtol=0.03)
 
 
 def test_sensor_offset_shifts_only_the_readings_by_one_constant_per_episode():

@@ -22,7 +22,7 @@ import numpy as np
 from baselines.base import Agent
 from baselines.rl.inference import ALGORITHMS, NumpyPolicy
 from baselines.rl.loading import ModelFileError, load_policy, read_vecnormalize
-from baselines.rl.residual import N_FEATURES, FeedforwardResidual
+from baselines.rl.residual import N_FEATURES, FeedforwardResidual, features_sha256
 from dea_gym.agents import Knowledge
 from dea_gym.benchmark.seed_stats import SEED_MARK
 from dea_gym.envs.dea_actuator import N_OBS
@@ -73,8 +73,9 @@ def sha256_of(data: bytes) -> str:
 def shipped_model_problems(name: str, entry: dict[str, Any]) -> list[str]:
     """What disqualifies manifest ``entry`` of model ``name`` from being shipped (empty if nothing):
     no training steps, no validation record, a validation score worse than
-    :data:`MAX_VS_FEEDFORWARD` times the feedforward's, no sha256 of its zip, or training on twin data
-    other than today's (:func:`dea_gym.plant.twin_data_sha256`)."""
+    :data:`MAX_VS_FEEDFORWARD` times the feedforward's, no sha256 of its zip, training on twin data
+    other than today's (:func:`dea_gym.plant.twin_data_sha256`), or, for a residual model, on other
+    features than today's (:func:`baselines.rl.residual.features_sha256`)."""
     problems = []
     if not isinstance(entry.get("timesteps"), int) or entry["timesteps"] <= 0:
         problems.append(
@@ -102,6 +103,12 @@ def shipped_model_problems(name: str, entry: dict[str, Any]) -> list[str]:
                 f"not today's {twin_data_sha256(plant)} "
                 f"(the twin changed under it: retrain with `{entry.get('command', 'dea-gym train')}`)"
             )
+    if entry.get("residual_scale") is not None and entry.get("residual_features_sha256") != features_sha256():
+        problems.append(
+            f"{name}: trained on residual features of sha256 {entry.get('residual_features_sha256')!r}, not today's "
+            f"{features_sha256()} (baselines.rl.residual changed under it: retrain with "
+            f"`{entry.get('command', 'dea-gym train')}`)"
+        )
     return problems
 
 

@@ -12,6 +12,8 @@ uses it for every sub-env of the batched training env at once.
 
 from __future__ import annotations
 
+import hashlib
+import inspect
 from collections.abc import Sequence
 from typing import Any
 
@@ -24,6 +26,7 @@ from dea_gym.envs.dea_actuator import (
     ERROR_SCALE,
     N_OBS,
     OBS_MEASURED,
+    OBS_MEASURED_PREV,
     OBS_REFERENCE,
     X_CENTER,
     X_SCALE,
@@ -32,6 +35,7 @@ from dea_gym.envs.dea_actuator import (
 from dea_gym.physics.jit import ENABLED, clip, numba
 from dea_gym.physics.params import MembraneParams
 from dea_gym.tasks import Trajectory
+from dea_gym.tasks.paper import UM
 
 FEATURES = (
     "the env's observation: measured displacement now and a period earlier, reference now and"
@@ -41,6 +45,7 @@ FEATURES = (
     "measured tracking error, low-passed over 0.1 s and over 1 s, in 10 um",
     "the episode's first reading (the membrane at rest, x = 0: the sensor's zero), in 10 um",
     "reference now minus its low-pass over 0.05, 0.5 and 5 s (the env's scaling), x5",
+    "the readings' noise: the rms of their second difference over 0.1 s, / sqrt(6), in um",
 )
 """What a residual policy sees. The measurement serves fast feedback (damping the ringing the
 feedforward leaves), the low-passed errors the drift it misses through the twin's sensor noise
@@ -50,7 +55,11 @@ hidden viscoelastic state: a Maxwell branch's strain is the stretch minus its lo
 branch's time constant (the twin's are 0.04, 0.5 and 32 s), and the stretch follows the
 reference; the filters start where a relaxed membrane at rest is (x = 0). The first reading is the
 sensor's zero error plus one sample of its noise: with it a policy trained on sensor offsets
-(:class:`baselines.rl.envs.SensorOffset`) can tell a zero error from a tracking error."""
+(:class:`baselines.rl.envs.SensorOffset`) can tell a zero error from a tracking error. The noise
+level tells the twins apart (2.4 um rms on ``twin``, 0.15 um on ``twin-offset``), and with it how
+far the readings can be trusted: a second difference of the readings is the sensor's noise times
+sqrt(6) plus the membrane's acceleration times dt^2: about 1e-3 um in a 5 Hz full-range sine, more
+in a ringing near its resonance, which the estimate then counts as noise."""
 FF_PREVIEW = (1, 5, 20)
 """Periods ahead at which the feedforward's change is shown."""
 FF_PREVIEW_GAIN = 10.0
@@ -61,9 +70,12 @@ REFERENCE_HISTORY = (0.05, 0.5, 5.0)
 """Time constants of the reference's low-passes, s."""
 REFERENCE_HISTORY_GAIN = 5.0
 """Scale of the reference minus its low-passes (a full-range step is 2 before it)."""
+NOISE_LOWPASS = 0.1
+"""Time constant of the mean square of the readings' second difference, s (a running mean over
+the episode's first such samples, so the estimate is unbiased from the start)."""
 FEATURE_LIMIT = 10.0
 """Bound of the extra features (an error of 100 um)."""
-N_FEATURES = N_OBS + 1 + len(FF_PREVIEW) + len(ERROR_LOWPASS) + 1 + len(REFERENCE_HISTORY)
+N_FEATURES = N_OBS + 1 + len(FF_PREVIEW) + len(ERROR_LOWPASS) + 1 + len(REFERENCE_HISTORY) + 1
 """Length of a residual policy's observation."""
 AT_REST = -X_CENTER / X_SCALE
 """The scaled displacement of the membrane at rest (x = 0), where the reference's low-passes start."""
@@ -86,6 +98,9 @@ class ResidualRows:
         self._error_lp = np.zeros((n, len(ERROR_LOWPASS)))
         self._reference_lp = np.full((n, len(REFERENCE_HISTORY)), AT_REST)
         self._zero = np.zeros(n)
+        self._noise_gain = dt / (NOISE_LOWPASS + dt)
+        self._before = np.zeros(n)
+        self._noise_lp = np.zeros(n)
 
     def begin(self, rows: Sequence[int] | np.ndarray, actions: Sequence[np.ndarray]) -> None:
         """New episodes of ``rows`` with the feedforward actions ``actions`` (one array per row),
@@ -102,6 +117,7 @@ class ResidualRows:
         self._k[rows] = 0
         self._error_lp[rows] = 0.0
         self._reference_lp[rows] = AT_REST
+        self._noise_lp[rows] = 0.0
 
     def observe(self, obs: np.ndarray, rows: np.ndarray) -> np.ndarray:
         """The policy's inputs (:data:`FEATURES`, one row per row of ``rows``) from the env's
@@ -116,8 +132,11 @@ class ResidualRows:
             self._error_lp,
             self._reference_lp,
             self._zero,
+            self._before,
+            self._noise_lp,
             self._error_gain,
             self._history_gain,
+            self._noise_gain,
             out,
         )
         return out
@@ -134,11 +153,17 @@ FF_AHEAD = np.array(FF_PREVIEW, dtype=np.int64)
 """:data:`FF_PREVIEW` as the kernel reads it."""
 ERROR_UNITS = X_SCALE / ERROR_SCALE
 """Observation units of displacement per unit of the error features."""
+NOISE_UNITS = X_SCALE / UM / np.sqrt(6.0)
+"""Observation units of displacement per um of the noise feature, over sqrt(6) (a second
+difference of white noise of standard deviation s has standard deviation sqrt(6) s)."""
 
 
-def _observe_rows(obs, rows, ff, k, last, error_lp, reference_lp, zero, error_gain, history_gain, out) -> None:
+def _observe_rows(
+    obs, rows, ff, k, last, error_lp, reference_lp, zero, before, noise_lp, error_gain, history_gain, noise_gain, out
+) -> None:
     """:meth:`ResidualRows.observe` into ``out``: row ``j`` of ``obs`` is episode ``rows[j]``'s;
-    an episode's first observation (period 0) sets its ``zero``."""
+    an episode's first observation (period 0) sets its ``zero``; ``before`` holds each episode's
+    reading two periods before its last observation's."""
     n_obs = obs.shape[1]
     for j in range(rows.shape[0]):
         i = rows[j]
@@ -166,6 +191,13 @@ def _observe_rows(obs, rows, ff, k, last, error_lp, reference_lp, zero, error_ga
             c += 1
             history = REFERENCE_HISTORY_GAIN * (reference - reference_lp[i, m])
             out[j, c] = clip(history, -FEATURE_LIMIT, FEATURE_LIMIT)
+        measured, previous = np.float64(obs[j, OBS_MEASURED]), np.float64(obs[j, OBS_MEASURED_PREV])
+        if k[i] >= 2:  # three readings of the episode: its first second difference
+            gain = max(noise_gain, 1.0 / (k[i] - 1))
+            noise_lp[i] += gain * ((measured - 2.0 * previous + before[i]) ** 2 - noise_lp[i])
+        before[i] = previous
+        c += 1
+        out[j, c] = clip(np.sqrt(noise_lp[i]) * NOISE_UNITS, -FEATURE_LIMIT, FEATURE_LIMIT)
 
 
 def _act_rows(actions, ff, k, last, scale, out) -> None:
@@ -178,6 +210,16 @@ def _act_rows(actions, ff, k, last, scale, out) -> None:
 
 _observe = numba.njit(cache=False, error_model="numpy")(_observe_rows) if ENABLED else _observe_rows
 _act = numba.njit(cache=False, error_model="numpy")(_act_rows) if ENABLED else _act_rows
+
+
+def features_sha256() -> str:
+    """The sha256 of what a residual policy's observation is: :data:`FEATURES`, the constants and
+    the source of :func:`_observe_rows`. A residual model's manifest records it; a model trained on
+    other features is stale (:func:`baselines.rl.agent.shipped_model_problems`)."""
+    constants = (FEATURES, FF_PREVIEW, FF_PREVIEW_GAIN, ERROR_LOWPASS, REFERENCE_HISTORY, REFERENCE_HISTORY_GAIN)
+    constants += (NOISE_LOWPASS, FEATURE_LIMIT, N_FEATURES, AT_REST, ERROR_UNITS, NOISE_UNITS)
+    text = repr(constants) + inspect.getsource(_observe_rows)
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def check_residual_scale(scale: float) -> float:

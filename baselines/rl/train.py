@@ -31,7 +31,7 @@ from baselines.rl.agent import SEED_MARK, VECNORMALIZE_SUFFIX, library_versions,
 from baselines.rl.envs import episode_source, make_training_env
 from baselines.rl.hyperparams import ENV_ID, load_hyperparams
 from baselines.rl.options import TrainOptions
-from baselines.rl.residual import start_at_feedforward
+from baselines.rl.residual import features_sha256, start_at_feedforward
 from baselines.rl.seeds import parse_seeds, training_env_seeds, validation_seeds
 from baselines.rl.validation import ValidationCallback, validation_score
 from dea_gym.benchmark.executors import run_cells
@@ -109,6 +109,7 @@ def train(opts: TrainOptions) -> dict[str, Any]:
         "algorithm": hp.base_algo,
         "agent": opts.algo,
         "residual_scale": hp.residual_scale,
+        "residual_features_sha256": features_sha256() if hp.residual_scale else None,
         "model": "best.zip: the best validation score of the run",
         "timesteps": validation.best_step,
         "run_timesteps": int(model.num_timesteps),
