@@ -1,0 +1,67 @@
+"""A training run's model on the leaderboard's in-distribution cells: mean e_rms, and its ratio to the feedforward's.
+
+Runs the run's ``best.zip`` (or ``final.zip``) on every cell of the in-distribution track (the six
+paper tasks on each twin's calibrated instance and its 3 randomised draws: the benchmark's seeds),
+with the same episode function as the benchmark (:func:`dea_gym.evaluation.run_episode`), and the
+feedforward on the same cells. Prints the means over all cells and per twin (µm).
+
+Training selects its model on validation episodes (training-distribution references); these are
+the benchmark's test cells. Use this to see where a run would land before ``--install``, not to
+tune on.
+
+    python scripts/rank_run.py runs/DEAActuator-v0__residual-ppo__0__1797481043
+    python scripts/rank_run.py RUN --model final --algo ppo
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from baselines import make_agent
+from baselines.rl.agent import SB3Agent, model_companions, read_manifest
+from dea_gym.benchmark.grid import DEFAULT_PLANTS, BenchmarkSpec, default_profiles
+from dea_gym.evaluation import run_episode
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run", type=Path, help="a run directory of dea-gym train (with manifest.json)")
+    parser.add_argument("--model", choices=("best", "final"), default="best")
+    parser.add_argument("--algo", choices=("ppo", "sac", "td3"), default=None, help="default: the manifest's")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)  # as the benchmark's cells
+    (entry,) = read_manifest(args.run).values()
+    model = args.run / f"{args.model}.zip"
+    residual = entry.get("residual_scale") is not None
+    scale, vecnormalize = model_companions(model, residual, None, None)
+    spec = BenchmarkSpec(agents=("feedforward",), tasks="all", profiles=default_profiles(), plants=DEFAULT_PLANTS)
+    rows = []
+    for cell in spec.cells():
+        agents = (
+            SB3Agent.from_file(model, args.algo or entry["algorithm"], scale, vecnormalize),
+            make_agent("feedforward"),
+        )
+        rows.append(
+            (
+                cell.profile,
+                *(
+                    run_episode(
+                        a, cell.task, plant=cell.profile, dt=cell.dt, seed=cell.seed, randomize=cell.randomize
+                    ).metrics["e_rms"]
+                    for a in agents
+                ),
+            )
+        )
+    print(f"{args.run.name} {args.model}.zip on {len(rows)} in-distribution cells (e_rms, um):")
+    for profile in ("all", *spec.profiles):
+        chosen = np.array([r[1:] for r in rows if profile in ("all", r[0])])
+        rl, ff = chosen.mean(axis=0)
+        print(f"  {profile:12s} {rl:7.3f}  feedforward {ff:7.3f}  ratio {rl / ff:.3f}")
+
+
+if __name__ == "__main__":
+    main()
