@@ -39,23 +39,18 @@ def main(argv: list[str] | None = None) -> None:
     residual = entry.get("residual_scale") is not None
     scale, vecnormalize = model_companions(model, residual, None, None)
     spec = BenchmarkSpec(agents=("feedforward",), tasks="all", profiles=default_profiles(), plants=DEFAULT_PLANTS)
+    algo = args.algo or entry["algorithm"]
+
+    def e_rms(agent, cell) -> float:
+        episode = run_episode(
+            agent, cell.task, plant=cell.profile, dt=cell.dt, seed=cell.seed, randomize=cell.randomize
+        )
+        return episode.metrics["e_rms"]
+
     rows = []
     for cell in spec.cells():
-        agents = (
-            SB3Agent.from_file(model, args.algo or entry["algorithm"], scale, vecnormalize),
-            make_agent("feedforward"),
-        )
-        rows.append(
-            (
-                cell.profile,
-                *(
-                    run_episode(
-                        a, cell.task, plant=cell.profile, dt=cell.dt, seed=cell.seed, randomize=cell.randomize
-                    ).metrics["e_rms"]
-                    for a in agents
-                ),
-            )
-        )
+        policy = SB3Agent.from_file(model, algo, scale, vecnormalize)
+        rows.append((cell.profile, e_rms(policy, cell), e_rms(make_agent("feedforward"), cell)))
     print(f"{args.run.name} {args.model}.zip on {len(rows)} in-distribution cells (e_rms, um):")
     for profile in ("all", *spec.profiles):
         chosen = np.array([r[1:] for r in rows if profile in ("all", r[0])])

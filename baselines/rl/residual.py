@@ -3,11 +3,12 @@
 :class:`ResidualRows` holds the feedforward actions of a batch of episodes (one row each, computed
 once per episode with :func:`baselines.feedforward.feedforward_voltages`), shows the policy the
 env's observation, the feedforward it corrects, the slow part of the measured error, the sensor's
-zero and the reference's recent history (:data:`FEATURES`), and turns policy actions into env actions,
-``clip(a_ff[k] + scale * a_policy, -1, 1)``. It is the one implementation of that arithmetic:
-:class:`FeedforwardResidual` is its single-episode view, used by :class:`ResidualWrapper` and by
-:class:`baselines.rl.agent.SB3Agent` in evaluation, and :class:`baselines.rl.envs.ResidualVecEnv`
-uses it for every sub-env of the batched training env at once.
+zero, the reference's recent history and the readings' noise level (:data:`FEATURES`), and turns
+policy actions into env actions, ``clip(a_ff[k] + scale * a_policy, -1, 1)``. It is the one
+implementation of that arithmetic: :class:`FeedforwardResidual` is its single-episode view, used by
+:class:`ResidualWrapper` and by :class:`baselines.rl.agent.SB3Agent` in evaluation, and
+:class:`baselines.rl.envs.ResidualVecEnv` uses it for every sub-env of the batched training env at
+once.
 """
 
 from __future__ import annotations
