@@ -539,3 +539,10 @@ def test_a_profile_mix_is_its_profiles_batched_envs_side_by_side():
                 ended += 1
                 np.testing.assert_array_equal(x["terminal_observation"], y["terminal_observation"])
     assert ended == 10  # 2 episodes of 40 periods in 90 steps, 5 sub-envs
+    for env in (mix, parts[0]):  # both are dea_gym.envs.sb3.BatchedVecEnv: the scalar env's attributes, nothing per env
+        assert env.get_attr("dt", indices=[0, 1]) == [1e-3, 1e-3]
+        with pytest.raises(AttributeError, match=f"{type(env).__name__}: the sub-envs share one configuration"):
+            env.set_attr("dt", 2e-3)
+        with pytest.raises(AttributeError, match="no per-env method 'reset'"):
+            env.env_method("reset")
+        assert env.env_is_wrapped(object) == [False] * env.num_envs

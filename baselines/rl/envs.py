@@ -20,7 +20,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecNormalize
 from baselines.rl.hyperparams import Hyperparams
 from baselines.rl.residual import ResidualRows, feedforward_actions, residual_observation_space
 from dea_gym.envs.dea_actuator import ERROR_COST_CAP, OBS_MEASURED, OBS_MEASURED_PREV, X_SCALE
-from dea_gym.envs.sb3 import SB3VecEnv
+from dea_gym.envs.sb3 import BatchedVecEnv, SB3VecEnv
 
 
 class ResidualVecEnv(VecEnvWrapper):
@@ -61,7 +61,7 @@ class ResidualVecEnv(VecEnvWrapper):
         return self._rows.observe(obs, np.arange(self.num_envs)), rewards, dones, infos
 
 
-class ProfileMix(VecEnv):
+class ProfileMix(BatchedVecEnv):
     """Training envs on several plant profiles at once: one :class:`SB3VecEnv` per profile, their
     sub-envs side by side (the first ``sizes[0]`` on the first profile, and so on), seen by SB3 as
     one ``VecEnv``. ``seed(s)`` gives sub-env ``i`` seed ``s + i`` whatever its profile, as one
@@ -107,18 +107,6 @@ class ProfileMix(VecEnv):
     def close(self) -> None:
         for part in self.parts:
             part.close()
-
-    def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
-        return [getattr(self.template, attr_name) for _ in self._get_indices(indices)]
-
-    def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
-        raise AttributeError(f"ProfileMix: the sub-envs' attributes are fixed ({attr_name!r})")
-
-    def env_method(self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any) -> list[Any]:
-        raise AttributeError(f"ProfileMix: the sub-envs have no methods to call ({method_name!r})")
-
-    def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
-        return [False for _ in self._get_indices(indices)]
 
 
 def episode_source(venv: VecEnv) -> Any:

@@ -16,15 +16,40 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env import VecEnv
 
+from dea_gym.envs.dea_actuator import DEAActuatorEnv
 from dea_gym.envs.vector import DEAActuatorVectorEnv
 
 
-class SB3VecEnv(VecEnv):
+class BatchedVecEnv(VecEnv):
+    """An SB3 ``VecEnv`` whose sub-envs are rows of batched envs: every sub-env has the attributes
+    of one scalar env, :attr:`template` (e.g. ``dt``, ``render_mode``), and none of its own to set
+    or methods to call. Subclasses set :attr:`template` before ``VecEnv.__init__``, which reads
+    ``render_mode``."""
+
+    template: DEAActuatorEnv
+
+    def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+        """Attributes of the scalar env every sub-env copies."""
+        value = getattr(self.template, attr_name)
+        return [value for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+        raise AttributeError(f"{type(self).__name__}: the sub-envs share one configuration; cannot set {attr_name!r}")
+
+    def env_method(self, method_name: str, *method_args: Any, indices: Any = None, **method_kwargs: Any) -> list[Any]:
+        raise AttributeError(f"{type(self).__name__}: the sub-envs are batched; no per-env method {method_name!r}")
+
+    def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> Sequence[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+
+class SB3VecEnv(BatchedVecEnv):
     """``num_envs`` sub-envs of ``DEAActuator-v0`` in one batched env, for SB3 (``model =
     PPO("MlpPolicy", SB3VecEnv(1024, task="train"))``). Arguments are the vector env's."""
 
     def __init__(self, num_envs: int, **kwargs: Any) -> None:
         self.venv = DEAActuatorVectorEnv(num_envs, autoreset_mode=AutoresetMode.DISABLED, **kwargs)
+        self.template = self.venv.template
         self._actions: np.ndarray | None = None
         super().__init__(num_envs, self.venv.single_observation_space, self.venv.single_action_space)
 
@@ -52,17 +77,3 @@ class SB3VecEnv(VecEnv):
 
     def close(self) -> None:
         self.venv.close()
-
-    def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
-        """Attributes of the scalar env every sub-env copies (e.g. ``dt``, ``render_mode``)."""
-        value = getattr(self.venv.template, attr_name)
-        return [value for _ in self._get_indices(indices)]
-
-    def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
-        raise AttributeError(f"SB3VecEnv: the sub-envs share one configuration; cannot set {attr_name!r}")
-
-    def env_method(self, method_name: str, *method_args: Any, indices: Any = None, **method_kwargs: Any) -> list[Any]:
-        raise AttributeError(f"SB3VecEnv: the sub-envs are one batched env; no per-env method {method_name!r}")
-
-    def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> Sequence[bool]:
-        return [False for _ in self._get_indices(indices)]
