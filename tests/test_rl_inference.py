@@ -92,7 +92,7 @@ def test_ppo_with_tanh_and_vecnormalize_acts_as_sb3_predicts_on_normalised_obser
     venv.save(tmp_path / "vecnormalize.pkl")
     model = _model("ppo")
     obs = _observations()
-    normalization = read_vecnormalize(tmp_path / "vecnormalize.pkl")
+    normalization = read_vecnormalize(tmp_path / "vecnormalize.pkl", (10,))
     assert normalization is not None and normalization.clip_obs == 5.0
     np.testing.assert_array_equal(normalization.mean, venv.obs_rms.mean)
     policy = policy_from_model(model, normalization)
@@ -203,7 +203,7 @@ def test_a_vecnormalize_file_with_a_foreign_class_is_refused(tmp_path):
     path = tmp_path / "vecnormalize.pkl"
     path.write_bytes(pickle.dumps({"obs_rms": _Payload()}))
     with pytest.raises(ModelFileError, match=r"system is not among the classes a VecNormalize file may hold") as err:
-        read_vecnormalize(path)
+        read_vecnormalize(path, (10,))
     assert str(path) in str(err.value)
 
 

@@ -214,8 +214,10 @@ class SB3Agent(Agent):
         normalization = None
         if entry.get("vecnormalize_sha256") is not None:
             stats = folder / f"{name}{VECNORMALIZE_SUFFIX}"
-            _checked_bytes(name, stats, entry["vecnormalize_sha256"], folder)
-            normalization = read_vecnormalize(stats)
+            stats_data = _checked_bytes(name, stats, entry["vecnormalize_sha256"], folder)
+            normalization = read_vecnormalize(
+                stats, observation_shape(entry.get("residual_scale") is not None), stats_data
+            )
         warn_if_other_versions(name, path, entry.get("versions", {}))
         residual_scale = entry.get("residual_scale")
         try:
@@ -242,7 +244,11 @@ class SB3Agent(Agent):
     ) -> SB3Agent:
         """A user's SB3 zip (``algo``: ``ppo``, ``sac`` or ``td3``), loaded without unpickling its
         ``data`` (:mod:`baselines.rl.loading`); ``vecnormalize``: its ``VecNormalize.save`` file."""
-        normalization = read_vecnormalize(vecnormalize) if vecnormalize is not None else None
+        normalization = (
+            read_vecnormalize(vecnormalize, observation_shape(residual_scale is not None))
+            if vecnormalize is not None
+            else None
+        )
         policy = load_policy(
             Path(path), algo, observation_shape(residual_scale is not None), ACTION_LOW, ACTION_HIGH, normalization
         )

@@ -20,6 +20,7 @@ With ``VecNormalize`` statistics the observation is first normalised as ``VecNor
 from __future__ import annotations
 
 import itertools
+import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -100,6 +101,17 @@ class NumpyPolicy:
         return self.low + 0.5 * (np.tanh(x) + 1.0) * (self.high - self.low)
 
 
+def dense(arrays: Mapping[str, np.ndarray], name: str, algorithm: str) -> Dense:
+    """The layer ``name`` of a state dict: a 2-D ``weight`` and a ``bias`` of one entry per row."""
+    weight, bias = arrays[f"{name}.weight"], arrays[f"{name}.bias"]
+    if weight.ndim != 2 or bias.shape != weight.shape[:1]:
+        raise ValueError(
+            f"{algorithm.upper()} policy: layer {name} has weight {weight.shape} and bias {bias.shape} "
+            "(an affine layer's are (out, in) and (out,))"
+        )
+    return Dense(weight, bias)
+
+
 def policy_from_state_dict(
     algorithm: str,
     state_dict: Mapping[str, Any],
@@ -119,11 +131,15 @@ def policy_from_state_dict(
         for k, v in state_dict.items()
     }
     prefix = ACTOR_PREFIX[algorithm]
-    indices = sorted({int(k[len(prefix) :].split(".")[0]) for k in arrays if k.startswith(prefix)})
+    found = [k[len(prefix) :].split(".")[0] for k in arrays if k.startswith(prefix)]
+    odd = [i for i in found if not re.fullmatch("[0-9]{1,6}", i)]
+    if odd:
+        raise ValueError(f"{algorithm.upper()} policy: a key {prefix}{odd[0]!r:.40} is not {prefix}<layer>.<name>")
+    indices = sorted({int(i) for i in found})
     layers = []
     for i in indices:
         try:
-            layers.append(Dense(arrays[f"{prefix}{i}.weight"], arrays[f"{prefix}{i}.bias"]))
+            layers.append(dense(arrays, f"{prefix}{i}", algorithm))
         except KeyError as e:
             raise ValueError(
                 f"{algorithm.upper()} policy: layer {prefix}{i} has no {e.args[0].rsplit('.', 1)[1]} (not an MlpPolicy)"
@@ -141,7 +157,7 @@ def policy_from_state_dict(
                 f"{algorithm.upper()} policy: no {head_name} in the state_dict (not an MlpPolicy); "
                 f"keys {sorted(arrays)[:8]}"
             )
-        head = Dense(arrays[f"{head_name}.weight"], arrays[f"{head_name}.bias"])
+        head = dense(arrays, head_name, algorithm)
     for a, b in itertools.pairwise([*layers, head]):
         if a.weight.shape[0] != b.weight.shape[1]:
             raise ValueError(
