@@ -10,7 +10,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from dea_gym.agents.base import AgentContext
-from dea_gym.envs.dea_actuator import DEAActuatorEnv
+from dea_gym.envs.dea_actuator import DEAActuatorEnv, failure_name
 from dea_gym.plant import PlantConfig, RandomizeArg
 from dea_gym.tasks import OSCILLATION_WINDOW, Stair, Trajectory
 
@@ -123,7 +123,7 @@ def run_episode(
         rows.append((info["t"], info["x"], info["x_meas"], info["x_ref"], info["voltage"]))
         if terminated:
             break
-    episode = Episode(*np.array(rows).T, failure=info["failure"])
+    episode = Episode(*np.array(rows).T, failure=failure_name(info["failure"]))
     episode.act_ms_mean, episode.act_ms_max = 1e3 * float(np.mean(act_s)), 1e3 * float(np.max(act_s))
     episode.metrics = tracking_metrics(episode, env.task) | dict(agent.stats)
     episode.metrics["experiment_s"] = context.experiments.seconds

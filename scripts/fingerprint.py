@@ -30,6 +30,7 @@ import numpy as np
 import dea_gym  # noqa: F401  (registers DEAActuator-v0)
 from baselines import AGENTS
 from baselines.rl.agent import rl_agent_factories
+from dea_gym.envs.dea_actuator import failure_name
 from dea_gym.evaluation import run_episode
 from dea_gym.tasks import PAPER_TASKS
 
@@ -51,7 +52,7 @@ def scalar_breakdown() -> tuple[str, int, str | None]:
         obs, reward, terminated, truncated, info = env.step(rng.uniform(-1.0, 1.0, size=1).astype(np.float32))
         rows.append(np.concatenate([obs, [reward, terminated, truncated, info["x"], info["x_meas"], info["voltage"]]]))
         if terminated or truncated:
-            failure = info["failure"]
+            failure = failure_name(info["failure"])
             break
     return _digest(*rows), len(rows), failure
 

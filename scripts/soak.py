@@ -39,6 +39,7 @@ import gymnasium as gym
 import numpy as np
 
 import dea_gym  # noqa: F401  registers the env
+from dea_gym.envs import failure_name
 from dea_gym.physics.model import FAILURES
 from dea_gym.plant import DEFAULT_RANGES, PROFILES, Randomization
 
@@ -180,7 +181,7 @@ def soak_scalar(steps: int, n_plants: int, seed: int = 0) -> Counts:
             ):
                 counts.non_finite += 1
             counts.outside_space += not space.contains(obs)
-            failure = info["failure"]
+            failure = failure_name(info["failure"])
             counts.unflagged += terminated != (failure is not None) or (failure is not None and failure not in FAILURES)
             if terminated:
                 counts.failures[failure] += 1
@@ -212,10 +213,9 @@ def soak_vector(num_envs: int, steps: int, seed: int = 0) -> Counts:
             finite &= np.isfinite(s)
         counts.non_finite += int(np.sum(~finite))
         counts.outside_space += int(np.sum((np.abs(obs) > high).any(axis=1) | (obs.dtype != np.float32)))
-        failure = info["failure"]
-        flagged = np.array([f is not None for f in failure])
-        counts.unflagged += int(np.sum(terminated != flagged))
-        counts.failures.update(failure[terminated])
+        codes = info["failure"]
+        counts.unflagged += int(np.sum(terminated != (codes != 0)))
+        counts.failures.update(failure_name(code) for code in codes[terminated])
         ended = terminated | truncated
         counts.episodes += int(np.sum(ended))  # each ended episode is followed by the next (autoreset)
         actions.restart(ended)

@@ -24,7 +24,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 import dea_gym  # noqa: F401  registers the env
-from dea_gym.envs import DEAActuatorEnv
+from dea_gym.envs import DEAActuatorEnv, failure_name
 from dea_gym.hardware import DAC, Amplifier, Sensor, sensor_reading
 from dea_gym.physics.params import MembraneParams
 from dea_gym.plant import PROFILES, RANDOMIZABLE, PlantConfig
@@ -52,7 +52,7 @@ def assert_sound(env: gym.Env, obs, reward, terminated, info) -> None:
         assert math.isfinite(info[key]), (key, info[key])
     plant = env.unwrapped.plant
     assert all(np.all(np.isfinite(s)) for s in plant.state) and np.all(np.isfinite(plant.voltage))
-    assert terminated == (info["failure"] is not None)
+    assert terminated == (info["failure"] != 0)
 
 
 def build(value):
@@ -63,12 +63,12 @@ def build(value):
 def episode(env, seed: int, action_list) -> None:
     """Reset with ``seed`` and step ``action_list`` (valid actions), checking every result."""
     obs, info = env.reset(seed=seed)
-    assert env.observation_space.contains(obs) and np.all(np.isfinite(obs)) and info["failure"] is None
+    assert env.observation_space.contains(obs) and np.all(np.isfinite(obs)) and info["failure"] == 0
     for a in action_list:
         obs, reward, terminated, truncated, info = env.step(np.array([a], dtype=np.float32))
         assert_sound(env, obs, reward, terminated, info)
         if terminated or truncated:
-            event(f"episode ended: {info['failure'] or 'truncated'}")
+            event(f"episode ended: {failure_name(info['failure']) or 'truncated'}")
             return
     event("episode ran all its steps")
 
@@ -475,7 +475,7 @@ def test_reset_arguments(envs, seed, options):
     except (ValueError, TypeError) as e:
         assert_clear_error(e, ("seed", "options"))
         return
-    assert env.observation_space.contains(obs) and np.all(np.isfinite(obs)) and info["failure"] is None
+    assert env.observation_space.contains(obs) and np.all(np.isfinite(obs)) and info["failure"] == 0
 
 
 @pytest.fixture(scope="module")
@@ -513,7 +513,7 @@ def test_vector_env_inputs(vector_env, seed, mask, action_list):
             assert_clear_error(e, ("actions",))
             continue
         assert envs.observation_space.contains(obs) and np.all(np.isfinite(obs)) and np.all(np.isfinite(reward))
-        assert np.all(np.isfinite(envs.plant.state)) and np.array_equal(terminated, info["failure"] != None)  # noqa: E711
+        assert np.all(np.isfinite(envs.plant.state)) and np.array_equal(terminated, info["failure"] != 0)
 
 
 def _batch_plant():

@@ -11,7 +11,7 @@ import pytest
 
 import dea_gym  # noqa: F401
 from baselines import Feedforward
-from dea_gym.envs import DEAActuatorEnv
+from dea_gym.envs import DEAActuatorEnv, failure_name
 from dea_gym.evaluation import run_episode
 from dea_gym.experiments import paper_numbers, run_paper_experiments
 from dea_gym.physics.model import FAILURES
@@ -182,7 +182,7 @@ def test_breakdown_ends_the_episode():
         assert np.all(np.isfinite(obs))
         if terminated:
             break
-    assert terminated and info["failure"] == "breakdown"
+    assert terminated and failure_name(info["failure"]) == "breakdown"
 
 
 def test_random_actions_never_produce_nan():
@@ -196,6 +196,6 @@ def test_random_actions_never_produce_nan():
         assert np.all(np.isfinite(obs)) and np.isfinite(reward)
         assert np.isfinite(info["x"]) and np.isfinite(info["voltage"])
         if terminated:
-            assert info["failure"] in FAILURES
+            assert failure_name(info["failure"]) in FAILURES
         if terminated or truncated:
             env.reset()

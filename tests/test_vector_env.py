@@ -27,7 +27,7 @@ EARLY = Disturbance(
     mass_step=(0.08, 1.3),
 )
 """Every kind of disturbance at once, within :data:`SHORT`'s 0.2 s."""
-INFO_KEYS = ("t", "x", "x_meas", "x_ref", "voltage")
+INFO_KEYS = ("t", "x", "x_meas", "x_ref", "voltage", "e_rms")
 
 
 def _actions(rng: np.random.Generator, k: int, n: int, dt: float = 1e-3) -> np.ndarray:

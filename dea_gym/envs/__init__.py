@@ -6,7 +6,7 @@ from typing import Any
 
 from gymnasium.wrappers import TimeLimit
 
-from dea_gym.envs.dea_actuator import DEAActuatorEnv
+from dea_gym.envs.dea_actuator import DEAActuatorEnv, failure_name
 
 
 def make_dea_actuator(**kwargs: Any) -> TimeLimit:
@@ -15,4 +15,4 @@ def make_dea_actuator(**kwargs: Any) -> TimeLimit:
     return TimeLimit(env, max_episode_steps=env.max_episode_steps)
 
 
-__all__ = ["DEAActuatorEnv", "make_dea_actuator"]
+__all__ = ["DEAActuatorEnv", "failure_name", "make_dea_actuator"]

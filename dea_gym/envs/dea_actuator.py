@@ -16,7 +16,8 @@ from gymnasium import spaces
 
 from dea_gym.hardware import V_MAX
 from dea_gym.physics import model
-from dea_gym.physics.jit import clip, jitable
+from dea_gym.physics.jit import clip, jitable, select
+from dea_gym.physics.model import FAILURES
 from dea_gym.physics.params import PAPER, MembraneParams
 from dea_gym.plant import (
     Disturbance,
@@ -44,6 +45,9 @@ ERROR_COST_CAP = 100.0
 """Largest tracking cost per step (an error of 100 um), so a wild policy's returns stay bounded."""
 EFFORT_WEIGHT = 0.01
 """Weight of the squared action change in the reward."""
+WORST_STEP_COST = ERROR_COST_CAP + EFFORT_WEIGHT * 2.0**2
+"""The most a period can cost without a failure: the capped tracking cost and the largest action
+change (from -1 to 1). A failure costs it for the failed period and every period left."""
 REACH_TOLERANCE = 1e-6
 """How far (m) a reference may leave what the amplifier can hold before the env warns: 1 um, below
 the paper's smallest tracking error (2.7 um), so what it warns about shows in the metrics."""
@@ -114,12 +118,24 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Rewards
 
-    After each period, with ``e = x - x_ref`` the true tracking error at the period's end:
+    After each period ``k`` (1 for the first), with ``e = x - x_ref`` the true tracking error at the
+    period's end:
 
-    *r = -min((e / 10 um)^2, 100) - 0.01 (a_t - a_{t-1})^2*
+    *r_k = -min((e / 10 um)^2, 100) - 0.01 (a_k - a_{k-1})^2*
 
     so an error of 10 um costs 1 per step, the cost is capped at an error of 100 um, and the second
-    term is a small penalty on action changes (effort). The maximum reward is 0.
+    term is a small penalty on action changes (effort). The maximum reward is 0; no period without
+    a failure costs more than *c_max = 100 + 0.01 * 2^2 = 100.04*. The period in which the plant
+    fails (breakdown, loss of tension, numerical: see Episode End) instead returns
+
+    *r_k = -c_max (N - k + 1)*,  with ``N = max_episode_steps`` (the reference's periods),
+
+    the most the failed period and every period left could have cost. So a failure never pays: an
+    episode that fails at period ``k`` returns no more than any episode with the same first
+    ``k - 1`` periods that runs to the end (``dea_gym.envs.dea_actuator.step_reward``, the one rule
+    of this env and the vector env; a vector env with a longer ``max_episode_steps`` counts ``N``
+    to it; a longer ``TimeLimit`` wrapped around this env is not seen: a failure past the
+    reference's end costs ``c_max``).
 
     ## Starting State
 
@@ -130,16 +146,26 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Episode End
 
-    The episode terminates on a physical failure: ``info["failure"]`` is ``"breakdown"`` (the true
-    field ``Phi lam1A lam2p / H`` above the profile's breakdown field: 90 MV/m on the twin, reached
-    only by the overshoot of an aggressive step; none on ``nominal``), ``"loss_of_tension"`` (Part B goes
-    slack) or ``"numerical"``. It is truncated by ``TimeLimit`` at the end of the reference
-    (``max_episode_steps = round(duration / dt)``: 3 s for ``"train"``).
+    The episode terminates on a physical failure, which ``info["failure"]`` numbers (0: none):
+    1 ``"breakdown"`` (the true field ``Phi lam1A lam2p / H`` above the profile's breakdown field:
+    90 MV/m on the twin, reached only by the overshoot of an aggressive step; none on ``nominal``),
+    2 ``"loss_of_tension"`` (Part B goes slack) or 3 ``"numerical"``
+    (``dea_gym.envs.failure_name(code)`` names it). It is truncated by ``TimeLimit`` at the end of
+    the reference: ``max_episode_steps = round(duration / dt)`` (3000 for ``"train"`` at 1 ms), on
+    ``env.spec`` of the made env. The registration itself carries no ``max_episode_steps`` (the
+    length depends on ``task`` and ``dt``, so the entry point applies it) and no
+    ``reward_threshold`` (a return scales with the episode's length; ``info["e_rms"]`` is the
+    figure to compare).
 
     ## Information
 
-    ``info`` holds, in SI units: ``t`` (s), ``x`` (true displacement, m), ``x_meas`` (measured, m),
-    ``x_ref`` (m), ``voltage`` (applied, V), and ``failure`` (``None`` or the cause).
+    Every value of ``info`` is one number (so batched clients stack them), in SI units but for
+    ``e_rms``: ``t`` (s), ``x`` (true displacement, m), ``x_meas`` (measured, m), ``x_ref`` (m),
+    ``voltage`` (applied, V), ``failure`` (an ``int``: 0, or the failure's number above) and
+    ``e_rms``: the rms true tracking error of the episode's periods so far, in um (0 at reset), so
+    at the episode's end the benchmark's ``e_rms`` of that episode (``dea_gym.evaluation``; the
+    benchmark also reports ``e_rms_meas``, the error of what the sensor read, which includes its
+    noise and zero error).
 
     ## Arguments
 
@@ -187,7 +213,12 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Version History
 
     - v0: initial release. Within v0, the keyword options that switch the profile's effects off,
-      and ``disturbance``, were added (their defaults leave every number as it was).
+      and ``disturbance``, were added (their defaults leave every number as it was); the period
+      in which the plant fails returns ``-c_max (N - k + 1)`` instead of its tracking reward (before,
+      a failure ended the costs, so breaking the membrane early paid; every other reward, the
+      dynamics and the observations are unchanged). ``info["failure"]`` became a number (0 for
+      none; it was ``None`` or the failure's name) and ``info["e_rms"]`` was added, so that every
+      ``info`` value is numeric.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
@@ -258,6 +289,7 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         high = OBS_HIGH.astype(np.float32)
         self.observation_space = spaces.Box(-high, high, dtype=np.float32)
         self._k = 0
+        self._squared_errors = 0.0
         self._action = -1.0
         self._x_meas = self._x_meas_prev = 0.0
         self._history: list[tuple[float, float, float, float]] = []
@@ -300,6 +332,7 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
             config = self.randomization.apply(config, factors, checked=False)
         self.plant = Plant(config, rng=self.np_random)
         self._k = 0
+        self._squared_errors = 0.0
         self._action = -1.0
         self._x_meas = self._x_meas_prev = self.plant.measure()
         self._next_references(0)
@@ -310,7 +343,8 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
     def step(self, action):
         a = _validate_action(action)
         plant = self.plant
-        if plant.failure is None:
+        alive = plant.failure is None
+        if alive:
             plant.step(action_to_voltage(a), self.dt)
             self._k += 1
             self._x_meas_prev, self._x_meas = self._x_meas, plant.measure()
@@ -319,8 +353,10 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
                 self._next_references(self._k)
             else:
                 self._x_ref, self._ref_obs = self._x_ref_rows[row], self._ref_obs_rows[row]
+            self._squared_errors += (plant.x - self._x_ref) ** 2
             self._record()
-        reward = tracking_reward(plant.x, self._x_ref, a, self._action)
+        failed = alive and plant.failure is not None
+        reward = step_reward(plant.x, self._x_ref, a, self._action, failed, self._k, self.max_episode_steps)
         self._action = a
         if self.render_mode == "human":
             self.render()
@@ -370,7 +406,8 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
             "x_meas": float(self._x_meas),
             "x_ref": self._x_ref,
             "voltage": float(self.plant.voltage),
-            "failure": self.plant.failure,
+            "failure": int(self.plant.failure_code),
+            "e_rms": float(episode_e_rms(self._squared_errors, self._k)),
         }
 
     def _record(self) -> None:
@@ -463,10 +500,36 @@ def observation_entries(x_meas, x_meas_prev, scaled_refs: tuple, action) -> tupl
 
 @jitable
 def tracking_reward(x, x_ref, action, prev_action):
-    """The reward (see the env's docstring) for true displacement ``x`` and reference ``x_ref`` (m),
-    on floats or arrays: ``-min((e / ERROR_SCALE)^2, ERROR_COST_CAP) - EFFORT_WEIGHT (a - a_prev)^2``."""
+    """The reward of a period without failure (see the env's docstring) for true displacement ``x``
+    and reference ``x_ref`` (m), on floats or arrays:
+    ``-min((e / ERROR_SCALE)^2, ERROR_COST_CAP) - EFFORT_WEIGHT (a - a_prev)^2``."""
     error = (x - x_ref) / ERROR_SCALE
     return -clip(error * error, 0.0, ERROR_COST_CAP) - EFFORT_WEIGHT * (action - prev_action) ** 2
+
+
+@jitable
+def step_reward(x, x_ref, action, prev_action, failed, period, max_steps):
+    """The reward of period ``period`` (1 for the first) of an episode of ``max_steps`` periods, the
+    one rule of the scalar and the vector env (on floats, or on arrays of sub-envs):
+    :func:`tracking_reward`, or, if the plant failed in this period (``failed``),
+    ``-WORST_STEP_COST (max(max_steps - period, 0) + 1)``: the failed period and every period the
+    episode had left cost the most a period can cost. So a failed episode returns no more than any
+    episode that shares its earlier periods and does not fail."""
+    periods_left = clip((max_steps - period) * 1.0, 0.0, max_steps * 1.0) + 1.0
+    return select(failed, -WORST_STEP_COST * periods_left, tracking_reward(x, x_ref, action, prev_action))
+
+
+@jitable
+def episode_e_rms(squared_errors, periods):
+    """The rms tracking error (um) of the periods so far, from the sum of their squared true errors
+    (m^2): ``info["e_rms"]``, 0 before the first period (on floats or arrays of sub-envs)."""
+    return select(periods > 0, np.sqrt(squared_errors / np.maximum(periods, 1)) / 1e-6, 0.0)
+
+
+def failure_name(code: int) -> str | None:
+    """The failure that ``info["failure"]`` numbers: ``None`` for 0, else ``FAILURES[code - 1]``
+    (``"breakdown"``, ``"loss_of_tension"``, ``"numerical"``)."""
+    return FAILURES[int(code) - 1] if code else None
 
 
 def _as_task(task: Any) -> Trajectory:

@@ -47,15 +47,15 @@ from dea_gym.envs.dea_actuator import (
     REFERENCE_OFFSETS,
     DEAActuatorEnv,
     action_to_voltage,
+    episode_e_rms,
     observation_entries,
     real_array,
     scaled,
-    tracking_reward,
+    step_reward,
 )
 from dea_gym.envs.vector_buffers import NoiseBuffer, ReferenceWindows
 from dea_gym.hardware import reading
 from dea_gym.physics.jit import ENABLED, clip, jitable, numba, replaced, select
-from dea_gym.physics.model import FAILURES
 from dea_gym.plant import Plant
 from dea_gym.tasks import Trajectory
 
@@ -64,8 +64,6 @@ VECTOR_REFERENCE_CHUNK = 512
 the windows are refilled and each sub-env's noise drawn (a call of its own generator)."""
 _REFERENCE_ZEROS = (0.0,) * len(REFERENCE_OFFSETS)
 """A tuple of one zero per reference the observation reads (its length fixes the compiled loop's)."""
-_FAILURE_NAMES = np.array([None, *FAILURES], dtype=object)
-"""``info["failure"]`` for each failure code of a batch plant (0: none)."""
 
 
 class DEAActuatorVectorEnv(VectorEnv):
@@ -107,6 +105,9 @@ class DEAActuatorVectorEnv(VectorEnv):
         )
         if self.max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be a positive integer; got {max_episode_steps!r}")
+        self._horizon = max(self.max_episode_steps, self.template.max_episode_steps)
+        """The ``N`` of a failure's cost (:func:`step_reward`): the reference's periods, as the scalar
+        env's, or the time limit if it is longer."""
         self.chunk = int(reference_chunk)
         self.metadata = {**self.metadata, "autoreset_mode": autoreset_mode}
         self.single_observation_space = self.template.observation_space
@@ -125,6 +126,7 @@ class DEAActuatorVectorEnv(VectorEnv):
         self._action = np.full(n, -1.0)
         self._x_meas = np.zeros(n)
         self._x_meas_prev = np.zeros(n)
+        self._squared_errors = np.zeros(n)
         self._autoreset = np.zeros(n, dtype=bool)
         self.references = ReferenceWindows(n, self.chunk, self.dt)
         self.noise = NoiseBuffer(n, self.chunk, noisy=bool(np.any(base.sensor.noise > 0.0)))
@@ -219,6 +221,7 @@ class DEAActuatorVectorEnv(VectorEnv):
             a=a,
             x_meas=self._x_meas,
             x_meas_prev=self._x_meas_prev,
+            squared_errors=self._squared_errors,
             action=self._action,
             window=self.references.window,
             obs=np.empty((n, self.single_observation_space.shape[0]), dtype=np.float32),
@@ -228,7 +231,7 @@ class DEAActuatorVectorEnv(VectorEnv):
             truncated=np.empty(n, dtype=bool),
         )
         stride, columns = self.references.layout
-        period = (self._resolution, self.references.phase, stride, columns, self.max_episode_steps)
+        period = (self._resolution, self.references.phase, stride, columns, self.max_episode_steps, self._horizon)
         if ENABLED:
             _step_results(out, *period)
         else:
@@ -280,9 +283,8 @@ class DEAActuatorVectorEnv(VectorEnv):
             "x_meas": self._x_meas.copy(),
             "x_ref": x_ref,
             "voltage": np.asarray(plant.voltage, dtype=np.float64) + 0.0,
-            "failure": _FAILURE_NAMES.take(plant.failure_code)
-            if plant.failure_code.any()
-            else np.full(self.num_envs, None),
+            "failure": plant.failure_code.astype(np.int64),
+            "e_rms": episode_e_rms(self._squared_errors, self._k),
         }
         every = np.ones(self.num_envs, dtype=bool)
         return {**info, **{f"_{key}": every for key in info}}
@@ -321,6 +323,8 @@ class _StepArrays(NamedTuple):
     """Measured displacement now, m (updated)."""
     x_meas_prev: np.ndarray
     """Measured displacement one period earlier, m (updated)."""
+    squared_errors: np.ndarray
+    """Sum of the squared true tracking errors of the episode's periods, m^2 (updated)."""
     action: np.ndarray
     """The previous action (updated to this one)."""
     window: np.ndarray
@@ -338,13 +342,14 @@ class _StepArrays(NamedTuple):
 
 
 @jitable(inline=True)  # not inlined, each call would pass (and count references to) every array
-def _step_result(i, m: _StepArrays, resolution, phase, stride, columns, max_steps) -> None:
+def _step_result(i, m: _StepArrays, resolution, phase, stride, columns, max_steps, horizon) -> None:
     """Sub-env ``i`` (an index, or an array of them) after the plant's period, as the scalar env
     computes it: the sensor's reading, the measured displacements, the reward, the flags and the
     observation. A sub-env that began an episode (``m.new``) shows its first reading, reward 0 and
     both flags false; one that had failed (not ``m.alive``) holds its readings. Its references
     are in row ``(phase - lag) * stride`` of the windows, laid out as ``(stride, columns)`` say
-    (:func:`reference_layout`)."""
+    (:func:`reference_layout`). ``max_steps`` truncates the episode; a failure costs the periods
+    left of ``horizon`` (:func:`step_reward`)."""
     new = m.new[i]
     moved = select(new, False, m.alive[i])
     z = m.normals[clip(m.noise_start[i] + m.noise_used[i], 0, m.normals.shape[0] - 1), i]
@@ -357,7 +362,9 @@ def _step_result(i, m: _StepArrays, resolution, phase, stride, columns, max_step
     t = (phase - m.lag[i]) * stride
     x_ref = m.window[t, i]
     m.x_ref[i] = x_ref
-    m.reward[i] = select(new, 0.0, tracking_reward(m.x[i], x_ref, m.a[i], m.action[i]))
+    m.squared_errors[i] = select(new, 0.0, m.squared_errors[i] + select(moved, (m.x[i] - x_ref) ** 2, 0.0))
+    failed = m.alive[i] & (m.codes[i] > 0)
+    m.reward[i] = select(new, 0.0, step_reward(m.x[i], x_ref, m.a[i], m.action[i], failed, m.elapsed[i], horizon))
     action = select(new, -1.0, m.a[i])
     m.action[i] = action
     m.terminated[i] = select(new, False, m.codes[i] > 0)
@@ -380,20 +387,22 @@ if ENABLED:
         stride: int,
         columns: np.ndarray,
         max_steps: int,
+        horizon: int,
         lo: int,
         hi: int,
     ) -> None:
         for i in range(lo, hi):
-            _step_result(i, m, resolution, phase, stride, columns, max_steps)
+            _step_result(i, m, resolution, phase, stride, columns, max_steps, horizon)
 
     @numba.njit(cache=False, parallel=True)
     def _step_results(
-        m: _StepArrays, resolution: float, phase: int, stride: int, columns: np.ndarray, max_steps: int
+        m: _StepArrays, resolution: float, phase: int, stride: int, columns: np.ndarray, max_steps: int, horizon: int
     ) -> None:
         """:func:`_step_result` of every sub-env, compiled: one contiguous share of them per thread."""
         n, shares = len(m.x), numba.get_num_threads()
         for k in numba.prange(shares):
-            _step_share(m, resolution, phase, stride, columns, max_steps, k * n // shares, (k + 1) * n // shares)
+            lo, hi = k * n // shares, (k + 1) * n // shares
+            _step_share(m, resolution, phase, stride, columns, max_steps, horizon, lo, hi)
 
 
 def make_dea_actuator_vector(num_envs: int = 1, **kwargs: Any) -> DEAActuatorVectorEnv:
