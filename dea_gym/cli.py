@@ -12,12 +12,14 @@ from typing import TYPE_CHECKING
 
 from dea_gym.benchmark.executors import EXECUTORS
 from dea_gym.benchmark.oracle import DEFAULT_STORE
+from dea_gym.outputs import check_output_file, check_writable_folder
 from dea_gym.plant import PROFILES
 from dea_gym.tables import markdown_table
 from dea_gym.tasks import PAPER_TASKS
 
 if TYPE_CHECKING:
     from dea_gym.benchmark import BenchmarkSpec
+    from dea_gym.benchmark.oracle import FloorStore
 
 CLI_GROUP = "dea_gym.cli"
 """Entry-point group of functions ``extend(subcommands)`` that add to the command line. Each gets
@@ -34,7 +36,7 @@ def _tasks(arg: str) -> list[str]:
     names = list(PAPER_TASKS) if arg == "all" else [n.strip() for n in arg.split(",")]
     unknown = [n for n in names if n not in PAPER_TASKS]
     if unknown:
-        raise SystemExit(f"dea-gym: --task: unknown {unknown}; choose 'all' or from {list(PAPER_TASKS)}")
+        raise ValueError(f"--task: unknown {unknown}; choose 'all' or from {list(PAPER_TASKS)}")
     return names
 
 
@@ -43,6 +45,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from dea_gym.evaluation import run_episode
 
     tasks = _tasks(args.task)
+    if args.json:
+        check_output_file(args.json, "--json")
     from_options = getattr(args, "agent_from_options", None)  # an extension's (CLI_GROUP): its own options
     given = from_options(args) if from_options is not None else None
     if given is not None:
@@ -52,10 +56,17 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         what = f"agent {args.agent}"
         make_agent(args.agent)  # a broken agent fails here, before any episode
         agents = (make_agent(args.agent) for _ in tasks)  # a new one per task
-    results = {}
-    for name, agent in zip(tasks, agents, strict=True):
-        results[name] = run_episode(agent, name, plant=args.plant, dt=args.dt * 1e-3, seed=args.seed).metrics
+    episodes = {
+        name: run_episode(agent, name, plant=args.plant, dt=args.dt * 1e-3, seed=args.seed)
+        for name, agent in zip(tasks, agents, strict=True)
+    }
+    results = {name: episode.metrics for name, episode in episodes.items()}
     _print_evaluation(what, results, args)
+    if args.plot:
+        from dea_gym.plotting import plot_episodes
+
+        title = f"{what} on plant {args.plant} (dt {args.dt:g} ms, seed {args.seed})"
+        print(f"wrote {plot_episodes(episodes, args.plot, title)}")
     return 0
 
 
@@ -90,7 +101,10 @@ def _print_evaluation(what: str, results: dict[str, dict], args: argparse.Namesp
 
 
 def cmd_benchmark(args: argparse.Namespace) -> int:
+    from dea_gym.benchmark.executors import check_executor
     from dea_gym.benchmark.grid import TRACKS, track_folder
+    from dea_gym.benchmark.oracle import FloorStore
+    from dea_gym.benchmark.store import check_run_folder
 
     if args.quick and args.plants is not None:
         raise ValueError("--quick runs 0 randomised plants; leave out --plants or --quick")
@@ -98,18 +112,23 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     if args.plant and len(tracks) > 1:
         raise ValueError("--plant picks the plants of one track; with --track all leave it out")
     base = Path(args.out or ("results/quick" if args.quick else "results"))
+    check_executor(args.executor, args.workers, args.address)
+    oracle = None if args.oracle == "none" else FloorStore(args.oracle)
+    if oracle is not None:
+        oracle.entries()
+    for track in tracks:  # every track's folder checked before the first one changes
+        check_run_folder(track_folder(base, track), keep=oracle.path if oracle is not None else None)
     for track in tracks:
-        status = _benchmark_track(args, track, track_folder(base, track))
+        status = _benchmark_track(args, track, track_folder(base, track), oracle)
         if status:
             return status
     return 0
 
 
-def _benchmark_track(args: argparse.Namespace, track: str, out: Path) -> int:
+def _benchmark_track(args: argparse.Namespace, track: str, out: Path, oracle: FloorStore | None) -> int:
     """``dea-gym benchmark`` of one track into ``out`` (the in-distribution track into the output
-    folder itself, every other into a folder of its name inside it)."""
+    folder itself, every other into a folder of its name inside it), beside the floor of ``oracle``."""
     from dea_gym.benchmark import CellFailed, OutputLocked, run_benchmark
-    from dea_gym.benchmark.oracle import FloorStore
 
     spec = _track_spec(args, track, args.agents)
     if args.agents == "all":
@@ -118,9 +137,8 @@ def _benchmark_track(args: argparse.Namespace, track: str, out: Path) -> int:
         f"dea-gym benchmark --track {track} --agents {args.agents} --tasks {args.tasks} --plants {spec.plants} "
         f"--plant {','.join(spec.profiles)} --dt {args.dt:g} --out {out}"
     )
-    if args.oracle != "none":
-        command += f" --oracle {args.oracle}"
-    oracle = None if args.oracle == "none" else FloorStore(args.oracle)
+    if oracle is not None:
+        command += f" --oracle {oracle.path}"
     try:
         run_benchmark(
             spec, out, args.executor, args.workers, args.address, command=command, fresh=args.fresh, oracle=oracle
@@ -150,7 +168,9 @@ def cmd_oracle(args: argparse.Namespace) -> int:
     tracks = list(TRACKS) if args.track == "all" else [args.track]
     if args.plant and len(tracks) > 1:
         raise ValueError("--plant picks the plants of one track; with --track all leave it out")
-    store = FloorStore(args.store, OracleSettings(args.window, args.commit, args.iterations))
+    store = FloorStore(
+        check_output_file(args.store, "--store"), OracleSettings(args.window, args.commit, args.iterations)
+    )
     for track in tracks:
         spec = _track_spec(args, track, REFERENCE_AGENT)  # the grid's plants; no agent runs
         floor = floors(spec, store, lambda msg: print(msg, file=sys.stderr))
@@ -165,6 +185,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from dea_gym.reproduce import reproduce, reproduce_ensemble
 
     plants = names_from(args.plant or ",".join(default_profiles()), PROFILES, "--plant")
+    check_writable_folder(args.out, "--out")
     if len(plants) == 1:
         text, figures, _ = reproduce(Path(args.out), plant=plants[0], seed=args.seed)
         print(text)
@@ -215,10 +236,15 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"an agent name (default: feedforward) or your own agent's factory as {AGENT_PATH}",
     )
     ev.add_argument("--task", default="all", help=f"'all' or a comma list of {list(PAPER_TASKS)}")
-    ev.add_argument("--plant", default="nominal", choices=sorted(PROFILES), help="plant profile")
+    ev.add_argument(
+        "--plant", default="twin", choices=sorted(PROFILES), help="plant profile (default: twin, the env's default)"
+    )
     ev.add_argument("--dt", type=float, default=1.0, help="control period in ms (default 1)")
     ev.add_argument("--seed", type=int, default=0, help="reset seed (plant noise and randomisation)")
     ev.add_argument("--json", metavar="PATH", help="also write task -> metrics as JSON")
+    ev.add_argument(
+        "--plot", metavar="PATH", help="also draw each task's reference, displacement, error and voltage (.png, .svg)"
+    )
     ev.set_defaults(func=cmd_evaluate)
 
     rp = sub.add_parser("reproduce", help="the paper's experiments on the twin: figures and a paper-vs-twin table")
@@ -236,7 +262,8 @@ def build_parser() -> argparse.ArgumentParser:
     bm.add_argument(
         "--agents",
         default="all",
-        help=f"'all' (every named agent) or a comma list of agent names and factories {AGENT_PATH}",
+        help=f"a comma list of agent names, factories {AGENT_PATH} and 'all' (every named agent; "
+        "default), e.g. all,mymod:factory",
     )
     _grid_options(bm)
     bm.add_argument("--executor", default="process", choices=EXECUTORS, help="where cells run (default: process pool)")
@@ -285,7 +312,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except ValueError as e:
+    except (ValueError, OSError) as e:  # a user's input or a file: one line, no traceback
         print(f"dea-gym {args.command}: {e}", file=sys.stderr)
         return 2
 

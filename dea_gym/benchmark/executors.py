@@ -12,12 +12,23 @@ first puts ``search_path``, the folders the caller imported the agents' modules 
 caller's current directory is found there by local workers. On a Ray cluster of other machines a
 module must be installed on every node (that folder does not exist there). An agent added to
 ``baselines.AGENTS`` at run time, in a script, runs only with ``serial``.
+
+A ``process`` worker ends with the process that started it, even one killed with ``kill -9``
+(:func:`die_with_parent`): no worker outlives a killed benchmark or ``dea-gym train``, and
+multiprocessing's resource tracker, whose pipe the workers hold, ends when they have. Every
+argument is checked (:func:`check_executor`) before a caller changes anything.
 """
 
 from __future__ import annotations
 
+import ctypes
+import importlib.util
 import multiprocessing
 import os
+import signal
+import sys
+import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from functools import partial
@@ -29,6 +40,8 @@ EXECUTORS = ("serial", "process", "ray")
 """Names of the executors (``process`` is the default)."""
 
 Results = Iterator[tuple[Cell, dict[str, Any]]]
+PR_SET_PDEATHSIG = 1
+"""Linux's ``prctl`` option: the signal a process gets when its parent ends."""
 
 
 def run_cells(
@@ -45,12 +58,7 @@ def run_cells(
     picklable function of one cell; default :func:`run_cell` with ``search_path``) is what runs
     each cell: ``dea-gym train --seeds`` maps its training runs with it."""
     work = work or partial(run_cell, search_path=tuple(search_path))
-    if executor not in EXECUTORS:
-        raise ValueError(f"executor must be one of {list(EXECUTORS)}; got {executor!r}")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise ValueError(f"workers must be an integer >= 1; got {workers!r}")
-    if address is not None and executor != "ray":
-        raise ValueError(f"address is for the ray executor only; got executor {executor!r}")
+    check_executor(executor, workers, address)
     if not cells:
         return iter(())
     if executor == "serial":
@@ -58,6 +66,38 @@ def run_cells(
     if executor == "process":
         return _process_pool(cells, workers or available_cores(), work)
     return _ray(cells, workers, address, work)
+
+
+def check_executor(executor: str, workers: int | None = None, address: str | None = None) -> None:
+    """A ``ValueError`` naming the option unless ``executor``, ``workers`` and ``address`` can run
+    (Ray installed for ``ray``): the caller checks before it changes anything."""
+    if executor not in EXECUTORS:
+        raise ValueError(f"executor must be one of {list(EXECUTORS)}; got {executor!r}")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ValueError(f"workers must be an integer >= 1; got {workers!r}")
+    if address is not None and executor != "ray":
+        raise ValueError(f"address is for the ray executor only; got executor {executor!r}")
+    if executor == "ray" and importlib.util.find_spec("ray") is None:
+        raise ValueError("executor 'ray' needs Ray: pip install 'dea-gym[ray]'")
+
+
+def die_with_parent(parent: int) -> None:
+    """Make this worker end when the process ``parent`` that started it does, however it ends (a
+    ``kill -9`` included): on Linux the kernel sends it SIGKILL (``PR_SET_PDEATHSIG``); elsewhere a
+    daemon thread checks every second that its parent is still ``parent``. The pool's initializer."""
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL) == 0:
+            if os.getppid() != parent:  # the parent died before the signal was armed
+                os._exit(1)
+            return
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="die-with-parent", daemon=True).start()
 
 
 def _call(work: Callable[[Any], dict[str, Any]], cell: Any) -> dict[str, Any]:
@@ -75,7 +115,9 @@ def available_cores() -> int:
 def _process_pool(cells: Sequence[Cell], workers: int, work: Callable[[Any], dict[str, Any]]) -> Results:
     # spawn: fresh workers that share no state (or torch thread pools) with this process
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(workers, len(cells)), mp_context=context) as pool:
+    with ProcessPoolExecutor(
+        max_workers=min(workers, len(cells)), mp_context=context, initializer=die_with_parent, initargs=(os.getpid(),)
+    ) as pool:
         pending = {pool.submit(work, cell): cell for cell in cells}
         try:
             while pending:
@@ -90,10 +132,8 @@ def _process_pool(cells: Sequence[Cell], workers: int, work: Callable[[Any], dic
 def _ray(
     cells: Sequence[Cell], workers: int | None, address: str | None, work: Callable[[Any], dict[str, Any]]
 ) -> Results:
-    try:
-        import ray
-    except ImportError:
-        raise ValueError("executor 'ray' needs Ray: pip install 'dea-gym[ray]'") from None
+    import ray
+
     started = not ray.is_initialized()
     if started:
         if address is None:

@@ -32,8 +32,10 @@ computes what is missing.
 
 from __future__ import annotations
 
+import fcntl
 import json
 import math
+import os
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
@@ -46,6 +48,7 @@ from scipy.optimize import lsq_linear
 from dea_gym.agents import Agent, AgentContext
 from dea_gym.benchmark.grid import BenchmarkSpec, Cell
 from dea_gym.benchmark.store import atomic_write
+from dea_gym.cache import default_oracle_store
 from dea_gym.envs.dea_actuator import DEAActuatorEnv
 from dea_gym.evaluation import run_episode
 from dea_gym.physics import jit
@@ -60,8 +63,10 @@ STEP_KV2 = 1e-2
 """Forward-difference step of the Jacobian, kV^2."""
 ORACLE = "oracle"
 """The agent name of the oracle's cells (:class:`dea_gym.benchmark.grid.Cell`) and its rows."""
-DEFAULT_STORE = Path("results/oracle/floor.json")
-"""Where the benchmark and ``dea-gym oracle`` keep the floor, relative to the working directory."""
+DEFAULT_STORE = default_oracle_store()
+"""Where the benchmark and ``dea-gym oracle`` keep the floor (:func:`dea_gym.cache.default_oracle_store`):
+``results/oracle/floor.json`` of the working directory or of the source checkout, else the cache
+folder's, so ranking an agent from any folder reuses the floor computed once."""
 
 
 @dataclass(frozen=True)
@@ -228,8 +233,12 @@ def compute_floor(cell: Cell, settings: OracleSettings = OracleSettings()) -> di
 
 class FloorStore:
     """The floor entries of one JSON file (module doc), as computed with ``settings``. Each
-    :meth:`put` rereads the file and replaces it atomically, so runs that share it keep each
-    other's entries and an interrupted run keeps every finished one."""
+    :meth:`put` takes the store's lock (``flock`` on its folder), rereads the file and replaces it
+    atomically, so runs that share it keep each other's entries and an interrupted run keeps every
+    finished one; it also removes the temporary files an interrupted write left."""
+
+    REQUIRED = {"e_rms": (int, float), "failure": (str, type(None))}
+    """What every entry must hold for :func:`floors` to read it, and of which types."""
 
     def __init__(self, path: str | Path = DEFAULT_STORE, settings: OracleSettings | None = None) -> None:
         self.path = Path(path)
@@ -237,17 +246,28 @@ class FloorStore:
 
     def entries(self) -> dict[str, dict[str, Any]]:
         """Every entry in the file (none if there is no file); a file that is not a JSON object of
-        entries raises ``ValueError`` naming it."""
+        entries, or an entry without a number ``e_rms`` and a ``failure`` (text or null), raises
+        ``ValueError`` naming the file and the entry."""
         if not self.path.is_file():
             return {}
         try:
             data = json.loads(self.path.read_text())
-        except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as e:
             raise ValueError(
                 f"oracle floor file {self.path} is corrupt ({e}); move it away to recompute the floor"
             ) from None
         if not isinstance(data, dict) or not all(isinstance(v, dict) for v in data.values()):
             raise ValueError(f"oracle floor file {self.path} must hold a JSON object of entries; move it away")
+        for key, entry in data.items():
+            for field, types in self.REQUIRED.items():
+                value = entry.get(field, ...)
+                if isinstance(value, bool) or not isinstance(value, types):
+                    raise ValueError(
+                        f"oracle floor file {self.path}: entry {key!r:.60} has {field} "
+                        f"{'nothing' if value is ... else json.dumps(value)[:40]}, "
+                        f"must be {' or '.join('null' if t is type(None) else t.__name__ for t in types)}; "
+                        "move the file away to recompute the floor"
+                    )
         return data
 
     def get(self, cell: Cell, entries: dict[str, dict[str, Any]] | None = None) -> dict[str, Any] | None:
@@ -260,11 +280,18 @@ class FloorStore:
         return entry
 
     def put(self, cell: Cell, entry: dict[str, Any]) -> None:
-        """Add (or replace) the entry of ``cell``."""
-        entries = self.entries()
-        entries[entry_key(cell)] = entry
+        """Add (or replace) the entry of ``cell``, under the store's lock."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write(self.path, (json.dumps(dict(sorted(entries.items())), indent=1) + "\n").encode())
+        folder = os.open(self.path.parent, os.O_RDONLY)
+        try:
+            fcntl.flock(folder, fcntl.LOCK_EX)  # waits while another run writes (milliseconds)
+            for leftover in self.path.parent.glob(f".{self.path.name}.*.tmp"):  # no writer is mid-write now
+                leftover.unlink(missing_ok=True)
+            entries = self.entries()
+            entries[entry_key(cell)] = entry
+            atomic_write(self.path, (json.dumps(dict(sorted(entries.items())), indent=1) + "\n").encode())
+        finally:
+            os.close(folder)  # releases the lock
 
 
 def oracle_cells(spec: BenchmarkSpec) -> list[Cell]:

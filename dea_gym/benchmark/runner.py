@@ -10,7 +10,6 @@ only, so an interrupted-and-resumed run and an uninterrupted one give the same l
 
 from __future__ import annotations
 
-import shutil
 import sys
 import time
 from collections.abc import Callable
@@ -18,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from dea_gym.benchmark import leaderboard, plots
-from dea_gym.benchmark.executors import available_cores, run_cells
+from dea_gym.benchmark.executors import available_cores, check_executor, run_cells
 from dea_gym.benchmark.grid import (
     BenchmarkSpec,
     Cell,
@@ -29,7 +28,17 @@ from dea_gym.benchmark.grid import (
     source_fingerprint,
 )
 from dea_gym.benchmark.oracle import FloorStore, floors
-from dea_gym.benchmark.store import CellStore, atomic_write, git_commit, output_lock, utc_now, write_json
+from dea_gym.benchmark.store import (
+    RUN_SCHEMA,
+    CellStore,
+    atomic_write,
+    check_run_folder,
+    git_commit,
+    output_lock,
+    remove_cells_of_last_run,
+    utc_now,
+    write_json,
+)
 
 MAX_REPORTED = 10
 """Cells to recompute that are reported one by one; the manifest lists them all."""
@@ -48,21 +57,30 @@ def run_benchmark(
     oracle: FloorStore | None = None,
 ) -> dict[str, Any]:
     """Run ``spec`` into ``out`` and return the leaderboard (also written to ``out/leaderboard.{md,csv,json}``
-    with one plot per task in ``out/plots/``). ``fresh`` discards the cells already in ``out``;
+    with one plot per task in ``out/plots/``). ``fresh`` discards the cells of the last run in ``out``;
     ``command`` is recorded as the command that made the leaderboard; ``log`` receives the reports
     (default: standard error). With ``oracle``, the leaderboard compares every agent with the oracle
     floor of each task and plant (:mod:`dea_gym.benchmark.oracle`): the entries found there are
     reused, the missing ones computed (in this process, one at a time) and added. An
     agent from outside ``baselines`` whose factory raises or does not return an Agent raises
-    :class:`~dea_gym.agents.AgentSpecError` before any cell runs."""
+    :class:`~dea_gym.agents.AgentSpecError` before any cell runs.
+
+    Every argument and input is checked before anything in ``out`` changes: ``out`` must be new,
+    empty or a dea-gym run's folder (:func:`~dea_gym.benchmark.store.check_run_folder`), and
+    ``fresh`` removes only the cell files and traces that the last run's manifest says it wrote."""
     out = Path(out)
     say = log or (lambda msg: print(msg, file=sys.stderr))
     check_agents(spec.agents)
+    check_executor(executor, workers, address)
+    check_run_folder(out, keep=oracle.path if oracle is not None else None)
+    if oracle is not None:
+        oracle.entries()  # a damaged store stops the run here, before the output folder changes
     with output_lock(out):
         store = CellStore(out)
         if fresh:
-            for folder in (store.cells_dir, store.traces_dir):
-                shutil.rmtree(folder, ignore_errors=True)
+            removed = remove_cells_of_last_run(out)
+            if removed:
+                say(f"--fresh: removed the {removed} cell and trace files of the last run in {out}")
         leftovers = store.remove_temporaries()
         if leftovers:
             say(f"removed {leftovers} temporary file(s) of an interrupted run")
@@ -89,6 +107,7 @@ def run_benchmark(
             say(f"resuming: {len(payloads)} of {len(cells)} cells already in {out}")
         commit = git_commit()
         manifest = {
+            "schema": RUN_SCHEMA,
             "status": "running",
             "command": command,
             "spec": leaderboard.spec_dict(spec),

@@ -25,6 +25,7 @@ import io
 import json
 import math
 import os
+import re
 import socket
 import subprocess
 from collections.abc import Iterator
@@ -35,10 +36,18 @@ from typing import Any
 
 import numpy as np
 
-from dea_gym.benchmark.grid import Cell
+from dea_gym.benchmark.grid import BenchmarkSpec, Cell
 
 SCHEMA = "dea-gym-benchmark-cell/1"
 """Format of a cell file; a file of another format is recomputed."""
+RUN_SCHEMA = "dea-gym-benchmark-run/1"
+"""Format of a run's ``manifest.json`` (manifests written before it have no ``schema``)."""
+LEADERBOARD_FILES = ("leaderboard.json", "leaderboard.md", "leaderboard.csv")
+RUN_FILE = re.compile(
+    r"manifest\.json|leaderboard\.(json|md|csv)|plots/[A-Za-z0-9.+_-]+\.png"
+    r"|cells/[A-Za-z0-9.+_-]+\.json|traces/[A-Za-z0-9.+_-]+\.npz"
+)
+"""The paths, relative to the output folder, that a run may write (and ``--fresh`` may remove)."""
 
 
 class OutputLocked(RuntimeError):
@@ -214,3 +223,101 @@ def git_commit() -> dict[str, Any]:
     sha = git("rev-parse", "HEAD")
     status = git("status", "--porcelain", "--untracked-files=no", "--", ".", ":(exclude)results") if sha else None
     return {"commit": sha, "dirty": bool(status)}
+
+
+def read_run_manifest(out: Path) -> dict[str, Any] | None:
+    """The ``manifest.json`` of the run in ``out``, or ``None`` if there is none; a ``ValueError``
+    naming the file if it is there but not a dea-gym run's."""
+    path = out / "manifest.json"
+    if not path.is_file():
+        return None
+    try:
+        manifest = json.loads(path.read_bytes())
+    except (ValueError, UnicodeDecodeError, RecursionError):
+        manifest = None
+    spec = manifest.get("spec") if isinstance(manifest, dict) else None
+    keys = ("agents", "tasks", "profiles", "randomised_plants", "dt_ms")
+    if (
+        not isinstance(spec, dict)
+        or not all(k in spec for k in keys)
+        or manifest.get("schema", RUN_SCHEMA) != RUN_SCHEMA
+    ):
+        raise ValueError(
+            f"--out {out}: its manifest.json is not a dea-gym benchmark run's; choose an empty or new folder "
+            "(dea-gym writes only into folders of its own runs)"
+        )
+    return manifest
+
+
+def check_run_folder(out: Path, keep: Path | None = None) -> None:
+    """A ``ValueError`` naming ``out`` unless a run may write there: a folder that does not exist
+    yet (and can be made), an empty one, or one of a dea-gym run (its ``manifest.json``). A folder
+    without one may hold only the folders of other runs (the other tracks') and the folder of
+    ``keep`` (the oracle store), nothing of the user's."""
+    from dea_gym.outputs import check_writable_folder
+
+    check_writable_folder(out, "--out")
+    if not out.exists() or read_run_manifest(out) is not None:
+        return
+    keep = keep.resolve() if keep is not None else None
+    for entry in sorted(out.iterdir()):
+        if entry.name == ".lock":
+            continue
+        if entry.is_dir() and ((keep is not None and keep.is_relative_to(entry.resolve())) or _holds_a_run(entry)):
+            continue
+        raise ValueError(
+            f"--out {out}: the folder holds {entry.name!r}, and no dea-gym run (no manifest.json of one); "
+            "choose an empty or new folder (dea-gym never writes among files of yours)"
+        )
+
+
+def _holds_a_run(folder: Path) -> bool:
+    try:
+        return read_run_manifest(folder) is not None
+    except ValueError:
+        return False
+
+
+def run_files(spec: BenchmarkSpec | dict[str, Any]) -> list[str]:
+    """The paths, relative to the output folder, of every file a run of ``spec`` writes (a
+    :class:`BenchmarkSpec`, or the ``spec`` a manifest records): its manifest and leaderboards,
+    a plot per task, and per cell its file and trace."""
+    if isinstance(spec, BenchmarkSpec):
+        agents, tasks, profiles, plants, dt = spec.agents, spec.tasks, spec.profiles, spec.plants, spec.dt
+    else:
+        agents, tasks, profiles = (list(map(str, spec[k])) for k in ("agents", "tasks", "profiles"))
+        plants, dt = int(spec["randomised_plants"]), float(spec["dt_ms"]) * 1e-3
+    keys = [
+        Cell(agent, task, profile, i, dt).key
+        for agent in agents
+        for task in tasks
+        for profile in profiles
+        for i in range(plants + 1)
+    ]
+    return [
+        "manifest.json",
+        *LEADERBOARD_FILES,
+        *(f"plots/{task}.png" for task in tasks),
+        *(f"{folder}/{key}.{ext}" for key in keys for folder, ext in (("cells", "json"), ("traces", "npz"))),
+    ]
+
+
+def remove_cells_of_last_run(out: Path) -> int:
+    """``--fresh``: delete the cell files and traces that the run recorded in ``out/manifest.json``
+    wrote (only paths of :data:`RUN_FILE`'s form, inside ``out``); return how many. Nothing else in
+    the folder is touched."""
+    manifest = read_run_manifest(out)
+    if manifest is None:
+        return 0
+    try:
+        files = run_files(manifest["spec"])
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"--fresh: {out / 'manifest.json'} records a spec that names no files ({e})") from None
+    removed = 0
+    for name in files:
+        if RUN_FILE.fullmatch(name) and name.startswith(("cells/", "traces/")):
+            path = out / name
+            if path.is_file() and not path.is_symlink():
+                path.unlink()
+                removed += 1
+    return removed
