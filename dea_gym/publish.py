@@ -20,6 +20,9 @@ import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
+
+from dea_gym.benchmark.leaderboard import Leaderboard
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGES = ("README.md", "docs/*.md")
@@ -92,17 +95,52 @@ def _tracks(results: Path) -> str:
     against its mean on the twin in distribution (the calibrated twin and draws around it: the
     plants of the other tracks each change it in one way), and, from those numbers, the agents that
     degrade most and those that fail."""
-    from dea_gym.benchmark.grid import TRACKS, track_folder
+    from dea_gym.benchmark.grid import TRACKS
     from dea_gym.tables import markdown_table
+
+    boards = _track_boards(results)
+    rankings = {t: {r["agent"]: r for r in b.ranking} for t, b in boards.items()}
+    rows, growth = _track_rows(rankings, boards[TRACKS[0]])
+    headers = ["agent", "rank in", "e_rms in", "e_rms twin"]
+    for short in ("OOD", "dist."):
+        headers += [f"rank {short}", f"e_rms {short}", f"x twin ({short})", f"failures {short}"]
+    failing = {track: sorted(a for a, r in rankings[track].items() if r["failures"]) for track in TRACKS[1:]}
+    lines = [
+        "Generated from the leaderboards of `"
+        + "`, `".join(b.command for b in boards.values() if b.command)
+        + "`: rank and mean e_rms (µm) on each track (`in`: in distribution), the agent's mean on the twin's own "
+        "plants in distribution (`twin`: the calibrated twin and the draws around it), and its out-of-distribution "
+        "(OOD) and disturbance (dist.) means as multiples of that one (`x twin`): each plant of those tracks changes "
+        "the twin in one way. Per plant: `results/out-of-distribution/leaderboard.md`, "
+        "`results/disturbance/leaderboard.md`.",
+        "",
+        markdown_table(headers, rows, 3),
+        "",
+        _degrading(growth) + " " + _failing(failing),
+    ]
+    return "\n".join(lines)
+
+
+def _track_boards(results: Path) -> dict[str, Leaderboard]:
+    """The leaderboard of every track in ``results``."""
+    from dea_gym.benchmark.grid import TRACKS, track_folder
 
     boards = {}
     for track in TRACKS:
         path = track_folder(results, track) / "leaderboard.json"
         if not path.is_file():
             raise ValueError(f"no {path}; run dea-gym benchmark --track all --out {results}")
-        boards[track] = json.loads(path.read_text())
-    rankings = {t: {r["agent"]: r for r in b["ranking"]} for t, b in boards.items()}
-    twin = {r["agent"]: r["mean_e_rms"] for r in boards[TRACKS[0]]["profiles"]["twin"]["ranking"]}
+        boards[track] = Leaderboard.from_json(json.loads(path.read_text()), str(path))
+    return boards
+
+
+def _track_rows(
+    rankings: dict[str, dict[str, dict[str, Any]]], in_distribution: Leaderboard
+) -> tuple[list[list[Any]], dict[str, float]]:
+    """The tracks table's rows, and each agent's out-of-distribution mean over its twin mean."""
+    from dea_gym.benchmark.grid import TRACKS
+
+    twin = {r["agent"]: r["mean_e_rms"] for r in in_distribution.profiles["twin"]["ranking"]}
     rows, growth = [], {}
     for agent, r in rankings[TRACKS[0]].items():
         row = [agent, r["rank"], r["mean_e_rms"], twin[agent]]
@@ -113,38 +151,28 @@ def _tracks(results: Path) -> str:
             if track == TRACKS[1] and ratio is not None:
                 growth[agent] = ratio
         rows.append(row)
-    headers = ["agent", "rank in", "e_rms in", "e_rms twin"]
-    for short in ("OOD", "dist."):
-        headers += [f"rank {short}", f"e_rms {short}", f"x twin ({short})", f"failures {short}"]
+    return rows, growth
+
+
+def _degrading(growth: dict[str, float]) -> str:
+    """The sentence on the :data:`DEGRADING` agents whose mean grows most outside the training ranges."""
     worst = [a for a in sorted(growth, key=growth.get, reverse=True) if growth[a] > 1.0][:DEGRADING]
-    failing = {track: sorted(a for a, r in rankings[track].items() if r["failures"]) for track in TRACKS[1:]}
-    lines = [
-        "Generated from the leaderboards of `"
-        + "`, `".join(b["command"] for b in boards.values() if b.get("command"))
-        + "`: rank and mean e_rms (µm) on each track (`in`: in distribution), the agent's mean on the twin's own "
-        "plants in distribution (`twin`: the calibrated twin and the draws around it), and its out-of-distribution "
-        "(OOD) and disturbance (dist.) means as multiples of that one (`x twin`): each plant of those tracks changes "
-        "the twin in one way. Per plant: `results/out-of-distribution/leaderboard.md`, "
-        "`results/disturbance/leaderboard.md`.",
-        "",
-        markdown_table(headers, rows, 3),
-        "",
-        (
-            "Outside the training ranges the mean e_rms grows most, against the twin's, for "
-            + ", ".join(f"`{a}` (x{growth[a]:.2f})" for a in worst)
-            + ". "
-            if worst
-            else "Outside the training ranges no agent's mean e_rms grows against the twin's. "
-        )
-        + " ".join(
-            f"On the {track} track, {', '.join(f'`{a}`' for a in agents)} fail{'s' if len(agents) == 1 else ''} "
-            f"(breakdown or loss of tension) on some cells."
-            if agents
-            else f"On the {track} track no agent fails."
-            for track, agents in failing.items()
-        ),
-    ]
-    return "\n".join(lines)
+    if not worst:
+        return "Outside the training ranges no agent's mean e_rms grows against the twin's."
+    return "Outside the training ranges the mean e_rms grows most, against the twin's, for " + (
+        ", ".join(f"`{a}` (x{growth[a]:.2f})" for a in worst) + "."
+    )
+
+
+def _failing(failing: dict[str, list[str]]) -> str:
+    """The sentences on the agents that fail on each track."""
+    return " ".join(
+        f"On the {track} track, {', '.join(f'`{a}`' for a in agents)} fail{'s' if len(agents) == 1 else ''} "
+        f"(breakdown or loss of tension) on some cells."
+        if agents
+        else f"On the {track} track no agent fails."
+        for track, agents in failing.items()
+    )
 
 
 def _tracks_summary(results: Path) -> str:

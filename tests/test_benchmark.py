@@ -19,7 +19,14 @@ import pytest
 from baselines import Feedforward
 from dea_gym import cli
 from dea_gym.agents import Knowledge
-from dea_gym.benchmark import EVALUATION_SEED_BASE, BenchmarkSpec, OutputLocked, evaluation_seed, run_benchmark
+from dea_gym.benchmark import (
+    EVALUATION_SEED_BASE,
+    BenchmarkSpec,
+    Leaderboard,
+    OutputLocked,
+    evaluation_seed,
+    run_benchmark,
+)
 from dea_gym.benchmark.executors import run_cells
 from dea_gym.benchmark.grid import default_profiles, library_versions, run_cell, source_fingerprint
 from dea_gym.benchmark.leaderboard import (
@@ -39,16 +46,16 @@ PLANTS = 2
 SPEC = BenchmarkSpec(agents=("feedforward",), tasks=(TASK,), plants=PLANTS, profiles=default_profiles()[:1])
 
 
-def _run(out: Path, executor: str = "serial", **kw) -> dict:
+def _run(out: Path, executor: str = "serial", **kw) -> Leaderboard:
     return run_benchmark(SPEC, out, executor, workers=2, command="test", progress=False, log=lambda msg: None, **kw)
 
 
-def _numbers(board: dict) -> tuple:
-    return board["results"], board["ranking"]
+def _numbers(board: Leaderboard) -> tuple:
+    return board.results, board.ranking
 
 
 @pytest.fixture(scope="module")
-def reference(tmp_path_factory) -> tuple[Path, dict]:
+def reference(tmp_path_factory) -> tuple[Path, Leaderboard]:
     out = tmp_path_factory.mktemp("reference")
     return out, _run(out)
 
@@ -68,7 +75,7 @@ def test_cells_are_run_episode_on_the_evaluation_seeds(reference):
         assert payload["metrics"]["e_rms"] == direct.metrics["e_rms"]
     e = [store.load(c, source)[0]["metrics"]["e_rms"] for c in cells]
     assert len(set(e)) == len(e), "the randomised plants must differ from the calibrated one and from each other"
-    assert board["results"]["feedforward"][TASK]["e_rms_worst"] == max(e)
+    assert board.results["feedforward"][TASK]["e_rms_worst"] == max(e)
 
 
 def test_each_cell_times_its_agent_apart_from_its_metrics(reference):
@@ -81,7 +88,7 @@ def test_each_cell_times_its_agent_apart_from_its_metrics(reference):
         payload = store.load(cell, source)[0]
         assert 0.0 < payload["act_ms"]["mean"] <= payload["act_ms"]["max"]
         assert not any(k.startswith("act_ms") for k in payload["metrics"])
-    compute = board["compute"]["feedforward"]
+    compute = board.compute["feedforward"]
     assert 0.0 < compute["act_ms_mean"] <= compute["act_ms_max"]
     assert "act ms mean" in to_markdown(board) and "act_ms" not in to_csv(board)
 
@@ -226,8 +233,8 @@ def test_an_interrupted_write_leaves_the_old_file_whole(tmp_path, monkeypatch):
 def test_the_leaderboard_records_the_commit_and_library_versions(reference):
     out, board = reference
     commit, versions = git_commit(), library_versions()
-    assert [c["commit"] for c in board["provenance"]["commits"]] == [commit["commit"]]
-    assert board["provenance"]["versions"] == [versions]
+    assert [c["commit"] for c in board.provenance["commits"]] == [commit["commit"]]
+    assert board.provenance["versions"] == [versions]
     assert {"numpy", "gymnasium", "dea-gym", "python"} <= set(versions)
     md = (out / "leaderboard.md").read_text()
     assert f"Commit `{commit['commit'] or 'unknown'}`" in md
@@ -322,20 +329,20 @@ def test_leaderboard_ranks_marks_trials_and_compares_with_feedforward(monkeypatc
                 agent, "triangle-1", e_tri * (1 + i), 3 if agent == "learner" else 0, fail
             )
             payloads[(agent, "stair", "nominal", i)] = _payload(agent, "stair", e_stair, 3 if agent == "learner" else 0)
-    board = aggregate(spec, payloads)
-    ranking = {r["agent"]: r for r in board["ranking"]}
-    assert [r["agent"] for r in board["ranking"]] == ["learner", "feedforward", "breaker"]  # a failure ranks last
+    board = aggregate(spec, payloads, command="dea-gym benchmark ...")
+    ranking = {r["agent"]: r for r in board.ranking}
+    assert [r["agent"] for r in board.ranking] == ["learner", "feedforward", "breaker"]  # a failure ranks last
     assert ranking["learner"]["mean_e_rms"] == pytest.approx((1.5 + 3.0) / 2)
     assert ranking["learner"]["vs_feedforward"] == pytest.approx(2.25 / 6.0)
     assert ranking["learner"]["tasks_better"] == 2 and ranking["breaker"]["failures"] == 1
-    tri = board["results"]["feedforward"]["triangle-1"]
+    tri = board.results["feedforward"]["triangle-1"]
     assert (tri["e_rms_mean"], tri["e_rms_std"], tri["e_rms_worst"], tri["max_abs_e_worst"]) == (6.0, 2.0, 8.0, 24.0)
     assert (
         ranking["learner"]["experiment_s"],
         ranking["learner"]["knowledge"]["model"],
         ranking["breaker"]["knowledge"]["model"],
     ) == (6.0, "identified", "not declared")
-    md = to_markdown(board, "dea-gym benchmark ...")
+    md = to_markdown(board)
     assert f"learner{TRIALS_MARK}" in md and "Commit `abc`" in md and "Warning" not in md
     assert re.search(
         rf"\| learner{TRIALS_MARK} +\| 3 +\| 6\.000 +"
@@ -365,13 +372,13 @@ def test_the_leaderboard_divides_each_agent_by_the_floor_of_the_same_plants(monk
     floor = {("triangle-1", "nominal", 0): 0.5, ("triangle-1", "nominal", 1): 1.5, ("stair", "nominal", 0): 1.0}
     floor[("stair", "nominal", 1)] = 2.0
     board = aggregate(spec, payloads, floor)
-    assert board["oracle"] == {
+    assert board.oracle == {
         "triangle-1": {"e_rms_mean": 1.0, "e_rms_worst": 1.5},
         "stair": {"e_rms_mean": 1.5, "e_rms_worst": 2.0},
     }
-    assert board["results"]["feedforward"]["triangle-1"]["vs_oracle"] == 5.0
-    assert board["results"]["better"]["stair"]["vs_oracle"] == 2.0
-    ranking = {r["agent"]: r for r in board["ranking"]}
+    assert board.results["feedforward"]["triangle-1"]["vs_oracle"] == 5.0
+    assert board.results["better"]["stair"]["vs_oracle"] == 2.0
+    ranking = {r["agent"]: r for r in board.ranking}
     assert ranking["better"]["vs_oracle"] == pytest.approx(((1.0 + 3.0) / 2) / ((1.0 + 1.5) / 2))
     md = to_markdown(board)
     assert re.search(rf"\| {re.escape(ORACLE_ROW)} +\| 1\.000 +\| 1\.500 +\|", md)
@@ -379,8 +386,8 @@ def test_the_leaderboard_divides_each_agent_by_the_floor_of_the_same_plants(monk
     assert re.search(r"\| better +\| 1\.00 +\| 2\.00 +\| 1\.60 +\|", md)
     assert to_csv(board).splitlines()[0].endswith(",vs_oracle")
     without = aggregate(spec, payloads)
-    assert without["oracle"] is None and "oracle" not in to_markdown(without)
-    assert without["ranking"][0]["vs_oracle"] is None
+    assert without.oracle is None and "oracle" not in to_markdown(without)
+    assert without.ranking[0]["vs_oracle"] is None
 
 
 def test_leaderboard_ranks_per_profile_and_measures_their_agreement(monkeypatch):
@@ -400,12 +407,12 @@ def test_leaderboard_ranks_per_profile_and_measures_their_agreement(monkeypatch)
     }
     payloads = {(agent, "triangle-1", p, 0): _payload(agent, "triangle-1", e[p][agent], 0) for p in e for agent in e[p]}
     board = aggregate(spec, payloads)
-    assert [r["agent"] for r in board["profiles"]["nominal"]["ranking"]] == ["a", "b", "c", "feedforward"]
-    assert [r["agent"] for r in board["profiles"]["twin"]["ranking"]] == ["b", "a", "c", "feedforward"]
-    assert board["results"]["a"]["triangle-1"]["e_rms_mean"] == 1.5  # pooled over both profiles' plants
-    (pair,) = board["agreement"]["pairs"]
+    assert [r["agent"] for r in board.profiles["nominal"]["ranking"]] == ["a", "b", "c", "feedforward"]
+    assert [r["agent"] for r in board.profiles["twin"]["ranking"]] == ["b", "a", "c", "feedforward"]
+    assert board.results["a"]["triangle-1"]["e_rms_mean"] == 1.5  # pooled over both profiles' plants
+    (pair,) = board.agreement["pairs"]
     assert pair["profiles"] == ["nominal", "twin"] and pair["kendall_tau"] == pytest.approx(4 / 6)
-    assert board["agreement"]["same_top"]  # a, b, c on both, in another order
+    assert board.agreement["same_top"]  # a, b, c on both, in another order
     md = to_markdown(board)
     assert "## Ranking per profile" in md and re.search(r"\| nominal vs twin +\| 0\.667 +\|", md)
     assert "The top 3 are the same on every profile." in md

@@ -279,10 +279,7 @@ def test_a_changed_agent_module_is_recomputed_and_the_rest_reused(user_dir):
     report = "\n".join(messages)
     assert "mymod_factory__" in report and "computed from other source code" in report and "feedforward__" not in report
     assert "1 cells computed, 1 reused" in report
-    e = {
-        b: {r["agent"]: r["mean_e_rms"] for r in board["ranking"]}
-        for b, board in (("before", before), ("after", after))
-    }
+    e = {b: {r["agent"]: r["mean_e_rms"] for r in board.ranking} for b, board in (("before", before), ("after", after))}
     assert (
         e["after"]["feedforward"] == e["before"]["feedforward"]
         and e["after"]["mymod:factory"] != e["before"]["mymod:factory"]

@@ -47,7 +47,7 @@ def test_seeded_names_group_by_agent():
 def test_the_leaderboard_gathers_seeded_agents_into_iqm_and_interval():
     """Two seeds of `x` on two plants of one task, next to the feedforward: the section's IQM,
     interval, best and worst seed, and the ratio to the feedforward, from hand-set scores."""
-    from dea_gym.benchmark.leaderboard import seeded_markdown, seeded_stats
+    from dea_gym.benchmark.leaderboard import Leaderboard, seeded_section, seeded_stats
 
     class Spec:  # the fields seeded_stats reads (BenchmarkSpec checks agents against the registry)
         agents = ("feedforward", "x@seed0", "x@seed1")
@@ -75,6 +75,6 @@ def test_the_leaderboard_gathers_seeded_agents_into_iqm_and_interval():
     )
     ratio = stats["vs_feedforward"]  # [[0.25, 0.25], [0.5, 0.5]]: IQM of the middle two
     assert ratio["iqm"] == 0.375 and ratio["seed_means"] == [0.25, 0.5]
-    board = {"spec": {"tasks": list(Spec.tasks)}, "seeded": {"x": stats}}
-    (row,) = [line for line in "\n".join(seeded_markdown(board)).splitlines() if line.startswith("| x")]
+    board = Leaderboard({"tasks": list(Spec.tasks)}, [], {}, None, {}, {}, {"x": stats}, {}, {})
+    (row,) = [line for line in "\n".join(seeded_section(board, {})).splitlines() if line.startswith("| x")]
     assert "6.000 [5.500, 11.000]" in row and "| 0 (5.500) |" in row and "| 1 (11.000) |" in row

@@ -15,6 +15,7 @@ board = run_benchmark(BenchmarkSpec(agents="all", tasks="all", plants=4, profile
 """
 
 from dea_gym.benchmark.grid import BenchmarkSpec, Cell, CellFailed
+from dea_gym.benchmark.leaderboard import Leaderboard
 from dea_gym.benchmark.runner import run_benchmark
 from dea_gym.benchmark.seeds import EVALUATION_SEED_BASE, evaluation_seed
 from dea_gym.benchmark.store import OutputLocked
@@ -24,6 +25,7 @@ __all__ = [
     "BenchmarkSpec",
     "Cell",
     "CellFailed",
+    "Leaderboard",
     "OutputLocked",
     "evaluation_seed",
     "run_benchmark",

@@ -31,7 +31,8 @@ from __future__ import annotations
 import csv
 import io
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -56,17 +57,69 @@ SIMULATOR_FAMILY_MARK = "‡"
 _SPECIAL = {"e_rms", "e_rms_meas", "max_abs_e", "rel_e_rms", "v_rms", "dv_rms", "steps", "failure", "experiment_s"}
 
 
+@dataclass
+class Leaderboard:
+    """What ``OUT/leaderboard.json`` holds (:meth:`to_json`, :meth:`from_json`), from which
+    ``leaderboard.md`` (:func:`to_markdown`) and ``leaderboard.csv`` (:func:`to_csv`) are made.
+    Errors are µm, voltages kV, times s; every statistic is over every evaluation plant of every
+    profile unless a field says otherwise. Non-finite numbers are ``null`` in the JSON."""
+
+    spec: dict[str, Any]
+    """The grid (:func:`spec_dict`): ``agents``, ``tasks``, ``profiles``, ``randomised_plants``,
+    ``seeds`` (the evaluation seed of each plant index) and ``dt_ms``."""
+    ranking: list[dict[str, Any]]
+    """One row per agent, best first: ``rank``, ``agent``, ``mean_e_rms`` (the mean over tasks of
+    ``e_rms_mean``), ``worst_e_rms``, ``vs_feedforward`` and ``vs_oracle`` (that mean over the
+    reference's and the floor's; ``vs_oracle`` null without a floor), ``tasks_better`` (tasks where
+    it beats the reference), ``failures``, ``trials``, ``experiment_s`` and ``knowledge`` (its
+    :class:`dea_gym.agents.Knowledge`: ``model``, ``identified``, ``simulator_family``, ``preview``)."""
+    results: dict[str, dict[str, dict[str, Any]]]
+    """Agent -> task -> the statistics of the module docstring (``plants``, ``e_rms_mean``, ...,
+    ``failure_kinds``, ``vs_oracle``)."""
+    oracle: dict[str, dict[str, float]] | None
+    """Task -> the oracle floor's ``e_rms_mean`` and ``e_rms_worst`` over the same plants; null
+    without a floor."""
+    profiles: dict[str, dict[str, Any]]
+    """Profile -> ``results``, ``ranking`` and ``oracle`` as above, over that profile's plants alone."""
+    agreement: dict[str, Any]
+    """How far the profiles' rankings agree (:func:`agreement`): ``pairs`` (``profiles``,
+    ``kendall_tau``), ``top`` (each profile's top :data:`TOP`) and ``same_top``."""
+    seeded: dict[str, Any]
+    """Agent family -> its statistics over training seeds (:func:`seeded_stats`)."""
+    provenance: dict[str, Any]
+    """The ``commits`` (``commit``, ``dirty``) and library ``versions`` the cells were computed with."""
+    compute: dict[str, dict[str, float]]
+    """Agent -> ``act_ms_mean`` and ``act_ms_max``: wall-clock ``act`` time per control period, ms."""
+    command: str | None = None
+    """The command that made the leaderboard."""
+
+    def to_json(self) -> dict[str, Any]:
+        """The fields as a JSON object, in their order."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    @classmethod
+    def from_json(cls, data: Any, source: str = "leaderboard") -> Leaderboard:
+        """The leaderboard of a JSON object :meth:`to_json` wrote; a ``ValueError`` naming ``source``
+        if a field is missing."""
+        names = [f.name for f in fields(cls)]
+        missing = [n for n in names[:-1] if not isinstance(data, dict) or n not in data]
+        if missing:
+            raise ValueError(f"{source}: not a dea-gym leaderboard (no {missing}); rerun dea-gym benchmark")
+        return cls(**{n: data.get(n) for n in names})
+
+
 def aggregate(
     spec: BenchmarkSpec,
     payloads: dict[tuple[str, str, str, int], dict[str, Any]],
     floor: dict[tuple[str, str, int], float] | None = None,
-) -> dict[str, Any]:
+    command: str | None = None,
+) -> Leaderboard:
     """The leaderboard of ``spec`` from its cells' payloads (keyed by agent, task, profile, plant
     index): statistics and ranking over every evaluation plant of every profile, the same per
     profile, and how far the profiles' rankings agree (:func:`agreement`). With ``floor``, the
     oracle floor's e_rms (µm) keyed by task, profile and plant index
     (:func:`dea_gym.benchmark.oracle.floors`), also the floor's statistics (``oracle``) and every
-    agent's ratio to it (``vs_oracle``)."""
+    agent's ratio to it (``vs_oracle``). ``command``: the command that made it."""
     knowledge = {agent: payloads[(agent, spec.tasks[0], spec.profiles[0], 0)]["knowledge"] for agent in spec.agents}
 
     def board(profiles: Sequence[str]) -> dict[str, Any]:
@@ -83,17 +136,18 @@ def aggregate(
 
     overall = board(spec.profiles)
     per_profile = {profile: board([profile]) for profile in spec.profiles}
-    return {
-        "spec": spec_dict(spec),
-        "ranking": overall["ranking"],
-        "results": overall["results"],
-        "oracle": overall["oracle"],
-        "profiles": per_profile,
-        "agreement": agreement({p: b["ranking"] for p, b in per_profile.items()}),
-        "seeded": seeded_stats(spec, payloads),
-        "provenance": _provenance(payloads.values()),
-        "compute": {agent: _compute([p for k, p in payloads.items() if k[0] == agent]) for agent in spec.agents},
-    }
+    return Leaderboard(
+        spec=spec_dict(spec),
+        ranking=overall["ranking"],
+        results=overall["results"],
+        oracle=overall["oracle"],
+        profiles=per_profile,
+        agreement=agreement({p: b["ranking"] for p, b in per_profile.items()}),
+        seeded=seeded_stats(spec, payloads),
+        provenance=_provenance(payloads.values()),
+        compute={agent: _compute([p for k, p in payloads.items() if k[0] == agent]) for agent in spec.agents},
+        command=command,
+    )
 
 
 def _oracle_stats(
@@ -138,8 +192,10 @@ def agreement(rankings: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
 
 
 def _task_stats(cells: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """The statistics of one agent and task over its cells (module docstring)."""
     m = [c["metrics"] for c in cells]
     e = np.array([x["e_rms"] for x in m], dtype=float)
+    failed = [x["failure"] for x in m if x["failure"] is not None]
     stats: dict[str, Any] = {
         "plants": len(cells),
         "e_rms_mean": float(np.mean(e)),
@@ -151,22 +207,26 @@ def _task_stats(cells: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "rel_e_rms_mean": _mean(x["rel_e_rms"] for x in m),
         "v_rms_mean": _mean(x["v_rms"] for x in m),
         "dv_rms_mean": _mean(x["dv_rms"] for x in m),
-        "failures": sum(x["failure"] is not None for x in m),
-        "failure_kinds": sorted({x["failure"] for x in m if x["failure"] is not None}),
+        "failures": len(failed),
+        "failure_kinds": sorted(set(failed)),
         "trials": max(c["trials"] for c in cells),
         "experiment_s_mean": _mean(x["experiment_s"] for x in m),
     }
-    extra = sorted(
+    for key in _extra_metrics(m):
+        stats[f"{key}_mean"] = _mean(x.get(key, math.nan) for x in m)
+    return stats
+
+
+def _extra_metrics(metrics: Sequence[dict[str, Any]]) -> list[str]:
+    """The numeric metrics, besides the common ones, that any of ``metrics`` holds (per-stair errors, agent stats)."""
+    return sorted(
         {
             k
-            for x in m
+            for x in metrics
             for k, v in x.items()
             if k not in _SPECIAL and isinstance(v, (int, float)) and not isinstance(v, bool)
         }
     )
-    for key in extra:
-        stats[f"{key}_mean"] = _mean(x.get(key, math.nan) for x in m)
-    return stats
 
 
 def _mean(values) -> float:
@@ -179,30 +239,39 @@ def _ranking(
     knowledge: dict[str, dict[str, Any]],
     oracle: dict[str, dict[str, float]] | None,
 ) -> list[dict[str, Any]]:
+    """The ranking rows of ``results`` (:attr:`Leaderboard.ranking`), best first."""
     ref = results.get(REFERENCE_AGENT)
-    ref_score = _mean(ref[t]["e_rms_mean"] for t in spec.tasks) if ref else math.nan
     oracle_score = _mean(oracle[t]["e_rms_mean"] for t in spec.tasks) if oracle else None
-    rows = []
-    for agent, tasks in results.items():
-        score = _mean(s["e_rms_mean"] for s in tasks.values())
-        rows.append(
-            {
-                "agent": agent,
-                "mean_e_rms": score,
-                "worst_e_rms": max(s["e_rms_worst"] for s in tasks.values()),
-                "vs_feedforward": score / ref_score if ref else math.nan,
-                "vs_oracle": score / oracle_score if oracle_score else None,
-                "tasks_better": sum(s["e_rms_mean"] < ref[t]["e_rms_mean"] for t, s in tasks.items()) if ref else None,
-                "failures": sum(s["failures"] for s in tasks.values()),
-                "trials": max(s["trials"] for s in tasks.values()),
-                "experiment_s": _mean(s["experiment_s_mean"] for s in tasks.values()),
-                "knowledge": knowledge[agent],
-            }
-        )
+    rows = [
+        _ranking_row(agent, tasks, ref, oracle_score) | {"knowledge": knowledge[agent]}
+        for agent, tasks in results.items()
+    ]
     rows.sort(key=lambda r: (r["failures"] > 0, r["mean_e_rms"], r["agent"]))
     for i, row in enumerate(rows, 1):
         row["rank"] = i
     return rows
+
+
+def _ranking_row(
+    agent: str,
+    tasks: dict[str, dict[str, Any]],
+    ref: dict[str, dict[str, Any]] | None,
+    oracle_score: float | None,
+) -> dict[str, Any]:
+    """One agent's ranking row (its ``knowledge`` and ``rank`` aside), against the reference's task
+    statistics ``ref`` and the floor's mean ``oracle_score`` (either may be absent)."""
+    score = _mean(s["e_rms_mean"] for s in tasks.values())
+    return {
+        "agent": agent,
+        "mean_e_rms": score,
+        "worst_e_rms": max(s["e_rms_worst"] for s in tasks.values()),
+        "vs_feedforward": score / _mean(r["e_rms_mean"] for r in ref.values()) if ref else math.nan,
+        "vs_oracle": score / oracle_score if oracle_score else None,
+        "tasks_better": sum(s["e_rms_mean"] < ref[t]["e_rms_mean"] for t, s in tasks.items()) if ref else None,
+        "failures": sum(s["failures"] for s in tasks.values()),
+        "trials": max(s["trials"] for s in tasks.values()),
+        "experiment_s": _mean(s["experiment_s_mean"] for s in tasks.values()),
+    }
 
 
 def spec_dict(spec: BenchmarkSpec) -> dict[str, Any]:
@@ -249,15 +318,21 @@ def preview_label(knowledge: dict[str, Any]) -> str:
     return {True: "yes", False: "no", None: NOT_DECLARED}[knowledge["preview"]]
 
 
-def to_markdown(board: dict[str, Any], command: str | None = None) -> str:
-    """The leaderboard as Markdown (µm and kV), with the command, commit and versions that made it."""
-    spec, results, ranking = board["spec"], board["results"], board["ranking"]
-    trials = {r["agent"]: r["trials"] for r in ranking}
-    name = {a: display_name(a, trials[a]) for a in trials}
-    prov = board["provenance"]
-    lines = ["# dea-gym leaderboard", ""]
-    seeds = spec["seeds"]
-    n = spec["randomised_plants"]
+Names = dict[str, str]
+"""Agent -> the name the tables show (:func:`display_name`)."""
+
+
+def to_markdown(board: Leaderboard) -> str:
+    """The leaderboard as Markdown (µm and kV), with the command, commit and versions that made it:
+    one section after another (:data:`SECTIONS`)."""
+    name = {r["agent"]: display_name(r["agent"], r["trials"]) for r in board.ranking}
+    return "\n".join(line for section in SECTIONS for line in section(board, name)) + "\n"
+
+
+def _header(board: Leaderboard, name: Names) -> list[str]:
+    """The title, the grid in a sentence, and the command, commits and libraries that made it."""
+    spec, prov = board.spec, board.provenance
+    seeds, n = spec["seeds"], spec["randomised_plants"]
     held_out = (
         "no randomised instances"
         if n == 0
@@ -265,6 +340,7 @@ def to_markdown(board: dict[str, Any], command: str | None = None) -> str:
         f"(seed{'s' if n > 1 else ''} {seeds[1]}{f'–{seeds[-1]}' if n > 1 else ''})"
     )
     profiles = ", ".join(f"`{p}`" for p in spec["profiles"])
+    lines = ["# dea-gym leaderboard", ""]
     lines.append(
         f"Plant profile{'s' if len(spec['profiles']) > 1 else ''} {profiles}: of each, the calibrated instance "
         f"(seed {seeds[0]}) and {held_out}; control period {spec['dt_ms']:g} ms; errors in µm on the true displacement "
@@ -272,8 +348,8 @@ def to_markdown(board: dict[str, Any], command: str | None = None) -> str:
         "Statistics are over every evaluation plant of every profile unless a section names one."
     )
     lines.append("")
-    if command:
-        lines.append(f"Made by `{command}`.")
+    if board.command:
+        lines.append(f"Made by `{board.command}`.")
     for c in prov["commits"]:
         sha = c.get("commit") or "unknown"
         lines.append(f"Commit `{sha}`" + (" with uncommitted changes" if c.get("dirty") else "") + ".")
@@ -285,153 +361,140 @@ def to_markdown(board: dict[str, Any], command: str | None = None) -> str:
             "**Warning:** these cells were computed from more than one commit or library set "
             "(a resumed run on changed code); rerun with `--fresh` for a single-source leaderboard."
         )
-    oracle = board.get("oracle")
-    lines += ["", "## Ranking", ""]
-    lines.append(
-        markdown_table(
-            [
-                "rank",
-                "agent",
-                "mean e_rms µm",
-                "worst e_rms µm",
-                f"vs {REFERENCE_AGENT}",
-                *(["vs oracle"] if oracle else []),
-                "tasks better",
-                "failures",
-                "trials",
-                "open-loop s",
-                "model",
-                "preview",
-            ],
-            [
-                [
-                    r["rank"],
-                    name[r["agent"]],
-                    r["mean_e_rms"],
-                    r["worst_e_rms"],
-                    r["vs_feedforward"],
-                    *([r["vs_oracle"]] if oracle else []),
-                    None if r["tasks_better"] is None else f"{r['tasks_better']}/{len(spec['tasks'])}",
-                    r["failures"],
-                    r["trials"],
-                    r["experiment_s"],
-                    model_label(r["knowledge"]),
-                    preview_label(r["knowledge"]),
-                ]
-                for r in ranking
-            ],
-            3,
-        )
-    )
-    lines += ["", "## What each agent knows", ""]
+    return lines
+
+
+def _ranking_section(board: Leaderboard, name: Names) -> list[str]:
+    """The ranking: one row per agent."""
+    n_tasks, oracle = len(board.spec["tasks"]), board.oracle
+    headers = ["rank", "agent", "mean e_rms µm", "worst e_rms µm", f"vs {REFERENCE_AGENT}"]
+    headers += [*(["vs oracle"] if oracle else []), "tasks better", "failures", "trials", "open-loop s", "model"]
+    rows = [
+        [
+            r["rank"],
+            name[r["agent"]],
+            r["mean_e_rms"],
+            r["worst_e_rms"],
+            r["vs_feedforward"],
+            *([r["vs_oracle"]] if oracle else []),
+            None if r["tasks_better"] is None else f"{r['tasks_better']}/{n_tasks}",
+            r["failures"],
+            r["trials"],
+            r["experiment_s"],
+            model_label(r["knowledge"]),
+            preview_label(r["knowledge"]),
+        ]
+        for r in board.ranking
+    ]
+    return ["", "## Ranking", "", markdown_table([*headers, "preview"], rows, 3)]
+
+
+def _knowledge_section(board: Leaderboard, name: Names) -> list[str]:
+    """What each agent knows: trials, open-loop seconds, model, what it identifies, preview."""
     rows = []
-    for r in ranking:
-        k, seconds = r["knowledge"], [results[r["agent"]][t]["experiment_s_mean"] for t in spec["tasks"]]
+    for r in board.ranking:
+        k, seconds = r["knowledge"], [board.results[r["agent"]][t]["experiment_s_mean"] for t in board.spec["tasks"]]
         spread = f"{min(seconds):.3f}" if min(seconds) == max(seconds) else f"{min(seconds):.3f}–{max(seconds):.3f}"
         rows.append([name[r["agent"]], r["trials"], spread, model_label(k), k["identified"] or "-", preview_label(k)])
-    lines.append(
-        markdown_table(
-            ["agent", "trials", "open-loop s per episode", "model", "identified on the evaluation plant", "preview"],
-            rows,
-            3,
-        )
-    )
-    lines += _compute_section(board, name)
-    lines += ["", "## Mean e_rms per task (µm)", ""]
-    order = [r["agent"] for r in ranking]
-    by_agent = {r["agent"]: r["vs_oracle"] for r in ranking}
-    floor_row = [[ORACLE_ROW, *(oracle[t]["e_rms_mean"] for t in spec["tasks"])]] if oracle else []
-    lines.append(
-        markdown_table(
-            ["agent", *spec["tasks"]],
-            floor_row + [[name[a], *(results[a][t]["e_rms_mean"] for t in spec["tasks"])] for a in order],
-            3,
-        )
-    )
-    if oracle:
-        lines += ["", "## Ratio to the oracle floor", ""]
-        lines.append(
-            "Each agent's mean e_rms on a task divided by the oracle floor's on the same plants (`oracle (floor)` "
-            "above, `dea_gym.benchmark.oracle`), and its mean over the tasks divided by the floor's (`all tasks`). "
-            "The floor is the lowest e_rms that any 0-10 kV voltage sequence was found to reach on each plant with "
-            "full knowledge of it: 1 means nothing left to gain, and since the floor is an achievable value, a ratio "
-            "below 1 means the agent beat the optimiser where it stopped short."
-        )
-        lines.append("")
-        lines.append(
-            markdown_table(
-                ["agent", *spec["tasks"], "all tasks"],
-                [[name[a], *(results[a][t]["vs_oracle"] for t in spec["tasks"]), by_agent[a]] for a in order],
-                2,
-            )
-        )
-    if len(spec["profiles"]) > 1:
-        lines += _ensemble_section(board, name)
-    lines += ["", "## Per agent and task", ""]
+    headers = ["agent", "trials", "open-loop s per episode", "model", "identified on the evaluation plant", "preview"]
+    return ["", "## What each agent knows", "", markdown_table(headers, rows, 3)]
+
+
+def _per_task_section(board: Leaderboard, name: Names) -> list[str]:
+    """Each agent's mean e_rms per task, below the oracle floor's."""
+    tasks, oracle = board.spec["tasks"], board.oracle
+    floor_row = [[ORACLE_ROW, *(oracle[t]["e_rms_mean"] for t in tasks)]] if oracle else []
+    rows = floor_row + [
+        [name[r["agent"]], *(board.results[r["agent"]][t]["e_rms_mean"] for t in tasks)] for r in board.ranking
+    ]
+    return ["", "## Mean e_rms per task (µm)", "", markdown_table(["agent", *tasks], rows, 3)]
+
+
+def _oracle_ratio_section(board: Leaderboard, name: Names) -> list[str]:
+    """Each agent's ratio to the oracle floor per task and over the tasks (none without a floor)."""
+    if not board.oracle:
+        return []
+    tasks = board.spec["tasks"]
+    rows = [
+        [name[r["agent"]], *(board.results[r["agent"]][t]["vs_oracle"] for t in tasks), r["vs_oracle"]]
+        for r in board.ranking
+    ]
+    return [
+        "",
+        "## Ratio to the oracle floor",
+        "",
+        "Each agent's mean e_rms on a task divided by the oracle floor's on the same plants (`oracle (floor)` "
+        "above, `dea_gym.benchmark.oracle`), and its mean over the tasks divided by the floor's (`all tasks`). "
+        "The floor is the lowest e_rms that any 0-10 kV voltage sequence was found to reach on each plant with "
+        "full knowledge of it: 1 means nothing left to gain, and since the floor is an achievable value, a ratio "
+        "below 1 means the agent beat the optimiser where it stopped short.",
+        "",
+        markdown_table(["agent", *tasks, "all tasks"], rows, 2),
+    ]
+
+
+AGENT_TASK_COLUMNS = {
+    "e_rms mean": "e_rms_mean",
+    "std": "e_rms_std",
+    "worst": "e_rms_worst",
+    "e_rms meas": "e_rms_meas_mean",
+    "max abs e": "max_abs_e_worst",
+    "rel %": "rel_e_rms_mean",
+    "V rms kV": "v_rms_mean",
+    "ΔV rms kV": "dv_rms_mean",
+    "failures": "failures",
+}
+"""The per agent and task table's columns after ``task`` and ``agent``: header -> statistic."""
+
+
+def _agent_task_section(board: Leaderboard, name: Names) -> list[str]:
+    """Every statistic per agent and task, each task's agents best first."""
     rows = []
-    for task in spec["tasks"]:
-        for a in sorted(order, key=lambda a: results[a][task]["e_rms_mean"]):
-            s = results[a][task]
-            rows.append(
-                [
-                    task,
-                    name[a],
-                    s["e_rms_mean"],
-                    s["e_rms_std"],
-                    s["e_rms_worst"],
-                    s["e_rms_meas_mean"],
-                    s["max_abs_e_worst"],
-                    s["rel_e_rms_mean"],
-                    s["v_rms_mean"],
-                    s["dv_rms_mean"],
-                    s["failures"],
-                ]
-            )
-    lines.append(
-        markdown_table(
-            [
-                "task",
-                "agent",
-                "e_rms mean",
-                "std",
-                "worst",
-                "e_rms meas",
-                "max abs e",
-                "rel %",
-                "V rms kV",
-                "ΔV rms kV",
-                "failures",
-            ],
-            rows,
-            3,
-        )
-    )
-    if "stair" in spec["tasks"]:
-        lines += [
-            "",
-            "## Stair (paper Fig. 5): stair 2 oscillation (first 0.4 s) and steady state, final x of stairs 2 and 4",
-            "",
-        ]
-        lines.append(
-            markdown_table(
-                ["agent", "stair 2 osc µm", "stair 2 steady µm", "stair 2 final x µm", "stair 4 final x µm"],
-                [
-                    [
-                        name[a],
-                        *(
-                            results[a]["stair"].get(f"{k}_mean")
-                            for k in ("stair2_osc", "stair2_steady", "stair2_final", "stair4_final")
-                        ),
-                    ]
-                    for a in order
-                ],
-                3,
-            )
-        )
-    lines += seeded_markdown(board)
-    lines += ["", f"## Plots (the calibrated `{spec['profiles'][0]}`)", ""]
-    lines += [f"![{t}](plots/{t}.png)" for t in spec["tasks"]]
-    lines += [
+    for task in board.spec["tasks"]:
+        for a in sorted((r["agent"] for r in board.ranking), key=lambda a: board.results[a][task]["e_rms_mean"]):
+            rows.append([task, name[a], *(board.results[a][task][k] for k in AGENT_TASK_COLUMNS.values())])
+    return ["", "## Per agent and task", "", markdown_table(["task", "agent", *AGENT_TASK_COLUMNS], rows, 3)]
+
+
+STAIR_COLUMNS = {
+    "stair 2 osc µm": "stair2_osc",
+    "stair 2 steady µm": "stair2_steady",
+    "stair 2 final x µm": "stair2_final",
+    "stair 4 final x µm": "stair4_final",
+}
+"""The stair table's columns: header -> per-stair metric."""
+
+
+def _stair_section(board: Leaderboard, name: Names) -> list[str]:
+    """The paper's Fig. 5 numbers of the stair (none without the stair task)."""
+    if "stair" not in board.spec["tasks"]:
+        return []
+    rows = [
+        [name[r["agent"]], *(board.results[r["agent"]]["stair"].get(f"{k}_mean") for k in STAIR_COLUMNS.values())]
+        for r in board.ranking
+    ]
+    return [
+        "",
+        "## Stair (paper Fig. 5): stair 2 oscillation (first 0.4 s) and steady state, final x of stairs 2 and 4",
+        "",
+        markdown_table(["agent", *STAIR_COLUMNS], rows, 3),
+    ]
+
+
+def _plots_section(board: Leaderboard, name: Names) -> list[str]:
+    """The plot of each task (``OUT/plots/<task>.png``)."""
+    spec = board.spec
+    return [
+        "",
+        f"## Plots (the calibrated `{spec['profiles'][0]}`)",
+        "",
+        *(f"![{t}](plots/{t}.png)" for t in spec["tasks"]),
+    ]
+
+
+def _notes_section(board: Leaderboard, name: Names) -> list[str]:
+    """What the columns mean, and the marks."""
+    lines = [
         "",
         "## Notes",
         "",
@@ -447,33 +510,33 @@ def to_markdown(board: dict[str, Any], command: str | None = None) -> str:
         "paper's model); `preview`, whether it reads the reference ahead of the present. `not declared`: the agent "
         "does not say (`dea_gym.agents.Knowledge`).",
     ]
-    if any(trials.values()):
+    if any(r["trials"] for r in board.ranking):
         lines.append(
             f"{TRIALS_MARK} uses earlier trials of the same task on the same plant (number in the `trials` column)."
         )
-    if any(r["knowledge"]["simulator_family"] for r in ranking):
+    if any(r["knowledge"]["simulator_family"] for r in board.ranking):
         lines.append(
             f"{SIMULATOR_FAMILY_MARK} identifies a model family that is the simulator's own: the evaluation plant is "
             "built from it, so the fit can recover the plant's own parameters, where on a real actuator the family "
             "would only approximate it."
         )
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 COMPUTE_HEADING = "## Compute per control period"
 """The leaderboard's one machine-dependent section (the tests leave it out when they compare runs)."""
 
 
-def _compute_section(board: dict[str, Any], name: dict[str, str]) -> list[str]:
+def _compute_section(board: Leaderboard, name: Names) -> list[str]:
     """Each agent's wall-clock ``act`` time per control period (:func:`_compute`), as measured."""
-    compute = board.get("compute", {})
+    compute = board.compute or {}
     rows = [
         [
             name[r["agent"]],
             compute.get(r["agent"], {}).get("act_ms_mean"),
             compute.get(r["agent"], {}).get("act_ms_max"),
         ]
-        for r in board["ranking"]
+        for r in board.ranking
     ]
     return [
         "",
@@ -487,10 +550,11 @@ def _compute_section(board: dict[str, Any], name: dict[str, str]) -> list[str]:
     ]
 
 
-def _ensemble_section(board: dict[str, Any], name: dict[str, str]) -> list[str]:
-    """The ranking on each profile alone, and how far the profiles agree."""
-    spec, per = board["spec"], board["profiles"]
-    profiles = spec["profiles"]
+def _ensemble_section(board: Leaderboard, name: Names) -> list[str]:
+    """The ranking on each profile alone, and how far the profiles agree (none for one profile)."""
+    per, profiles = board.profiles, board.spec["profiles"]
+    if len(profiles) < 2:
+        return []
     lines = ["", "## Ranking per profile", ""]
     lines.append(
         "Rank (mean e_rms µm over the profile's own plants) of each agent on each profile alone; "
@@ -504,10 +568,10 @@ def _ensemble_section(board: dict[str, Any], name: dict[str, str]) -> list[str]:
             r["rank"],
             *(f"{rank[p][r['agent']]['rank']} ({rank[p][r['agent']]['mean_e_rms']:.3f})" for p in profiles),
         ]
-        for r in board["ranking"]
+        for r in board.ranking
     ]
     lines.append(markdown_table(["agent", "overall", *profiles], rows, 3))
-    agree = board["agreement"]
+    agree = board.agreement
     lines += [
         "",
         "Agreement between the profiles' rankings (Kendall's tau-b over every agent's rank; 1: the same order):",
@@ -551,13 +615,13 @@ CSV_FIELDS = (
 )
 
 
-def to_csv(board: dict[str, Any]) -> str:
+def to_csv(board: Leaderboard) -> str:
     """One row per agent and task (µm, kV, s), in ranking order, with what the agent knows."""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(CSV_FIELDS)
-    for r in board["ranking"]:
-        for task, s in board["results"][r["agent"]].items():
+    for r in board.ranking:
+        for task, s in board.results[r["agent"]].items():
             row = {"agent": r["agent"], "task": task, "rank": r["rank"]} | s | r["knowledge"]
             writer.writerow([repr(row[f]) if isinstance(row[f], float) else row[f] for f in CSV_FIELDS])
     return buf.getvalue()
@@ -591,12 +655,12 @@ def seeded_stats(spec: BenchmarkSpec, payloads: dict[tuple[str, str, str, int], 
     return out
 
 
-def seeded_markdown(board: dict[str, Any]) -> list[str]:
+def seeded_section(board: Leaderboard, name: Names) -> list[str]:
     """The leaderboard's section on agents trained with several seeds (empty if there is none)."""
-    seeded = board.get("seeded") or {}
+    seeded = board.seeded or {}
     if not seeded:
         return []
-    tasks = board["spec"]["tasks"]
+    tasks = board.spec["tasks"]
 
     def ci(s: dict[str, float]) -> str:
         return f"{s['iqm']:.3f} [{s['ci_low']:.3f}, {s['ci_high']:.3f}]"
@@ -634,3 +698,20 @@ def _seed_extreme(entry: dict[str, Any], tasks: Sequence[str], best: bool) -> st
     per_seed = {s: float(np.mean([entry["tasks"][t]["seed_means"][i] for t in tasks])) for i, s in enumerate(seeds)}
     seed = min(per_seed, key=per_seed.get) if best else max(per_seed, key=per_seed.get)
     return f"{seed} ({per_seed[seed]:.3f})"
+
+
+SECTIONS: tuple[Callable[[Leaderboard, Names], list[str]], ...] = (
+    _header,
+    _ranking_section,
+    _knowledge_section,
+    _compute_section,
+    _per_task_section,
+    _oracle_ratio_section,
+    _ensemble_section,
+    _agent_task_section,
+    _stair_section,
+    seeded_section,
+    _plots_section,
+    _notes_section,
+)
+"""The sections of ``leaderboard.md``, in order; each returns its lines (none where it does not apply)."""

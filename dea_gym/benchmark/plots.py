@@ -10,17 +10,17 @@ from pathlib import Path
 
 import numpy as np
 
-from dea_gym.benchmark.leaderboard import REFERENCE_AGENT
+from dea_gym.benchmark.leaderboard import REFERENCE_AGENT, Leaderboard
 from dea_gym.benchmark.store import atomic_write
 
 TOP_AGENTS = 3
 """Agents plotted per task (the best by mean e_rms), plus the paper's feedforward."""
 
 
-def plotted_agents(board: dict, task: str, top: int = TOP_AGENTS) -> dict[str, str]:
+def plotted_agents(board: Leaderboard, task: str, top: int = TOP_AGENTS) -> dict[str, str]:
     """The ``top`` agents on ``task`` by mean e_rms, then the feedforward if it is not among them,
     each with its legend label (name and e_rms on the calibrated plant)."""
-    results = board["results"]
+    results = board.results
     best = sorted(results, key=lambda a: results[a][task]["e_rms_mean"])[:top]
     if REFERENCE_AGENT in results and REFERENCE_AGENT not in best:
         best.append(REFERENCE_AGENT)

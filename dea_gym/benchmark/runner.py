@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -55,19 +55,16 @@ def run_benchmark(
     progress: bool = True,
     log: Callable[[str], None] | None = None,
     oracle: FloorStore | None = None,
-) -> dict[str, Any]:
-    """Run ``spec`` into ``out`` and return the leaderboard (also written to ``out/leaderboard.{md,csv,json}``
-    with one plot per task in ``out/plots/``). ``fresh`` discards the cells of the last run in ``out``;
-    ``command`` is recorded as the command that made the leaderboard; ``log`` receives the reports
-    (default: standard error). With ``oracle``, the leaderboard compares every agent with the oracle
-    floor of each task and plant (:mod:`dea_gym.benchmark.oracle`): the entries found there are
-    reused, the missing ones computed (in this process, one at a time) and added. An
-    agent from outside ``baselines`` whose factory raises or does not return an Agent raises
-    :class:`~dea_gym.agents.AgentSpecError` before any cell runs.
+) -> leaderboard.Leaderboard:
+    """Run ``spec`` into ``out``; return the leaderboard (also in ``out/leaderboard.{md,csv,json}``,
+    a plot per task in ``out/plots/``). ``fresh`` discards the last run's cells in ``out``; ``command``
+    is recorded as the command that made it; ``log`` gets the reports (default: standard error).
+    With ``oracle``, every agent is compared with the floor of each task and plant
+    (:mod:`dea_gym.benchmark.oracle`): stored entries are reused, missing ones computed and added.
 
-    Every argument and input is checked before anything in ``out`` changes: ``out`` must be new,
-    empty or a dea-gym run's folder (:func:`~dea_gym.benchmark.store.check_run_folder`), and
-    ``fresh`` removes only the cell files and traces that the last run's manifest says it wrote."""
+    Every argument and input is checked before anything in ``out`` changes (an outside agent whose
+    factory fails raises :class:`~dea_gym.agents.AgentSpecError`): ``out`` must be new, empty or a
+    run's folder (:func:`~dea_gym.benchmark.store.check_run_folder`)."""
     out = Path(out)
     say = log or (lambda msg: print(msg, file=sys.stderr))
     check_agents(spec.agents)
@@ -76,53 +73,17 @@ def run_benchmark(
     if oracle is not None:
         oracle.entries()  # a damaged store stops the run here, before the output folder changes
     with output_lock(out):
-        store = CellStore(out)
-        if fresh:
-            removed = remove_cells_of_last_run(out)
-            if removed:
-                say(f"--fresh: removed the {removed} cell and trace files of the last run in {out}")
-        leftovers = store.remove_temporaries()
-        if leftovers:
-            say(f"removed {leftovers} temporary file(s) of an interrupted run")
+        store = _open_store(out, fresh, say)
         cells = spec.cells()
         source = source_fingerprint()
         sources = agent_sources(spec.agents, source)
-        payloads: dict[Cell, dict[str, Any]] = {}
-        recomputed: dict[str, str] = {}
-        for cell in cells:
-            payload, problem = store.load(cell, sources[cell.agent])
-            if payload is not None:
-                payloads[cell] = payload
-            elif problem is not None:
-                recomputed[cell.key] = problem
-                if len(recomputed) <= MAX_REPORTED:
-                    say(f"cell {store.cell_path(cell)}: {problem}; recomputing it")
-        if len(recomputed) > MAX_REPORTED:
-            say(
-                f"... and {len(recomputed) - MAX_REPORTED} more cells to recompute "
-                f"(all listed in {out / 'manifest.json'})"
-            )
+        payloads, recomputed = _reusable_cells(store, cells, sources, say)
         todo = [c for c in cells if c not in payloads]
         if payloads:
             say(f"resuming: {len(payloads)} of {len(cells)} cells already in {out}")
         commit = git_commit()
-        manifest = {
-            "schema": RUN_SCHEMA,
-            "status": "running",
-            "command": command,
-            "spec": leaderboard.spec_dict(spec),
-            "executor": executor,
-            "workers": workers,
-            "cores": available_cores(),
-            "started": utc_now(),
-            "commit": commit,
-            "source": source,
-            "agent_sources": {agent: s for agent, s in sources.items() if s != source},
-            "versions": library_versions(),
-            "cells": len(cells),
-            "reused": len(payloads),
-            "recomputed": recomputed,
-        }
+        manifest = _manifest(spec, command, executor, workers, commit, source, sources)
+        manifest |= {"cells": len(cells), "reused": len(payloads), "recomputed": recomputed}
         write_json(out / "manifest.json", manifest)
         start = time.perf_counter()
         bar = _progress(len(cells), len(payloads), progress)
@@ -132,36 +93,122 @@ def run_benchmark(
                 bar(cell)
         finally:
             bar(None)
-        stored = {}
-        for cell in cells:
-            payload, problem = store.load(cell, sources[cell.agent])
-            if payload is None:
-                raise RuntimeError(f"cell {store.cell_path(cell)} could not be read back after writing: {problem}")
-            stored[(cell.agent, cell.task, cell.profile, cell.plant_index)] = payload
+        stored = _read_back(store, cells, sources)
         floor = None if oracle is None else floors(spec, oracle, say)
-        board = leaderboard.aggregate(spec, stored, floor)
-        board["command"] = command
-        write_json(out / "leaderboard.json", board)
-        atomic_write(out / "leaderboard.md", leaderboard.to_markdown(board, command).encode())
-        atomic_write(out / "leaderboard.csv", leaderboard.to_csv(board).encode())
-        _plot_tasks(spec, cells, board, store, out)
-        cell_seconds: dict[str, float] = {}
-        for payload in stored.values():
-            agent = payload["cell"]["agent"]
-            cell_seconds[agent] = cell_seconds.get(agent, 0.0) + payload["seconds"]
+        board = leaderboard.aggregate(spec, stored, floor, command)
+        _write_leaderboard(board, spec, cells, store)
         manifest |= {
             "status": "complete",
             "finished": utc_now(),
             "seconds": time.perf_counter() - start,
             "computed": len(todo),
-            "cell_seconds_per_agent": cell_seconds,
+            "cell_seconds_per_agent": _seconds_per_agent(stored.values()),
         }
         write_json(out / "manifest.json", manifest)
         say(f"{len(todo)} cells computed, {len(payloads)} reused; leaderboard in {out / 'leaderboard.md'}")
         return board
 
 
-def _plot_tasks(spec: BenchmarkSpec, cells: list[Cell], board: dict[str, Any], store: CellStore, out: Path) -> None:
+def _manifest(
+    spec: BenchmarkSpec,
+    command: str | None,
+    executor: str,
+    workers: int | None,
+    commit: dict[str, Any],
+    source: str,
+    sources: dict[str, str],
+) -> dict[str, Any]:
+    """The manifest of a run as it starts: what runs, where, from which code."""
+    return {
+        "schema": RUN_SCHEMA,
+        "status": "running",
+        "command": command,
+        "spec": leaderboard.spec_dict(spec),
+        "executor": executor,
+        "workers": workers,
+        "cores": available_cores(),
+        "started": utc_now(),
+        "commit": commit,
+        "source": source,
+        "agent_sources": {agent: s for agent, s in sources.items() if s != source},
+        "versions": library_versions(),
+    }
+
+
+def _open_store(out: Path, fresh: bool, say: Callable[[str], None]) -> CellStore:
+    """The cell store of ``out``: with ``fresh``, the last run's cells removed; the temporary files
+    of an interrupted run removed."""
+    store = CellStore(out)
+    if fresh:
+        removed = remove_cells_of_last_run(out)
+        if removed:
+            say(f"--fresh: removed the {removed} cell and trace files of the last run in {out}")
+    leftovers = store.remove_temporaries()
+    if leftovers:
+        say(f"removed {leftovers} temporary file(s) of an interrupted run")
+    return store
+
+
+def _reusable_cells(
+    store: CellStore, cells: list[Cell], sources: dict[str, str], say: Callable[[str], None]
+) -> tuple[dict[Cell, dict[str, Any]], dict[str, str]]:
+    """The sound cells already in the store, and cell key -> why each of the others there is to be
+    recomputed (the first :data:`MAX_REPORTED` reported one by one)."""
+    payloads: dict[Cell, dict[str, Any]] = {}
+    recomputed: dict[str, str] = {}
+    for cell in cells:
+        payload, problem = store.load(cell, sources[cell.agent])
+        if payload is not None:
+            payloads[cell] = payload
+        elif problem is not None:
+            recomputed[cell.key] = problem
+            if len(recomputed) <= MAX_REPORTED:
+                say(f"cell {store.cell_path(cell)}: {problem}; recomputing it")
+    if len(recomputed) > MAX_REPORTED:
+        say(
+            f"... and {len(recomputed) - MAX_REPORTED} more cells to recompute "
+            f"(all listed in {store.out / 'manifest.json'})"
+        )
+    return payloads, recomputed
+
+
+def _read_back(
+    store: CellStore, cells: list[Cell], sources: dict[str, str]
+) -> dict[tuple[str, str, str, int], dict[str, Any]]:
+    """Every cell's payload as stored, keyed by agent, task, profile and plant index: the leaderboard
+    is built from the files alone, so a resumed run and an uninterrupted one give the same."""
+    stored = {}
+    for cell in cells:
+        payload, problem = store.load(cell, sources[cell.agent])
+        if payload is None:
+            raise RuntimeError(f"cell {store.cell_path(cell)} could not be read back after writing: {problem}")
+        stored[(cell.agent, cell.task, cell.profile, cell.plant_index)] = payload
+    return stored
+
+
+def _write_leaderboard(
+    board: leaderboard.Leaderboard, spec: BenchmarkSpec, cells: list[Cell], store: CellStore
+) -> None:
+    """``leaderboard.json``, ``.md`` and ``.csv`` and the plots, into the store's folder."""
+    out = store.out
+    write_json(out / "leaderboard.json", board.to_json())
+    atomic_write(out / "leaderboard.md", leaderboard.to_markdown(board).encode())
+    atomic_write(out / "leaderboard.csv", leaderboard.to_csv(board).encode())
+    _plot_tasks(spec, cells, board, store, out)
+
+
+def _seconds_per_agent(payloads: Iterable[dict[str, Any]]) -> dict[str, float]:
+    """Each agent's seconds of cell computation, summed over its cells."""
+    seconds: dict[str, float] = {}
+    for payload in payloads:
+        agent = payload["cell"]["agent"]
+        seconds[agent] = seconds.get(agent, 0.0) + payload["seconds"]
+    return seconds
+
+
+def _plot_tasks(
+    spec: BenchmarkSpec, cells: list[Cell], board: leaderboard.Leaderboard, store: CellStore, out: Path
+) -> None:
     """One plot per task of the plotted agents' traces on the first profile's calibrated plant."""
     for task in spec.tasks:
         by_agent = {
