@@ -35,9 +35,9 @@ feedforward's at the end), which applies the first input. The model takes one RK
 period (its error on the 63 Hz mode is about 0.05 % of the motion). Stairs are tracked through
 ``feedforward-shaped``'s minimum-time transitions.
 
-The function is evaluated in place on numpy buffers (no conversion per call). At a 20-period
-horizon it is some 90 000 instructions of CasADi's virtual machine, 0.15 ms; with the QP the
-period costs about 0.2 ms on one core.
+The function is evaluated in place on numpy buffers (no conversion per call): at a 20-period
+horizon it is some 90 000 instructions of CasADi's virtual machine. What a period costs on the
+machine that ran the benchmark is in the leaderboard's compute section.
 """
 
 from __future__ import annotations

@@ -62,7 +62,7 @@ MAX_VS_FEEDFORWARD = 10.0
 """A shipped model's validation e_rms must be at most this times the feedforward's on the same
 validation episodes. It separates a trained policy from an untrained one: the initial policies
 of ``ppo``, ``sac`` and ``td3`` validated 17-37x the feedforward (step 0 of their validation
-histories in the manifest); the final models of issue 13 are expected to beat it (a factor of 1)."""
+histories in the manifest); a trained model is expected to beat it (a factor of 1)."""
 
 
 def sha256_of(data: bytes) -> str:
