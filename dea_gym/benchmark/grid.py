@@ -91,12 +91,12 @@ def names_from(arg: str | Sequence[str], choices: Iterable[str], option: str) ->
 
 
 def select_agents(arg: str | Sequence[str]) -> list[str]:
-    """Agent specs from ``arg`` (``"all"``: every named agent, :func:`dea_gym.agents.agent_names`; a
-    comma list or a sequence of names and import paths ``module:factory``), each checked to name a
-    factory (its module imported, the factory not called)."""
-    specs = (
-        agent_names() if arg == "all" else [n.strip() for n in arg.split(",")] if isinstance(arg, str) else list(arg)
-    )
+    """Agent specs from ``arg`` (a comma list or a sequence of agent names, import paths
+    ``module:factory`` and ``"all"``, every named agent: :func:`dea_gym.agents.agent_names`; so
+    ``"all,mymod:factory"`` is the full board and yours), each checked to name a factory (its
+    module imported, the factory not called)."""
+    given = [n.strip() for n in arg.split(",")] if isinstance(arg, str) else list(arg)
+    specs = [spec for n in given for spec in (agent_names() if n == "all" else [n])]
     if not specs or not all(specs):
         raise AgentSpecError(
             f"agents must be 'all' or a comma list of agent names {agent_names()} and import paths 'module:factory'; "
