@@ -1,4 +1,4 @@
-"""Matplotlib figures: the env's live plot and ``dea-gym evaluate --plot`` (µm and kV at the edge, SI inside)."""
+"""Matplotlib figures: the env's ``human`` window and ``dea-gym evaluate --plot`` (µm and kV at the edge)."""
 
 from __future__ import annotations
 
@@ -14,37 +14,23 @@ if TYPE_CHECKING:
 UM = 1e-6
 
 
-def render_history(history: np.ndarray, fig=None, show: bool = False):
-    """Plot rows ``(t s, x_ref m, x m, voltage V)``; return ``(rgb uint8 array, figure)``."""
-    import matplotlib
-
-    if not show:
-        matplotlib.use("Agg", force=False)
+def show_frame(frame: np.ndarray, fig=None):
+    """Show an RGB frame (:func:`dea_gym.envs.rendering.render_frame`) in a matplotlib window, the
+    env's ``human`` mode: a new window, or ``fig``'s image replaced; returns the figure."""
     import matplotlib.pyplot as plt
 
     if fig is None:
-        fig, _ = plt.subplots(2, 1, figsize=(6, 4), sharex=True, dpi=80)
-        if show:
-            plt.ion()
-            fig.show()
-    ax_x, ax_v = fig.axes
-    ax_x.clear()
-    ax_v.clear()
-    if len(history):
-        t, ref, x, v = history.T
-        ax_x.plot(t, ref * 1e6, "b--", label="reference")
-        ax_x.plot(t, x * 1e6, "k-", label="displacement")
-        ax_v.plot(t, v * 1e-3, "r-")
-    ax_x.set_ylabel("x (µm)")
-    ax_x.legend(loc="upper right", fontsize=8)
-    ax_v.set_ylabel("Φ (kV)")
-    ax_v.set_xlabel("t (s)")
-    fig.tight_layout()
-    fig.canvas.draw()
-    frame = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
-    if show:
-        fig.canvas.flush_events()
-    return frame, fig
+        plt.ion()
+        fig, ax = plt.subplots(figsize=(frame.shape[1] / 80, frame.shape[0] / 80), dpi=80)
+        ax.set_axis_off()
+        fig.subplots_adjust(0, 0, 1, 1)
+        ax.imshow(frame)
+        fig.show()
+    else:
+        fig.axes[0].images[0].set_data(frame)
+    fig.canvas.draw_idle()
+    fig.canvas.flush_events()
+    return fig
 
 
 def plot_episodes(episodes: Mapping[str, Episode], path: str | Path, title: str) -> Path:

@@ -55,6 +55,8 @@ MIN_DT = 1e-6
 """Shortest control period, s (1 us: a thousand times the paper's rate; shorter ones are unit errors)."""
 MAX_DT = 10e-3
 """Longest control period, s (the plant rings at 63 Hz: slower control cannot follow it)."""
+HUMAN_FPS = 30
+"""How many times per simulated second ``render_mode="human"`` redraws its window."""
 
 
 def check_dt(dt: Any) -> float:
@@ -184,8 +186,12 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
       (the profile's calibrated instance), or a dict ``{field: (low, high)}`` of scale factors for
       ``mu, eps, M, c, H, L1, L2, prestretch1, prestretch2, visco_mu, visco_tau, sensor_noise,
       sensor_offset, amp_bandwidth``.
-    - ``render_mode``: ``None``, ``"rgb_array"`` (a plot of reference, displacement and voltage) or
-      ``"human"`` (the same plot in a window).
+    - ``render_mode``: ``None``, ``"rgb_array"`` (a frame of the last second: reference,
+      displacement and voltage, drawn with numpy in about a millisecond;
+      :mod:`dea_gym.envs.rendering`) or ``"human"`` (the same frames in a matplotlib window, redrawn
+      ``HUMAN_FPS`` times per simulated second). ``metadata["render_fps"]`` is ``1 / dt``: one
+      frame per control period, so ``gymnasium.wrappers.RecordVideo`` plays an episode in
+      simulated time.
     - The profile's effects beyond Eq. (1), each ``True`` (default: as the profile has it) or
       ``False`` (switched off, before any randomisation; ``dea_gym.plant.without_effects``):
       ``viscoelastic`` (the Maxwell branches), ``amplifier_dynamics`` (the amplifier's lag and slew
@@ -218,10 +224,11 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
       a failure ended the costs, so breaking the membrane early paid; every other reward, the
       dynamics and the observations are unchanged). ``info["failure"]`` became a number (0 for
       none; it was ``None`` or the failure's name) and ``info["e_rms"]`` was added, so that every
-      ``info`` value is numeric.
+      ``info`` value is numeric. ``render_fps`` became ``1 / dt`` (it was 10: a recorded 2 s episode
+      played for 200 s) and the frames are drawn with numpy, a window of the last second.
     """
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 1000}
 
     def __init__(
         self,
@@ -259,6 +266,8 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}; got {render_mode!r}")
         self.dt = dt
         self.render_mode = render_mode
+        fps = 1.0 / dt
+        self.metadata = {**self.metadata, "render_fps": round(fps) if abs(fps - round(fps)) < 1e-9 * fps else fps}
         self.train = isinstance(task, str) and task == "train"
         self.task: Trajectory = sample_training_task(np.random.default_rng(0)) if self.train else _as_task(task)
         self.base_config: PlantConfig = get_profile(plant) if isinstance(plant, str) else plant
@@ -366,12 +375,17 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         if self.render_mode is None:
             gym.logger.warn('render() needs a render_mode: gym.make("DEAActuator-v0", render_mode="rgb_array")')
             return None
-        if self.render_mode == "human" and self._k % max(1, round(1.0 / (self.metadata["render_fps"] * self.dt))):
+        if self.render_mode == "human" and self._k % max(1, round(1.0 / (HUMAN_FPS * self.dt))):
             return None
-        from dea_gym.plotting import render_history
+        from dea_gym.envs.rendering import WINDOW, render_frame
 
-        frame, self._fig = render_history(np.asarray(self._history), self._fig, self.render_mode == "human")
-        return frame if self.render_mode == "rgb_array" else None
+        frame = render_frame(np.asarray(self._history[-(math.ceil(WINDOW / self.dt) + 1) :]))
+        if self.render_mode == "rgb_array":
+            return frame
+        from dea_gym.plotting import show_frame
+
+        self._fig = show_frame(frame, self._fig)
+        return None
 
     def close(self):
         if self._fig is not None:
