@@ -83,6 +83,6 @@ def test_cli_evaluate_writes_json(tmp_path, capsys):
     assert "sine-5hz" in capsys.readouterr().out
 
 
-def test_cli_rejects_unknown_task():
-    with pytest.raises(SystemExit, match="unknown"):
-        main(["evaluate", "--task", "sine-7hz"])
+def test_cli_rejects_unknown_task(capsys):
+    assert main(["evaluate", "--task", "sine-7hz"]) == 2
+    assert "--task: unknown ['sine-7hz']; choose 'all' or from" in capsys.readouterr().err

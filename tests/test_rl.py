@@ -158,7 +158,10 @@ def test_training_with_vecnormalize_saves_installs_and_evaluates_the_statistics(
     ours = run_episode(agent, "sine-5hz", plant="nominal", seed=0).metrics["e_rms"]
     out = tmp_path / "e.json"
     assert (
-        main(["evaluate", "--model", str(run / "best.zip"), "--algo", "ppo", "--task", "sine-5hz", "--json", str(out)])
+        main(
+            ["evaluate", "--model", str(run / "best.zip"), "--algo", "ppo", "--task", "sine-5hz", "--plant", "nominal"]
+            + ["--json", str(out)]
+        )
         == 0
     )
     assert f"VecNormalize statistics {run / 'best.vecnormalize.pkl'}" in capsys.readouterr().err
