@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
@@ -32,6 +33,31 @@ def validation_score(agent: Agent, plant: str, n_episodes: int) -> float:
         metrics = run_episode(agent, task, plant=plants[j % len(plants)], seed=seed, randomize=True).metrics
         scores.append(np.inf if metrics["failure"] else metrics["e_rms"])
     return float(np.mean(scores))
+
+
+REVALIDATION_RTOL = 1e-9
+"""How close a shipped model's validation score, run again, must come to the one its manifest
+records, relative. The episodes repeat in float64 (:mod:`baselines.rl.inference`); what differs
+between the training run and a rerun is the order of a few sums (about 1e-14 seen)."""
+
+
+def revalidation_problems(name: str, entry: dict[str, Any], folder: Path | None = None) -> list[str]:
+    """What disqualifies the shipped model ``name`` of manifest ``entry`` when its validation
+    episodes are run again (empty if nothing): seeds other than :func:`validation_seeds` gives, or a
+    score more than :data:`REVALIDATION_RTOL` from the recorded one. Unlike the metadata checks of
+    :func:`baselines.rl.agent.shipped_model_problems`, this runs the model: another seed's weights
+    or an untrained policy under a re-hashed manifest entry score otherwise."""
+    validation = entry.get("validation") or {}
+    seeds, recorded = validation.get("seeds"), validation.get("e_rms_um")
+    if not isinstance(seeds, list) or not seeds or seeds != validation_seeds(len(seeds)):
+        return [f"{name}: validation seeds must be validation_seeds(n); the manifest records {seeds!r:.80}"]
+    score = validation_score(SB3Agent.from_package(name, folder), entry["plant"], len(seeds))
+    if not isinstance(recorded, float) or not abs(score - recorded) <= REVALIDATION_RTOL * abs(recorded):
+        return [
+            f"{name}: its validation episodes run again score {score!r} um, the manifest records {recorded!r} "
+            f"(at most {REVALIDATION_RTOL:g} apart, relative): the model is not the one that was validated"
+        ]
+    return []
 
 
 class ValidationCallback(BaseCallback):
