@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from dea_gym.benchmark.executors import EXECUTORS
-from dea_gym.benchmark.oracle import DEFAULT_STORE
+from dea_gym.cache import default_oracle_store
 from dea_gym.outputs import check_output_file, check_writable_folder
 from dea_gym.plant import PROFILES
 from dea_gym.tables import markdown_table
@@ -226,6 +226,7 @@ def _grid_options(parser: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    store = default_oracle_store()  # found from the current directory when the command runs, not at import
     parser = argparse.ArgumentParser(prog="dea-gym", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -278,12 +279,14 @@ def build_parser() -> argparse.ArgumentParser:
         "in-distribution into OUT/<track>",
     )
     bm.add_argument("--quick", action="store_true", help="each profile's calibrated plant only (no randomised plants)")
-    bm.add_argument("--fresh", action="store_true", help="discard the cells already in the output folder")
+    bm.add_argument(
+        "--fresh", action="store_true", help="discard the cells of the last run in the output folder (nothing else)"
+    )
     bm.add_argument(
         "--oracle",
-        default=str(DEFAULT_STORE),
+        default=str(store),
         metavar="PATH|none",
-        help=f"the oracle floor's file, reused and completed (default {DEFAULT_STORE}; a missing entry "
+        help=f"the oracle floor's file, reused and completed (default {store}; a missing entry "
         "takes tens of seconds per task and plant to compute); 'none' leaves the oracle out",
     )
     bm.set_defaults(func=cmd_benchmark)
@@ -295,7 +298,7 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--window", type=int, default=300, help="periods optimised at a time (default 300)")
     op.add_argument("--commit", type=int, default=150, help="periods kept of each window (default 150)")
     op.add_argument("--iterations", type=int, default=6, help="Gauss-Newton iterations per window (default 6)")
-    op.add_argument("--store", default=str(DEFAULT_STORE), help=f"the floor's file (default {DEFAULT_STORE})")
+    op.add_argument("--store", default=str(store), help=f"the floor's file (default {store})")
     op.set_defaults(func=cmd_oracle)
 
     from dea_gym import speed
