@@ -19,6 +19,14 @@ settings.register_profile("explore", parent=settings.get_profile("ci"), derandom
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line(
+        "markers",
+        "slow: training, process pools and Ray, subprocesses, soak and speed runs, and the revalidation of the "
+        "shipped models (deselect with -m 'not slow' for the fast tier; CI runs everything)",
+    )
+
+
 @pytest.fixture
 def no_warnings():
     """Turn every warning inside the test into an error."""

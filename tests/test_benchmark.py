@@ -99,10 +99,12 @@ def test_evaluation_seeds_are_above_every_training_seed():
         evaluation_seed(-1)
 
 
+@pytest.mark.slow
 def test_process_pool_gives_the_same_numbers_as_serial(reference, tmp_path):
     assert _numbers(_run(tmp_path, "process")) == _numbers(reference[1])
 
 
+@pytest.mark.slow
 def test_ray_gives_the_same_numbers_as_serial(reference, tmp_path):
     pytest.importorskip("ray")
     assert _numbers(_run(tmp_path, "ray")) == _numbers(reference[1])
@@ -140,6 +142,7 @@ def _leaderboard_numbers(out: Path) -> tuple[dict, list[str]]:
     return {k: board[k] for k in ("spec", "ranking", "results")}, md
 
 
+@pytest.mark.slow
 def test_a_killed_run_resumes_to_the_same_leaderboard(reference, tmp_path, capsys):
     killed = tmp_path / "killed"
     source = source_fingerprint()
@@ -242,6 +245,7 @@ def test_the_leaderboard_records_the_commit_and_library_versions(reference):
     assert json.loads((out / "manifest.json").read_text())["versions"] == versions
 
 
+@pytest.mark.slow
 def test_an_rl_cell_gives_the_same_numbers_in_a_worker_process_and_in_this_one():
     """An RL policy (residual-ppo@seed0, one cell): bit-identical metrics and trace from the process
     executor's fresh interpreter and from this one (the feedforward cells above use no torch)."""
@@ -434,6 +438,7 @@ def test_no_damaged_cell_file_is_taken_for_a_sound_one(reference):
         assert payload == expected if problem is None else payload is None
 
 
+@pytest.mark.slow
 def test_track_all_writes_a_leaderboard_per_track_and_the_tracks_table(tmp_path, capsys):
     """``--track all``: the in-distribution leaderboard in OUT, the other two in OUT/<track>, each on
     its track's plants; the tracks table ranks the agent on each, from those files."""

@@ -254,6 +254,7 @@ def assert_bounded(base: float, peak: float) -> None:
         ),
     ],
 )
+@pytest.mark.slow
 def test_a_zip_bomb_is_refused_before_it_is_inflated(tmp_path, member, size, message):
     """The issue's bombs: a zip of a few MB whose ``data`` inflates to 2 GiB, and one whose
     ``policy.pth`` does to 1.6 GB, are refused from the central directory, nothing inflated."""
@@ -427,6 +428,7 @@ def test_a_pickle_that_is_no_vecnormalize_is_refused(tmp_path, capsys, data, mes
     assert message in refused(capsys, GENUINE, path)
 
 
+@pytest.mark.slow
 def test_the_issues_vecnormalize_attacks_end_in_exit_2_with_little_memory(tmp_path, vecnormalize):
     """In a fresh process (a crash would be a signal, not exit 2): the forged dtype, the 8 TiB
     requests and the memo of 2**30 slots each end in exit 2, naming the file, allocating nothing."""

@@ -43,6 +43,7 @@ def _true_x(config, volts: np.ndarray) -> np.ndarray:
     return np.array(x)
 
 
+@pytest.mark.slow
 def test_the_optimiser_finds_a_sequence_that_reaches_the_target_exactly():
     """The target is the twin's own response to a known voltage sequence (DAC off), so some sequence
     reaches it with zero error: the receding horizon must get there from Eq. (2)'s guess, whose

@@ -286,6 +286,7 @@ def test_a_changed_agent_module_is_recomputed_and_the_rest_reused(user_dir):
     )
 
 
+@pytest.mark.slow
 def test_workers_import_the_module_from_where_the_caller_found_it(tmp_path):
     """A module on a folder that neither the worker's current directory nor its inherited
     ``sys.path`` holds: the cell fails without the search path and runs with it."""
@@ -299,6 +300,7 @@ def test_workers_import_the_module_from_where_the_caller_found_it(tmp_path):
     assert result["metrics"]["e_rms"] > 10.0 and result["knowledge"]["model"] == "not declared"
 
 
+@pytest.mark.slow
 def test_process_pool_ranks_an_agent_from_the_current_directory(user_dir, capsys):
     """``dea-gym benchmark --agents feedforward,mymod:factory --executor process`` from the folder of
     ``mymod.py``: the same numbers as the serial executor."""
@@ -309,6 +311,7 @@ def test_process_pool_ranks_an_agent_from_the_current_directory(user_dir, capsys
     assert agent_search_path(["feedforward", "mymod:factory"]) == (str(user_dir),)
 
 
+@pytest.mark.slow
 def test_ray_ranks_an_agent_from_the_current_directory(user_dir, monkeypatch, capsys):
     pytest.importorskip("ray")
     monkeypatch.setenv(

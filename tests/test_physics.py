@@ -224,6 +224,7 @@ print(jit.ENABLED)
 """
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not jit.ENABLED, reason="numba is not installed (the `fast` extra)")
 def test_the_python_fallback_gives_the_compiled_numbers(tmp_path):
     """A twin episode and 400 steps of a vector env of 8 twins (through breakdowns and autoresets)

@@ -2,6 +2,8 @@
 
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -12,6 +14,7 @@ def test_ci_runs_the_readme_test_command():
     assert ci_lines[0].strip() in readme
 
 
+@pytest.mark.slow
 def test_readme_own_agent_example_runs_as_written(tmp_path, monkeypatch, capsys):
     """The agents page's 'Your own agent': its module, saved as mymod.py in the current directory,
     and its commands, run as written (the benchmark on a process pool ranks it)."""

@@ -118,6 +118,7 @@ def _train_args(tmp_path, config: str, *more: str) -> list[str]:
     ]
 
 
+@pytest.mark.slow
 def test_ppo_training_smoke(tmp_path):
     """`dea-gym train` runs PPO for 2048 steps on 8 batched training envs (seeds 24-31 for seed 3),
     saves the run and its learning curve; the best model, installed in a folder, loads through the
@@ -139,6 +140,7 @@ def test_ppo_training_smoke(tmp_path):
     assert metrics["steps"] == 300 and np.isfinite(metrics["e_rms"])
 
 
+@pytest.mark.slow
 def test_training_with_vecnormalize_saves_installs_and_evaluates_the_statistics(tmp_path, capsys):
     """normalize (rl-zoo3's key): the best model's VecNormalize statistics are saved beside it,
     installed with their own sha256, and used by the packaged agent and by evaluate --model."""
@@ -168,6 +170,7 @@ def test_training_with_vecnormalize_saves_installs_and_evaluates_the_statistics(
     assert json.loads(out.read_text())["sine-5hz"]["e_rms"] == ours
 
 
+@pytest.mark.slow
 def test_several_seeds_train_in_parallel_on_the_process_executor(tmp_path):
     """`dea-gym train --seeds 0-1 --executor process`: one run per seed, in worker processes,
     on disjoint training env seeds."""

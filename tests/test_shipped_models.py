@@ -18,6 +18,8 @@ from baselines.rl.agent import VECNORMALIZE_SUFFIX, models_dir, read_manifest, s
 from baselines.rl.train import install  # noqa: E402
 from baselines.rl.validation import revalidation_problems  # noqa: E402
 
+pytestmark = pytest.mark.slow  # the whole module: see conftest.py
+
 MANIFEST = read_manifest()
 
 

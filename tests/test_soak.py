@@ -13,6 +13,8 @@ import pytest
 
 from dea_gym.plant import Plant
 
+pytestmark = pytest.mark.slow  # the whole module: see conftest.py
+
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "soak.py"
 
 

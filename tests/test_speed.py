@@ -9,6 +9,8 @@ import pytest
 from dea_gym import speed
 from dea_gym.cli import main
 
+pytestmark = pytest.mark.slow  # the whole module: see conftest.py
+
 
 def test_measure_reports_every_line_with_ratios_to_pendulum():
     result = speed.measure(duration=0.05, sizes=[16], memory=True)

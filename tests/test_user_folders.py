@@ -209,6 +209,7 @@ def _kill_parent_and_wait_for_orphans(command: list[str], cwd: Path, workers: in
     return [pid for pid in children if _stat(pid) is not None]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
 def test_no_pool_worker_outlives_its_killed_parent(tmp_path):
     """The mechanism the benchmark and ``dea-gym train --seeds`` share (``run_cells``), with work that
@@ -254,6 +255,7 @@ def factory():
 '''
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
 def test_no_benchmark_worker_outlives_a_killed_benchmark(tmp_path):
     (tmp_path / "slowmod.py").write_text(SLOW_AGENT)
