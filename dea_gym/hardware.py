@@ -19,7 +19,7 @@ from functools import cached_property
 
 import numpy as np
 
-from dea_gym.physics.jit import ENABLED, clip, isfinite, jitable, numba, rint, select
+from dea_gym.physics.jit import ENABLED, clip, isfinite, jitable, kernel, rint, select
 from dea_gym.physics.params import check_range
 
 
@@ -47,7 +47,7 @@ def reading(x, z, noise, resolution, offset):
     return x
 
 
-_read_one = numba.njit(cache=False, error_model="numpy")(reading) if ENABLED else reading
+_read_one = kernel(error_model="numpy")(reading) if ENABLED else reading
 """:func:`reading` of one displacement, compiled when numba is installed (cheaper per call than in Python)."""
 
 

@@ -55,7 +55,7 @@ from dea_gym.envs.dea_actuator import (
 )
 from dea_gym.envs.vector_buffers import NoiseBuffer, ReferenceWindows
 from dea_gym.hardware import reading
-from dea_gym.physics.jit import ENABLED, clip, jitable, numba, replaced, select
+from dea_gym.physics.jit import ENABLED, batch_shares, clip, jitable, kernel, numba, replaced, select
 from dea_gym.plant import Plant
 from dea_gym.tasks import Trajectory
 
@@ -233,7 +233,11 @@ class DEAActuatorVectorEnv(VectorEnv):
         stride, columns = self.references.layout
         period = (self._resolution, self.references.phase, stride, columns, self.max_episode_steps, self._horizon)
         if ENABLED:
-            _step_results(out, *period)
+            shares = batch_shares(n)
+            if shares > 1:
+                _step_results(out, *period, shares)
+            else:
+                _step_share(out, *period, 0, n)
         else:
             _step_result(self._rows, out, *period)
         return out
@@ -379,7 +383,7 @@ def _step_result(i, m: _StepArrays, resolution, phase, stride, columns, max_step
 
 if ENABLED:
 
-    @numba.njit(cache=False, error_model="numpy", nogil=True)
+    @kernel(error_model="numpy", nogil=True)
     def _step_share(
         m: _StepArrays,
         resolution: float,
@@ -394,12 +398,20 @@ if ENABLED:
         for i in range(lo, hi):
             _step_result(i, m, resolution, phase, stride, columns, max_steps, horizon)
 
-    @numba.njit(cache=False, parallel=True)
+    @kernel(parallel=True)
     def _step_results(
-        m: _StepArrays, resolution: float, phase: int, stride: int, columns: np.ndarray, max_steps: int, horizon: int
+        m: _StepArrays,
+        resolution: float,
+        phase: int,
+        stride: int,
+        columns: np.ndarray,
+        max_steps: int,
+        horizon: int,
+        shares: int,
     ) -> None:
-        """:func:`_step_result` of every sub-env, compiled: one contiguous share of them per thread."""
-        n, shares = len(m.x), numba.get_num_threads()
+        """:func:`_step_result` of every sub-env, compiled: ``shares`` contiguous shares of them, one
+        per thread (given: asking numba for its thread count here would keep the kernel from its cache)."""
+        n = len(m.x)
         for k in numba.prange(shares):
             lo, hi = k * n // shares, (k + 1) * n // shares
             _step_share(m, resolution, phase, stride, columns, max_steps, horizon, lo, hi)

@@ -6,6 +6,13 @@ are built from the same source by numba. So there is one implementation, and the
 the same numbers (the tests compare them bit for bit). Without numba, or with the environment
 variable ``DEA_GYM_JIT=0``, everything runs in Python and numpy.
 
+Kernels are compiled once per machine: :func:`kernel` is ``numba.njit`` with numba's on-disk cache
+in ``kernels/<sha>`` of :func:`dea_gym.cache.cache_dir`, ``<sha>`` the sha256 of every Python file
+of the package and numba's version. (Numba's own check of a cached kernel looks at the file of the
+kernel alone, not at the functions it calls from other files: the folder per source keeps a kernel
+compiled from other physics from being loaded.) ``DEA_GYM_JIT_CACHE=0``, or a cache folder that
+cannot be written, compiles in every process instead.
+
 Helpers let one source serve both: :func:`replaced` updates a state tuple (in compiled code it
 stays in registers); :func:`select`, :func:`clip`, :func:`rint` and :func:`isfinite` are numpy's
 functions on arrays and plain arithmetic on numbers (Python floats, or compiled numbers: nothing is
@@ -14,17 +21,23 @@ allocated in a kernel's loop).
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
+import tempfile
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
 
+from dea_gym.cache import cache_dir
+
 F = TypeVar("F", bound=Callable)
 T = TypeVar("T", bound=tuple)
 
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before numba's OpenMP layer loads: see batch_shares
 try:
     if os.environ.get("DEA_GYM_JIT", "1") == "0":
         raise ImportError("disabled by DEA_GYM_JIT=0")
@@ -37,6 +50,67 @@ except ImportError:
 
 ENABLED: bool = numba is not None
 """Whether the compiled path is in use."""
+
+
+def source_sha256() -> str:
+    """The sha256 of every Python file of the package (path and bytes) and of numba's version."""
+    root = Path(__file__).resolve().parents[1]
+    digest = hashlib.sha256(numba.__version__.encode() if ENABLED else b"")
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
+
+
+def _kernel_folder() -> Path | None:
+    """The folder of this source's compiled kernels, made if need be; ``None`` without numba, with
+    ``DEA_GYM_JIT_CACHE=0`` or where it cannot be written."""
+    if not ENABLED or os.environ.get("DEA_GYM_JIT_CACHE", "1") == "0":
+        return None
+    folder = cache_dir() / "kernels" / source_sha256()[:16]
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError:
+        return None
+    return folder
+
+
+KERNEL_CACHE: Path | None = _kernel_folder()
+"""Where compiled kernels are kept (``None``: compiled in every process)."""
+
+
+def kernel(**options: Any) -> Callable[[F], F]:
+    """``numba.njit(**options)``, with its machine code cached in :data:`KERNEL_CACHE` (numba's
+    cache folder is set to it while the kernel is made: numba fixes a kernel's cache path then)."""
+
+    def decorate(f: F) -> F:
+        if KERNEL_CACHE is None:
+            return numba.njit(cache=False, **options)(f)
+        before = numba.config.CACHE_DIR
+        numba.config.CACHE_DIR = str(KERNEL_CACHE)
+        try:
+            return numba.njit(cache=True, **options)(f)
+        finally:
+            numba.config.CACHE_DIR = before
+
+    return decorate
+
+
+MIN_SHARE = 1024
+"""Fewest members of a batch per thread: a parallel step of fewer costs more to start than it saves."""
+
+
+def batch_shares(n: int) -> int:
+    """Over how many threads a batch kernel splits ``n`` members: numba's thread count
+    (``NUMBA_NUM_THREADS``, ``numba.set_num_threads``), at most one per ``MIN_SHARE`` members, at
+    least one (then the kernel runs on the calling thread, without a parallel region).
+
+    On a 2-core machine with one core busy, 2 threads of GNU OpenMP's default (spinning) wait made
+    a step of 256 sub-envs 58x slower than one thread; so this module sets ``OMP_WAIT_POLICY`` to
+    ``PASSIVE`` unless it is set (threads that wait sleep instead of spinning on a core another
+    thread needs), and small batches stay on one thread."""
+    return max(1, min(numba.get_num_threads(), n // MIN_SHARE)) if ENABLED else 1
 
 
 @contextmanager

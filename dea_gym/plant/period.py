@@ -19,7 +19,7 @@ import numpy as np
 from dea_gym.hardware import quantized, slewed
 from dea_gym.physics import model
 from dea_gym.physics.integrator import advance, lagged, rk4_substep
-from dea_gym.physics.jit import ENABLED, clip, jitable, numba, replaced
+from dea_gym.physics.jit import ENABLED, batch_shares, clip, jitable, kernel, numba, replaced
 from dea_gym.physics.params import MembraneParams
 
 
@@ -154,7 +154,7 @@ def _unpack(c, i) -> Constants:
 
 if ENABLED:
 
-    @numba.njit(cache=False, error_model="numpy")
+    @kernel(error_model="numpy")
     def step_one(
         state: tuple,
         voltage: float,
@@ -178,7 +178,7 @@ if ENABLED:
         v = lagged(v0, u, end_decay)
         return new, v, model.failure_code(new[0], new[1], v, p, rig.breakdown_field)
 
-    @numba.njit(cache=False, error_model="numpy", nogil=True)
+    @kernel(error_model="numpy", nogil=True)
     def _drive_members(state, new, voltage, command, end_decay, rig, drives, lo, hi) -> None:
         for i in range(lo, hi):
             v0, u = drive(command[i], voltage[i], rig)
@@ -186,7 +186,7 @@ if ENABLED:
             for j in range(state.shape[0]):
                 new[j, i] = state[j, i]
 
-    @numba.njit(cache=False, error_model="numpy", nogil=True)
+    @kernel(error_model="numpy", nogil=True)
     def _advance_members(state, v0, u, decays, constants, h, load, zeros, lo, hi) -> None:
         # lo and hi are unsigned, so the indices need no wrap-around of negative values: with that,
         # and each member's state a tuple, LLVM vectorises the loop over members.
@@ -208,7 +208,7 @@ if ENABLED:
                 for j in range(len(zeros)):
                     state[j, i] = x[j]
 
-    @numba.njit(cache=False, error_model="numpy", nogil=True)
+    @kernel(error_model="numpy", nogil=True)
     def _commit_members(state, new, voltage, codes, drives, constants, rig, past, head, x, lo, hi) -> None:
         for i in range(lo, hi):
             p = _unpack(constants, i)
@@ -220,9 +220,25 @@ if ENABLED:
                     voltage[i] = drives[2, i]
             x[i] = past[head, i] = model.displacement(state[0, i], p)
 
-    @numba.njit(cache=False, parallel=True)
-    def step_batch(
-        state, voltage, codes, command, decays, end_decay, constants, rig, h, load, zeros, past, head, x, drives, new
+    @kernel(parallel=True)
+    def _step_shares(
+        state,
+        voltage,
+        codes,
+        command,
+        decays,
+        end_decay,
+        constants,
+        rig,
+        h,
+        load,
+        zeros,
+        past,
+        head,
+        x,
+        drives,
+        new,
+        shares,
     ) -> None:
         """One period of every member of a batch, in place: ``state`` of shape ``(n, batch)``,
         ``voltage`` (the amplifier's outputs), ``codes`` (failure codes: a member that failed
@@ -231,13 +247,52 @@ if ENABLED:
         ``(batch,)`` the external forces on the masses (N), ``zeros`` a
         tuple of ``n`` zeros (it fixes the state's length when compiling). The new displacements go
         into ``x`` and row ``head`` of the sensor's delay line ``past``; ``drives`` ``(3, batch)`` and
-        ``new`` (like ``state``) are scratch. The members are split into one contiguous share per
-        thread."""
-        rig = Rig(*rig)
+        ``new`` (like ``state``) are scratch. The members are split into ``shares`` contiguous
+        shares, one per thread (given, not asked of numba here: that would keep the kernel from
+        numba's cache)."""
         n = state.shape[1]
-        shares = numba.get_num_threads()
         for k in numba.prange(shares):
             lo, hi = np.uint64(k * n // shares), np.uint64((k + 1) * n // shares)
-            _drive_members(state, new, voltage, command, end_decay, rig, drives, lo, hi)
-            _advance_members(new, drives[0], drives[1], decays, constants, h, load, zeros, lo, hi)
-            _commit_members(state, new, voltage, codes, drives, constants, rig, past, head, x, lo, hi)
+            _step_members(
+                state, voltage, codes, command, decays, end_decay, constants, rig, h, load, zeros, past, head, x,
+                drives, new, lo, hi,
+            )  # fmt: skip
+
+    @kernel(error_model="numpy", nogil=True)
+    def _step_members(
+        state, voltage, codes, command, decays, end_decay, constants, rig, h, load, zeros, past, head, x, drives, new,
+        lo, hi,
+    ) -> None:  # fmt: skip
+        """One period of members ``lo`` to ``hi - 1`` of a batch (:func:`_step_shares`' arguments)."""
+        rig = Rig(*rig)
+        _drive_members(state, new, voltage, command, end_decay, rig, drives, lo, hi)
+        _advance_members(new, drives[0], drives[1], decays, constants, h, load, zeros, lo, hi)
+        _commit_members(state, new, voltage, codes, drives, constants, rig, past, head, x, lo, hi)
+
+    def step_batch(
+        state, voltage, codes, command, decays, end_decay, constants, rig, h, load, zeros, past, head, x, drives, new
+    ) -> None:
+        """One period of every member of a batch, in place: :func:`_step_shares` on
+        :func:`~dea_gym.physics.jit.batch_shares` threads, or :func:`_step_members` on this one."""
+        args = (
+            state,
+            voltage,
+            codes,
+            command,
+            decays,
+            end_decay,
+            constants,
+            rig,
+            h,
+            load,
+            zeros,
+            past,
+            head,
+            x,
+            drives,
+        )
+        shares = batch_shares(state.shape[1])
+        if shares > 1:
+            _step_shares(*args, new, shares)
+        else:
+            _step_members(*args, new, np.uint64(0), np.uint64(state.shape[1]))
