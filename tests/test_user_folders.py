@@ -22,7 +22,7 @@ import pytest
 from dea_gym import cli
 from dea_gym.benchmark.grid import Cell
 from dea_gym.benchmark.oracle import ORACLE, FloorStore, entry_key
-from dea_gym.benchmark.store import run_files
+from dea_gym.benchmark.store import cell_files
 
 TASK = "sine-5hz"
 RUN = ["--agents", "feedforward", "--tasks", TASK, "--quick", "--plant", "twin", "--executor", "serial"]
@@ -100,7 +100,7 @@ def test_benchmark_never_writes_into_a_users_folder(tmp_path, capsys):
 
 
 def test_fresh_removes_only_the_files_the_last_run_wrote(run_copy, capsys):
-    theirs = run_files(json.loads((run_copy / "manifest.json").read_text())["spec"])
+    theirs = cell_files(json.loads((run_copy / "manifest.json").read_text())["spec"])
     cell = next(f for f in theirs if f.startswith("cells/"))
     assert (run_copy / cell).is_file()
     mine = {"cells/mine.json": b'{"my": "cell"}', "traces/mine.npz": b"not a trace", "notes.txt": b"notes"}

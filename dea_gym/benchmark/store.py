@@ -10,6 +10,10 @@ Layout of an output folder ``OUT``:
   :func:`dea_gym.benchmark.grid.agent_sources`) is reported and recomputed.
 - ``OUT/traces/<cell>.npz``: the calibrated plant's time series for the plots (``float32``); its
   sha256 is in the cell's payload, so a damaged trace also sends the cell back to be recomputed.
+- ``OUT/manifest.json``: the run (:data:`RUN_SCHEMA`): what it runs, where, from which code, and
+  how far it got. It marks the folder as a run's (:func:`check_run_folder`: a run writes into no
+  other non-empty folder), and the grid it records names the only files ``--fresh`` removes
+  (:func:`cell_files`).
 - ``OUT/.lock``: held (``flock``) by the run using the folder; the kernel releases it when the
   process ends, however it ends, so a killed run never leaves a stale lock.
 
@@ -25,7 +29,6 @@ import io
 import json
 import math
 import os
-import re
 import socket
 import subprocess
 from collections.abc import Iterator
@@ -36,18 +39,12 @@ from typing import Any
 
 import numpy as np
 
-from dea_gym.benchmark.grid import BenchmarkSpec, Cell
+from dea_gym.benchmark.grid import Cell
 
 SCHEMA = "dea-gym-benchmark-cell/1"
 """Format of a cell file; a file of another format is recomputed."""
 RUN_SCHEMA = "dea-gym-benchmark-run/1"
 """Format of a run's ``manifest.json`` (manifests written before it have no ``schema``)."""
-LEADERBOARD_FILES = ("leaderboard.json", "leaderboard.md", "leaderboard.csv")
-RUN_FILE = re.compile(
-    r"manifest\.json|leaderboard\.(json|md|csv)|plots/[A-Za-z0-9.+_-]+\.png"
-    r"|cells/[A-Za-z0-9.+_-]+\.json|traces/[A-Za-z0-9.+_-]+\.npz"
-)
-"""The paths, relative to the output folder, that a run may write (and ``--fresh`` may remove)."""
 
 
 class OutputLocked(RuntimeError):
@@ -278,15 +275,12 @@ def _holds_a_run(folder: Path) -> bool:
         return False
 
 
-def run_files(spec: BenchmarkSpec | dict[str, Any]) -> list[str]:
-    """The paths, relative to the output folder, of every file a run of ``spec`` writes (a
-    :class:`BenchmarkSpec`, or the ``spec`` a manifest records): its manifest and leaderboards,
-    a plot per task, and per cell its file and trace."""
-    if isinstance(spec, BenchmarkSpec):
-        agents, tasks, profiles, plants, dt = spec.agents, spec.tasks, spec.profiles, spec.plants, spec.dt
-    else:
-        agents, tasks, profiles = (list(map(str, spec[k])) for k in ("agents", "tasks", "profiles"))
-        plants, dt = int(spec["randomised_plants"]), float(spec["dt_ms"]) * 1e-3
+def cell_files(spec: dict[str, Any]) -> list[str]:
+    """The cell files and traces, relative to the output folder, of the cells of the ``spec`` a
+    run's manifest records (each cell's file name is :attr:`Cell.key`: letters, digits and
+    ``.+-_`` only, so every path stays inside the folder)."""
+    agents, tasks, profiles = (list(map(str, spec[k])) for k in ("agents", "tasks", "profiles"))
+    plants, dt = int(spec["randomised_plants"]), float(spec["dt_ms"]) * 1e-3
     keys = [
         Cell(agent, task, profile, i, dt).key
         for agent in agents
@@ -294,30 +288,23 @@ def run_files(spec: BenchmarkSpec | dict[str, Any]) -> list[str]:
         for profile in profiles
         for i in range(plants + 1)
     ]
-    return [
-        "manifest.json",
-        *LEADERBOARD_FILES,
-        *(f"plots/{task}.png" for task in tasks),
-        *(f"{folder}/{key}.{ext}" for key in keys for folder, ext in (("cells", "json"), ("traces", "npz"))),
-    ]
+    return [f"{folder}/{key}.{ext}" for key in keys for folder, ext in (("cells", "json"), ("traces", "npz"))]
 
 
 def remove_cells_of_last_run(out: Path) -> int:
     """``--fresh``: delete the cell files and traces that the run recorded in ``out/manifest.json``
-    wrote (only paths of :data:`RUN_FILE`'s form, inside ``out``); return how many. Nothing else in
-    the folder is touched."""
+    wrote (:func:`cell_files`); return how many. Nothing else in the folder is touched."""
     manifest = read_run_manifest(out)
     if manifest is None:
         return 0
     try:
-        files = run_files(manifest["spec"])
+        files = cell_files(manifest["spec"])
     except (TypeError, ValueError) as e:
         raise ValueError(f"--fresh: {out / 'manifest.json'} records a spec that names no files ({e})") from None
     removed = 0
     for name in files:
-        if RUN_FILE.fullmatch(name) and name.startswith(("cells/", "traces/")):
-            path = out / name
-            if path.is_file() and not path.is_symlink():
-                path.unlink()
-                removed += 1
+        path = out / name
+        if path.is_file() and not path.is_symlink():
+            path.unlink()
+            removed += 1
     return removed
