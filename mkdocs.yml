@@ -17,6 +17,7 @@ nav:
   - Benchmark and leaderboard: benchmark.md
   - RL agents: rl.md
   - Performance: performance.md
+  - Changelog: changelog.md
   - Architecture: architecture.md
   - The paper: paper.md
   - API reference: api.md
