@@ -237,3 +237,36 @@ def test_evaluate_model_runs_a_packaged_zip_as_the_packaged_agent(tmp_path, caps
     alone.write_bytes((models_dir() / "residual-ppo@seed0.zip").read_bytes())
     assert main(["evaluate", "--model", str(alone), "--algo", "ppo", "--residual", "--task", "sine-5hz"]) == 2
     assert "--residual needs --residual-scale" in capsys.readouterr().err
+
+
+BLOCK_IMPORTS = """
+import sys, importlib.abc
+
+class Block(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in {blocked!r}:
+            raise ModuleNotFoundError(f"No module named {{name!r}}", name=name)
+
+sys.meta_path.insert(0, Block())
+from dea_gym.cli import main
+sys.exit(main(["evaluate", "--agent", "ppo@seed0", "--task", "sine-5hz", "--plant", "nominal"]))
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "blocked, status, says",
+    [
+        (("stable_baselines3",), 0, "| sine-5hz |"),  # the NumPy pass needs no SB3
+        (("torch", "stable_baselines3"), 2, "reading an SB3 model needs PyTorch: pip install 'dea-gym[rl]'"),
+    ],
+)
+def test_a_packaged_model_runs_without_sb3_and_says_what_to_install_without_torch(blocked, status, says):
+    """In a fresh process where the libraries cannot be imported (as on an install without the rl extra)."""
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-c", BLOCK_IMPORTS.format(blocked=set(blocked))], capture_output=True, text=True, timeout=600
+    )
+    assert done.returncode == status and says in done.stdout + done.stderr, (done.stdout[-500:], done.stderr[-500:])

@@ -13,7 +13,7 @@ import json
 import math
 import platform
 import warnings
-from importlib import resources
+from importlib import metadata, resources
 from pathlib import Path
 from typing import Any
 
@@ -122,19 +122,21 @@ def training_plants(entry: dict[str, Any]) -> dict[str, Any]:
     return {plant: (data or {}).get(plant) if isinstance(data, dict) else None for plant in plants}
 
 
-def library_versions() -> dict[str, str]:
-    """The versions of the libraries a model depends on, as the manifest records them."""
-    import gymnasium
-    import stable_baselines3
-    import torch
+MODEL_LIBRARIES = ("stable_baselines3", "torch", "gymnasium", "numpy")
+"""The libraries a model's manifest entry records the versions of (with Python's)."""
 
-    return {
-        "python": platform.python_version(),
-        "stable_baselines3": stable_baselines3.__version__,
-        "torch": torch.__version__,
-        "gymnasium": gymnasium.__version__,
-        "numpy": np.__version__,
-    }
+
+def library_versions() -> dict[str, str]:
+    """The installed versions of :data:`MODEL_LIBRARIES` and Python's, as the manifest records them,
+    read from the packages' metadata (nothing is imported; a library that is not installed is left
+    out: running a packaged model needs torch alone, to read its weights)."""
+    versions = {"python": platform.python_version()}
+    for name in MODEL_LIBRARIES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            pass
+    return versions
 
 
 def warn_if_other_versions(name: str, path: Path, recorded: dict[str, str]) -> None:
