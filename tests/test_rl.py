@@ -552,3 +552,12 @@ def test_a_profile_mix_is_its_profiles_batched_envs_side_by_side():
         with pytest.raises(AttributeError, match="no per-env method 'reset'"):
             env.env_method("reset")
         assert env.env_is_wrapped(object) == [False] * env.num_envs
+
+
+def test_training_without_the_rl_extra_says_what_to_install(monkeypatch, capsys):
+    import importlib.util
+
+    find_spec = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "torch" else find_spec(name, *a))
+    assert main(["train", "--algo", "ppo", "--timesteps", "100"]) == 2
+    assert "training needs torch: pip install 'dea-gym[rl]'" in capsys.readouterr().err

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import sys
 from pathlib import Path
 
@@ -66,7 +67,14 @@ def model_agent(args: argparse.Namespace) -> tuple[str, Agent] | None:
     return f"model {model}", agent
 
 
+TRAINING_LIBRARIES = ("torch", "stable_baselines3")
+"""What ``dea-gym train`` needs beyond dea-gym itself (the ``rl`` extra)."""
+
+
 def cmd_train(args: argparse.Namespace) -> int:
+    missing = [name for name in TRAINING_LIBRARIES if importlib.util.find_spec(name) is None]
+    if missing:
+        raise ValueError(f"training needs {' and '.join(missing)}: pip install 'dea-gym[rl]'")
     from baselines.rl.options import from_namespace
     from baselines.rl.train import train, train_seeds
 
