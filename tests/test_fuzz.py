@@ -400,6 +400,7 @@ options = st.one_of(
 # -- tests -------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 @settings(max_examples=2000)
 @given(case=constructor_arguments(), use_gym_make=st.booleans(), seed=st.integers(0, 2**32), action_list=valid_actions)
 def test_constructor_arguments(case, use_gym_make, seed, action_list):

@@ -9,6 +9,7 @@ import sys
 import pytest
 
 pytest.importorskip("numba")
+pytestmark = pytest.mark.slow  # the whole module: fresh processes; see conftest.py
 
 CHILD = """
 import json

@@ -107,6 +107,7 @@ def test_member_fixes_what_it_does_not_fit_with_a_source(member):
     assert set(data["fitted"]) | set(data["fixed"]) >= {"sensor_noise", "sensor_offset"}
 
 
+@pytest.mark.slow
 def test_reproduce_writes_each_plant_and_the_ensemble_side_by_side(tmp_path, numbers_of):
     from dea_gym import cli
 
