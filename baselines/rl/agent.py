@@ -11,9 +11,8 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import platform
 import warnings
-from importlib import metadata, resources
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +23,7 @@ from baselines.rl.inference import ALGORITHMS, NumpyPolicy
 from baselines.rl.loading import ModelFileError, load_policy, read_vecnormalize
 from baselines.rl.residual import N_FEATURES, FeedforwardResidual, features_sha256
 from dea_gym.agents import Knowledge
+from dea_gym.benchmark.grid import installed_versions
 from dea_gym.benchmark.seed_stats import SEED_MARK
 from dea_gym.envs.dea_actuator import N_OBS
 from dea_gym.evaluation import AgentContext
@@ -127,16 +127,10 @@ MODEL_LIBRARIES = ("stable_baselines3", "torch", "gymnasium", "numpy")
 
 
 def library_versions() -> dict[str, str]:
-    """The installed versions of :data:`MODEL_LIBRARIES` and Python's, as the manifest records them,
-    read from the packages' metadata (nothing is imported; a library that is not installed is left
-    out: running a packaged model needs torch alone, to read its weights)."""
-    versions = {"python": platform.python_version()}
-    for name in MODEL_LIBRARIES:
-        try:
-            versions[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            pass
-    return versions
+    """The installed versions of :data:`MODEL_LIBRARIES` and Python's, as the manifest records them
+    (a library that is not installed is left out: running a packaged model needs torch alone, to
+    read its weights)."""
+    return installed_versions(MODEL_LIBRARIES)
 
 
 def warn_if_other_versions(name: str, path: Path, recorded: dict[str, str]) -> None:

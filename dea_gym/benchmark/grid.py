@@ -175,16 +175,22 @@ class BenchmarkSpec:
         ]
 
 
-@lru_cache(maxsize=1)
-def library_versions() -> dict[str, str]:
-    """Python's and the installed :data:`VERSIONED_PACKAGES`' versions in this process."""
+def installed_versions(names: Iterable[str]) -> dict[str, str]:
+    """Python's version and, by the names given, those of the packages of ``names`` that are
+    installed, from their metadata (nothing is imported)."""
     versions = {"python": sys.version.split()[0]}
-    for name in VERSIONED_PACKAGES:
+    for name in names:
         try:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             pass
     return versions
+
+
+@lru_cache(maxsize=1)
+def library_versions() -> dict[str, str]:
+    """Python's and the installed :data:`VERSIONED_PACKAGES`' versions in this process."""
+    return installed_versions(VERSIONED_PACKAGES)
 
 
 class CellFailed(RuntimeError):
