@@ -1,5 +1,6 @@
-"""What the SB3 baselines add to the ``dea-gym`` command line (its ``dea_gym.cli`` entry point):
-``dea-gym train``, and ``dea-gym evaluate --model PATH.zip --algo ALGO`` for a saved SB3 model."""
+"""What the SB3 baselines add to the ``dea-gym`` command line, a :class:`dea_gym.commands.Command`
+(entry-point group ``dea_gym.commands``): ``dea-gym train``, and ``dea-gym evaluate --model PATH.zip
+--algo ALGO`` for a saved SB3 model."""
 
 from __future__ import annotations
 
@@ -7,21 +8,27 @@ import argparse
 import importlib.util
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from dea_gym.agents import Agent
+from dea_gym.commands.evaluate import add_agent_source
+
+if TYPE_CHECKING:
+    from dea_gym.commands import Subcommands
 
 
-def extend(subcommands: argparse._SubParsersAction) -> None:
-    """Add ``train`` and the ``--model`` options of ``evaluate`` (``dea_gym.cli.CLI_GROUP``)."""
+def add_parser(subcommands: Subcommands) -> argparse.ArgumentParser:
+    """Add ``train``, and ``evaluate``'s ``--model`` options (:func:`model_options`, :func:`model_agent`)."""
     from baselines.rl.options import add_arguments
 
-    tr = subcommands.add_parser(
-        "train", help="train an SB3 agent (ppo, sac, td3, residual-<algo>) on randomised plants"
-    )
-    add_arguments(tr)
-    tr.set_defaults(func=cmd_train)
+    parser = subcommands.add("train", run, "train an SB3 agent (ppo, sac, td3, residual-<algo>) on randomised plants")
+    add_arguments(parser)
+    add_agent_source(subcommands, model_options, model_agent)
+    return parser
 
-    ev = subcommands.choices["evaluate"]
+
+def model_options(ev: argparse.ArgumentParser) -> None:
+    """``evaluate``'s options that name a saved SB3 model."""
     ev.add_argument(
         "--model",
         metavar="PATH.zip",
@@ -44,7 +51,6 @@ def extend(subcommands: argparse._SubParsersAction) -> None:
         help="with --model: VecNormalize.save statistics "
         "(default: <model>.vecnormalize.pkl or vecnormalize.pkl beside it, if there)",
     )
-    ev.set_defaults(agent_from_options=model_agent)
 
 
 def model_agent(args: argparse.Namespace) -> tuple[str, Agent] | None:
@@ -71,7 +77,8 @@ TRAINING_LIBRARIES = ("torch", "stable_baselines3")
 """What ``dea-gym train`` needs beyond dea-gym itself (the ``rl`` extra)."""
 
 
-def cmd_train(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
+    """``dea-gym train``."""
     missing = [name for name in TRAINING_LIBRARIES if importlib.util.find_spec(name) is None]
     if missing:
         raise ValueError(f"training needs {' and '.join(missing)}: pip install 'dea-gym[rl]'")
