@@ -11,7 +11,8 @@ import numpy as np
 
 from dea_gym.agents.base import AgentContext
 from dea_gym.envs.dea_actuator import DEAActuatorEnv, failure_name
-from dea_gym.plant import PlantConfig, RandomizeArg
+from dea_gym.physics.params import PAPER
+from dea_gym.plant import PlantConfig, RandomizeArg, profile_model
 from dea_gym.tasks import OSCILLATION_WINDOW, Stair, Trajectory
 
 UM = 1e-6
@@ -106,13 +107,16 @@ def run_episode(
     """Run ``agent`` for one episode of ``task`` on ``plant`` and return the samples and metrics.
 
     The env is reset with ``seed`` (which fixes the randomised plant and the sensor noise). The
-    agent's context runs its open-loop experiments on that plant instance (seeded from ``seed``);
-    their simulated time is the metric ``experiment_s``. The run lasts the task's duration or ends
+    agent's context tells it the plant's identified model (:func:`dea_gym.plant.profile_model`: the
+    paper's for a named profile or a ``PlantConfig``, the rig's for a profile file) and runs its
+    open-loop experiments on that plant instance (seeded from ``seed``); their simulated time is the
+    metric ``experiment_s``. The run lasts the task's duration or ends
     at a physical failure.
     """
     env = DEAActuatorEnv(task=task, plant=plant, dt=dt, randomize=randomize)
     obs, info = env.reset(seed=seed)
-    context = AgentContext.for_plant(env.plant.config, dt, seed)
+    model = profile_model(plant) if isinstance(plant, str) else PAPER
+    context = AgentContext.for_plant(env.plant.config, dt, seed, model=model)
     agent.reset(env.task, context)
     rows, act_s = [], []
     for _ in range(env.max_episode_steps):

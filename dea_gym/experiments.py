@@ -100,10 +100,12 @@ def _tile(obj: Any, n_exp: int) -> Any:
     return obj
 
 
-def _run_together(
+def run_together(
     config: PlantConfig, programs: dict[str, np.ndarray], dt: float, seed: int
 ) -> dict[str, tuple[np.ndarray, Response]]:
-    """Run every program on every plant of ``config`` in one batched simulation."""
+    """Run every program (voltages V, one per period of ``dt``; of any lengths) on every plant of
+    ``config`` (one plant, or a batch with array fields) in one batched simulation: program name ->
+    (its voltages, the :class:`Response`, its arrays of shape ``(n,)`` or ``(n, batch)``)."""
     shape = Plant(config).batch_shape
     single = not shape
     if single:  # a batch of one plant, so that its experiments can run side by side
@@ -131,8 +133,8 @@ def _run_together(
 def run_paper_experiments(config: PlantConfig, seed: int = 0) -> PaperRun:
     """Every experiment of the paper on ``config`` (a plant, or a batch with array fields)."""
     dynamic, ramps = _programs()
-    d = _run_together(config, dynamic, DT, seed)
-    r = _run_together(replace(config, substeps=RAMP_SUBSTEPS), ramps, RAMP_DT, seed + 1)
+    d = run_together(config, dynamic, DT, seed)
+    r = run_together(replace(config, substeps=RAMP_SUBSTEPS), ramps, RAMP_DT, seed + 1)
     return PaperRun(
         ramps=list(r.values()),
         chirp=d.pop("chirp"),

@@ -17,7 +17,7 @@ import numpy as np
 
 from dea_gym.experiments import DT, PaperRun, paper_numbers, run_paper_experiments, step_times
 from dea_gym.physics import PAPER, model
-from dea_gym.plant import TWIN_MEMBERS, PlantConfig, get_profile, twin_reading
+from dea_gym.plant import TWIN_MEMBERS, PlantConfig, get_profile, is_profile_file, twin_reading
 from dea_gym.tables import markdown_table
 from dea_gym.tasks import PAPER_TASKS
 
@@ -325,10 +325,15 @@ def ensemble_table(numbers: dict[str, dict[str, Any]]) -> str:
     return markdown_table(["quantity", "role", "paper", "band", *numbers], rows)
 
 
+def plant_folder(plant: str) -> str:
+    """The folder of ``plant``'s figures in an ensemble's output: its name, or a profile file's stem."""
+    return Path(plant).stem if is_profile_file(plant) else plant
+
+
 def reproduce_ensemble(out: Path, plants: list[str], seed: int = 0) -> str:
-    """:func:`reproduce` of each plant into ``out/<plant>``, and ``out/ensemble.md``: every plant's
-    numbers side by side (what the README shows)."""
-    numbers = {plant: reproduce(out / plant, plant, seed)[2] for plant in plants}
+    """:func:`reproduce` of each plant into ``out/<plant>`` (:func:`plant_folder`), and
+    ``out/ensemble.md``: every plant's numbers side by side (what the README shows)."""
+    numbers = {plant: reproduce(out / plant_folder(plant), plant, seed)[2] for plant in plants}
     readings = "".join(f"- `{p}`: {twin_reading(p)}.\n" for p in plants if p in TWIN_MEMBERS)
     text = (
         "# The paper's experiments on the ensemble of twins\n\n"

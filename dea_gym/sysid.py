@@ -6,12 +6,19 @@
    function at resonance, given mu (Fig. 2(c)).
 
 Records are :class:`Record` (time s, voltage V, displacement m), from an experiment in this package
-or from a user's CSV via :func:`load_record`.
+or from a user's CSV via :func:`load_record` (and written by :func:`save_record`).
+
+The record file: a CSV whose header names the columns ``time``, ``voltage`` (the voltage commanded of
+the amplifier's output) and ``displacement`` (what the sensor measured), in any order, each with its
+unit in brackets: ``time [s]`` or ``[ms]``, ``voltage [V]`` or ``[kV]``, ``displacement [m]``,
+``[mm]``, ``[um]`` or ``[µm]``. A name without a unit is in SI units. Other columns are ignored.
 """
 
 from __future__ import annotations
 
+import csv
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -71,12 +78,71 @@ class Record:
         object.__setattr__(self, "x", x)
 
 
+UNITS: dict[str, dict[str, float]] = {
+    "time": {"s": 1.0, "ms": 1e-3},
+    "voltage": {"V": 1.0, "kV": 1e3},
+    "displacement": {"m": 1.0, "mm": 1e-3, "um": 1e-6, "µm": 1e-6},
+}
+"""The units a record file's header may give each column, unit -> its size in SI units."""
+WRITTEN_UNITS = {"time": "s", "voltage": "kV", "displacement": "um"}
+"""The units :func:`save_record` writes."""
+MAX_RECORD_BYTES = 256 * 2**20
+"""The largest record file read, bytes (some 6 million rows: an hour at 1 kHz)."""
+_HEADER_CELL = re.compile(r"^\s*([A-Za-z_]+)\s*(?:\[\s*([^\]]*?)\s*\])?\s*$")
+
+
+def _header_units(path: Path) -> tuple[dict[str, str], dict[str, float]]:
+    """The header cell that names each record column in the file at ``path``, and its unit's size."""
+    try:
+        with path.open(newline="") as f:
+            header = next(csv.reader(f), [])
+    except (UnicodeDecodeError, csv.Error) as e:
+        raise ValueError(f"{path}: must be a text CSV file with a header row ({e})") from None
+    cells, scales = {}, {}
+    for cell in header:
+        match = _HEADER_CELL.match(cell)
+        if match is None or match[1] not in UNITS or match[1] in cells:
+            continue
+        name, unit = match[1], match[2]
+        allowed = UNITS[name]
+        if unit is not None and unit not in allowed:
+            raise ValueError(f"{path}: column {name!r}: unit [{unit}] unknown; allowed units {list(allowed)}")
+        cells[name], scales[name] = cell.strip(), allowed[unit] if unit is not None else 1.0
+    return cells, scales
+
+
 def load_record(path: str | Path) -> Record:
-    """Read a CSV with a header naming the columns ``time`` (s), ``voltage`` (V) and
-    ``displacement`` (m), in any order (other columns are ignored). A file that cannot be a
-    :class:`Record` (see its checks) raises ``ValueError`` naming the file and the column."""
-    columns = read_columns(path, ("time", "voltage", "displacement"), "SI units: s, V, m")
-    return Record(t=columns["time"], voltage=columns["voltage"], x=columns["displacement"], source=str(path))
+    """Read a record file (the module docstring's format) as a :class:`Record` in SI units. A
+    file that cannot be one (see its checks), or a file larger than :data:`MAX_RECORD_BYTES`,
+    raises ``ValueError`` naming the file and the column."""
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+    except OSError as e:
+        raise ValueError(f"{path}: cannot read it ({e.strerror or e})") from None
+    if size > MAX_RECORD_BYTES:
+        raise ValueError(f"{path}: {size} bytes, more than a record file may have ({MAX_RECORD_BYTES}); not read")
+    cells, scales = _header_units(path)
+    names = [cells.get(n, n) for n in UNITS]
+    units = "time [s|ms], voltage [V|kV], displacement [m|mm|um]; no unit: SI"
+    columns = read_columns(path, names, units)
+    t, v, x = (columns[cell] * scales.get(n, 1.0) for n, cell in zip(UNITS, names, strict=True))
+    return Record(t=t, voltage=v, x=x, source=str(path))
+
+
+def save_record(path: str | Path, record: Record) -> Path:
+    """Write ``record`` (one run, no batch axis) as a record file with the units of
+    :data:`WRITTEN_UNITS` and nine significant digits (0.1 pm of a 100 um displacement)."""
+    if record.x.ndim != 1:
+        raise ValueError("save_record writes one record, not a batch")
+    path = Path(path)
+    header = [f"{n} [{u}]" for n, u in WRITTEN_UNITS.items()]
+    table = np.column_stack(
+        [a / UNITS[n][WRITTEN_UNITS[n]] for n, a in zip(UNITS, (record.t, record.voltage, record.x), strict=True)]
+    )
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savetxt(path, table, fmt="%.9g", delimiter=",", header=",".join(header), comments="")
+    return path
 
 
 def fit_shear_modulus(records: list[Record], p: MembraneParams, min_displacement: float = 5e-6) -> np.ndarray | float:

@@ -34,7 +34,8 @@ from dea_gym.agents.registry import (
 )
 from dea_gym.benchmark.seeds import MAX_EVALUATION_PLANTS, evaluation_seed
 from dea_gym.envs.dea_actuator import check_dt
-from dea_gym.plant import DISTURBED, OUT_OF_DISTRIBUTION, PROFILES, TWIN_MEMBERS
+from dea_gym.plant import DISTURBED, OUT_OF_DISTRIBUTION, PROFILES, TWIN_MEMBERS, get_profile, is_profile_file
+from dea_gym.plant.profile_file import SUFFIX
 from dea_gym.tasks import PAPER_TASKS
 
 DEFAULT_PLANTS = 3
@@ -80,14 +81,26 @@ def track_plants(track: str) -> int:
     return DEFAULT_PLANTS if track == "in-distribution" else 0
 
 
-def names_from(arg: str | Sequence[str], choices: Iterable[str], option: str) -> list[str]:
-    """Names from ``arg`` (``"all"``, a comma list or a sequence), checked against ``choices``."""
+def names_from(arg: str | Sequence[str], choices: Iterable[str], option: str, profile_files: bool = False) -> list[str]:
+    """Names from ``arg`` (``"all"``, a comma list or a sequence), checked against ``choices`` (with
+    ``profile_files``, paths of profile files pass too; ``"all"`` is ``choices``)."""
     choices = list(choices)
     names = choices if arg == "all" else [n.strip() for n in arg.split(",")] if isinstance(arg, str) else list(arg)
-    unknown = [n for n in names if n not in choices]
+    unknown = [n for n in names if n not in choices and not (profile_files and is_profile_file(n))]
     if unknown or not names:
-        raise ValueError(f"{option} must be 'all' or a comma list of {choices}; got {arg!r}")
+        files = f" or paths of profile files ({SUFFIX})" if profile_files else ""
+        raise ValueError(f"{option} must be 'all' or a comma list of {choices}{files}; got {arg!r}")
     return list(dict.fromkeys(names))
+
+
+def profile_names(arg: str | Sequence[str], option: str) -> list[str]:
+    """Plant profiles from ``arg`` (``"all"``: :data:`dea_gym.plant.PROFILES`; a comma list or a
+    sequence): profile names, or paths of profile files (each read here, so a bad one stops the
+    command before any work, naming the file)."""
+    names = names_from(arg, PROFILES, option, profile_files=True)
+    for name in names:
+        get_profile(name)
+    return names
 
 
 def select_agents(arg: str | Sequence[str]) -> list[str]:
@@ -161,7 +174,7 @@ class BenchmarkSpec:
             or not 0 <= self.plants <= MAX_EVALUATION_PLANTS
         ):
             raise ValueError(f"plants must be an integer in [0, {MAX_EVALUATION_PLANTS}]; got {self.plants!r}")
-        object.__setattr__(self, "profiles", tuple(names_from(self.profiles, PROFILES, "plant")))
+        object.__setattr__(self, "profiles", tuple(profile_names(self.profiles, "plant")))
         object.__setattr__(self, "dt", check_dt(self.dt))
 
     def cells(self) -> list[Cell]:

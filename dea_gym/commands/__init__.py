@@ -20,7 +20,7 @@ from importlib.metadata import entry_points
 from types import ModuleType
 from typing import Protocol
 
-from dea_gym.commands import bench_speed, benchmark, evaluate, oracle, reproduce
+from dea_gym.commands import bench_speed, benchmark, calibrate, evaluate, oracle, reproduce
 
 ENTRY_POINTS = "dea_gym.commands"
 """Entry-point group of the modules (:class:`Command`) that other packages add to ``dea-gym``."""
@@ -61,7 +61,7 @@ class Subcommands:
             raise ValueError(f"no subcommand {name!r}; there are {sorted(self._parsers.choices)}") from None
 
 
-COMMANDS: tuple[Command | ModuleType, ...] = (evaluate, reproduce, benchmark, oracle, bench_speed)
+COMMANDS: tuple[Command | ModuleType, ...] = (evaluate, reproduce, benchmark, oracle, calibrate, bench_speed)
 """dea-gym's own subcommands, in the order the help lists them."""
 
 

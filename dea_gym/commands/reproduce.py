@@ -19,7 +19,7 @@ def add_parser(subcommands: Subcommands) -> argparse.ArgumentParser:
     parser.add_argument(
         "--plant",
         default=None,
-        help=f"plant profile or comma list of {sorted(PROFILES)} "
+        help=f"plant profile or comma list of {sorted(PROFILES)} or profile files (.json, from dea-gym calibrate) "
         "(default: every twin of the ensemble, each into OUT/<plant>)",
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
@@ -27,10 +27,10 @@ def add_parser(subcommands: Subcommands) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    from dea_gym.benchmark.grid import default_profiles, names_from
+    from dea_gym.benchmark.grid import default_profiles, profile_names
     from dea_gym.reproduce import reproduce, reproduce_ensemble
 
-    plants = names_from(args.plant or ",".join(default_profiles()), PROFILES, "--plant")
+    plants = profile_names(args.plant or ",".join(default_profiles()), "--plant")
     check_writable_folder(args.out, "--out")
     if len(plants) == 1:
         text, figures, _ = reproduce(Path(args.out), plant=plants[0], seed=args.seed)

@@ -8,6 +8,9 @@ One module per part:
 - :mod:`~dea_gym.plant.profiles`: the named configurations users refer to, ``nominal`` (exactly
   Eq. (1) with the paper's identified parameters, ideal hardware) and the calibrated digital twins
   of the paper's rig (:data:`TWIN_MEMBERS`), read from ``dea_gym/data``;
+- :mod:`~dea_gym.plant.profile_file`: a twin calibrated from a lab's records (``dea-gym calibrate``),
+  and :mod:`~dea_gym.plant.lookup`: :func:`get_profile`, which takes a profile name or the path of
+  such a file;
 - :mod:`~dea_gym.plant.disturbance`: :class:`Disturbance`, what happens to a plant during an
   episode (a load on the mass, a drifting sensor zero, a mass step), and the named scenarios;
 - :mod:`~dea_gym.plant.randomization`: :class:`Randomization`, which draws a configuration around
@@ -20,6 +23,8 @@ One module per part:
 
 from dea_gym.plant.config import EFFECTS, PlantConfig, without_effects
 from dea_gym.plant.disturbance import DISTURBANCES, Disturbance, as_disturbance
+from dea_gym.plant.lookup import get_profile, profile_model
+from dea_gym.plant.profile_file import ProfileFile, is_profile_file, load_profile_file
 from dea_gym.plant.profiles import (
     DISTURBED,
     HARDWARE,
@@ -28,7 +33,6 @@ from dea_gym.plant.profiles import (
     PROFILES,
     TWIN_FIELDS,
     TWIN_MEMBERS,
-    get_profile,
     load_hardware,
     load_twin_values,
     twin_config,
@@ -59,14 +63,18 @@ __all__ = [
     "Disturbance",
     "Plant",
     "PlantConfig",
+    "ProfileFile",
     "Randomization",
     "RandomizeArg",
     "Response",
     "as_disturbance",
     "as_randomization",
     "get_profile",
+    "is_profile_file",
     "load_hardware",
+    "load_profile_file",
     "load_twin_values",
+    "profile_model",
     "run_open_loop",
     "twin_config",
     "twin_data_sha256",

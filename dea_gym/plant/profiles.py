@@ -13,7 +13,7 @@ from importlib.resources import files
 from typing import Any
 
 from dea_gym.hardware import DAC, Amplifier, Sensor
-from dea_gym.physics.params import PAPER
+from dea_gym.physics.params import PAPER, MembraneParams
 from dea_gym.plant.config import PlantConfig
 from dea_gym.plant.disturbance import DISTURBANCES
 
@@ -56,15 +56,18 @@ def load_hardware() -> dict[str, Any]:
 HARDWARE = load_hardware()
 
 
-def twin_config(values: Mapping[str, Any], hw: Mapping[str, Any] = HARDWARE) -> PlantConfig:
+def twin_config(
+    values: Mapping[str, Any], hw: Mapping[str, Any] = HARDWARE, geometry: MembraneParams = PAPER
+) -> PlantConfig:
     """The twin's structure filled with ``values`` (keys ``TWIN_FIELDS``; SI units): Eq. (1) with
-    the paper's geometry and permittivity, Maxwell branches, the rig's DAC, amplifier (first-order
-    lag and slew limit), sensor resolution and breakdown field from the hardware ``hw``, and the
-    sensor's latency, zero error and noise from ``values``."""
+    the geometry and permittivity of ``geometry`` (default the paper's), Maxwell branches, the
+    rig's DAC (none if ``hw["dac_bits"]`` is ``None``), amplifier (first-order lag and slew limit),
+    sensor resolution and breakdown field from the hardware ``hw``, and the sensor's latency, zero
+    error and noise from ``values``."""
     missing = [k for k in TWIN_FIELDS if k not in values]
     if missing:
         raise ValueError(f"twin values miss {missing}; expected keys {list(TWIN_FIELDS)}")
-    membrane = PAPER.replace(
+    membrane = geometry.replace(
         mu=values["mu"],
         M=values["M"],
         c=values["c"],
@@ -76,7 +79,7 @@ def twin_config(values: Mapping[str, Any], hw: Mapping[str, Any] = HARDWARE) -> 
         amplifier=Amplifier(
             gain=hw["amp_gain"], v_max=hw["amp_v_max"], bandwidth=hw["amp_bandwidth"], slew_rate=hw["amp_slew_rate"]
         ),
-        dac=DAC(bits=int(hw["dac_bits"]), span=hw["dac_span"]),
+        dac=None if hw["dac_bits"] is None else DAC(bits=int(hw["dac_bits"]), span=hw["dac_span"]),
         sensor=Sensor(
             noise=values["sensor_noise"],
             resolution=hw["sensor_resolution"],
@@ -159,11 +162,3 @@ DISTURBED: dict[str, str] = {f"twin+{name}": name for name in DISTURBANCES}
 if "twin" in PROFILES:
     PROFILES.update({name: _changed_twin(PROFILES["twin"], name) for name in OUT_OF_DISTRIBUTION})
     PROFILES.update({name: replace(PROFILES["twin"], disturbance=DISTURBANCES[d]) for name, d in DISTURBED.items()})
-
-
-def get_profile(name: str) -> PlantConfig:
-    """The plant profile called ``name``; a clear error lists the names otherwise."""
-    try:
-        return PROFILES[name]
-    except KeyError:
-        raise ValueError(f"plant must be one of {sorted(PROFILES)}; got {name!r}") from None
