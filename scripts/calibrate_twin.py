@@ -1,6 +1,6 @@
 """Calibrate the ensemble of digital twins to the paper, holding part of it out for validation.
 
-    python scripts/calibrate_twin.py [--member twin|twin-offset|twin-creep|all] [--starts K] [--max-nfev N]
+    python scripts/calibrate_twin.py [--member twin|twin-offset|twin-creep|all] [--starts K] [--max-nfev N] [--out DIR]
 
 Each twin is Eq. (1) plus three Maxwell branches, the rig's hardware (``dea_gym/data/hardware.json``:
 DAC, amplifier and sensor from their data sheets, or marked as assumptions) and breakdown
@@ -18,14 +18,15 @@ stair 4 ending above stair 2. Held out (``dea_gym.reproduce.HELD_OUT``): triangl
 stair 2's steady state, which the calibrated twin predicts.
 
 Residuals are log-ratios scaled by each target's tolerance (half its acceptance band), minimised by
-``scipy.optimize.least_squares`` (trust region, bounds, to its own convergence tests or
-``--max-nfev``) with a forward-difference Jacobian whose columns are simulated in one batch. It
-starts from ``--starts`` points (the declared one and uniform draws inside the log bounds) for each
-sensor latency of hardware.json's range (a whole number of periods, so searched, not fitted), and
-keeps the lowest cost. During the fit the sensor has no white noise and the measured e_rms is
+the optimiser every twin's calibration shares (``dea_gym.calibration.optimizer``, as ``dea-gym
+calibrate`` fits a lab's records): ``scipy.optimize.least_squares`` (trust region, bounds, to its
+own convergence tests or ``--max-nfev``) with a forward-difference Jacobian whose columns are
+simulated in one batch, from ``--starts`` points (the declared one and uniform draws inside the log
+bounds) for each sensor latency of hardware.json's range (a whole number of periods, so searched,
+not fitted), keeping the lowest cost. During the fit the sensor has no white noise and the measured e_rms is
 predicted as ``sqrt(e^2 + noise^2)`` (the noise is independent of the error; a zero error is not,
 so it is simulated), which keeps the objective smooth; the final check simulates the noise exactly
-as ``dea-gym reproduce`` measures. Each member goes to ``dea_gym/data/<member>.json``, which its
+as ``dea-gym reproduce`` measures. Each member goes to ``dea_gym/data/<member>.json`` (or ``--out DIR``), which its
 profile loads; the file records the reading, what was fitted and fixed (with sources), the
 optimiser's status and every fitted and held-out number.
 """
@@ -43,8 +44,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.optimize import least_squares
 
+from dea_gym.calibration import optimizer
+from dea_gym.calibration.optimizer import Free
 from dea_gym.experiments import paper_numbers, run_paper_experiments
 from dea_gym.plant import HARDWARE, HARDWARE_DATA, TWIN_FIELDS, TWIN_MEMBERS, twin_config
 from dea_gym.reproduce import FITTED, FITTED_BAND, HELD_OUT, ROWS, nominal_settling
@@ -77,17 +79,6 @@ TARGETS = tuple(
     for r in ROWS
     if r.key in FITTED
 )
-
-
-@dataclass(frozen=True)
-class Free:
-    """A fitted value: its start and bounds (SI units); fitted in log space unless ``log`` is false."""
-
-    name: str
-    start: float
-    low: float
-    high: float
-    log: bool = True
 
 
 COMMON = (
@@ -158,7 +149,7 @@ MEMBERS = {
 def values_of(member: Member, theta: np.ndarray, latency: int) -> dict[str, Any]:
     """Twin values from the fit's variables ``theta``, of shape ``(n_free,)`` or ``(n_free, batch)``,
     with a sensor latency of ``latency`` periods."""
-    v = {f.name: (np.exp(x) if f.log else x) for f, x in zip(member.free, theta, strict=True)}
+    v = {f.name: f.from_x(x) for f, x in zip(member.free, theta, strict=True)}
     batch = np.shape(theta)[1:]
     v |= {k: np.full(batch, value) if batch else value for k, (value, _) in member.fixed.items()}
     return {
@@ -185,39 +176,18 @@ def residuals(numbers: dict, noise) -> np.ndarray:
     return np.array(rows)
 
 
-class BatchedObjective:
-    """f(theta) and its forward-difference Jacobian, every column of which runs in one batch."""
+def residuals_at(member: Member, latency: int):
+    """The batched residual function of ``member`` at a sensor latency of ``latency`` periods: the
+    variables of shape ``(n_free, batch)`` -> :func:`residuals`, simulated in one batch (without the
+    sensor's white noise, which :func:`residuals` adds in quadrature)."""
 
-    def __init__(self, member: Member, latency: int, step: float = 0.01) -> None:
-        self.member = member
-        self.latency = latency
-        self.step = step
-        self.cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
-        self.plant_runs = 0
-
-    def _simulate(self, thetas: np.ndarray) -> np.ndarray:
-        values = values_of(self.member, thetas, self.latency)
+    def simulate(thetas: np.ndarray) -> np.ndarray:
+        values = values_of(member, thetas, latency)
         quiet = dict(values, sensor_noise=np.zeros_like(values["sensor_noise"]))
         numbers = paper_numbers(run_paper_experiments(twin_config(quiet)))
-        self.plant_runs += thetas.shape[1]
         return residuals(numbers, values["sensor_noise"])
 
-    def _both(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        key = theta.tobytes()
-        if key not in self.cache:
-            steps = [self.step if f.log else self.step * (f.high - f.low) for f in self.member.free]
-            cols = np.column_stack([theta] + [theta + h * e for h, e in zip(steps, np.eye(len(theta)), strict=True)])
-            r = self._simulate(cols)
-            jac = (r[:, 1:] - r[:, :1]) / np.array(steps)
-            self.cache = {key: (r[:, 0], jac)}
-            print(f"  |r| = {np.linalg.norm(r[:, 0]):.4f}  max |r_i| = {np.max(np.abs(r[:, 0])):.3f}", flush=True)
-        return self.cache[key]
-
-    def fun(self, theta: np.ndarray) -> np.ndarray:
-        return self._both(theta)[0]
-
-    def jac(self, theta: np.ndarray) -> np.ndarray:
-        return self._both(theta)[1]
+    return simulate
 
 
 def git_commit() -> str:
@@ -234,42 +204,16 @@ def calibrate(name: str, max_nfev: int, starts: int) -> dict[str, Any]:
     points (the declared one, then uniform draws inside the (log) bounds from a fixed seed), and
     keep the lowest cost; its report (what ``dea_gym/data/<name>.json`` holds)."""
     member = MEMBERS[name]
-    lower = np.array([math.log(f.low) if f.log else f.low for f in member.free])
-    upper = np.array([math.log(f.high) if f.log else f.high for f in member.free])
-    declared = np.array([math.log(f.start) if f.log else f.start for f in member.free])
-    draws = np.random.default_rng(0).uniform(lower, upper, size=(starts - 1, len(lower)))
     t0 = time.time()
     print(
         f"{name}: {len(member.free)} values against {len(TARGETS) + 1} targets; "
         f"settling target {NOMINAL_SETTLING:.4f} s (nominal's)"
     )
-    fits, plant_runs = [], 0
-    for latency in LATENCIES:
-        objective = BatchedObjective(member, latency)
-        for k, start in enumerate([declared, *draws]):
-            fit = least_squares(
-                objective.fun,
-                start,
-                jac=objective.jac,
-                bounds=(lower, upper),
-                x_scale="jac",
-                method="trf",
-                max_nfev=max_nfev,
-                ftol=1e-6,
-                xtol=1e-6,
-                gtol=1e-8,
-            )
-            fit.latency, fit.start_index = latency, k
-            labels = [t.key for t in TARGETS] + ["hinge"]
-            worst = sorted(zip(fit.fun, labels, strict=True), key=lambda r: -abs(r[0]))[:3]
-            print(
-                f"latency {latency} start {k}: cost {fit.cost:.4f}, status {fit.status}, nfev {fit.nfev}; "
-                f"worst {[(n, round(float(r), 2)) for r, n in worst]}",
-                flush=True,
-            )
-            fits.append(fit)
-        plant_runs += objective.plant_runs
-    fit = min(fits, key=lambda f: f.cost)
+    labels = [t.key for t in TARGETS] + ["hinge"]
+    search = optimizer.fit(
+        member.free, lambda latency: residuals_at(member, latency), LATENCIES, starts, max_nfev, labels
+    )
+    fit = search.best
     values = values_of(member, fit.x, fit.latency)
     numbers = paper_numbers(
         run_paper_experiments(twin_config(values))
@@ -277,12 +221,7 @@ def calibrate(name: str, max_nfev: int, starts: int) -> dict[str, Any]:
     measured = {r.key: float(numbers[r.key]) for r in ROWS} | {
         "stair4_minus_stair2": float(numbers["stair4_minus_stair2"])
     }
-    at_bound = [
-        f.name
-        for f, x, lo, hi in zip(member.free, fit.x, lower, upper, strict=True)
-        if min(x - lo, hi - x) < 1e-6 * (hi - lo)
-    ]
-    free_values = {f.name: float(np.exp(x) if f.log else x) for f, x in zip(member.free, fit.x, strict=True)}
+    free_values = optimizer.fitted_values(member.free, fit.x)
     return {
         "reading": member.reading,
         "values": {
@@ -303,28 +242,9 @@ def calibrate(name: str, max_nfev: int, starts: int) -> dict[str, Any]:
             "commit": git_commit(),
             "date": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
             "wall_clock_s": round(time.time() - t0, 1),
-            "plant_runs": plant_runs,
+            "plant_runs": search.plant_runs,
             "hardware_sha256": hashlib.sha256((DATA / HARDWARE_DATA).read_bytes()).hexdigest(),
-            "optimizer": {
-                "method": "scipy.optimize.least_squares trf",
-                "status": int(fit.status),
-                "message": fit.message,
-                "cost": float(fit.cost),
-                "nfev": int(fit.nfev),
-                "njev": int(fit.njev or 0),
-                "at_bounds": at_bound,
-                "latency": fit.latency,
-                "starts": [
-                    {
-                        "latency": f.latency,
-                        "start": f.start_index,
-                        "cost": float(f.cost),
-                        "status": int(f.status),
-                        "nfev": int(f.nfev),
-                    }
-                    for f in fits
-                ],
-            },
+            "optimizer": optimizer.optimizer_status(member.free, search),
             "targets": {t.key: {"value": t.value, "tolerance": t.tolerance} for t in TARGETS},
             "held_out": list(HELD_OUT),
             "fit_residuals": dict(
@@ -347,12 +267,18 @@ def main() -> None:
         default=1,
         help="starting points per member and latency, the best kept (default 1: the declared start)",
     )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=DATA,
+        help="folder of the calibration files (default dea_gym/data, what the profiles load)",
+    )
     args = parser.parse_args()
     assert set(MEMBERS) == set(TWIN_MEMBERS), "every profile of dea_gym.plant.TWIN_MEMBERS needs a reading here"
     for name in MEMBERS if args.member == "all" else [args.member]:
         report = calibrate(name, args.max_nfev, args.starts)
         assert set(report["values"]) == set(TWIN_FIELDS)
-        out = DATA / TWIN_MEMBERS[name]
+        out = args.out / TWIN_MEMBERS[name]
         out.write_text(json.dumps(report, indent=2) + "\n")
         print(
             json.dumps(
