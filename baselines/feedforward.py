@@ -49,6 +49,8 @@ class Feedforward(Agent):
     """
 
     name = "feedforward"
+    summary = "the paper's Eq. (2), sampled for the zero-order hold"
+    feedback = False
     knowledge = Knowledge(model="paper Eq. (1)", preview=True)
 
     def reset(self, task: Trajectory, context: AgentContext) -> None:

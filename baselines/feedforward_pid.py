@@ -23,6 +23,8 @@ class FeedforwardPID(PIDAgent):
     """
 
     name = "feedforward+pid"
+    summary = "`feedforward` plus that PID on the residual"
+    feedback = True
     section = "feedforward+pid"
     knowledge = Knowledge(model="paper Eq. (1)", identified=LATENCY_FAMILY, simulator_family=True, preview=True)
 

@@ -83,6 +83,11 @@ class ILC(Agent):
     """
 
     name = "ilc"
+    summary = (
+        "iterative learning control on the shaped feedforward, each trial's correction the least-squares one "
+        "within 0–10 kV, from earlier trials of the same task on the same plant"
+    )
+    feedback = False
     trials = 8
     knowledge = Knowledge(model="paper Eq. (1)", identified=LATENCY_FAMILY, simulator_family=True, preview=True)
     cutoff = 25.0

@@ -70,6 +70,8 @@ class MPC(Agent):
     """
 
     name = "mpc"
+    summary = "MPC on the linearised paper model with a disturbance observer, 0–10 kV as a box constraint"
+    feedback = True
     knowledge = Knowledge(
         model="paper Eq. (1)",
         identified=f"{LATENCY_FAMILY}, first-order amplifier lag, white sensor noise",

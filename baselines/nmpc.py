@@ -207,6 +207,12 @@ class NMPC(Agent):
     """
 
     name = "nmpc"
+    summary = (
+        "nonlinear MPC by real-time iteration (one Gauss–Newton QP per period, CasADi's AD, 20-period "
+        "horizon, 0–10 kV as a box) on the model `feedforward-visco` identifies, with a constant-gain EKF and"
+        " a disturbance force; its time per period is the leaderboard's *act ms*"
+    )
+    feedback = True
     knowledge = Knowledge(
         model="identified",
         identified="Eq. (1) with Maxwell branches of the neo-Hookean shape (paper geometry and permittivity), "

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dea_gym.envs.dea_actuator import OBS_MEASURED, X_CENTER, X_SCALE
+from dea_gym.envs.core import X_CENTER, X_SCALE
+from dea_gym.envs.dea_actuator import OBS_MEASURED
 
 
 def measured_displacement(obs: np.ndarray) -> float:

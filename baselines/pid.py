@@ -110,6 +110,13 @@ class PIDAgent(Agent):
     """
 
     name = "pid"
+    summary = (
+        "PID on the measured displacement, force-linearised, back-calculation anti-windup, filtered "
+        "derivative; gains by Nelder–Mead on training references on randomised twins and Eq. (1) itself, "
+        "keeping at least 3 dB of gain and 30° of phase margin on each (`baselines/configs/pid.yaml`, `python"
+        " -m baselines.tune_pid`; the margins: `python -m baselines.pid_margins`)"
+    )
+    feedback = True
     section = "pid"
     knowledge = Knowledge(model="paper Eq. (1)", identified=LATENCY_FAMILY, simulator_family=True, preview=False)
 

@@ -112,6 +112,8 @@ class ShapedFeedforward(Feedforward):
     """
 
     name = "feedforward-shaped"
+    summary = "feedforward whose stair jumps become minimum-jerk moves as short as 0–10 kV allows"
+    feedback = False
     min_transition = 5e-3
     """Shortest transition allowed, s: a third of the natural period, so the amplifier's lag and the
     model's error excite the 63 Hz mode little."""

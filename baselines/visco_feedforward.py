@@ -224,6 +224,11 @@ class ViscoFeedforward(Feedforward):
     """
 
     name = "feedforward-visco"
+    summary = (
+        "feedforward that inverts a viscoelastic model and the amplifier's lag, both identified from "
+        "open-loop experiments (Zou and Gu's idea)"
+    )
+    feedback = False
     knowledge = Knowledge(
         model="identified",
         identified="Eq. (1) with Maxwell branches of the neo-Hookean shape (paper geometry and permittivity), "

@@ -6,10 +6,12 @@ A page holds a generated table between two markers::
     ...
     <!-- end: leaderboard -->
 
-and ``python -m dea_gym.publish`` replaces what lies between them by the block of that name, built
-from the files that ``dea-gym benchmark --out results`` and ``dea-gym reproduce --out
-results/reproduce`` wrote. ``--check`` changes nothing and exits 1 if a page is out of date (a test
-runs it), so no number in the README is typed by hand or left behind by a new run.
+and ``python -m dea_gym.publish`` (run in the checkout, or with ``--root``) replaces what lies
+between them by the block of that name, built from the files that ``dea-gym benchmark --out
+results`` and ``dea-gym reproduce --out results/reproduce`` wrote, or from the code's own
+declarations (the agents' and the env's arguments). ``--check`` changes nothing and exits 1 if a
+page is out of date (a test runs it), so no number in the README is typed by hand or left behind
+by a new run.
 """
 
 from __future__ import annotations
@@ -20,11 +22,13 @@ import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from dea_gym.benchmark.leaderboard import Leaderboard
 
-ROOT = Path(__file__).resolve().parent.parent
+if TYPE_CHECKING:
+    from dea_gym.agents import Agent
+
 PAGES = ("README.md", "docs/*.md")
 MARKER = re.compile(
     r"(?P<begin><!-- generated: (?P<name>[\w-]+) \(python -m dea_gym\.publish\) -->\n)"
@@ -180,18 +184,85 @@ def _tracks_summary(results: Path) -> str:
     return _tracks(results).rsplit("\n\n", 1)[1]
 
 
+def _agent_kinds() -> list[tuple[list[str], Agent]]:
+    """Every registered agent once, the RL agents of one algorithm as one (``ppo@seed<k>``), those
+    alike (summary, knowledge, feedback) together: each kind's names and one of its agents."""
+    from dea_gym.agents import agent_names, make_agent
+
+    families: dict[str, str] = {}
+    for name in agent_names():
+        families.setdefault(name.split("@")[0], name)
+    kinds: dict[tuple, tuple[list[str], Agent]] = {}
+    for family, name in families.items():
+        agent = make_agent(name)
+        label = f"`{family}@seed<k>`" if "@" in name else f"`{family}`" + (" †" if agent.trials else "")
+        key = (agent.summary, agent.knowledge, agent.feedback)
+        kinds.setdefault(key, ([], agent))[0].append(label)
+    return list(kinds.values())
+
+
+def _yes_no(value: bool | None) -> str:
+    return {True: "yes", False: "no", None: "not declared"}[value]
+
+
+def _text_table(headers: list[str], rows: list[list[str]]) -> str:
+    """A Markdown table of text, unpadded (its cells are sentences)."""
+    lines = [headers, ["-" * len(h) for h in headers], *rows]
+    return "\n".join("| " + " | ".join(line) + " |" for line in lines)
+
+
+def _agents(results: Path) -> str:
+    """The agents table of the agents page: each agent's ``summary``, :class:`~dea_gym.agents.Knowledge`
+    and ``feedback``, as it declares them (``results`` is not read)."""
+
+    rows = []
+    for names, agent in _agent_kinds():
+        k = agent.knowledge
+        identified = (k.identified + (" ‡" if k.simulator_family else "")) if k.identified else "–"
+        rows.append([", ".join(names), agent.summary, k.model, identified, _yes_no(k.preview), _yes_no(agent.feedback)])
+    headers = ["name", "what it is", "model", "identified on the plant", "preview", "feedback"]
+    return "Generated from each agent's declaration (`summary`, `knowledge`, `feedback`).\n\n" + _text_table(
+        headers, rows
+    )
+
+
+def _agents_summary(results: Path) -> str:
+    """The README's agents table: name, what it is and feedback of :func:`_agents`."""
+    rows = [[", ".join(names), agent.summary, _yes_no(agent.feedback)] for names, agent in _agent_kinds()]
+    return _text_table(["name", "what it is", "feedback"], rows)
+
+
+def _env_arguments(results: Path) -> str:
+    """The ``## Arguments`` section of the env's docstring, in Markdown (``results`` is not read)."""
+    import inspect
+
+    from dea_gym.envs.dea_actuator import DEAActuatorEnv
+
+    doc = inspect.getdoc(DEAActuatorEnv) or ""
+    match = re.search(r"^## Arguments\n\n(.*?)(?=^## |\Z)", doc, re.S | re.M)
+    if match is None:
+        raise ValueError("DEAActuatorEnv's docstring has no '## Arguments' section")
+    text = match.group(1).split("\n```", 1)[0]  # the arguments, not the example after them
+    text = re.sub(r":(?:class|mod|func|meth|attr|data):", "", text.replace("``", "`"))
+    return "Generated from the env's docstring (`help(DEAActuatorEnv)`).\n\n" + text
+
+
 BLOCKS: dict[str, Callable[[Path], str]] = {
     "leaderboard": _leaderboard,
     "tracks": _tracks,
     "tracks-summary": _tracks_summary,
     "leaderboard-details": _leaderboard_details,
     "reproduction": _reproduction,
+    "agents": _agents,
+    "agents-summary": _agents_summary,
+    "env-arguments": _env_arguments,
 }
 """Block name -> its text, built from the results folder."""
 
 
-def publish(root: Path = ROOT, check: bool = False) -> list[str]:
-    """Refresh every generated block of the pages under ``root``; return the ``page: block`` entries
+def publish(root: Path, check: bool = False) -> list[str]:
+    """Refresh every generated block of the pages under ``root`` (a checkout of dea-gym, its results
+    in ``root/results``); return the ``page: block`` entries
     that were out of date (with ``check``, only report them, changing nothing)."""
     results, stale, cache = root / "results", [], {}
     for page in sorted({p for pattern in PAGES for p in root.glob(pattern)}):
@@ -216,8 +287,11 @@ def publish(root: Path = ROOT, check: bool = False) -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m dea_gym.publish", description=__doc__.splitlines()[0])
     parser.add_argument("--check", action="store_true", help="change nothing; exit 1 if a page is out of date")
+    parser.add_argument("--root", type=Path, default=Path("."), help="the checkout of dea-gym (default: here)")
     args = parser.parse_args(argv)
-    stale = publish(check=args.check)
+    if not (args.root / "README.md").is_file() or not (args.root / "results").is_dir():
+        raise SystemExit(f"--root: {args.root} is not a checkout of dea-gym (no README.md and results/)")
+    stale = publish(args.root, check=args.check)
     for entry in stale:
         print(("out of date: " if args.check else "updated: ") + entry)
     if args.check and stale:

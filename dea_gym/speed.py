@@ -7,8 +7,8 @@ so a burst of load elsewhere (a shared virtual machine) hits every env alike and
 ratio. A round of a vector env starts from a reset, so one of 3 s at more than 1000 steps per
 second holds the wave of resets that ends the 3 s training episodes. Peak memory of each vector env
 is measured apart (``tracemalloc`` slows everything down): construction, reset and two reference
-chunks of steps. Where a target of issue 5 is missed, a closing note profiles the scalar twin step
-and the vector step (cProfile: share of own time).
+chunks of steps. :func:`profile` says where a step's time goes (cProfile: share of own time).
+The project's own speed targets are checked by ``scripts/bench_speed.py``, not here.
 """
 
 from __future__ import annotations
@@ -33,12 +33,6 @@ from gymnasium.utils.performance import benchmark_step, benchmark_vector_step
 import dea_gym  # noqa: F401  (registers DEAActuator-v0)
 from dea_gym.physics import jit
 
-TARGET_SCALAR = 1.0
-"""Issue 5: the scalar twin step at least as fast as Pendulum-v1's (ratio)."""
-TARGET_VECTOR_RATE = 5e6
-"""Issue 5: the vector env at N = 4096, env-steps per second."""
-TARGET_VECTOR_RATIO = 50.0
-"""Issue 5: the vector env at N = 4096 against SyncVectorEnv(Pendulum-v1) at N = 256 (ratio)."""
 VECTOR_SIZES = (256, 4096, 16384)
 ROUNDS = 3
 """The envs are measured in this many interleaved rounds; each line is its best round."""
@@ -132,12 +126,6 @@ def measure(duration: float = 3.0, sizes: Sequence[int] = VECTOR_SIZES, memory: 
             fig.peak_memory_mb, fig.memory_per_env_kb = peak / 2**20, peak / n / 2**10
         figures.append(fig)
 
-    twin = next(f for f in figures if f.name == "DEAActuator-v0 twin")
-    at_4096 = next((f for f in figures if f.num_envs == 4096 and "vector" in f.name), None)
-    targets = {"scalar twin / Pendulum-v1 >= 1.0": twin.ratio >= TARGET_SCALAR}
-    if at_4096 is not None:
-        targets["vector N=4096 >= 5e6 env-steps/s"] = at_4096.steps_per_s >= TARGET_VECTOR_RATE
-        targets["vector N=4096 / SyncVectorEnv(Pendulum) N=256 >= 50"] = at_4096.ratio >= TARGET_VECTOR_RATIO
     return {
         "date": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
         "machine": {
@@ -149,7 +137,6 @@ def measure(duration: float = 3.0, sizes: Sequence[int] = VECTOR_SIZES, memory: 
         },
         "duration_s": d,
         "figures": [asdict(f) for f in figures],
-        "targets_met": targets,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     }
 
@@ -199,7 +186,7 @@ def format_profile(name: str, rows: list[dict[str, Any]]) -> str:
 
 
 def format_table(result: dict[str, Any]) -> str:
-    """The figures as a plain-text table, with the issue's targets."""
+    """The figures as a plain-text table (with the targets and profiles of ``result``, if it has them)."""
     lines = [
         f"{'env':<30} {'N':>6} {'steps/s':>12} {'ratio':>8} {'peak MB':>8} {'KB/env':>7}  how",
     ]
@@ -211,7 +198,7 @@ def format_table(result: dict[str, Any]) -> str:
             f"{f['name']:<30} {f['num_envs']:>6} {f['steps_per_s']:>12,.0f} {ratio:>8} {peak:>8} {per:>7}  {f['how']}"
         )
     lines.append("ratios: scalar lines to Pendulum-v1, vector lines to SyncVectorEnv(Pendulum-v1) at N=256")
-    for name, met in result["targets_met"].items():
+    for name, met in result.get("targets_met", {}).items():
         lines.append(f"target {name}: {'met' if met else 'NOT met'}")
     lines.append(
         "physics: "
@@ -226,14 +213,8 @@ def format_table(result: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    return run(args)
-
-
 def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
-    """Arguments of ``scripts/bench_speed.py`` and ``dea-gym bench-speed``."""
+    """Arguments of ``dea-gym bench-speed`` (and ``scripts/bench_speed.py``)."""
     parser = parser or argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--duration", type=float, default=3.0, help=f"seconds per round of a line, {ROUNDS} rounds (default 3)"
@@ -242,23 +223,21 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
         "--sizes", type=int, nargs="+", default=list(VECTOR_SIZES), help="vector env sizes (default 256 4096 16384)"
     )
     parser.add_argument("--no-memory", action="store_true", help="skip the peak-memory runs")
-    parser.add_argument(
-        "--no-profile", action="store_true", help="skip the closing profiles (run when a target is missed)"
-    )
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
     return parser
 
 
-def run(args: argparse.Namespace) -> int:
+def measured(args: argparse.Namespace) -> dict[str, Any]:
+    """:func:`measure` with the options of :func:`build_parser`, checked."""
     if not 0.0 < args.duration <= 600.0:
-        raise SystemExit(f"--duration must be in (0, 600] s; got {args.duration}")
+        raise ValueError(f"--duration must be in (0, 600] s; got {args.duration}")
     if any(not 1 <= n <= 1_000_000 for n in args.sizes):
-        raise SystemExit(f"--sizes must lie in [1, 1000000]; got {args.sizes}")
-    result = measure(args.duration, args.sizes, memory=not args.no_memory)
-    if not args.no_profile and not all(result["targets_met"].values()):
-        result["profiles"] = {
-            "the scalar twin step": profile("scalar", 3000),
-            "the vector env step at N=4096": profile("vector", 20),
-        }
+        raise ValueError(f"--sizes must lie in [1, 1000000]; got {args.sizes}")
+    return measure(args.duration, args.sizes, memory=not args.no_memory)
+
+
+def run(args: argparse.Namespace) -> int:
+    """``dea-gym bench-speed``: measure and print."""
+    result = measured(args)
     print(json.dumps(result, indent=2) if args.json else format_table(result))
     return 0

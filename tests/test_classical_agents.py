@@ -287,6 +287,7 @@ def test_visco_identification_recovers_the_plant():
     assert full.visco_mu[0] == pytest.approx(80e3, rel=0.15)
 
 
+@pytest.mark.slow
 def test_ilc_keeps_what_a_pull_would_need_at_the_bottoms():
     """On the creeping plant a fast sine's bottoms need a pull the actuator cannot give. The ILC's
     bounded correction leaves that error where it is: 0.29 um rms where the reference is above

@@ -61,11 +61,11 @@ def test_the_mass_steps_at_its_time_and_comes_back_at_reset():
     env = DEAActuatorEnv(task=HOLD, plant="twin", randomize=False, disturbance="mass-step")
     mass = env.base_config.membrane.M
     _hold(env, 2000.0, 1000)
-    assert env.plant.p.M == mass
+    assert env.plant.membrane.M == mass
     env.step(env.voltage_to_action(2000.0).reshape(1).astype(np.float32))
-    assert env.plant.p.M == pytest.approx(1.3 * mass, rel=1e-15)
+    assert env.plant.membrane.M == pytest.approx(1.3 * mass, rel=1e-15)
     env.reset(seed=0)
-    assert env.plant.p.M == mass
+    assert env.plant.membrane.M == mass
 
 
 def test_the_agents_experiments_run_without_the_disturbance():

@@ -163,13 +163,13 @@ def test_train_task_is_drawn_from_np_random():
 def test_randomized_plant_is_drawn_from_np_random():
     env = DEAActuatorEnv(plant="nominal", randomize=True)
     env.reset(seed=5)
-    a = env.plant.p
+    a = env.plant.membrane
     env.reset(seed=5)
-    assert env.plant.p == a
+    assert env.plant.membrane == a
     env.reset(seed=6)
-    assert env.plant.p != a
-    assert 0.9 <= env.plant.p.mu / 562.01e3 <= 1.1
-    assert DEAActuatorEnv(plant="nominal", randomize=False).plant.p.mu == 562.01e3
+    assert env.plant.membrane != a
+    assert 0.9 <= env.plant.membrane.mu / 562.01e3 <= 1.1
+    assert DEAActuatorEnv(plant="nominal", randomize=False).plant.membrane.mu == 562.01e3
 
 
 def test_a_plant_draw_scales_each_value_by_one_uniform_draw_in_a_fixed_order():

@@ -72,6 +72,7 @@ def test_batched_info_is_numeric_arrays_of_one_value_per_sub_env(mode):
     assert failures >= 1
 
 
+@pytest.mark.slow
 def test_torchrl_batched_gym_env_passes_check_env_specs():
     torchrl_envs = pytest.importorskip("torchrl.envs")
     from torchrl.envs.utils import check_env_specs

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import dea_gym  # noqa: F401  (registers DEAActuator-v0)
-from dea_gym.envs.dea_actuator import WORST_STEP_COST, step_reward, tracking_reward
+from dea_gym.envs.core import EFFORT_WEIGHT, ERROR_SCALE, WORST_STEP_COST, reward
 from dea_gym.envs.vector import DEAActuatorVectorEnv
 from dea_gym.tasks import PAPER_TASKS
 
@@ -54,12 +54,13 @@ def test_a_broken_down_episode_returns_less_than_the_same_episode_held_at_0_v(ta
 
 def test_failed_period_costs_the_worst_period_for_itself_and_every_period_left():
     n = 3000
-    assert step_reward(0.0, 0.0, 0.0, 0.0, True, 1, n) == -WORST_STEP_COST * n
-    assert step_reward(0.0, 0.0, 0.0, 0.0, True, n, n) == -WORST_STEP_COST  # the last period: still a cost
-    assert step_reward(0.0, 0.0, 0.0, 0.0, True, n + 5, n) == -WORST_STEP_COST  # past a longer outer TimeLimit
-    assert step_reward(30e-6, 10e-6, 0.5, -0.5, False, 7, n) == tracking_reward(30e-6, 10e-6, 0.5, -0.5)
+    assert reward(0.0, 0.0, 0.0, 0.0, True, 1, n) == -WORST_STEP_COST * n
+    assert reward(0.0, 0.0, 0.0, 0.0, True, n, n) == -WORST_STEP_COST  # the last period: still a cost
+    assert reward(0.0, 0.0, 0.0, 0.0, True, n + 5, n) == -WORST_STEP_COST  # past a longer outer TimeLimit
+    # without a failure: the error of 20 um costs (20 / 10)^2, the action change of 1 costs its weight
+    assert reward(30e-6, 10e-6, 0.5, -0.5, False, 7, n) == pytest.approx(-((20e-6 / ERROR_SCALE) ** 2) - EFFORT_WEIGHT)
     # no period without a failure costs more than WORST_STEP_COST: the capped error and the largest action change
-    assert tracking_reward(1.0, 0.0, 1.0, -1.0) == pytest.approx(-WORST_STEP_COST, abs=1e-12)
+    assert reward(1.0, 0.0, 1.0, -1.0, False, 7, n) == pytest.approx(-WORST_STEP_COST, abs=1e-12)
 
 
 def test_failure_is_charged_once_and_the_vector_env_charges_the_same():

@@ -420,6 +420,7 @@ def test_constructor_arguments(case, use_gym_make, seed, action_list):
         episode(env, seed, action_list)
 
 
+@pytest.mark.slow
 @settings(max_examples=500)
 @given(
     plant=valid_plants(),
@@ -440,6 +441,7 @@ def envs():
     return {name: gym.make("DEAActuator-v0", plant=name) for name in ("twin", "nominal")}
 
 
+@pytest.mark.slow
 @settings(max_examples=1000)
 @given(
     plant=st.sampled_from(["twin", "nominal"]),

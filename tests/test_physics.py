@@ -136,33 +136,34 @@ def test_compiled_steps_give_the_python_numbers_bit_for_bit():
     for k, commands in enumerate(rng.uniform(0.0, [4000.0, 4000.0, 10e3, 10e3, 10e3], (200, 5))):
         for i, m in enumerate(members):
             s, v, code = python[i]
-            v0, u = period.drive(float(commands[i]), v, rig)
-            new = integrator.advance(s, v0, u, decays[i], m, 2.5e-4)
-            v_end = integrator.lagged(v0, u, float(end[i]))
-            new_code = int(model.failure_code(new[0], new[1], v_end, m, rig.breakdown_field))
+            new, v_end, new_code = period.one_period(
+                s, v, float(commands[i]), decays[i], float(end[i]), m, rig, 2.5e-4, 0.0
+            )
             assert period.step_one(
                 s, v, float(commands[i]), decays[i], float(end[i]), period.pack(m), tuple(rig), 2.5e-4, 0.0
             ) == (new, v_end, new_code)
-            if code == 0:
-                python[i] = [s, v, new_code] if new_code == 3 else [new, v_end, new_code]
+            new_code, take = period.committed(code, new_code)
+            python[i] = [new, v_end, new_code] if take else [s, v, new_code]
         table = np.ascontiguousarray(np.moveaxis(decays, 0, -1))
         period.step_batch(
-            state,
-            voltage,
-            codes,
-            commands,
-            table,
-            end,
-            period.pack(batch, 5),
-            tuple(rig),
-            2.5e-4,
-            np.zeros(5),
-            (0.0,) * 5,
-            past,
-            k % 2,
-            x,
-            drives,
-            scratch,
+            period.BatchStep(
+                state=state,
+                voltage=voltage,
+                codes=codes,
+                command=commands,
+                decays=table,
+                end_decay=end,
+                membranes=period.pack(batch, 5),
+                rig=tuple(rig),
+                h=2.5e-4,
+                load=np.zeros(5),
+                zeros=(0.0,) * 5,
+                past=past,
+                head=k % 2,
+                x=x,
+                drives=drives,
+                new=scratch,
+            )
         )
         assert np.array_equal(state, np.array([list(py[0]) for py in python]).T)
         assert np.array_equal(voltage, [py[1] for py in python]) and list(codes) == [py[2] for py in python]

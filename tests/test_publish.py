@@ -5,7 +5,9 @@ from pathlib import Path
 
 import pytest
 
-from dea_gym.publish import BLOCKS, ROOT, publish
+from dea_gym.publish import BLOCKS, publish
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _copy(tmp_path: Path) -> Path:
@@ -22,7 +24,9 @@ def _copy(tmp_path: Path) -> Path:
 
 
 def test_the_readme_and_docs_hold_todays_generated_tables():
-    assert publish(check=True) == [], "run `python -m dea_gym.publish` after `dea-gym benchmark` or `dea-gym reproduce`"
+    assert publish(ROOT, check=True) == [], (
+        "run `python -m dea_gym.publish` after `dea-gym benchmark` or `dea-gym reproduce`"
+    )
 
 
 def test_every_block_is_used_and_the_readme_shows_the_ranking():
@@ -65,3 +69,30 @@ def test_an_unknown_block_is_an_error_naming_it(tmp_path):
 
 def test_the_readme_fits_on_one_page():
     assert len((ROOT / "README.md").read_text().splitlines()) <= 250
+
+
+def test_the_agents_tables_are_the_agents_own_declarations(tmp_path, monkeypatch):
+    from baselines import Feedforward
+
+    root = _copy(tmp_path)
+    monkeypatch.setattr(Feedforward, "summary", "a sentence the tables do not hold yet")
+    assert publish(root, check=True) == ["README.md: agents-summary", "docs/agents.md: agents"]
+
+
+def test_the_env_arguments_on_the_environment_page_are_the_env_docstrings(tmp_path, monkeypatch):
+    from dea_gym.envs import DEAActuatorEnv
+
+    root = _copy(tmp_path)
+    doc = DEAActuatorEnv.__doc__.replace("control period, s,", "the control period, s,")
+    monkeypatch.setattr(DEAActuatorEnv, "__doc__", doc)
+    assert publish(root, check=True) == ["docs/environment.md: env-arguments"]
+
+
+def test_every_named_agent_declares_what_it_is_and_whether_it_reads_the_sensor():
+    from dea_gym.agents import agent_names, make_agent
+
+    for name in agent_names():
+        if "@seed" in name and not name.endswith("@seed0"):
+            continue  # one model per RL algorithm: they share the class
+        agent = make_agent(name)
+        assert agent.summary and agent.feedback in (True, False), name

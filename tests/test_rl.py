@@ -370,7 +370,7 @@ def test_failure_cost_charges_a_failure_the_discounted_cap_and_nothing_else(tmp_
     wrapper that step costs ERROR_COST_CAP / (1 - gamma) more, the other sub-env's rewards and
     every observation are unchanged; a time-limit end costs nothing extra; td3.yml asks for it."""
     from baselines.rl.envs import FailureCost
-    from dea_gym.envs.dea_actuator import ERROR_COST_CAP
+    from dea_gym.envs.core import ERROR_COST_CAP
     from dea_gym.envs.sb3 import SB3VecEnv
 
     task = Sinusoid(duration=0.01, mean=55 * UM, amplitude=40 * UM, frequency=5.0)
@@ -456,7 +456,8 @@ def test_the_noise_feature_estimates_the_sensor_noise_of_readings_at_rest():
     correlated 4/9 and 1/36 at lags 1 and 2), 0.2 % over 2000 periods, and its bias (the square root
     of a mean) about 0.25 %."""
     from baselines.rl import residual
-    from dea_gym.envs.dea_actuator import OBS_MEASURED, OBS_MEASURED_PREV, X_SCALE
+    from dea_gym.envs.core import X_SCALE
+    from dea_gym.envs.dea_actuator import OBS_MEASURED, OBS_MEASURED_PREV
 
     sigma = np.array([2.4 * UM, 0.15 * UM])
     rng = np.random.default_rng(1)
@@ -483,7 +484,8 @@ def test_sensor_offset_shifts_only_the_readings_by_one_constant_per_episode():
     episode, within the range, redrawn when an episode ends (terminal observations shifted by the
     ending episode's); everything else, rewards included, is the same; the same seed, the same draws."""
     from baselines.rl.envs import SensorOffset
-    from dea_gym.envs.dea_actuator import OBS_MEASURED, OBS_MEASURED_PREV, X_SCALE
+    from dea_gym.envs.core import X_SCALE
+    from dea_gym.envs.dea_actuator import OBS_MEASURED, OBS_MEASURED_PREV
     from dea_gym.envs.sb3 import SB3VecEnv
 
     task = Sinusoid(duration=0.05, mean=55 * UM, amplitude=40 * UM, frequency=5.0)

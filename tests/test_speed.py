@@ -24,8 +24,17 @@ def test_measure_reports_every_line_with_ratios_to_pendulum():
     assert vector["peak_memory_mb"] > 0 and vector["memory_per_env_kb"] == pytest.approx(
         vector["peak_memory_mb"] * 1024 / 16
     )
-    assert set(result["targets_met"]) == {"scalar twin / Pendulum-v1 >= 1.0"}  # no N=4096 line asked
     assert "DEAActuator-v0 twin vector" in speed.format_table(result)
+
+
+def test_the_speed_script_checks_the_targets_it_has_figures_for(capsys):
+    import runpy
+    from pathlib import Path
+
+    script = runpy.run_path(str(Path(__file__).parents[1] / "scripts" / "bench_speed.py"), run_name="bench_speed")
+    script["main"](["--duration", "0.05", "--sizes", "16", "--no-memory", "--no-profile", "--json"])
+    result = json.loads(capsys.readouterr().out)
+    assert set(result["targets_met"]) == {"scalar twin / Pendulum-v1 >= 1"}  # no N=4096 line asked
 
 
 def test_profile_names_the_physics(capsys):
@@ -35,7 +44,7 @@ def test_profile_names_the_physics(capsys):
 
 
 def test_cli_bench_speed_prints_json(capsys):
-    assert main(["bench-speed", "--duration", "0.05", "--sizes", "8", "--no-memory", "--no-profile", "--json"]) == 0
+    assert main(["bench-speed", "--duration", "0.05", "--sizes", "8", "--no-memory", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert [f["num_envs"] for f in out["figures"]] == [1, 1, 1, 256, 8]
 

@@ -53,6 +53,7 @@ def test_every_member_is_calibrated():
     assert set(MEMBERS) <= set(PROFILES), "run scripts/calibrate_twin.py"
 
 
+@pytest.mark.slow
 def test_nominal_settles_in_the_papers_time(numbers_of):
     """The settling definition (dea_gym.experiments) gives the paper's 0.30 s on the paper's own
     Eq. (1): the paper says its experiment and its Eq. (1) simulation agree on about 0.30 s."""
@@ -60,6 +61,7 @@ def test_nominal_settles_in_the_papers_time(numbers_of):
     assert nominal_settling() == numbers_of("nominal")["settling_time"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("member", MEMBERS)
 @pytest.mark.parametrize("row", ROWS, ids=[r.key for r in ROWS])
 def test_reproduction_lands_in_the_paper_band(numbers_of, member, row):
@@ -163,10 +165,10 @@ def test_default_env_is_the_randomised_twin():
     base = env.unwrapped
     assert base.plant_name == "twin" and base.randomization is not None
     env.reset(seed=1)
-    mu1 = base.plant.p.mu
+    mu1 = base.plant.membrane.mu
     env.reset(seed=2)
-    assert base.plant.p.mu != mu1
-    assert base.plant.p.visco_mu != PROFILES["twin"].membrane.visco_mu
+    assert base.plant.membrane.mu != mu1
+    assert base.plant.membrane.visco_mu != PROFILES["twin"].membrane.visco_mu
     fixed = DEAActuatorEnv(plant="twin", randomize=False)
     fixed.reset(seed=3)
     assert fixed.plant.config == PROFILES["twin"]
@@ -186,6 +188,7 @@ def test_breakdown_ends_the_episode():
     assert terminated and failure_name(info["failure"]) == "breakdown"
 
 
+@pytest.mark.slow
 def test_random_actions_never_produce_nan():
     """10^5 random-action steps over randomised twin plants: finite observations and rewards."""
     env = gym.make("DEAActuator-v0")

@@ -181,6 +181,12 @@ class SB3Agent(Agent):
         # Both read the reference's preview in the observation (1-50 ms ahead); a residual agent's
         # feedforward is Eq. (2) of the paper's model over the whole reference.
         self.knowledge = Knowledge(model="paper Eq. (1)" if self._residual else "none", preview=True)
+        self.summary = (
+            "SB3 policies correcting the feedforward's action"
+            if self._residual
+            else "stable-baselines3 policies from scratch (committed models, one per training seed)"
+        )
+        self.feedback = True
         expected = observation_shape(residual_scale is not None)
         if (policy.observation_size,) != expected:
             raise ValueError(

@@ -19,7 +19,8 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecNormalize
 
 from baselines.rl.hyperparams import Hyperparams
 from baselines.rl.residual import ResidualRows, feedforward_actions, residual_observation_space
-from dea_gym.envs.dea_actuator import ERROR_COST_CAP, OBS_MEASURED, OBS_MEASURED_PREV, X_SCALE
+from dea_gym.envs.core import ERROR_COST_CAP, X_SCALE
+from dea_gym.envs.dea_actuator import OBS_MEASURED, OBS_MEASURED_PREV
 from dea_gym.envs.sb3 import BatchedVecEnv, SB3VecEnv
 
 

@@ -23,16 +23,8 @@ import numpy as np
 from gymnasium import spaces
 
 from baselines.feedforward import feedforward_voltages
-from dea_gym.envs.dea_actuator import (
-    ERROR_SCALE,
-    N_OBS,
-    OBS_MEASURED,
-    OBS_MEASURED_PREV,
-    OBS_REFERENCE,
-    X_CENTER,
-    X_SCALE,
-    voltage_to_action,
-)
+from dea_gym.envs.core import ERROR_SCALE, X_CENTER, X_SCALE
+from dea_gym.envs.dea_actuator import N_OBS, OBS_MEASURED, OBS_MEASURED_PREV, OBS_REFERENCE, voltage_to_action
 from dea_gym.physics.jit import ENABLED, clip, numba
 from dea_gym.physics.params import MembraneParams
 from dea_gym.tasks import Trajectory

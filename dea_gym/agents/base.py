@@ -162,14 +162,19 @@ class Agent(ABC):
     of ``DEAActuator-v0`` to actions.
 
     Subclasses set ``name`` (a short label; the benchmark names an agent by how it was asked for),
-    ``knowledge`` (what they know, :class:`Knowledge`) and, if they need earlier attempts of the
-    same task on the same plant (as iterative learning control does), ``trials``: how many (the
-    leaderboard marks such agents). ``stats`` is reported with the metrics.
+    ``knowledge`` (what they know, :class:`Knowledge`), ``summary`` and ``feedback`` (what the
+    agents table of the docs says of them) and, if they need earlier attempts of the same task on
+    the same plant (as iterative learning control does), ``trials``: how many (the leaderboard
+    marks such agents). ``stats`` is reported with the metrics.
     """
 
     name: str = "agent"
     trials: int = 0
     knowledge: Knowledge = Knowledge()
+    summary: str = ""
+    """What it is, in a sentence (Markdown): the agents table's "what it is"."""
+    feedback: bool | None = None
+    """Whether it acts on the sensor's readings during the episode (``None``: not declared)."""
 
     def __init__(self) -> None:
         self.stats: dict[str, float] = {}

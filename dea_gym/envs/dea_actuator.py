@@ -14,9 +14,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from dea_gym.envs import core
+from dea_gym.envs.core import OBS_LIMIT, EpisodeRow, episode_e_rms, scaled
 from dea_gym.hardware import V_MAX
 from dea_gym.physics import model
-from dea_gym.physics.jit import clip, jitable, select
+from dea_gym.physics.jit import clip
 from dea_gym.physics.model import FAILURES
 from dea_gym.physics.params import PAPER, MembraneParams
 from dea_gym.plant import (
@@ -31,23 +33,8 @@ from dea_gym.plant import (
 )
 from dea_gym.tasks import TRAIN_DURATION, Sampled, Trajectory, get_task, load_trajectory, sample_training_task
 
-X_CENTER = 55e-6
-"""Displacement mapped to 0 in the observation, m (the middle of the paper's 110 um range)."""
-X_SCALE = 55e-6
-"""Displacement per unit of observation, m: the paper's range maps to [-1, 1]."""
-OBS_LIMIT = 64.0
-"""Bound of the displacement entries of the observation (3.5 mm); values beyond are clipped."""
 PREVIEW = (1e-3, 2e-3, 5e-3, 10e-3, 20e-3, 50e-3)
 """Times ahead (s) at which the observation previews the reference."""
-ERROR_SCALE = 10e-6
-"""Tracking error (m) that costs 1 per step in the reward."""
-ERROR_COST_CAP = 100.0
-"""Largest tracking cost per step (an error of 100 um), so a wild policy's returns stay bounded."""
-EFFORT_WEIGHT = 0.01
-"""Weight of the squared action change in the reward."""
-WORST_STEP_COST = ERROR_COST_CAP + EFFORT_WEIGHT * 2.0**2
-"""The most a period can cost without a failure: the capped tracking cost and the largest action
-change (from -1 to 1). A failure costs it for the failed period and every period left."""
 REACH_TOLERANCE = 1e-6
 """How far (m) a reference may leave what the amplifier can hold before the env warns: 1 um, below
 the paper's smallest tracking error (2.7 um), so what it warns about shows in the metrics."""
@@ -134,7 +121,7 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
 
     the most the failed period and every period left could have cost. So a failure never pays: an
     episode that fails at period ``k`` returns no more than any episode with the same first
-    ``k - 1`` periods that runs to the end (``dea_gym.envs.dea_actuator.step_reward``, the one rule
+    ``k - 1`` periods that runs to the end (``dea_gym.envs.core.reward``, the one rule
     of this env and the vector env; a vector env with a longer ``max_episode_steps`` counts ``N``
     to it; a longer ``TimeLimit`` wrapped around this env is not seen: a failure past the
     reference's end costs ``c_max``).
@@ -179,8 +166,12 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
       Samples with NaN, repeated or decreasing times, or displacements beyond 1 mm (a file in um)
       raise ``ValueError``; a reference below 0 um or above what 10 kV holds on the plant's
       calibrated instance gives a ``UserWarning`` (the episode runs with it as given).
-    - ``plant``: a profile name, ``"twin"`` (default: the calibrated digital twin) or ``"nominal"``
-      (exactly Eq. (1), ideal hardware), or a ``dea_gym.plant.PlantConfig``.
+    - ``plant``: a profile name of ``dea_gym.plant.PROFILES``: ``"twin"`` (default: the calibrated
+      digital twin), ``"twin-offset"`` or ``"twin-creep"`` (the ensemble's other readings of the
+      paper), ``"nominal"`` (exactly Eq. (1) with the paper's parameters, ideal hardware), the twin
+      changed beyond the training ranges (``"ood-heavy"``, ``"ood-aged"``, ``"ood-visco"``,
+      ``"ood-slow-amp"``, ``"ood-noisy"``, ``"ood-late"``) or disturbed (``"twin+load-step"``, ...);
+      or a ``dea_gym.plant.PlantConfig``.
     - ``dt``: control period, s, in ``[1e-6, 0.01]``. Default ``1e-3``.
     - ``randomize``: ``True`` (default: the ranges of ``dea_gym.plant.DEFAULT_RANGES``), ``False``
       (the profile's calibrated instance), or a dict ``{field: (low, high)}`` of scale factors for
@@ -298,9 +289,7 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         high = OBS_HIGH.astype(np.float32)
         self.observation_space = spaces.Box(-high, high, dtype=np.float32)
         self._k = 0
-        self._squared_errors = 0.0
-        self._action = -1.0
-        self._x_meas = self._x_meas_prev = 0.0
+        self._row: EpisodeRow = core.initial(0.0)
         self._history: list[tuple[float, float, float, float]] = []
         self._fig = None
 
@@ -341,9 +330,7 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
             config = self.randomization.apply(config, factors, checked=False)
         self.plant = Plant(config, rng=self.np_random)
         self._k = 0
-        self._squared_errors = 0.0
-        self._action = -1.0
-        self._x_meas = self._x_meas_prev = self.plant.measure()
+        self._row = core.initial(self.plant.measure())
         self._next_references(0)
         self._history = []
         self._record()
@@ -353,23 +340,25 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         a = _validate_action(action)
         plant = self.plant
         alive = plant.failure is None
+        reading = self._row.x_meas
         if alive:
             plant.step(action_to_voltage(a), self.dt)
             self._k += 1
-            self._x_meas_prev, self._x_meas = self._x_meas, plant.measure()
+            reading = plant.measure()
             row = self._k - self._ref_start
             if row == REFERENCE_CHUNK:
                 self._next_references(self._k)
             else:
                 self._x_ref, self._ref_obs = self._x_ref_rows[row], self._ref_obs_rows[row]
-            self._squared_errors += (plant.x - self._x_ref) ** 2
-            self._record()
         failed = alive and plant.failure is not None
-        reward = step_reward(plant.x, self._x_ref, a, self._action, failed, self._k, self.max_episode_steps)
-        self._action = a
+        reward = core.reward(plant.x, self._x_ref, a, self._row.action, failed, self._k, self.max_episode_steps)
+        self._row = core.transition(self._row, alive, reading, plant.x, self._x_ref, a)
+        if alive:
+            self._record()
         if self.render_mode == "human":
             self.render()
-        return self._observation(), float(reward), plant.failure is not None, False, self._info()
+        terminated = bool(core.terminated(plant.failure_code))
+        return self._observation(), float(reward), terminated, False, self._info()
 
     def render(self):
         if self.render_mode is None:
@@ -411,17 +400,17 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         self._ref_start, self._x_ref, self._ref_obs = k, self._x_ref_rows[0], self._ref_obs_rows[0]
 
     def _observation(self) -> np.ndarray:
-        return np.array(observation_entries(self._x_meas, self._x_meas_prev, self._ref_obs, self._action), np.float32)
+        return np.array(core.observation(self._row, self._ref_obs), np.float32)
 
     def _info(self) -> dict[str, Any]:
         return {
             "t": self.t,
             "x": float(self.plant.x),
-            "x_meas": float(self._x_meas),
+            "x_meas": float(self._row.x_meas),
             "x_ref": self._x_ref,
             "voltage": float(self.plant.voltage),
             "failure": int(self.plant.failure_code),
-            "e_rms": float(episode_e_rms(self._squared_errors, self._k)),
+            "e_rms": float(episode_e_rms(self._row.squared_errors, self._k)),
         }
 
     def _record(self) -> None:
@@ -493,51 +482,6 @@ def voltage_to_action(voltage, v_max: float = V_MAX):
     """The action for a voltage (V; a float or an array), the inverse of :func:`action_to_voltage`
     on ``[0, v_max]``, clipped to ``[-1, 1]``."""
     return clip(2.0 * voltage / v_max - 1.0, -1.0, 1.0)
-
-
-@jitable
-def scaled(x):
-    """Displacements (m, a float or an array) as the observation shows them:
-    ``(x - X_CENTER) / X_SCALE``, clipped to ``+-OBS_LIMIT``."""
-    return clip((x - X_CENTER) / X_SCALE, -OBS_LIMIT, OBS_LIMIT)
-
-
-@jitable
-def observation_entries(x_meas, x_meas_prev, scaled_refs: tuple, action) -> tuple:
-    """The entries of an observation in the order of the ``OBS_*`` indices: the measured
-    displacements now and one period earlier (as :func:`scaled`), the references (a tuple of one
-    per ``REFERENCE_OFFSETS``, already :func:`scaled`) and the previous action (in [-1, 1]). The one
-    place that lays an observation out: the scalar env makes its array of them, the vector env's
-    compiled step writes them into each sub-env's row (on floats, or on arrays of sub-envs)."""
-    return (scaled(x_meas), scaled(x_meas_prev)) + scaled_refs + (action,)
-
-
-@jitable
-def tracking_reward(x, x_ref, action, prev_action):
-    """The reward of a period without failure (see the env's docstring) for true displacement ``x``
-    and reference ``x_ref`` (m), on floats or arrays:
-    ``-min((e / ERROR_SCALE)^2, ERROR_COST_CAP) - EFFORT_WEIGHT (a - a_prev)^2``."""
-    error = (x - x_ref) / ERROR_SCALE
-    return -clip(error * error, 0.0, ERROR_COST_CAP) - EFFORT_WEIGHT * (action - prev_action) ** 2
-
-
-@jitable
-def step_reward(x, x_ref, action, prev_action, failed, period, max_steps):
-    """The reward of period ``period`` (1 for the first) of an episode of ``max_steps`` periods, the
-    one rule of the scalar and the vector env (on floats, or on arrays of sub-envs):
-    :func:`tracking_reward`, or, if the plant failed in this period (``failed``),
-    ``-WORST_STEP_COST (max(max_steps - period, 0) + 1)``: the failed period and every period the
-    episode had left cost the most a period can cost. So a failed episode returns no more than any
-    episode that shares its earlier periods and does not fail."""
-    periods_left = clip((max_steps - period) * 1.0, 0.0, max_steps * 1.0) + 1.0
-    return select(failed, -WORST_STEP_COST * periods_left, tracking_reward(x, x_ref, action, prev_action))
-
-
-@jitable
-def episode_e_rms(squared_errors, periods):
-    """The rms tracking error (um) of the periods so far, from the sum of their squared true errors
-    (m^2): ``info["e_rms"]``, 0 before the first period (on floats or arrays of sub-envs)."""
-    return select(periods > 0, np.sqrt(squared_errors / np.maximum(periods, 1)) / 1e-6, 0.0)
 
 
 def failure_name(code: int) -> str | None:

@@ -5,8 +5,8 @@ builds :class:`DEAActuatorVectorEnv`. Sub-env ``i`` is the scalar env (same argu
 defaults) seeded with ``seed + i``: it draws its own plant (``randomize``), reference
 (``task="train"``) and sensor noise from its own generator, in the scalar env's order, so N sub-envs
 reproduce N scalar envs. The physics is :class:`dea_gym.plant.Plant` on a batch configuration (its
-array fields hold one value per sub-env); sensor reading, observation scaling and reward are the
-functions the scalar env calls.
+array fields hold one value per sub-env); the transition after it is :mod:`dea_gym.envs.core`, which the
+scalar env calls too.
 
 Autoreset follows Gymnasium's default ``NEXT_STEP`` mode: the step after a sub-env terminated or
 truncated resets it and returns its first observation, reward 0 and both flags false. ``DISABLED``
@@ -23,8 +23,8 @@ end of an episode (:class:`~dea_gym.envs.vector_buffers.NoiseBuffer`).
 
 A step is two compiled calls when numba is installed: the plant's period
 (:func:`dea_gym.plant.period.step_batch`) and :func:`_step_result` of every sub-env (sensor reading,
-reward, flags, observation), a function that Python runs on index arrays without numba, with the
-same numbers.
+reward, flags, observation: the functions of :mod:`dea_gym.envs.core` on each sub-env's row), a
+function that Python runs on index arrays without numba, with the same numbers.
 
 Memory per sub-env at the default ``reference_chunk`` of 512: the window (562 references, 4.4 KiB)
 and the noise (4 KiB), plus the trajectory, the generator, the plant's parameters and state: about
@@ -43,16 +43,9 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from dea_gym.envs.dea_actuator import (
-    REFERENCE_OFFSETS,
-    DEAActuatorEnv,
-    action_to_voltage,
-    episode_e_rms,
-    observation_entries,
-    real_array,
-    scaled,
-    step_reward,
-)
+from dea_gym.envs import core
+from dea_gym.envs.core import EpisodeRow, episode_e_rms, scaled
+from dea_gym.envs.dea_actuator import REFERENCE_OFFSETS, DEAActuatorEnv, action_to_voltage, real_array
 from dea_gym.envs.vector_buffers import NoiseBuffer, ReferenceWindows
 from dea_gym.hardware import reading
 from dea_gym.physics.jit import ENABLED, batch_shares, clip, jitable, kernel, numba, replaced, select
@@ -106,7 +99,7 @@ class DEAActuatorVectorEnv(VectorEnv):
         if self.max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be a positive integer; got {max_episode_steps!r}")
         self._horizon = max(self.max_episode_steps, self.template.max_episode_steps)
-        """The ``N`` of a failure's cost (:func:`step_reward`): the reference's periods, as the scalar
+        """The ``N`` of a failure's cost (:func:`core.reward`): the reference's periods, as the scalar
         env's, or the time limit if it is longer."""
         self.chunk = int(reference_chunk)
         self.metadata = {**self.metadata, "autoreset_mode": autoreset_mode}
@@ -123,10 +116,8 @@ class DEAActuatorVectorEnv(VectorEnv):
         self._rows = np.arange(n)
         self._k = np.zeros(n, dtype=np.int64)
         self._elapsed = np.zeros(n, dtype=np.int64)
-        self._action = np.full(n, -1.0)
-        self._x_meas = np.zeros(n)
-        self._x_meas_prev = np.zeros(n)
-        self._squared_errors = np.zeros(n)
+        self.episodes = EpisodeRow(np.zeros(n), np.zeros(n), np.zeros(n), np.full(n, core.INITIAL_ACTION))
+        """Every sub-env's :class:`~dea_gym.envs.core.EpisodeRow`, an array per field."""
         self._autoreset = np.zeros(n, dtype=bool)
         self.references = ReferenceWindows(n, self.chunk, self.dt)
         self.noise = NoiseBuffer(n, self.chunk, noisy=bool(np.any(base.sensor.noise > 0.0)))
@@ -166,7 +157,7 @@ class DEAActuatorVectorEnv(VectorEnv):
         self._begin_episodes(rows, [seeds[i] for i in rows])
         self._prepare(mask, rows)
         # The other sub-envs show what they showed: held (not alive), with their previous action.
-        out = self._observe(self._action.copy(), alive=np.zeros(self.num_envs, dtype=bool), new=mask)
+        out = self._observe(self.episodes.action.copy(), alive=np.zeros(self.num_envs, dtype=bool), new=mask)
         self._autoreset[rows] = False
         self._started = self._started or bool(mask.all())
         return out.obs, self._info(out.x_ref)
@@ -219,10 +210,7 @@ class DEAActuatorVectorEnv(VectorEnv):
             elapsed=self._elapsed,
             lag=self.references.lag,
             a=a,
-            x_meas=self._x_meas,
-            x_meas_prev=self._x_meas_prev,
-            squared_errors=self._squared_errors,
-            action=self._action,
+            episodes=self.episodes,
             window=self.references.window,
             obs=np.empty((n, self.single_observation_space.shape[0]), dtype=np.float32),
             reward=np.empty(n),
@@ -263,7 +251,6 @@ class DEAActuatorVectorEnv(VectorEnv):
         mask[rows] = True
         self.plant.reset_members(mask)
         self._k[rows] = self._elapsed[rows] = 0
-        self._action[rows] = -1.0
 
     def _prepare(self, active: np.ndarray, new: np.ndarray) -> None:
         """Fill the reference windows and draw the noise: of every ``active`` sub-env (a boolean
@@ -284,11 +271,11 @@ class DEAActuatorVectorEnv(VectorEnv):
         info = {
             "t": self._k * self.dt,
             "x": np.asarray(plant.x, dtype=np.float64),
-            "x_meas": self._x_meas.copy(),
+            "x_meas": self.episodes.x_meas.copy(),
             "x_ref": x_ref,
             "voltage": np.asarray(plant.voltage, dtype=np.float64) + 0.0,
             "failure": plant.failure_code.astype(np.int64),
-            "e_rms": episode_e_rms(self._squared_errors, self._k),
+            "e_rms": episode_e_rms(self.episodes.squared_errors, self._k),
         }
         every = np.ones(self.num_envs, dtype=bool)
         return {**info, **{f"_{key}": every for key in info}}
@@ -323,14 +310,8 @@ class _StepArrays(NamedTuple):
     """Periods that a failed sub-env has fallen behind the phase of the reference windows."""
     a: np.ndarray
     """The actions, clipped to [-1, 1]."""
-    x_meas: np.ndarray
-    """Measured displacement now, m (updated)."""
-    x_meas_prev: np.ndarray
-    """Measured displacement one period earlier, m (updated)."""
-    squared_errors: np.ndarray
-    """Sum of the squared true tracking errors of the episode's periods, m^2 (updated)."""
-    action: np.ndarray
-    """The previous action (updated to this one)."""
+    episodes: EpisodeRow
+    """Every sub-env's episode row, an array per field (updated)."""
     window: np.ndarray
     """The reference windows, m."""
     obs: np.ndarray
@@ -353,30 +334,27 @@ def _step_result(i, m: _StepArrays, resolution, phase, stride, columns, max_step
     both flags false; one that had failed (not ``m.alive``) holds its readings. Its references
     are in row ``(phase - lag) * stride`` of the windows, laid out as ``(stride, columns)`` say
     (:func:`reference_layout`). ``max_steps`` truncates the episode; a failure costs the periods
-    left of ``horizon`` (:func:`step_reward`)."""
+    left of ``horizon`` (:func:`core.reward`)."""
     new = m.new[i]
     moved = select(new, False, m.alive[i])
     z = m.normals[clip(m.noise_start[i] + m.noise_used[i], 0, m.normals.shape[0] - 1), i]
     now = reading(m.delayed[i], z, m.noise[i], resolution, m.offset[i])
-    prev = select(new, now, select(moved, m.x_meas[i], m.x_meas_prev[i]))
-    now = select(new | moved, now, m.x_meas[i])
-    m.x_meas_prev[i] = prev
-    m.x_meas[i] = now
     m.noise_used[i] += select(new | moved, 1, 0)
     t = (phase - m.lag[i]) * stride
     x_ref = m.window[t, i]
     m.x_ref[i] = x_ref
-    m.squared_errors[i] = select(new, 0.0, m.squared_errors[i] + select(moved, (m.x[i] - x_ref) ** 2, 0.0))
+    e = m.episodes
+    row = EpisodeRow(e.x_meas[i], e.x_meas_prev[i], e.squared_errors[i], e.action[i])
     failed = m.alive[i] & (m.codes[i] > 0)
-    m.reward[i] = select(new, 0.0, step_reward(m.x[i], x_ref, m.a[i], m.action[i], failed, m.elapsed[i], horizon))
-    action = select(new, -1.0, m.a[i])
-    m.action[i] = action
-    m.terminated[i] = select(new, False, m.codes[i] > 0)
+    m.reward[i] = select(new, 0.0, core.reward(m.x[i], x_ref, m.a[i], row.action, failed, m.elapsed[i], horizon))
+    row = core.chosen(new, core.initial(now), core.transition(row, moved, now, m.x[i], x_ref, m.a[i]))
+    e.x_meas[i], e.x_meas_prev[i], e.squared_errors[i], e.action[i] = row
+    m.terminated[i] = select(new, False, core.terminated(m.codes[i]))
     m.truncated[i] = select(new, False, m.elapsed[i] >= max_steps)
     refs = _REFERENCE_ZEROS
     for j in range(len(refs)):
         refs = replaced(refs, j, scaled(m.window[t + columns[j], i]))
-    entries = observation_entries(now, prev, refs, action)
+    entries = core.observation(row, refs)
     for j in range(len(entries)):
         m.obs[i, j] = entries[j]
 

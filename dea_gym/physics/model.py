@@ -13,6 +13,7 @@ since the frames are fixed), its rate, and one internal stretch ``q_k`` per visc
 from __future__ import annotations
 
 import math
+from enum import IntEnum
 
 import numpy as np
 
@@ -103,18 +104,33 @@ def part_b_tension(lam, p: MembraneParams):
     return nominal_stress(2.0 * p.prestretch1 - lam, p)
 
 
-FAILURES = ("breakdown", "loss_of_tension", "numerical")
-"""Physical failures that end an episode, as :func:`failure_code` numbers them (from 1; 0: none)."""
+class FailureCode(IntEnum):
+    """What :func:`failure_code` finds (``info["failure"]`` of the env): the physical failures that
+    end an episode, numbered from 1, and ``NONE``."""
+
+    NONE = 0
+    BREAKDOWN = 1
+    """The true field in Part A above the breakdown field."""
+    LOSS_OF_TENSION = 2
+    """Part B slack, or Part A's stretch at or below 0."""
+    NUMERICAL = 3
+    """A non-finite state: the step is discarded."""
+
+
+FAILURES = tuple(code.name.lower() for code in FailureCode if code)
+"""The failures' names in the order of their numbers: ``("breakdown", "loss_of_tension", "numerical")``."""
 
 
 @jitable
 def failure_code(lam, lam_dot, voltage, p: MembraneParams, breakdown_field):
-    """Which of ``FAILURES`` the membrane is in (its number from 1; 0: none) at stretch ``lam``, rate
-    ``lam_dot`` and ``voltage``: a non-finite state (3) before Part B slack or the stretch of Part A
-    at or below 0 (2), before a true field in Part A above ``breakdown_field`` (1). Numbers or arrays."""
-    code = select(electric_field(voltage, lam, p) > breakdown_field, 1, 0)
-    code = select((lam <= 0.0) | (part_b_tension(lam, p) <= 0.0), 2, code)
-    return select(isfinite(lam) & isfinite(lam_dot), code, 3)
+    """Which :class:`FailureCode` the membrane is in at stretch ``lam``, rate ``lam_dot`` and
+    ``voltage``: a non-finite state before Part B slack or the stretch of Part A at or below 0,
+    before a true field in Part A above ``breakdown_field``. Numbers or arrays."""
+    code = select(
+        electric_field(voltage, lam, p) > breakdown_field, FailureCode.BREAKDOWN.value, FailureCode.NONE.value
+    )
+    code = select((lam <= 0.0) | (part_b_tension(lam, p) <= 0.0), FailureCode.LOSS_OF_TENSION.value, code)
+    return select(isfinite(lam) & isfinite(lam_dot), code, FailureCode.NUMERICAL.value)
 
 
 @jitable

@@ -161,7 +161,7 @@ class MembraneParams:
         return init_field_names(cls)
 
 
-def replace_valid(obj: T, **changes: Any) -> T:
+def replace_unchecked(obj: T, **changes: Any) -> T:
     """``dataclasses.replace`` of a frozen dataclass without the checks of its ``__post_init__``,
     for values already known to be valid; its derived fields are recomputed (its ``_derive()``
     where it has one), so it is the object the checked path makes. For the plants of a randomised

@@ -1,13 +1,15 @@
 """One control period of a plant, rig and membrane together, as :class:`dea_gym.plant.Plant` steps it.
 
-The demanded voltage goes through the DAC and the amplifier (:func:`drive`), RK4 integrates Eq. (1)
-over the period (:func:`dea_gym.physics.integrator.advance`), the failure check classifies the new
-state (:func:`dea_gym.physics.model.failure_code`) and the sensor's delay line takes the new
-displacement (the sensor reads it with :func:`dea_gym.hardware.reading`). Python runs these
-functions as they are, on floats or arrays. With numba installed, :func:`step_one` runs them
-compiled for one plant and :func:`step_batch` for every member of a batch, with the same numbers:
-there the loop over members is the innermost, each member's state a tuple held in registers, so
-it vectorises (SIMD), and the members are split over the cores.
+:func:`one_period` is the period: the demanded voltage goes through the DAC and the amplifier
+(:func:`drive`), RK4 integrates Eq. (1) over the period (:func:`dea_gym.physics.integrator.advance`)
+and the failure check classifies the new state (:func:`dea_gym.physics.model.failure_code`);
+:func:`committed` says whether the plant takes the new state. The sensor's delay line then takes
+the new displacement (the sensor reads it with :func:`dea_gym.hardware.reading`). Python runs these
+functions as they are, on floats or arrays of members. With numba installed, :func:`step_one` runs
+them compiled for one plant and :func:`step_batch` for every member of a batch (a
+:class:`BatchStep`), with the same numbers: there the loop over members is the innermost of each
+part of the period (the RK4 substeps of :func:`one_period` outside it), each member's state a
+tuple held in registers, so it vectorises (SIMD), and the members are split over the cores.
 """
 
 from __future__ import annotations
@@ -19,7 +21,8 @@ import numpy as np
 from dea_gym.hardware import quantized, slewed
 from dea_gym.physics import model
 from dea_gym.physics.integrator import advance, lagged, rk4_substep
-from dea_gym.physics.jit import ENABLED, batch_shares, clip, jitable, kernel, numba, replaced
+from dea_gym.physics.jit import ENABLED, batch_shares, clip, jitable, kernel, numba, replaced, select
+from dea_gym.physics.model import FailureCode
 from dea_gym.physics.params import MembraneParams
 
 
@@ -54,11 +57,38 @@ def drive(command, voltage, rig: Rig) -> tuple:
     return u, u
 
 
+@jitable
+def one_period(state: tuple, voltage, command, decays, end_decay, p, rig: Rig, h, load) -> tuple:
+    """One period of a plant (floats) or of the members of a batch (arrays, one entry per member):
+    ``state`` the tuple ``(lam, lam_dot, q_1, ...)``, ``voltage`` the amplifier's output at its
+    start, ``command`` the demand (V), ``decays`` the amplifier's lag at the RK4 stages (one row of
+    3 per substep) and ``end_decay`` at the period's end, ``p`` the membrane (a
+    :class:`~dea_gym.physics.params.MembraneParams` or :class:`MembraneNumbers`), ``h`` the substep (s),
+    ``load`` the external force on the mass (N). Returns the new state, the output at the period's
+    end and the new state's :class:`~dea_gym.physics.model.FailureCode`; :func:`committed` says
+    whether the plant takes them."""
+    v0, u = drive(command, voltage, rig)
+    new = advance(state, v0, u, decays, p, h, load)
+    v = lagged(v0, u, end_decay)
+    return new, v, model.failure_code(new[0], new[1], v, p, rig.breakdown_field)
+
+
+@jitable
+def committed(code_before, code) -> tuple:
+    """The failure code after a period and whether the plant takes the period's new state, for a
+    plant with ``code_before`` before it and ``code`` from :func:`one_period` (numbers or arrays):
+    a plant that had failed holds still and keeps its code; a non-finite step is discarded (the
+    plant holds still, ``NUMERICAL`` recorded); otherwise it takes the new state, and any failure
+    the state shows is recorded."""
+    failed_before = code_before != FailureCode.NONE
+    return select(failed_before, code_before, code), select(failed_before, False, code != FailureCode.NUMERICAL)
+
+
 MAX_COMPILED_BRANCHES = 8
 """The compiled kernels take up to this many Maxwell branches (a plant with more runs in Python)."""
 
 
-class Constants(NamedTuple):
+class MembraneNumbers(NamedTuple):
     """What the physics reads of :class:`MembraneParams`, as one period steps it: plain numbers (or
     arrays, one value per member of a batch) and tuples of the branches' moduli and times. The
     compiled kernels get them by value (no array to reference-count), their branches padded to
@@ -88,8 +118,8 @@ class Constants(NamedTuple):
         return len(self.visco_mu)
 
 
-SCALARS = Constants._fields[:-2]
-"""The fields of :class:`Constants` that hold one number: rows ``0 .. len(SCALARS) - 1`` of :func:`pack`;
+SCALARS = MembraneNumbers._fields[:-2]
+"""The fields of :class:`MembraneNumbers` that hold one number: rows ``0 .. len(SCALARS) - 1`` of :func:`pack`;
 the branches' moduli and then their times follow, :func:`branch_rows` rows each."""
 _SCALAR_ZEROS = (0.0,) * len(SCALARS)
 _BRANCH_ZEROS = (0.0,) * MAX_COMPILED_BRANCHES
@@ -111,7 +141,7 @@ def branch_rows(p: MembraneParams) -> int:
 
 def pack(p: MembraneParams, size: int = 1) -> np.ndarray:
     """The parameters of a plant (``size`` 1) or of a batch of ``size`` members as one float array
-    of shape ``(fields, members)``, in the order of :class:`Constants`: a row per :data:`SCALARS`,
+    of shape ``(fields, members)``, in the order of :class:`MembraneNumbers`: a row per :data:`SCALARS`,
     then the branches' moduli and their times, each padded to :func:`branch_rows`."""
     pad = branch_rows(p) - p.n_branches
     values = [getattr(p, f) for f in SCALARS]
@@ -123,12 +153,12 @@ def pack(p: MembraneParams, size: int = 1) -> np.ndarray:
     return packed
 
 
-def unpacked(packed: np.ndarray, n_branches: int) -> Constants:
-    """The :class:`Constants` of a :func:`pack` array, each field a view of its rows (one value per
+def membrane_views(packed: np.ndarray, n_branches: int) -> MembraneNumbers:
+    """The :class:`MembraneNumbers` of a :func:`pack` array, each field a view of its rows (one value per
     member), with ``n_branches`` branches: what the Python path steps a batch with. The views see
     what is later written into ``packed``."""
     n, rows = len(SCALARS), (len(packed) - len(SCALARS)) // 2
-    return Constants(
+    return MembraneNumbers(
         *packed[:n],
         visco_mu=tuple(packed[n : n + n_branches]),
         visco_tau=tuple(packed[n + rows : n + rows + n_branches]),
@@ -145,11 +175,51 @@ def _column(c, start, i, zeros: tuple) -> tuple:
 
 
 @jitable
-def _unpack(c, i) -> Constants:
+def _member(c, i) -> MembraneNumbers:
     """Member ``i`` of an array from :func:`pack` (of a compilable membrane), for the compiled kernels."""
     n = len(_SCALAR_ZEROS)
     visco_mu = _column(c, n, i, _BRANCH_ZEROS)
-    return Constants(*_column(c, 0, i, _SCALAR_ZEROS), visco_mu, _column(c, n + len(_BRANCH_ZEROS), i, _BRANCH_ZEROS))
+    return MembraneNumbers(
+        *_column(c, 0, i, _SCALAR_ZEROS), visco_mu, _column(c, n + len(_BRANCH_ZEROS), i, _BRANCH_ZEROS)
+    )
+
+
+class BatchStep(NamedTuple):
+    """What one period of a batch reads and writes (:func:`step_batch`): arrays of one column per
+    member, the rig and the state's length as plain tuples (numba types a named one much slower)."""
+
+    state: np.ndarray
+    """The members' states, ``(n, batch)``: updated."""
+    voltage: np.ndarray
+    """The amplifier's outputs, ``(batch,)``: updated."""
+    codes: np.ndarray
+    """The failure codes (:class:`~dea_gym.physics.model.FailureCode`), ``(batch,)``: updated."""
+    command: np.ndarray
+    """The demanded outputs, V, ``(batch,)``."""
+    decays: np.ndarray
+    """The amplifier's lag at the RK4 stages, ``(substeps, 3, batch)``."""
+    end_decay: np.ndarray
+    """The amplifier's lag at the period's end, ``(batch,)``."""
+    membranes: np.ndarray
+    """The membranes, from :func:`pack`."""
+    rig: tuple
+    """The values of a :class:`Rig`."""
+    h: float
+    """The RK4 substep, s."""
+    load: np.ndarray
+    """The external forces on the masses, N, ``(batch,)``."""
+    zeros: tuple
+    """A tuple of ``n`` zeros: it fixes the state's length when compiling."""
+    past: np.ndarray
+    """The sensor's delay line, one row per period: row ``head`` takes the new displacements."""
+    head: int
+    """The row of ``past`` that the period writes."""
+    x: np.ndarray
+    """Out: the new displacements, m, ``(batch,)``."""
+    drives: np.ndarray
+    """Scratch, ``(3, batch)``: each member's output at the start, demand and output at the end."""
+    new: np.ndarray
+    """Scratch, like ``state``: the period's new states."""
 
 
 if ENABLED:
@@ -161,138 +231,81 @@ if ENABLED:
         command: float,
         decays: np.ndarray,
         end_decay: float,
-        constants: np.ndarray,
+        packed: np.ndarray,
         rig: tuple,
         h: float,
         load: float,
     ) -> tuple[tuple, float, int]:
-        """One period of one plant (``state`` a tuple of floats, ``voltage`` the amplifier's output,
-        ``decays`` of shape ``(substeps, 3)``, ``constants`` from :func:`pack`, ``rig`` the values of
-        a :class:`Rig` as a plain tuple: numba types a named one much slower, ``load`` the external
-        force on the mass, N): the new state, the output at the period's end and the new state's
-        :func:`model.failure_code`."""
-        rig = Rig(*rig)
-        p = _unpack(constants, 0)
-        v0, u = drive(command, voltage, rig)
-        new = advance(state, v0, u, decays, p, h, load)
-        v = lagged(v0, u, end_decay)
-        return new, v, model.failure_code(new[0], new[1], v, p, rig.breakdown_field)
+        """:func:`one_period` of one plant, compiled (``state`` a tuple of floats, ``decays`` of
+        shape ``(substeps, 3)``, ``packed`` from :func:`pack`, ``rig`` the values of a
+        :class:`Rig` as a plain tuple: numba types a named one much slower)."""
+        return one_period(state, voltage, command, decays, end_decay, _member(packed, 0), Rig(*rig), h, load)
 
     @kernel(error_model="numpy", nogil=True)
-    def _drive_members(state, new, voltage, command, end_decay, rig, drives, lo, hi) -> None:
+    def _drive_members(b: BatchStep, rig: Rig, lo, hi) -> None:
         for i in range(lo, hi):
-            v0, u = drive(command[i], voltage[i], rig)
-            drives[0, i], drives[1, i], drives[2, i] = v0, u, lagged(v0, u, end_decay[i])
-            for j in range(state.shape[0]):
-                new[j, i] = state[j, i]
+            v0, u = drive(b.command[i], b.voltage[i], rig)
+            b.drives[0, i], b.drives[1, i], b.drives[2, i] = v0, u, lagged(v0, u, b.end_decay[i])
+            for j in range(b.state.shape[0]):
+                b.new[j, i] = b.state[j, i]
 
     @kernel(error_model="numpy", nogil=True)
-    def _advance_members(state, v0, u, decays, constants, h, load, zeros, lo, hi) -> None:
+    def _advance_members(b: BatchStep, lo, hi) -> None:
         # lo and hi are unsigned, so the indices need no wrap-around of negative values: with that,
         # and each member's state a tuple, LLVM vectorises the loop over members.
+        state, v0, u, decays, zeros = b.new, b.drives[0], b.drives[1], b.decays, b.zeros
         for s in range(decays.shape[0]):
             for i in range(lo, hi):
                 x = zeros
                 for j in range(len(zeros)):
                     x = replaced(x, j, state[j, i])
-                a, b = v0[i], u[i]
+                a, c = v0[i], u[i]
                 x = rk4_substep(
                     x,
-                    lagged(a, b, decays[s, 0, i]),
-                    lagged(a, b, decays[s, 1, i]),
-                    lagged(a, b, decays[s, 2, i]),
-                    _unpack(constants, i),
-                    h,
-                    load[i],
+                    lagged(a, c, decays[s, 0, i]),
+                    lagged(a, c, decays[s, 1, i]),
+                    lagged(a, c, decays[s, 2, i]),
+                    _member(b.membranes, i),
+                    b.h,
+                    b.load[i],
                 )
                 for j in range(len(zeros)):
                     state[j, i] = x[j]
 
     @kernel(error_model="numpy", nogil=True)
-    def _commit_members(state, new, voltage, codes, drives, constants, rig, past, head, x, lo, hi) -> None:
+    def _commit_members(b: BatchStep, rig: Rig, lo, hi) -> None:
         for i in range(lo, hi):
-            p = _unpack(constants, i)
-            if codes[i] == 0:  # a failed member holds still
-                codes[i] = model.failure_code(new[0, i], new[1, i], drives[2, i], p, rig.breakdown_field)
-                if codes[i] != 3:  # a non-finite step is discarded
-                    for j in range(state.shape[0]):
-                        state[j, i] = new[j, i]
-                    voltage[i] = drives[2, i]
-            x[i] = past[head, i] = model.displacement(state[0, i], p)
-
-    @kernel(parallel=True)
-    def _step_shares(
-        state,
-        voltage,
-        codes,
-        command,
-        decays,
-        end_decay,
-        constants,
-        rig,
-        h,
-        load,
-        zeros,
-        past,
-        head,
-        x,
-        drives,
-        new,
-        shares,
-    ) -> None:
-        """One period of every member of a batch, in place: ``state`` of shape ``(n, batch)``,
-        ``voltage`` (the amplifier's outputs), ``codes`` (failure codes: a member that failed
-        holds still), ``command`` ``(batch,)``, ``decays`` ``(substeps, 3, batch)``, ``end_decay``
-        ``(batch,)``, ``constants`` from :func:`pack`, ``rig`` as for :func:`step_one`, ``load``
-        ``(batch,)`` the external forces on the masses (N), ``zeros`` a
-        tuple of ``n`` zeros (it fixes the state's length when compiling). The new displacements go
-        into ``x`` and row ``head`` of the sensor's delay line ``past``; ``drives`` ``(3, batch)`` and
-        ``new`` (like ``state``) are scratch. The members are split into ``shares`` contiguous
-        shares, one per thread (given, not asked of numba here: that would keep the kernel from
-        numba's cache)."""
-        n = state.shape[1]
-        for k in numba.prange(shares):
-            lo, hi = np.uint64(k * n // shares), np.uint64((k + 1) * n // shares)
-            _step_members(
-                state, voltage, codes, command, decays, end_decay, constants, rig, h, load, zeros, past, head, x,
-                drives, new, lo, hi,
-            )  # fmt: skip
+            p = _member(b.membranes, i)
+            code = model.failure_code(b.new[0, i], b.new[1, i], b.drives[2, i], p, rig.breakdown_field)
+            b.codes[i], take = committed(b.codes[i], code)
+            if take:
+                for j in range(b.state.shape[0]):
+                    b.state[j, i] = b.new[j, i]
+                b.voltage[i] = b.drives[2, i]
+            b.x[i] = b.past[b.head, i] = model.displacement(b.state[0, i], p)
 
     @kernel(error_model="numpy", nogil=True)
-    def _step_members(
-        state, voltage, codes, command, decays, end_decay, constants, rig, h, load, zeros, past, head, x, drives, new,
-        lo, hi,
-    ) -> None:  # fmt: skip
-        """One period of members ``lo`` to ``hi - 1`` of a batch (:func:`_step_shares`' arguments)."""
-        rig = Rig(*rig)
-        _drive_members(state, new, voltage, command, end_decay, rig, drives, lo, hi)
-        _advance_members(new, drives[0], drives[1], decays, constants, h, load, zeros, lo, hi)
-        _commit_members(state, new, voltage, codes, drives, constants, rig, past, head, x, lo, hi)
+    def _step_members(b: BatchStep, lo, hi) -> None:
+        """:func:`one_period` of members ``lo`` to ``hi - 1`` of a batch, part by part (drive, the
+        RK4 substeps, the failure check and :func:`committed`), each part a loop over the members."""
+        rig = Rig(*b.rig)
+        _drive_members(b, rig, lo, hi)
+        _advance_members(b, lo, hi)
+        _commit_members(b, rig, lo, hi)
 
-    def step_batch(
-        state, voltage, codes, command, decays, end_decay, constants, rig, h, load, zeros, past, head, x, drives, new
-    ) -> None:
+    @kernel(parallel=True)
+    def _step_shares(b: BatchStep, shares) -> None:
+        """:func:`_step_members` of every member, split into ``shares`` contiguous shares, one per
+        thread (given, not asked of numba here: that would keep the kernel from numba's cache)."""
+        n = b.state.shape[1]
+        for k in numba.prange(shares):
+            _step_members(b, np.uint64(k * n // shares), np.uint64((k + 1) * n // shares))
+
+    def step_batch(b: BatchStep) -> None:
         """One period of every member of a batch, in place: :func:`_step_shares` on
         :func:`~dea_gym.physics.jit.batch_shares` threads, or :func:`_step_members` on this one."""
-        args = (
-            state,
-            voltage,
-            codes,
-            command,
-            decays,
-            end_decay,
-            constants,
-            rig,
-            h,
-            load,
-            zeros,
-            past,
-            head,
-            x,
-            drives,
-        )
-        shares = batch_shares(state.shape[1])
+        shares = batch_shares(b.state.shape[1])
         if shares > 1:
-            _step_shares(*args, new, shares)
+            _step_shares(b, shares)
         else:
-            _step_members(*args, new, np.uint64(0), np.uint64(state.shape[1]))
+            _step_members(b, np.uint64(0), np.uint64(b.state.shape[1]))

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from dea_gym.physics.params import check_range, replace_valid
+from dea_gym.physics.params import check_range, replace_unchecked
 from dea_gym.plant.config import PlantConfig
 
 RANDOMIZABLE = (
@@ -113,7 +113,7 @@ class Randomization:
                 return tuple(v * next(factors) for v in value)
             return value * next(factors)
 
-        new = replace if checked else replace_valid
+        new = replace if checked else replace_unchecked
         m = config.membrane
         membrane = new(m, **{n: scale(n, getattr(m, n)) for n in RANDOMIZABLE if hasattr(m, n)})
         sensor = new(

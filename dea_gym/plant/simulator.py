@@ -13,12 +13,12 @@ import numpy as np
 from dea_gym.hardware import Amplifier, sensor_reading
 from dea_gym.physics import integrator, jit, model
 from dea_gym.physics.model import FAILURES
-from dea_gym.physics.params import replace_valid
+from dea_gym.physics.params import replace_unchecked
 from dea_gym.plant import period
 from dea_gym.plant.config import PlantConfig
 
 _MASS = period.SCALARS.index("M")
-"""The row of the moving mass in a plant's parameters (:func:`period.pack`)."""
+"""The row of the moving mass in a plant's packed parameters (:func:`period.pack`)."""
 
 
 class Plant:
@@ -29,8 +29,11 @@ class Plant:
 
     One plant keeps its state as a tuple of Python floats, which is what makes a scalar env's step
     cheap; a batch keeps an array of shape ``(n, batch)``. The stepper for the one or the other,
-    compiled or in Python, is chosen when the plant is built. A batch owns its members' parameters:
-    :attr:`params` (the membrane, as :func:`period.pack` lays it out), :attr:`sensor_noise`,
+    compiled or in Python, is chosen when the plant is built. :attr:`membrane` is what the physics
+    reads of the membrane: the :class:`~dea_gym.physics.params.MembraneParams` of one plant, or a
+    :class:`period.MembraneNumbers` of arrays for a batch (views of :attr:`packed`, the parameters
+    as :func:`period.pack` lays them out for the compiled kernels). A batch owns its members'
+    parameters: :attr:`packed`, :attr:`sensor_noise`,
     :attr:`sensor_offset` and :attr:`amp_bandwidth`, copied from the configuration and rewritten
     member by member by :meth:`set_members` (the configuration itself is never written).
 
@@ -47,17 +50,17 @@ class Plant:
         self._dynamic = amp.dynamic
         if self.batch_shape:
             shape = self.batch_shape
-            self.params = period.pack(m, shape[0])
-            self.p = period.unpacked(self.params, m.n_branches)
-            self._mass = self.params[_MASS].copy()  # each member's mass before any mass step
+            self.packed = period.pack(m, shape[0])
+            self.membrane = period.membrane_views(self.packed, m.n_branches)
+            self._mass = self.packed[_MASS].copy()  # each member's mass before any mass step
             self.sensor_noise, self.sensor_offset, self.amp_bandwidth = (
                 np.array(np.broadcast_to(np.asarray(v, dtype=float), shape))
                 for v in (sensor.noise, sensor.offset, amp.bandwidth)
             )
             self._step = self._step_batch_compiled if self._compiled else self._step_batch_python
         else:
-            self.params = period.pack(m) if self._compiled else None
-            self.p = m
+            self.packed = period.pack(m) if self._compiled else None
+            self.membrane = m
             self.sensor_noise, self.sensor_offset, self.amp_bandwidth = sensor.noise, sensor.offset, amp.bandwidth
             self._step = self._step_one_compiled if self._compiled else self._step_one_python
         self._periods: dict[float, tuple[Any, Any, period.Rig, tuple]] = {}
@@ -69,8 +72,8 @@ class Plant:
         """Back to rest at the prestretch, every branch relaxed, no voltage. ``rng`` draws the
         sensor noise (default: a fixed seed)."""
         self.rng = rng if rng is not None else np.random.default_rng(0)
-        lam0 = np.array(self.p.prestretch1) if self.batch_shape else self.p.prestretch1
-        rest = model.rest_state(self.p, lam0)
+        lam0 = np.array(self.membrane.prestretch1) if self.batch_shape else self.membrane.prestretch1
+        rest = model.rest_state(self.membrane, lam0)
         self.state = np.array(rest, dtype=float) if self.batch_shape else tuple(float(v) for v in rest)
         self._x = self._displacement()
         self.voltage = 0.0 * lam0
@@ -94,23 +97,23 @@ class Plant:
     def _set_mass(self, mass, rows: np.ndarray | None = None) -> None:
         """The moving mass (kg) of the plant, or of the members ``rows`` of a batch."""
         if self.batch_shape:
-            self.params[_MASS, slice(None) if rows is None else rows] = mass
-        elif mass != self.p.M:
-            self.p = self.p.replace(M=mass)
-            if self.params is not None:
-                self.params[_MASS, 0] = mass
+            self.packed[_MASS, slice(None) if rows is None else rows] = mass
+        elif mass != self.membrane.M:
+            self.membrane = self.membrane.replace(M=mass)
+            if self.packed is not None:
+                self.packed[_MASS, 0] = mass
 
     def set_members(self, rows: np.ndarray, drawn: PlantConfig) -> None:
         """Give the members ``rows`` of a batch the parameters of ``drawn``, a batch configuration of
         ``len(rows)`` members with the same structure (its membrane, sensor noise and zero error,
         amplifier bandwidth); call :meth:`reset_members` for them next."""
-        self.params[:, rows] = period.pack(drawn.membrane, len(rows))
-        self._mass[rows] = self.params[_MASS, rows]
+        self.packed[:, rows] = period.pack(drawn.membrane, len(rows))
+        self._mass[rows] = self.packed[_MASS, rows]
         self.sensor_noise[rows] = drawn.sensor.noise
         self.sensor_offset[rows] = drawn.sensor.offset
         self.amp_bandwidth[rows] = drawn.amplifier.bandwidth
         if self._dynamic:
-            amp = replace_valid(self.config.amplifier, bandwidth=self.amp_bandwidth[rows])  # drawn's values: valid
+            amp = replace_unchecked(self.config.amplifier, bandwidth=self.amp_bandwidth[rows])  # drawn's values: valid
             for dt, (table, end, *_) in self._periods.items():
                 table[..., rows], end[rows] = self._decays(dt, amp, (len(rows),))
 
@@ -122,7 +125,7 @@ class Plant:
             self._set_mass(self._mass[stepped], stepped)
             self._mass_stepped[stepped] = False
         self.elapsed[rows] = 0
-        self.state[:, rows] = np.array(model.rest_state(self.p, self.p.prestretch1[rows]))
+        self.state[:, rows] = np.array(model.rest_state(self.membrane, self.membrane.prestretch1[rows]))
         self.voltage = np.where(mask, 0.0, self.voltage)
         self.failure_code = np.where(mask, 0, self.failure_code).astype(np.int8)
         x = self._x = self._displacement()
@@ -170,7 +173,7 @@ class Plant:
         return self._x
 
     def _displacement(self):
-        x = model.displacement(self.state[0], self.p)
+        x = model.displacement(self.state[0], self.membrane)
         return x if self.batch_shape else float(x)
 
     def step(self, command, dt: float) -> None:
@@ -215,66 +218,74 @@ class Plant:
             return self.sensor_offset
         return self.sensor_offset + self.disturbance.offset_drift * self.elapsed * self._dt
 
-    def _kernel_period(self, dt: float) -> tuple:
-        """What the compiled kernels take of a period of ``dt`` after the state, the output and the
-        command: the amplifier's decays (every stage, the period's end), the parameters, the rig,
-        the substep and the load."""
-        decays, end_decay, _, rig_values = self._period(dt)
-        return decays, end_decay, self.params, rig_values, dt / self.config.substeps, self._load
-
     def _step_one_compiled(self, command, dt: float) -> None:
-        new, v, code = period.step_one(self.state, self.voltage, float(command), *self._kernel_period(dt))
-        self._commit_one(new, v, code)
+        decays, end_decay, _, rig_values = self._period(dt)
+        h = dt / self.config.substeps
+        self._commit_one(
+            *period.step_one(
+                self.state, self.voltage, float(command), decays, end_decay, self.packed, rig_values, h, self._load
+            )
+        )
 
     def _step_one_python(self, command, dt: float) -> None:
         decays, end_decay, rig, _ = self._period(dt)
-        v0, u = period.drive(float(command), self.voltage, rig)
-        v = integrator.lagged(v0, u, end_decay)
-        new = integrator.advance(self.state, v0, u, decays, self.p, dt / self.config.substeps, self._load)
-        self._commit_one(new, v, int(model.failure_code(new[0], new[1], v, self.p, rig.breakdown_field)))
+        h = dt / self.config.substeps
+        self._commit_one(
+            *period.one_period(
+                self.state, self.voltage, float(command), decays, end_decay, self.membrane, rig, h, self._load
+            )
+        )
 
     def _commit_one(self, new: tuple, v: float, code: int) -> None:
-        """Take one plant's new state ``new`` and output ``v`` and move the sensor's delay line on,
-        unless ``code`` says the step was non-finite (discarded: the plant holds still, and so does
-        the delay line); any failure is recorded."""
-        if code == 3:
-            self.failure, self.failure_code = "numerical", 3
+        """Take one plant's new state ``new`` and output ``v`` where :func:`period.committed` says so
+        for ``code``, record any failure, and move the sensor's delay line on (unless the plant
+        holds still)."""
+        self.failure_code, take = period.committed(self.failure_code, code)
+        if self.failure_code:
+            self.failure = FAILURES[self.failure_code - 1]
+        if not take:
             return
-        if code:
-            self.failure, self.failure_code = FAILURES[code - 1], code
         self.state, self.voltage = new, v
         self._x = self._past[self._head] = self._displacement()
         self._head = (self._head + 1) % len(self._past)
 
     def _step_batch_compiled(self, command, dt: float) -> None:
         n = self.batch_shape[0]
+        decays, end_decay, _, rig_values = self._period(dt)
         x = self._x = np.empty(n)  # a new array: the last step's may still be read
         period.step_batch(
-            self.state,
-            self.voltage,
-            self.failure_code,
-            _members(command, n),
-            *self._kernel_period(dt),
-            self._zeros,
-            self._past,
-            self._head,
-            x,
-            self._drives,
-            self._next,
+            period.BatchStep(
+                state=self.state,
+                voltage=self.voltage,
+                codes=self.failure_code,
+                command=_members(command, n),
+                decays=decays,
+                end_decay=end_decay,
+                membranes=self.packed,
+                rig=rig_values,
+                h=dt / self.config.substeps,
+                load=self._load,
+                zeros=self._zeros,
+                past=self._past,
+                head=self._head,
+                x=x,
+                drives=self._drives,
+                new=self._next,
+            )
         )
         self._head = (self._head + 1) % len(self._past)
 
     def _step_batch_python(self, command, dt: float) -> None:
         decays, end_decay, rig, _ = self._period(dt)
-        v0, u = period.drive(np.asarray(command, dtype=float), self.voltage, rig)
-        v = integrator.lagged(v0, u, end_decay)
-        new = integrator.advance(tuple(self.state), v0, u, decays, self.p, dt / self.config.substeps, self._load)
-        code = model.failure_code(new[0], new[1], v, self.p, rig.breakdown_field)
-        failed_before = self.failure_code > 0
-        keep = failed_before | (code == 3)  # a failed member holds still; a non-finite step is discarded
-        self.failure_code = np.where(failed_before, self.failure_code, code).astype(np.int8)
-        np.copyto(self.state, np.array(new), where=~keep)
-        self.voltage = np.where(keep, self.voltage, v)
+        h = dt / self.config.substeps
+        command = np.asarray(command, dtype=float)
+        new, v, code = period.one_period(
+            tuple(self.state), self.voltage, command, decays, end_decay, self.membrane, rig, h, self._load
+        )
+        codes, take = period.committed(self.failure_code, code)
+        self.failure_code = codes.astype(np.int8)
+        np.copyto(self.state, np.array(new), where=take)
+        self.voltage = np.where(take, v, self.voltage)
         x = self._x = self._displacement()
         self._past[self._head] = x
         self._head = (self._head + 1) % len(self._past)
