@@ -12,6 +12,7 @@ nav:
   - Getting started: index.md
   - The environment: environment.md
   - The digital twins: twin.md
+  - Your own actuator: calibration.md
   - Hardware sources: hardware_sources.md
   - Agents: agents.md
   - Benchmark and leaderboard: benchmark.md

@@ -21,6 +21,9 @@ Figs. 2-5 of Gu et al. (APL 2015), with the paper's own procedure:
 - the paper's feedforward (Eq. (2), paper parameters) on the six paper tasks: e_rms on the true
   and on the measured displacement, and the stair's per-stair figures.
 
+The identification and the feedforward take the paper's Eq. (1) for the plant's; a lab's rig (a
+profile file) has its own, identified on its records (``run_paper_experiments(..., p=...)``).
+
 Every experiment of every plant of a batch runs in one batched simulation (the plant's array
 fields tiled over the experiments), which is what makes the twin's calibration affordable.
 """
@@ -36,6 +39,7 @@ from dea_gym import sysid
 from dea_gym.evaluation import Episode, tracking_metrics
 from dea_gym.physics import PAPER, model
 from dea_gym.physics.feedforward import feedforward_voltages
+from dea_gym.physics.params import MembraneParams
 from dea_gym.plant import Plant, PlantConfig, Response, run_open_loop
 from dea_gym.tasks import PAPER_TASKS, VoltageChirp, VoltageRamp, VoltageStep
 
@@ -64,29 +68,42 @@ DT = 1e-3
 
 @dataclass
 class PaperRun:
-    """The records of all the paper's experiments on one plant or a batch (``(n, batch)`` arrays)."""
+    """The records of all the paper's experiments on one plant or a batch (``(n, batch)`` arrays),
+    and the ``model`` the identification and the feedforward took for the plant's Eq. (1)."""
 
     ramps: list[tuple[np.ndarray, Response]]
     chirp: tuple[np.ndarray, Response]
     step: tuple[np.ndarray, Response]
     feedforward: dict[str, tuple[np.ndarray, Response]]
+    model: MembraneParams = PAPER
 
 
-def _programs() -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
-    """The voltage programs: (dynamic experiments at ``DT``, ramps at ``RAMP_DT``)."""
+def identification_programs(
+    dt: float = DT, ramp_dt: float = RAMP_DT, step_level: float = STEP_LEVEL
+) -> dict[str, tuple[float, np.ndarray]]:
+    """The paper's identification signals, name -> (sample period s, voltages V, each held over its
+    period): the chirp and the step at ``dt``, then the quasi-static ramps (``ramp-100``,
+    ``ramp-20``: V/s) at ``ramp_dt``."""
     chirp = VoltageChirp()
-    t = np.arange(round(chirp.duration / DT)) * DT
-    dynamic = {"chirp": chirp(t + 0.5 * DT)}
-    step = VoltageStep(level=STEP_LEVEL, duration=STEP_DURATION)
-    dynamic["step"] = step(np.arange(round(STEP_DURATION / DT)) * DT)
-    for name, task in PAPER_TASKS.items():
-        dynamic[name] = feedforward_voltages(task, DT, task.steps(DT), PAPER)[0]
-    ramps = {}
+    t = np.arange(round(chirp.duration / dt)) * dt
+    programs = {"chirp": (dt, chirp(t + 0.5 * dt))}
+    step = VoltageStep(level=step_level, duration=STEP_DURATION)
+    programs["step"] = (dt, step(np.arange(round(STEP_DURATION / dt)) * dt))
     for rate in RAMP_RATES:
         ramp = VoltageRamp(rate=rate, peak=RAMP_PEAK)
-        t = np.arange(round(ramp.duration / RAMP_DT)) * RAMP_DT
-        ramps[f"ramp-{rate:g}"] = ramp(t + 0.5 * RAMP_DT)
-    return dynamic, ramps
+        t = np.arange(round(ramp.duration / ramp_dt)) * ramp_dt
+        programs[f"ramp-{rate:g}"] = (ramp_dt, ramp(t + 0.5 * ramp_dt))
+    return programs
+
+
+def _programs(p: MembraneParams) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """The voltage programs: (dynamic experiments at ``DT``, ramps at ``RAMP_DT``), the step to
+    110 um and the feedforward by Eq. (2) of the model ``p``."""
+    signals = identification_programs(step_level=float(model.static_voltage(110e-6, p)))
+    dynamic = {name: signals.pop(name)[1] for name in ("chirp", "step")}
+    for name, task in PAPER_TASKS.items():
+        dynamic[name] = feedforward_voltages(task, DT, task.steps(DT), p)[0]
+    return dynamic, {name: volts for name, (_, volts) in signals.items()}
 
 
 def _tile(obj: Any, n_exp: int) -> Any:
@@ -130,9 +147,11 @@ def run_together(
     return out
 
 
-def run_paper_experiments(config: PlantConfig, seed: int = 0) -> PaperRun:
-    """Every experiment of the paper on ``config`` (a plant, or a batch with array fields)."""
-    dynamic, ramps = _programs()
+def run_paper_experiments(config: PlantConfig, seed: int = 0, p: MembraneParams = PAPER) -> PaperRun:
+    """Every experiment of the paper on ``config`` (a plant, or a batch with array fields), with
+    ``p`` as the plant's Eq. (1) (default the paper's identified parameters; a profile file's rig:
+    :func:`dea_gym.plant.profile_model`)."""
+    dynamic, ramps = _programs(p)
     d = run_together(config, dynamic, DT, seed)
     r = run_together(replace(config, substeps=RAMP_SUBSTEPS), ramps, RAMP_DT, seed + 1)
     return PaperRun(
@@ -140,6 +159,7 @@ def run_paper_experiments(config: PlantConfig, seed: int = 0) -> PaperRun:
         chirp=d.pop("chirp"),
         step=d.pop("step"),
         feedforward=d,
+        model=p,
     )
 
 
@@ -174,7 +194,7 @@ def paper_numbers(run: PaperRun) -> dict[str, Any]:
     stair ``stair2_osc_meas``, ``stair2_steady_meas``, ``stair2_final``, ``stair4_final`` (µm).
     """
     mu = sysid.fit_shear_modulus(
-        [sysid.Record(t=r.t, voltage=v, x=r.x_meas, source="ramp") for v, r in run.ramps], PAPER
+        [sysid.Record(t=r.t, voltage=v, x=r.x_meas, source="ramp") for v, r in run.ramps], run.model
     )
     chirp_v, chirp = run.chirp
     settling, rising = step_times(run.step[1])

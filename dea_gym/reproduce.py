@@ -17,7 +17,7 @@ import numpy as np
 
 from dea_gym.experiments import DT, PaperRun, paper_numbers, run_paper_experiments, step_times
 from dea_gym.physics import PAPER, model
-from dea_gym.plant import TWIN_MEMBERS, PlantConfig, get_profile, is_profile_file, twin_reading
+from dea_gym.plant import TWIN_MEMBERS, PlantConfig, get_profile, is_profile_file, profile_model, twin_reading
 from dea_gym.tables import markdown_table
 from dea_gym.tasks import PAPER_TASKS
 
@@ -272,7 +272,7 @@ def reproduce(out: Path, plant: str | PlantConfig = "twin", seed: int = 0) -> tu
     matplotlib.use("Agg")
     out.mkdir(parents=True, exist_ok=True)
     config = get_profile(plant) if isinstance(plant, str) else plant
-    run = run_paper_experiments(config, seed)
+    run = run_paper_experiments(config, seed, profile_model(plant) if isinstance(plant, str) else PAPER)
     nominal = run_paper_experiments(get_profile("nominal"), seed)
     numbers = paper_numbers(run)
     figures = [

@@ -86,8 +86,9 @@ UNITS: dict[str, dict[str, float]] = {
 """The units a record file's header may give each column, unit -> its size in SI units."""
 WRITTEN_UNITS = {"time": "s", "voltage": "kV", "displacement": "um"}
 """The units :func:`save_record` writes."""
-MAX_RECORD_BYTES = 256 * 2**20
-"""The largest record file read, bytes (some 6 million rows: an hour at 1 kHz)."""
+MAX_RECORD_BYTES = 64 * 2**20
+"""The largest record file read, bytes (some 2 million rows: half an hour at 1 kHz; reading one
+takes some 200 MB while the CSV rows are parsed)."""
 _HEADER_CELL = re.compile(r"^\s*([A-Za-z_]+)\s*(?:\[\s*([^\]]*?)\s*\])?\s*$")
 
 

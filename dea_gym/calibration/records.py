@@ -28,17 +28,20 @@ from pathlib import Path
 import numpy as np
 
 from dea_gym.calibration.rig import EXAMPLE, Rig
-from dea_gym.experiments import RAMP_DT, RAMP_PEAK, RAMP_RATES, STEP_DURATION, STEP_LEVEL
+from dea_gym.experiments import RAMP_DT, identification_programs
 from dea_gym.physics.feedforward import feedforward_voltages
 from dea_gym.physics.params import PAPER, MembraneParams
 from dea_gym.plant import PlantConfig, run_open_loop
 from dea_gym.sysid import Record, load_record, save_record
-from dea_gym.tasks import PAPER_TASKS, VoltageChirp, VoltageRamp, VoltageStep
+from dea_gym.tasks import PAPER_TASKS
 
 KINDS = ("ramp", "chirp", "step", "track")
 """The experiments, in the order a report lists them."""
 MAX_RECORDS = 64
 """The most record files a folder may hold."""
+MAX_FOLDER_BYTES = 256 * 2**20
+"""The most bytes the record files of a folder may hold together (each at most
+:data:`dea_gym.sysid.MAX_RECORD_BYTES`)."""
 MAX_RAMP_PERIOD = 1.0
 """The longest sample period of a ramp record, s."""
 
@@ -123,6 +126,9 @@ def read_records(folder: str | Path, rig: Rig) -> list[RigRecord]:
     paths = sorted(folder.glob("*.csv"))
     if len(paths) > MAX_RECORDS:
         raise ValueError(f"{folder}: {len(paths)} CSV files, more than {MAX_RECORDS}; keep the records only")
+    total = sum(p.stat().st_size for p in paths)
+    if total > MAX_FOLDER_BYTES:
+        raise ValueError(f"{folder}: {total} bytes of CSV files, more than {MAX_FOLDER_BYTES}; not read")
     records = []
     for path in paths:
         kind, task = record_kind(path)
@@ -143,22 +149,13 @@ def read_records(folder: str | Path, rig: Rig) -> list[RigRecord]:
 
 
 def template_signals(control_period: float) -> dict[str, tuple[float, np.ndarray]]:
-    """The identification signals to play on a rig, name -> (sample period s, voltages V): the
-    paper's ramps at 0.1 and 0.02 kV/s to 4 kV (sampled every 20 ms, or every control period if
-    that is longer), its 1 -> 100 Hz chirp ``1 kV (1 + sin phi)`` and a 2 s step to 3857 V (110 um in
-    the paper's model), at ``control_period``; each voltage is the one held over its sample period."""
+    """The identification signals to play on a rig, name -> (sample period s, voltages V, each
+    held over its period): the paper's (:func:`dea_gym.experiments.identification_programs`), the
+    1 -> 100 Hz chirp ``1 kV (1 + sin phi)`` and a 2 s step to 3857 V (110 um in the paper's model)
+    at ``control_period``, and the ramps at 0.1 and 0.02 kV/s to 4 kV sampled every 20 ms (or the
+    whole number of control periods nearest to it)."""
     ramp_dt = control_period * max(1, round(RAMP_DT / control_period))
-    signals = {}
-    for rate in RAMP_RATES:
-        ramp = VoltageRamp(rate=rate, peak=RAMP_PEAK)
-        n = round(ramp.duration / ramp_dt)
-        signals[f"ramp-{rate / 1e3:g}kVps"] = (ramp_dt, ramp((np.arange(n) + 0.5) * ramp_dt))
-    chirp = VoltageChirp()
-    n = round(chirp.duration / control_period)
-    signals["chirp"] = (control_period, chirp((np.arange(n) + 0.5) * control_period))
-    step = VoltageStep(level=STEP_LEVEL, duration=STEP_DURATION)
-    signals["step"] = (control_period, step(np.arange(round(STEP_DURATION / control_period)) * control_period))
-    return signals
+    return identification_programs(control_period, ramp_dt)
 
 
 TEMPLATE_SIGNALS = tuple(template_signals(1e-3))
@@ -166,12 +163,15 @@ TEMPLATE_SIGNALS = tuple(template_signals(1e-3))
 
 
 def write_template(folder: str | Path, control_period: float = 1e-3) -> list[Path]:
-    """Write ``rig.toml`` (the paper's rig, :data:`dea_gym.calibration.rig.EXAMPLE`) and the
-    identification signals (:func:`template_signals`) as ``signals/<name>.csv``: a record file's
-    columns with the displacement left at 0, for the lab to fill with what its sensor measures."""
+    """Write ``rig.toml`` (the paper's rig, :data:`dea_gym.calibration.rig.EXAMPLE`; refused if
+    the folder has one) and the identification signals (:func:`template_signals`) as
+    ``signals/<name>.csv``: a record file's columns with the displacement left at 0, for the lab to
+    fill with what its sensor measures."""
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
     rig = folder / "rig.toml"
+    if rig.exists():
+        raise ValueError(f"{rig} exists (your rig file?); the template writes into a new folder")
+    folder.mkdir(parents=True, exist_ok=True)
     rig.write_text(EXAMPLE)
     written = [rig]
     for name, (dt, volts) in template_signals(control_period).items():
