@@ -54,10 +54,14 @@ def _leaderboard(results: Path) -> str:
         f"`{manifest['commit']['commit'][:7]}` in {seconds // 60} min {seconds % 60} s on a {manifest['cores']}-core "
         f"machine: e_rms on the true displacement (µm), mean over the {len(spec['tasks'])} paper tasks and the "
         f"{plants} evaluation plants. "
+        "An RL algorithm has one row: the IQM over its training seeds of each seed's mean, with a 95 % interval over "
+        "whole seeds; `P(better than feedforward)` is rliable's probability of improvement (on a cell, the chance "
+        "that a seed's e_rms is the lower). "
         "`vs oracle` is the mean e_rms over the oracle floor's on the same plants: the lowest e_rms any 0-10 kV "
         "voltage sequence was found to reach with full knowledge of each plant "
         "([benchmark page](docs/benchmark.md#the-oracle-floor)). "
-        "The full tables (per task, per twin, std, worst case, effort, failures, what each agent knows) are in "
+        "The full tables (per task, per twin, every seed, std, worst case, effort, failures, what each agent "
+        "knows) are in "
         "[results/leaderboard.md](results/leaderboard.md).\n\n"
         + _section((results / "leaderboard.md").read_text(), "Ranking")
     )

@@ -231,8 +231,8 @@ def test_a_cell_records_what_the_agent_knows_and_the_leaderboard_shows_it(user_d
 
     md = (out / "leaderboard.md").read_text()
     header = (
-        "| rank | agent | mean e_rms µm | worst e_rms µm | vs feedforward | tasks better | failures | trials "
-        "| open-loop s | model | preview |"
+        "| rank | agent | seeds | mean e_rms µm | vs feedforward | P(better than feedforward) | worst e_rms µm "
+        "| tasks better | failures | trials | open-loop s | model | preview |"
     )
     assert header in _squeezed(md)
     knows = _squeezed(md.split("## What each agent knows")[1].split("##")[0])

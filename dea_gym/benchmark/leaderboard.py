@@ -12,12 +12,18 @@ Statistics over the plants of one agent and task (µm, kV, as in the cells):
   copy of the evaluation plant per episode, as the cells measured them;
 - ``<metric>_mean`` for every other numeric metric (per-stair errors, agent stats).
 
-The ranking orders agents by the mean over tasks of ``e_rms_mean``; agents with a failure on any
-plant come after all agents without one. The statistics and ranking are over every evaluation plant
-of every profile of the grid (the ensemble of twins, by default); ``profiles`` holds the same for
-each profile alone, and ``agreement`` Kendall's tau between the profiles' rankings and whether their
-top three agree. ``vs_feedforward`` is that mean divided by the paper's
-feedforward's, and ``tasks_better`` counts the tasks where the agent's ``e_rms_mean`` is lower.
+The ranking has one row per agent, and one per RL algorithm trained with several seeds
+(``ppo@seed0`` .. ``ppo@seed4`` are the row ``ppo``): its unit of replication is the training seed,
+its score the IQM over seeds of each seed's mean e_rms, with a 95 % interval over whole seeds
+(:func:`dea_gym.benchmark.seed_stats.over_seeds`); each seed's own row is in ``seed_ranking``. It
+orders them by mean e_rms (over tasks and plants); those with a failure on any plant come after all
+those without one. ``p_better`` is rliable's probability of improvement over the feedforward: the
+chance that a run (a seed) has the lower e_rms on a cell, averaged over the cells. The statistics
+and ranking are over every evaluation plant of every profile of the grid (the ensemble of twins, by
+default); ``profiles`` holds the same for each profile alone, and ``agreement`` Kendall's tau
+between the profiles' rankings and whether their top three agree. ``vs_feedforward`` is that mean
+divided by the paper's feedforward's, and ``tasks_better`` counts the tasks where the agent's
+``e_rms_mean`` is lower.
 
 What each agent knows, per agent in the ranking: ``trials`` (earlier attempts of the same task on
 the same plant it declares), ``experiment_s`` (the mean over tasks of ``experiment_s_mean``) and
@@ -39,7 +45,7 @@ import numpy as np
 
 from dea_gym.agents.base import NOT_DECLARED
 from dea_gym.benchmark.grid import BenchmarkSpec
-from dea_gym.benchmark.seed_stats import seed_groups, summarize
+from dea_gym.benchmark.seed_stats import SEED_MARK, iqm, over_seeds, probability_of_improvement, seed_groups
 from dea_gym.tables import markdown_table
 
 REFERENCE_AGENT = "feedforward"
@@ -68,11 +74,18 @@ class Leaderboard:
     """The grid (:func:`spec_dict`): ``agents``, ``tasks``, ``profiles``, ``randomised_plants``,
     ``seeds`` (the evaluation seed of each plant index) and ``dt_ms``."""
     ranking: list[dict[str, Any]]
-    """One row per agent, best first: ``rank``, ``agent``, ``mean_e_rms`` (the mean over tasks of
-    ``e_rms_mean``), ``worst_e_rms``, ``vs_feedforward`` and ``vs_oracle`` (that mean over the
-    reference's and the floor's; ``vs_oracle`` null without a floor), ``tasks_better`` (tasks where
-    it beats the reference), ``failures``, ``trials``, ``experiment_s`` and ``knowledge`` (its
-    :class:`dea_gym.agents.Knowledge`: ``model``, ``identified``, ``simulator_family``, ``preview``)."""
+    """One row per agent and per RL algorithm (its seeds together), best first: ``rank``, ``agent``,
+    ``seeds`` (null for an agent of one model), ``mean_e_rms`` (the mean over tasks of
+    ``e_rms_mean``; of an algorithm, the IQM over its seeds of each seed's), ``mean_e_rms_ci`` (its
+    95 % interval over seeds; null for one model), ``worst_e_rms``, ``vs_feedforward`` and
+    ``vs_oracle`` (that mean over the reference's and the floor's; ``vs_oracle`` null without a
+    floor) and ``vs_feedforward_ci``, ``p_better`` (the probability of improvement over the
+    reference), ``tasks_better`` (tasks where it beats the reference), ``failures``, ``trials``,
+    ``experiment_s`` and ``knowledge`` (its :class:`dea_gym.agents.Knowledge`: ``model``,
+    ``identified``, ``simulator_family``, ``preview``)."""
+    seed_ranking: list[dict[str, Any]]
+    """The same rows for every agent of the grid, each training seed its own (``ppo@seed3``), best
+    first, without the interval fields."""
     results: dict[str, dict[str, dict[str, Any]]]
     """Agent -> task -> the statistics of the module docstring (``plants``, ``e_rms_mean``, ...,
     ``failure_kinds``, ``vs_oracle``)."""
@@ -80,12 +93,17 @@ class Leaderboard:
     """Task -> the oracle floor's ``e_rms_mean`` and ``e_rms_worst`` over the same plants; null
     without a floor."""
     profiles: dict[str, dict[str, Any]]
-    """Profile -> ``results``, ``ranking`` and ``oracle`` as above, over that profile's plants alone."""
+    """Profile -> ``results``, ``ranking``, ``seed_ranking`` and ``oracle`` as above, over that
+    profile's plants alone."""
     agreement: dict[str, Any]
     """How far the profiles' rankings agree (:func:`agreement`): ``pairs`` (``profiles``,
     ``kendall_tau``), ``top`` (each profile's top :data:`TOP`) and ``same_top``."""
     seeded: dict[str, Any]
     """Agent family -> its statistics over training seeds (:func:`seeded_stats`)."""
+    performance_profile: dict[str, Any]
+    """The ranking's score distributions (rliable's performance profiles): ``taus`` (ratios to the
+    feedforward's e_rms on the same cell) and, per ranking row, ``fraction``: the share of its
+    episodes (every seed's, for an algorithm) whose ratio is at most each tau."""
     provenance: dict[str, Any]
     """The ``commits`` (``commit``, ``dirty``) and library ``versions`` the cells were computed with."""
     compute: dict[str, dict[str, float]]
@@ -132,18 +150,31 @@ def aggregate(
         for tasks in results.values():
             for task, stats in tasks.items():
                 stats["vs_oracle"] = stats["e_rms_mean"] / oracle[task]["e_rms_mean"] if oracle else None
-        return {"results": results, "ranking": _ranking(spec, results, knowledge, oracle), "oracle": oracle}
+        e = {agent: _cell_errors(spec, payloads, agent, plants) for agent in spec.agents}
+        rows = _ranking(spec, results, knowledge, oracle, e)
+        return {
+            "results": results,
+            "ranking": _headline(spec, rows, e, oracle),
+            "seed_ranking": rows,
+            "oracle": oracle,
+            "errors": e,
+        }
 
     overall = board(spec.profiles)
     per_profile = {profile: board([profile]) for profile in spec.profiles}
+    errors = overall.pop("errors")
+    for b in per_profile.values():
+        del b["errors"]
     return Leaderboard(
         spec=spec_dict(spec),
         ranking=overall["ranking"],
+        seed_ranking=overall["seed_ranking"],
         results=overall["results"],
         oracle=overall["oracle"],
         profiles=per_profile,
         agreement=agreement({p: b["ranking"] for p, b in per_profile.items()}),
         seeded=seeded_stats(spec, payloads),
+        performance_profile=performance_profile(spec, overall["ranking"], errors),
         provenance=_provenance(payloads.values()),
         compute={agent: _compute([p for k, p in payloads.items() if k[0] == agent]) for agent in spec.agents},
         command=command,
@@ -233,23 +264,125 @@ def _mean(values) -> float:
     return float(np.mean(np.asarray(list(values), dtype=float)))
 
 
+def _cell_errors(
+    spec: BenchmarkSpec,
+    payloads: dict[tuple[str, str, str, int], dict[str, Any]],
+    agent: str,
+    plants: Sequence[tuple[str, int]],
+) -> np.ndarray:
+    """``agent``'s e_rms (µm) on every cell of ``plants``, task by task (tasks x plants, flattened)."""
+    return np.array(
+        [payloads[(agent, task, *plant)]["metrics"]["e_rms"] for task in spec.tasks for plant in plants], dtype=float
+    )
+
+
+def _ranked(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """``rows`` best first (those with a failure last), each given its ``rank``."""
+    rows.sort(key=lambda r: (r["failures"] > 0, r["mean_e_rms"], r["agent"]))
+    for i, row in enumerate(rows, 1):
+        row["rank"] = i
+    return rows
+
+
 def _ranking(
     spec: BenchmarkSpec,
     results: dict[str, dict[str, dict[str, Any]]],
     knowledge: dict[str, dict[str, Any]],
     oracle: dict[str, dict[str, float]] | None,
+    errors: dict[str, np.ndarray],
 ) -> list[dict[str, Any]]:
-    """The ranking rows of ``results`` (:attr:`Leaderboard.ranking`), best first."""
+    """A row for every agent of ``results`` (:attr:`Leaderboard.seed_ranking`), best first."""
     ref = results.get(REFERENCE_AGENT)
     oracle_score = _mean(oracle[t]["e_rms_mean"] for t in spec.tasks) if oracle else None
+    reference = errors.get(REFERENCE_AGENT)
     rows = [
-        _ranking_row(agent, tasks, ref, oracle_score) | {"knowledge": knowledge[agent]}
+        _ranking_row(agent, tasks, ref, oracle_score)
+        | {"p_better": probability_of_improvement(errors[agent][None, :], reference), "knowledge": knowledge[agent]}
         for agent, tasks in results.items()
     ]
-    rows.sort(key=lambda r: (r["failures"] > 0, r["mean_e_rms"], r["agent"]))
-    for i, row in enumerate(rows, 1):
-        row["rank"] = i
-    return rows
+    return _ranked(rows)
+
+
+def _headline(
+    spec: BenchmarkSpec,
+    rows: list[dict[str, Any]],
+    errors: dict[str, np.ndarray],
+    oracle: dict[str, dict[str, float]] | None,
+) -> list[dict[str, Any]]:
+    """The ranking (:attr:`Leaderboard.ranking`): the rows of the agents of one model as they are,
+    and one row per algorithm trained with several seeds in place of its seeds' (:func:`_algorithm_row`)."""
+    groups = seed_groups(spec.agents)
+    seeded = {name for names in groups.values() for name in names.values()}
+    by_agent = {r["agent"]: r for r in rows}
+    single = {"seeds": None, "mean_e_rms_ci": None, "vs_feedforward_ci": None}
+    headline = [single | {k: v for k, v in r.items() if k != "rank"} for r in rows if r["agent"] not in seeded]
+    oracle_score = _mean(oracle[t]["e_rms_mean"] for t in spec.tasks) if oracle else None
+    for algorithm, names in groups.items():
+        seed_rows = [by_agent[name] for name in names.values()]
+        e = np.array([errors[name] for name in names.values()])
+        headline.append(
+            _algorithm_row(algorithm, seed_rows, e, errors.get(REFERENCE_AGENT), len(spec.tasks), oracle_score)
+        )
+    return _ranked(headline)
+
+
+def _algorithm_row(
+    algorithm: str,
+    seed_rows: list[dict[str, Any]],
+    e: np.ndarray,
+    reference: np.ndarray | None,
+    n_tasks: int,
+    oracle_score: float | None,
+) -> dict[str, Any]:
+    """The ranking row of an algorithm from its seeds' rows and their e_rms ``e`` (seeds x cells,
+    task by task): the IQM over seeds of each seed's mean and its interval over whole seeds
+    (:func:`over_seeds`), the worst case, failures and trials of any seed."""
+    stats = over_seeds(e)
+    ff = float(np.mean(reference)) if reference is not None else math.nan
+    tasks_better = None
+    if reference is not None:
+        per_task = e.reshape(len(e), n_tasks, -1).mean(axis=2)  # seeds x tasks
+        ref_task = reference.reshape(n_tasks, -1).mean(axis=1)
+        tasks_better = int(sum(iqm(per_task[:, k]) < ref_task[k] for k in range(n_tasks)))
+    return {
+        "seeds": stats["seeds"],
+        "mean_e_rms_ci": [stats["ci_low"], stats["ci_high"]],
+        "vs_feedforward_ci": [stats["ci_low"] / ff, stats["ci_high"] / ff],
+        "agent": algorithm,
+        "mean_e_rms": stats["iqm"],
+        "worst_e_rms": max(r["worst_e_rms"] for r in seed_rows),
+        "vs_feedforward": stats["iqm"] / ff,
+        "vs_oracle": stats["iqm"] / oracle_score if oracle_score else None,
+        "tasks_better": tasks_better,
+        "failures": sum(r["failures"] for r in seed_rows),
+        "trials": max(r["trials"] for r in seed_rows),
+        "experiment_s": _mean(r["experiment_s"] for r in seed_rows),
+        "p_better": probability_of_improvement(e, reference),
+        "knowledge": seed_rows[0]["knowledge"],
+    }
+
+
+PROFILE_TAUS = tuple(float(t) for t in np.geomspace(0.05, 20.0, 53))
+"""The ratios to the feedforward's e_rms at which :func:`performance_profile` is evaluated."""
+
+
+def performance_profile(
+    spec: BenchmarkSpec, ranking: list[dict[str, Any]], errors: dict[str, np.ndarray]
+) -> dict[str, Any]:
+    """rliable's score distributions of the ranking (:attr:`Leaderboard.performance_profile`): per
+    row, the share of its episodes (an algorithm's: every seed's) whose e_rms over the feedforward's
+    on the same cell is at most each of :data:`PROFILE_TAUS`; empty without the feedforward."""
+    reference = errors.get(REFERENCE_AGENT)
+    if reference is None:
+        return {}
+    groups = seed_groups(spec.agents)
+    taus = np.array(PROFILE_TAUS)
+    fraction = {}
+    for row in ranking:
+        names = list(groups[row["agent"]].values()) if row["seeds"] else [row["agent"]]
+        ratios = np.concatenate([errors[name] / reference for name in names])
+        fraction[row["agent"]] = [float(np.mean(ratios <= tau)) for tau in taus]
+    return {"taus": list(PROFILE_TAUS), "fraction": fraction}
 
 
 def _ranking_row(
@@ -325,7 +458,7 @@ Names = dict[str, str]
 def to_markdown(board: Leaderboard) -> str:
     """The leaderboard as Markdown (µm and kV), with the command, commit and versions that made it:
     one section after another (:data:`SECTIONS`)."""
-    name = {r["agent"]: display_name(r["agent"], r["trials"]) for r in board.ranking}
+    name = {r["agent"]: display_name(r["agent"], r["trials"]) for r in [*board.ranking, *board.seed_ranking]}
     return "\n".join(line for section in SECTIONS for line in section(board, name)) + "\n"
 
 
@@ -365,17 +498,32 @@ def _header(board: Leaderboard, name: Names) -> list[str]:
 
 
 def _ranking_section(board: Leaderboard, name: Names) -> list[str]:
-    """The ranking: one row per agent."""
+    """The ranking: one row per agent and per RL algorithm (its seeds together)."""
+    return ["", "## Ranking", "", _rows_table(board, board.ranking, name)]
+
+
+def _interval(value: float, ci: list[float] | None) -> str:
+    """``value`` (3 decimals), with its interval where it has one."""
+    if ci is None:
+        return f"{value:.3f}"
+    return f"{value:.3f} [{ci[0]:.3f}, {ci[1]:.3f}]"
+
+
+def _rows_table(board: Leaderboard, rows: list[dict[str, Any]], name: Names) -> str:
+    """The table of ranking ``rows`` (the ranking's, or the seeds' of :attr:`Leaderboard.seed_ranking`)."""
     n_tasks, oracle = len(board.spec["tasks"]), board.oracle
-    headers = ["rank", "agent", "mean e_rms µm", "worst e_rms µm", f"vs {REFERENCE_AGENT}"]
-    headers += [*(["vs oracle"] if oracle else []), "tasks better", "failures", "trials", "open-loop s", "model"]
-    rows = [
+    headers = ["rank", "agent", "seeds", "mean e_rms µm", f"vs {REFERENCE_AGENT}", f"P(better than {REFERENCE_AGENT})"]
+    headers += ["worst e_rms µm", *(["vs oracle"] if oracle else []), "tasks better", "failures", "trials"]
+    headers += ["open-loop s", "model", "preview"]
+    table = [
         [
             r["rank"],
             name[r["agent"]],
-            r["mean_e_rms"],
+            r.get("seeds"),
+            _interval(r["mean_e_rms"], r.get("mean_e_rms_ci")),
+            _interval(r["vs_feedforward"], r.get("vs_feedforward_ci")),
+            r["p_better"],
             r["worst_e_rms"],
-            r["vs_feedforward"],
             *([r["vs_oracle"]] if oracle else []),
             None if r["tasks_better"] is None else f"{r['tasks_better']}/{n_tasks}",
             r["failures"],
@@ -384,16 +532,29 @@ def _ranking_section(board: Leaderboard, name: Names) -> list[str]:
             model_label(r["knowledge"]),
             preview_label(r["knowledge"]),
         ]
-        for r in board.ranking
+        for r in rows
     ]
-    return ["", "## Ranking", "", markdown_table([*headers, "preview"], rows, 3)]
+    return markdown_table(headers, table, 3)
+
+
+def _models(board: Leaderboard, agent: str) -> list[str]:
+    """The registered agents of a ranking row: the agent, or an algorithm's seeds."""
+    return _seed_names(board, agent) if agent in (board.seeded or {}) else [agent]
+
+
+def _task_mean(board: Leaderboard, agent: str, task: str) -> float:
+    """A ranking row's mean e_rms on ``task``: the agent's, or the IQM over an algorithm's seeds."""
+    if agent in board.results:
+        return board.results[agent][task]["e_rms_mean"]
+    return board.seeded[agent]["tasks"][task]["iqm"]
 
 
 def _knowledge_section(board: Leaderboard, name: Names) -> list[str]:
     """What each agent knows: trials, open-loop seconds, model, what it identifies, preview."""
     rows = []
     for r in board.ranking:
-        k, seconds = r["knowledge"], [board.results[r["agent"]][t]["experiment_s_mean"] for t in board.spec["tasks"]]
+        cells = [board.results[m][t] for m in _models(board, r["agent"]) for t in board.spec["tasks"]]
+        k, seconds = r["knowledge"], [c["experiment_s_mean"] for c in cells]
         spread = f"{min(seconds):.3f}" if min(seconds) == max(seconds) else f"{min(seconds):.3f}–{max(seconds):.3f}"
         rows.append([name[r["agent"]], r["trials"], spread, model_label(k), k["identified"] or "-", preview_label(k)])
     headers = ["agent", "trials", "open-loop s per episode", "model", "identified on the evaluation plant", "preview"]
@@ -404,10 +565,15 @@ def _per_task_section(board: Leaderboard, name: Names) -> list[str]:
     """Each agent's mean e_rms per task, below the oracle floor's."""
     tasks, oracle = board.spec["tasks"], board.oracle
     floor_row = [[ORACLE_ROW, *(oracle[t]["e_rms_mean"] for t in tasks)]] if oracle else []
-    rows = floor_row + [
-        [name[r["agent"]], *(board.results[r["agent"]][t]["e_rms_mean"] for t in tasks)] for r in board.ranking
+    rows = floor_row + [[name[r["agent"]], *(_task_mean(board, r["agent"], t) for t in tasks)] for r in board.ranking]
+    return [
+        "",
+        "## Mean e_rms per task (µm)",
+        "",
+        "An RL algorithm's: the IQM over its seeds of each seed's mean.",
+        "",
+        markdown_table(["agent", *tasks], rows, 3),
     ]
-    return ["", "## Mean e_rms per task (µm)", "", markdown_table(["agent", *tasks], rows, 3)]
 
 
 def _oracle_ratio_section(board: Leaderboard, name: Names) -> list[str]:
@@ -416,7 +582,11 @@ def _oracle_ratio_section(board: Leaderboard, name: Names) -> list[str]:
         return []
     tasks = board.spec["tasks"]
     rows = [
-        [name[r["agent"]], *(board.results[r["agent"]][t]["vs_oracle"] for t in tasks), r["vs_oracle"]]
+        [
+            name[r["agent"]],
+            *(_task_mean(board, r["agent"], t) / board.oracle[t]["e_rms_mean"] for t in tasks),
+            r["vs_oracle"],
+        ]
         for r in board.ranking
     ]
     return [
@@ -451,7 +621,7 @@ def _agent_task_section(board: Leaderboard, name: Names) -> list[str]:
     """Every statistic per agent and task, each task's agents best first."""
     rows = []
     for task in board.spec["tasks"]:
-        for a in sorted((r["agent"] for r in board.ranking), key=lambda a: board.results[a][task]["e_rms_mean"]):
+        for a in sorted((r["agent"] for r in board.seed_ranking), key=lambda a: board.results[a][task]["e_rms_mean"]):
             rows.append([task, name[a], *(board.results[a][task][k] for k in AGENT_TASK_COLUMNS.values())])
     return ["", "## Per agent and task", "", markdown_table(["task", "agent", *AGENT_TASK_COLUMNS], rows, 3)]
 
@@ -471,7 +641,7 @@ def _stair_section(board: Leaderboard, name: Names) -> list[str]:
         return []
     rows = [
         [name[r["agent"]], *(board.results[r["agent"]]["stair"].get(f"{k}_mean") for k in STAIR_COLUMNS.values())]
-        for r in board.ranking
+        for r in board.seed_ranking
     ]
     return [
         "",
@@ -482,14 +652,26 @@ def _stair_section(board: Leaderboard, name: Names) -> list[str]:
 
 
 def _plots_section(board: Leaderboard, name: Names) -> list[str]:
-    """The plot of each task (``OUT/plots/<task>.png``)."""
+    """The plot of each task (``OUT/plots/<task>.png``) and the performance profile."""
     spec = board.spec
-    return [
+    lines = [
         "",
         f"## Plots (the calibrated `{spec['profiles'][0]}`)",
         "",
         *(f"![{t}](plots/{t}.png)" for t in spec["tasks"]),
     ]
+    if board.performance_profile:
+        lines += [
+            "",
+            "## Performance profile",
+            "",
+            f"The share of each ranking row's episodes (an RL algorithm's: every seed's) whose e_rms is at most tau "
+            f"times the {REFERENCE_AGENT}'s on the same cell (rliable's score distributions; "
+            "`OUT/plots/performance_profile.png`).",
+            "",
+            "![performance profile](plots/performance_profile.png)",
+        ]
+    return lines
 
 
 def _notes_section(board: Leaderboard, name: Names) -> list[str]:
@@ -536,7 +718,7 @@ def _compute_section(board: Leaderboard, name: Names) -> list[str]:
             compute.get(r["agent"], {}).get("act_ms_mean"),
             compute.get(r["agent"], {}).get("act_ms_max"),
         ]
-        for r in board.ranking
+        for r in board.seed_ranking
     ]
     return [
         "",
@@ -620,7 +802,7 @@ def to_csv(board: Leaderboard) -> str:
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(CSV_FIELDS)
-    for r in board.ranking:
+    for r in board.seed_ranking:
         for task, s in board.results[r["agent"]].items():
             row = {"agent": r["agent"], "task": task, "rank": r["rank"]} | s | r["knowledge"]
             writer.writerow([repr(row[f]) if isinstance(row[f], float) else row[f] for f in CSV_FIELDS])
@@ -628,35 +810,26 @@ def to_csv(board: Leaderboard) -> str:
 
 
 def seeded_stats(spec: BenchmarkSpec, payloads: dict[tuple[str, str, str, int], dict[str, Any]]) -> dict[str, Any]:
-    """For each agent registered per training seed (``<agent>@seed<k>``,
-    :mod:`dea_gym.benchmark.seed_stats`): per task, the IQM of e_rms over seeds x plants with its
-    95 % stratified bootstrap interval (plants as strata) and the best and worst seed; with the
-    reference agent in the grid, ``vs_feedforward``: the same over seeds x (task, plant) of each
-    e_rms divided by the feedforward's on that task and plant."""
+    """For each algorithm registered per training seed (``<agent>@seed<k>``,
+    :mod:`dea_gym.benchmark.seed_stats`): per task, the IQM over seeds of each seed's mean e_rms over
+    the evaluation plants, with its 95 % interval over whole seeds (:func:`over_seeds`)."""
     plants = [(p, i) for p in spec.profiles for i in range(spec.plants + 1)]  # every evaluation plant of every profile
     out: dict[str, Any] = {}
     for agent, names in seed_groups(spec.agents).items():
-        seeds = list(names)
         e = np.array(
             [
-                [[payloads[(names[s], t, *plant)]["metrics"]["e_rms"] for plant in plants] for t in spec.tasks]
-                for s in seeds
+                [[payloads[(name, t, *plant)]["metrics"]["e_rms"] for plant in plants] for t in spec.tasks]
+                for name in names.values()
             ],
             dtype=float,
         )
-        entry: dict[str, Any] = {"tasks": {t: summarize(e[:, k, :], seeds) for k, t in enumerate(spec.tasks)}}
-        if REFERENCE_AGENT in spec.agents:
-            ref = np.array(
-                [[payloads[(REFERENCE_AGENT, t, *plant)]["metrics"]["e_rms"] for plant in plants] for t in spec.tasks],
-                dtype=float,
-            )
-            entry["vs_feedforward"] = summarize((e / ref).reshape(len(seeds), -1), seeds)
-        out[agent] = entry
+        out[agent] = {"seeds": list(names), "tasks": {t: over_seeds(e[:, k, :]) for k, t in enumerate(spec.tasks)}}
     return out
 
 
 def seeded_section(board: Leaderboard, name: Names) -> list[str]:
-    """The leaderboard's section on agents trained with several seeds (empty if there is none)."""
+    """The leaderboard's section on algorithms trained with several seeds: per task, the IQM over
+    seeds and its interval, and every seed's row of the ranking (empty if there is none)."""
     seeded = board.seeded or {}
     if not seeded:
         return []
@@ -667,37 +840,25 @@ def seeded_section(board: Leaderboard, name: Names) -> list[str]:
 
     lines = ["", "## RL agents over training seeds", ""]
     lines.append(
-        "Each seed's model is evaluated as its own agent (`<agent>@seed<k>` above); here they are gathered: the "
-        "interquartile mean (IQM) of e_rms (µm) over seeds x evaluation plants with its 95 % stratified bootstrap "
-        "interval (plants as strata; `dea_gym.benchmark.seed_stats`), and the best and worst seed by mean e_rms over "
-        "tasks and plants. `vs feedforward` is the IQM of each e_rms divided by the feedforward's on the same task "
-        "and plant."
+        "The unit of replication is the training seed. Per task: the IQM over seeds of each seed's mean e_rms (µm) "
+        "over the evaluation plants, and its 95 % interval over whole seeds: the hull of the expanded-percentile "
+        "bootstrap that resamples seeds and, within each, its episodes, and Student's t interval of the seeds' means "
+        "(`dea_gym.benchmark.seed_stats.over_seeds`)."
     )
     lines.append("")
-    rows = []
-    for agent, entry in sorted(seeded.items()):
-        per_task = [entry["tasks"][t] for t in tasks]
-        overall = entry.get("vs_feedforward")
-        rows.append(
-            [
-                agent,
-                len(per_task[0]["seeds"]),
-                *(ci(p) for p in per_task),
-                ci(overall) if overall else "–",
-                _seed_extreme(entry, tasks, best=True),
-                _seed_extreme(entry, tasks, best=False),
-            ]
-        )
-    lines.append(markdown_table(["agent", "seeds", *tasks, "vs feedforward", "best seed", "worst seed"], rows, 3))
+    rows = [
+        [agent, len(entry["seeds"]), *(ci(entry["tasks"][t]) for t in tasks)] for agent, entry in sorted(seeded.items())
+    ]
+    lines.append(markdown_table(["agent", "seeds", *tasks], rows, 3))
+    seeded_names = {n for r in board.ranking if r["seeds"] for n in _seed_names(board, r["agent"])}
+    lines += ["", "### Every training seed", "", "Each seed's model as its own agent, ranked as the ranking ranks:", ""]
+    lines.append(_rows_table(board, [r for r in board.seed_ranking if r["agent"] in seeded_names], name))
     return lines
 
 
-def _seed_extreme(entry: dict[str, Any], tasks: Sequence[str], best: bool) -> str:
-    """The seed with the lowest (``best``) or highest mean e_rms over tasks and plants, and that mean."""
-    seeds = entry["tasks"][tasks[0]]["seeds"]
-    per_seed = {s: float(np.mean([entry["tasks"][t]["seed_means"][i] for t in tasks])) for i, s in enumerate(seeds)}
-    seed = min(per_seed, key=per_seed.get) if best else max(per_seed, key=per_seed.get)
-    return f"{seed} ({per_seed[seed]:.3f})"
+def _seed_names(board: Leaderboard, algorithm: str) -> list[str]:
+    """The registered names of ``algorithm``'s seeds (``ppo@seed0``, ...)."""
+    return [f"{algorithm}{SEED_MARK}{seed}" for seed in board.seeded[algorithm]["seeds"]]
 
 
 SECTIONS: tuple[Callable[[Leaderboard, Names], list[str]], ...] = (

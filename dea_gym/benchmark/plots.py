@@ -59,3 +59,33 @@ def plot_task(task: str, labels: Mapping[str, str], traces: Callable[[str], dict
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     atomic_write(path, buf.getvalue())
+
+
+def plot_performance_profile(board: Leaderboard, path: Path) -> None:
+    """Write ``path`` (PNG): the ranking's performance profiles (:attr:`Leaderboard.performance_profile`),
+    drawn by rliable (``rliable.plot_utils.plot_performance_profiles``) on a log scale of tau."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from rliable import plot_utils
+
+    profile = board.performance_profile
+    taus = np.array(profile["taus"])
+    curves = {agent: np.array(fraction) for agent, fraction in profile["fraction"].items()}
+    fig = Figure(figsize=(7.5, 4.5), dpi=110)
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    plot_utils.plot_performance_profiles(
+        curves,
+        taus,
+        ax=ax,
+        xlabel=rf"$\tau$: e_rms over the {REFERENCE_AGENT}'s on the same cell",
+        ylabel=r"share of episodes with ratio $\leq \tau$",
+        linestyles={a: "dashed" if a == REFERENCE_AGENT else "solid" for a in curves},
+    )
+    ax.set_xscale("log")
+    ax.axvline(1.0, color="k", lw=0.8, alpha=0.5)
+    ax.legend(list(curves), fontsize=6, ncol=2, loc="lower right")
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    atomic_write(path, buf.getvalue())

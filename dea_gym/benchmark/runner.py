@@ -195,6 +195,8 @@ def _write_leaderboard(
     atomic_write(out / "leaderboard.md", leaderboard.to_markdown(board).encode())
     atomic_write(out / "leaderboard.csv", leaderboard.to_csv(board).encode())
     _plot_tasks(spec, cells, board, store, out)
+    if board.performance_profile:
+        plots.plot_performance_profile(board, out / "plots" / "performance_profile.png")
 
 
 def _seconds_per_agent(payloads: Iterable[dict[str, Any]]) -> dict[str, float]:

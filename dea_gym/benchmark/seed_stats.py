@@ -1,18 +1,14 @@
-"""Statistics over training seeds for RL agents: the interquartile mean (IQM) of scores over seeds x
-plants with a 95 % stratified bootstrap confidence interval, as Agarwal et al. (NeurIPS 2021,
-"Deep RL at the Edge of the Statistical Precipice") recommend and ``rliable`` implements.
+"""Statistics over training seeds for RL agents, whose unit of replication is the training seed.
 
 A seeded agent is registered once per training seed as ``<agent>@seed<k>`` (``ppo@seed0`` ..
 ``ppo@seed4``); the benchmark evaluates each as its own agent, and :func:`seed_groups` gathers
-them back. For one agent and task the scores form a matrix of seeds (runs) x evaluation plants
-(strata, rliable's "tasks"). The IQM is the mean of the middle 50 % of all its entries
-(``scipy.stats.trim_mean(scores, 0.25)``, rliable's ``aggregate_iqm``). The interval is
-rliable's stratified bootstrap: each resample draws, for every plant independently, as many
-seeds as there are, with replacement, and takes the IQM of the resampled matrix; the interval is
-the 2.5th and 97.5th percentiles of those IQMs. ``scipy.stats.bootstrap`` computes exactly
-this when given one sample per plant (``paired=False`` resamples each sample on its own) and
-``method="percentile"``; ``tests/test_seed_stats.py`` checks it against the bootstrap
-distribution enumerated by hand.
+them back. One model per seed plays every cell, so the cells of a seed are not independent runs:
+rliable's stratified bootstrap (seeds resampled within each cell) treats them as if they were, and
+with a strong seed effect its intervals are several times too narrow. :func:`over_seeds` instead
+scores each seed by its mean over its episodes, takes the interquartile mean (IQM; Agarwal et al.,
+NeurIPS 2021, "Deep RL at the Edge of the Statistical Precipice") of the seeds' scores, and
+bootstraps whole seeds (their episodes resampled within them). :func:`probability_of_improvement`
+is rliable's, over the deterministic feedforward.
 """
 
 from __future__ import annotations
@@ -26,9 +22,6 @@ from scipy import stats
 SEED_MARK = "@seed"
 """Separates an agent's name from its training seed: ``ppo@seed3``."""
 CONFIDENCE = 0.95
-RESAMPLES = 10_000
-"""Bootstrap resamples (rliable's default is 2,000 for intervals): the percentiles' Monte Carlo
-error is well below the spread over seeds."""
 BOOTSTRAP_SEED = 0
 """The bootstrap's generator seed: the same interval from the same scores, every run."""
 
@@ -56,48 +49,80 @@ def iqm(scores: np.ndarray) -> float:
     return float(stats.trim_mean(np.ravel(scores), 0.25))
 
 
-def _iqm_of_strata(*strata: np.ndarray, axis: int = -1) -> np.ndarray:
-    return stats.trim_mean(np.concatenate(strata, axis=axis), 0.25, axis=axis)
+SEED_RESAMPLES = 4_000
+"""Resamples of the bootstrap over whole seeds (:func:`over_seeds`; rliable's default is 2,000):
+the percentiles' Monte Carlo error is well below the spread over seeds."""
 
 
-def iqm_interval(
-    scores: np.ndarray, confidence: float = CONFIDENCE, resamples: int = RESAMPLES, seed: int = BOOTSTRAP_SEED
-) -> tuple[float, float]:
-    """Stratified bootstrap percentile interval of the IQM of ``scores`` (seeds x strata):
-    seeds resampled within each stratum (column). ``(nan, nan)`` with fewer than 2 seeds."""
+def over_seeds(
+    scores: np.ndarray, confidence: float = CONFIDENCE, resamples: int = SEED_RESAMPLES, seed: int = BOOTSTRAP_SEED
+) -> dict[str, Any]:
+    """The statistics of one algorithm whose unit of replication is the training seed.
+
+    ``scores`` has one row per seed and one column per evaluation episode (every seed plays the
+    same episodes), lower is better. A seed's score is the mean of its row; the headline is the
+    IQM of the seeds' scores (with 5 seeds: the mean of the middle 3). Its interval is the hull of
+
+    - the bootstrap over whole seeds: each resample draws as many seeds as there are, with
+      replacement, and for each drawn seed as many of its episodes, with replacement, and takes the
+      IQM of the drawn seeds' means; the interval is the expanded percentile interval of those IQMs
+      (Hesterberg, "What teachers should know about the bootstrap", The American Statistician
+      69, 2015): the percentiles at ``Phi(-sqrt(n / (n - 1)) t_{n-1, 1 - alpha/2})`` and its
+      complement instead of ``alpha/2``, which with a handful of seeds makes up for the percentile
+      interval's narrowness (too narrow by ``sqrt((n - 1) / n)`` and the normal's quantile in
+      place of Student's);
+    - Student's t interval of the seeds' scores,
+
+    so that neither a bootstrap that sees five values nor a normal model of them understates how
+    far another set of seeds could land. ``(nan, nan)`` with fewer than 2 seeds."""
     scores = np.asarray(scores, dtype=float)
-    if scores.ndim != 2 or scores.shape[0] < 2:
-        return (float("nan"), float("nan"))
-    result = stats.bootstrap(
-        [scores[:, j] for j in range(scores.shape[1])],
-        _iqm_of_strata,
-        n_resamples=resamples,
-        vectorized=True,
-        paired=False,
-        confidence_level=confidence,
-        method="percentile",
-        rng=np.random.default_rng(seed),
-    )
-    return float(result.confidence_interval.low), float(result.confidence_interval.high)
-
-
-def summarize(scores: np.ndarray, seeds: list[int]) -> dict[str, Any]:
-    """IQM, its interval, each seed's mean over the strata, and the best and worst seed by it, of
-    ``scores`` (one row per seed of ``seeds``; lower is better)."""
-    scores = np.asarray(scores, dtype=float)
+    if scores.ndim != 2:
+        raise ValueError(f"scores must be seeds x episodes; got shape {scores.shape}")
+    n, m = scores.shape
     means = scores.mean(axis=1)
-    low, high = iqm_interval(scores)
-    best, worst = int(np.argmin(means)), int(np.argmax(means))
+    centre = iqm(means)
+    low = high = float("nan")
+    if n >= 2:
+        alpha = (1.0 - confidence) / 2.0
+        level = float(stats.norm.cdf(-np.sqrt(n / (n - 1)) * stats.t.ppf(1.0 - alpha, n - 1)))
+        boot = _seed_bootstrap(scores, resamples, seed)
+        sem = float(np.std(means, ddof=1) / np.sqrt(n))
+        half = float(stats.t.ppf(1.0 - alpha, n - 1)) * sem
+        low = min(float(np.quantile(boot, level)), float(means.mean()) - half)
+        high = max(float(np.quantile(boot, 1.0 - level)), float(means.mean()) + half)
     return {
-        "seeds": list(seeds),
-        "strata": int(scores.shape[1]),
-        "iqm": iqm(scores),
+        "seeds": n,
+        "episodes": m,
+        "iqm": centre,
         "ci_low": low,
         "ci_high": high,
-        "mean": float(scores.mean()),
-        "seed_means": [float(m) for m in means],
-        "best_seed": seeds[best],
-        "best_seed_mean": float(means[best]),
-        "worst_seed": seeds[worst],
-        "worst_seed_mean": float(means[worst]),
+        "mean": float(means.mean()),
+        "seed_scores": [float(v) for v in means],
     }
+
+
+def _seed_bootstrap(scores: np.ndarray, resamples: int, seed: int, chunk: int = 500) -> np.ndarray:
+    """The IQMs of ``resamples`` two-level resamples of ``scores`` (:func:`over_seeds`)."""
+    rng = np.random.default_rng(seed)
+    n, m = scores.shape
+    out = np.empty(resamples)
+    for start in range(0, resamples, chunk):
+        b = min(chunk, resamples - start)
+        seeds = rng.integers(0, n, (b, n))
+        episodes = rng.integers(0, m, (b, n, m))
+        drawn = scores[seeds[..., None], episodes].mean(axis=-1)  # (b, n): each drawn seed's mean
+        out[start : start + b] = stats.trim_mean(drawn, 0.25, axis=1)
+    return out
+
+
+def probability_of_improvement(scores: np.ndarray, reference: np.ndarray | None) -> float | None:
+    """rliable's probability of improvement (``rliable.metrics.probability_of_improvement``) of an
+    algorithm over the reference, lower scores being better: ``scores`` one row per run (a seed;
+    one row for an agent of one model) and one column per cell, ``reference`` one score per cell
+    (the deterministic feedforward). On each cell, the chance that a run scores lower than the
+    reference (a tie counts half), averaged over the cells; ``None`` without a reference."""
+    if reference is None:
+        return None
+    from rliable.metrics import probability_of_improvement as rliable_poi
+
+    return float(rliable_poi(-np.asarray(scores, dtype=float), -np.asarray(reference, dtype=float)[None, :]))
