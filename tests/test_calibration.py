@@ -16,6 +16,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import tomllib
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import dea_gym  # noqa: F401
 from baselines import Feedforward
@@ -222,19 +224,27 @@ def test_calibrate_without_its_inputs_is_one_line_and_exit_2(tmp_path, capsys):
 # -- a profile file is a plant everywhere a profile name is -----------------------------------
 
 
-def test_a_profile_file_is_a_plant_of_gym_make_the_vector_env_and_run_episode(tmp_path):
+def test_a_profile_file_is_a_plant_of_gym_make(tmp_path):
     path = str(_ideal_profile(tmp_path))
     config = get_profile(path)
     assert config.membrane.L2 == 30e-3 and config.membrane.H == 1e-3 and config.dac is None
     env = gym.make("DEAActuator-v0", plant=path, task="sine-5hz", randomize=False)
     env.reset(seed=0)
     assert env.unwrapped.plant.config == config
-    vector = gym.make_vec("DEAActuator-v0", num_envs=3, vectorization_mode="vector_entry_point", plant=path)
-    vector.reset(seed=0)
-    vector.step(np.zeros((3, 1), dtype=np.float32))
-    vector.close()
     assert profile_model(path) == config.membrane.replace(visco_mu=(), visco_tau=())
     assert profile_model("twin") == PAPER
+
+
+@pytest.mark.slow  # the vector env's kernels compile on a cold cache (some 7 s)
+def test_a_profile_file_is_a_plant_of_the_vector_env(tmp_path):
+    path = str(_ideal_profile(tmp_path))
+    vector = gym.make_vec(
+        "DEAActuator-v0", num_envs=3, vectorization_mode="vector_entry_point", plant=path, randomize=False
+    )
+    vector.reset(seed=0)
+    vector.step(np.zeros((3, 1), dtype=np.float32))
+    assert vector.unwrapped.plant.config.membrane.L2 == 30e-3  # the rig's geometry in every sub-env
+    vector.close()
 
 
 def test_the_feedforward_uses_eq_2_on_the_rigs_geometry(tmp_path):
@@ -309,6 +319,67 @@ def test_a_profile_file_chooses_no_size_and_no_code(tmp_path):
     big.write_bytes(b" " * (MAX_PROFILE_BYTES + 1))
     with pytest.raises(ValueError, match=r"big.json: \d+ bytes, more than a profile file may have"):
         get_profile(str(big))
+
+
+def _leaves(data, path=()):
+    """The paths of every value the profile's parser reads (provenance and report it does not)."""
+    if isinstance(data, dict):
+        for k, v in data.items():
+            if k not in ("provenance", "report"):
+                yield from _leaves(v, (*path, k))
+    yield path
+
+
+JSON = st.recursive(
+    st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=12),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=8), inner, max_size=4),
+    max_leaves=10,
+)
+"""Any JSON value (``floats`` includes NaN and the infinities, which ``json`` writes)."""
+
+
+@settings(max_examples=200)
+@given(data=st.data())
+def test_any_value_anywhere_in_a_profile_file_is_a_plant_or_a_clear_error(tmp_path_factory, data):
+    folder = tmp_path_factory.mktemp("fuzz")
+    document = json.loads(_ideal_profile(folder).read_text())
+    keys = data.draw(st.sampled_from(sorted(_leaves(document))))
+    value = data.draw(JSON)
+    if keys:
+        inner = document
+        for key in keys[:-1]:
+            inner = inner[key]
+        inner[keys[-1]] = value
+    else:
+        document = value
+    path = folder / "fuzzed.json"
+    path.write_text(json.dumps(document))
+    try:
+        config = get_profile(str(path))
+    except ValueError as e:
+        assert str(e).startswith(str(path))
+        return
+    assert config.membrane.H > 0 and np.isfinite(config.membrane.mu)
+
+
+@pytest.mark.parametrize(
+    "option, name, text",
+    [
+        ("--rig", "rig.toml", "x" * 70_000),
+        ("--rig", "rig.toml", "name = 1"),
+        ("--records", "ramp-a.csv", "time [s],voltage [kV],displacement [um]\n\x00\x01"),
+    ],
+)
+def test_a_strangers_rig_or_record_file_is_exit_2_and_one_line_naming_it(tmp_path, capsys, option, name, text):
+    rig = _rig_file(tmp_path)
+    folder = _records(tmp_path)
+    path = (tmp_path if option == "--rig" else folder) / name
+    path.write_text(text)
+    args = ["calibrate", "--rig", str(path if option == "--rig" else rig), "--records", str(folder)]
+    assert cli.main([*args, "--out", str(tmp_path / "out.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(path) in err
+    assert not (tmp_path / "out.json").exists()
 
 
 def test_the_benchmark_grid_takes_a_profile_file(tmp_path):

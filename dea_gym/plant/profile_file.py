@@ -22,9 +22,7 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from dataclasses import dataclass
-from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -117,7 +115,7 @@ def _mapping(data: Any, keys: tuple[str, ...], where: str) -> dict[str, Any]:
 def _real(value: Any, where: str, allow_null: bool = False) -> float | None:
     if value is None and allow_null:
         return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or abs(value) > 1e300:
         raise ValueError(f"{where} must be a number; got {value!r:.40}")
     return float(value)
 
@@ -167,27 +165,22 @@ def parse_profile(data: Any) -> ProfileFile:
 
 
 def load_profile_file(path: str | Path) -> ProfileFile:
-    """The profile file at ``path``, read once per version of the file (its size and modification
-    time); ``ValueError`` naming the file for anything that is not a profile file."""
+    """The profile file at ``path``; ``ValueError`` naming the file for anything that is not one
+    (read whole each time: some 10 kB, parsed in well under a millisecond)."""
     path = Path(path)
     try:
-        stat = path.stat()
+        size = path.stat().st_size
     except OSError as e:
         raise ValueError(f"{path}: cannot read the profile file ({e.strerror or e})") from None
-    return _load(os.path.abspath(path), stat.st_size, stat.st_mtime_ns, str(path))
-
-
-@lru_cache(maxsize=32)
-def _load(resolved: str, size: int, mtime_ns: int, shown: str) -> ProfileFile:
     if size > MAX_PROFILE_BYTES:
-        raise ValueError(f"{shown}: {size} bytes, more than a profile file may have ({MAX_PROFILE_BYTES}); not read")
+        raise ValueError(f"{path}: {size} bytes, more than a profile file may have ({MAX_PROFILE_BYTES}); not read")
     try:
-        data = json.loads(Path(resolved).read_bytes())
+        data = json.loads(path.read_bytes())
     except OSError as e:
-        raise ValueError(f"{shown}: cannot read the profile file ({e.strerror or e})") from None
+        raise ValueError(f"{path}: cannot read the profile file ({e.strerror or e})") from None
     except (ValueError, RecursionError) as e:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
-        raise ValueError(f"{shown}: not a JSON profile file ({str(e)[:80]})") from None
+        raise ValueError(f"{path}: not a JSON profile file ({str(e)[:80]})") from None
     try:
         return parse_profile(data)
     except ValueError as e:
-        raise ValueError(f"{shown}: {e}") from None
+        raise ValueError(f"{path}: {e}") from None
