@@ -154,11 +154,6 @@ class Calibration:
     """Each record as the twin's sensor reads it (noise seeded :data:`NOISE_SEED`), m."""
     wall_clock_s: float
 
-    @property
-    def config(self) -> PlantConfig:
-        """The twin."""
-        return twin_config(self.values, self.rig.hardware, self.rig.membrane)
-
 
 def default_held_out(records: Sequence[RigRecord]) -> tuple[str, ...]:
     """The last tracking record, by name: what a calibration holds out unless told."""

@@ -98,9 +98,8 @@ SECTIONS: dict[str, tuple[Key, ...]] = {
     "sensor": (Key("resolution_um", 1e-6, 0.0, 1000.0, low_inclusive=True),),
     "limits": (Key("breakdown_field_MV_per_m", 1e6, 0.0, 1e4, default=math.inf, allow_inf=True),),
 }
-"""The rig file's tables and their keys (``""``: the top level, beside ``name``)."""
-OPTIONAL_SECTIONS = ("dac", "limits")
-"""Tables a rig file may leave out (an ideal DAC; no breakdown)."""
+"""The rig file's tables and their keys (``""``: the top level, beside ``name``); ``dac`` and
+``limits`` may be left out (an ideal DAC; no breakdown)."""
 MAX_LATENCY = 100
 """The largest sensor latency, control periods (:class:`dea_gym.hardware.Sensor`'s)."""
 
