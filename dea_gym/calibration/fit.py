@@ -157,7 +157,10 @@ class Calibration:
 
 def default_held_out(records: Sequence[RigRecord]) -> tuple[str, ...]:
     """The last tracking record, by name: what a calibration holds out unless told."""
-    return ([r.name for r in records if r.kind == "track"][-1],)
+    tracks = [r.name for r in records if r.kind == "track"]
+    if not tracks:
+        raise ValueError("no tracking record to hold out: name the records to hold out")
+    return (tracks[-1],)
 
 
 def calibrate(
