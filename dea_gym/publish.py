@@ -251,6 +251,81 @@ def _env_arguments(results: Path) -> str:
     return "Generated from the env's docstring (`help(DEAActuatorEnv)`).\n\n" + text
 
 
+SHIFTERS = 3
+"""How many agents the ensemble block names as the ones whose rank moves most between the twins."""
+
+
+def _ensemble(results: Path) -> str:
+    """What holds across the twins of the in-distribution leaderboard, in sentences made from its
+    numbers: the agreement of their rankings, their top three, the agents whose rank moves most
+    between them, the RL algorithms against the feedforward, and the failures."""
+    board = _track_boards(results)["in-distribution"]
+    profiles = list(board.profiles)
+    taus = [p["kendall_tau"] for p in board.agreement["pairs"]]
+    tops = board.agreement["top"]
+    lines = [
+        f"Generated from `{board.command}`.",
+        "",
+        f"- Kendall's τ between the twins' rankings: {min(taus):.3f}–{max(taus):.3f} "
+        f"({len(taus)} pairs of {', '.join(f'`{p}`' for p in profiles)}).",
+        "- The top three: "
+        + (
+            "the same agents on every twin (" + ", ".join(f"`{a}`" for a in tops[profiles[0]]) + ")."
+            if board.agreement["same_top"]
+            else "; ".join(f"on `{p}` " + ", ".join(f"`{a}`" for a in top) for p, top in tops.items()) + "."
+        ),
+        "- " + _shifters(board, profiles),
+        *("- " + line for line in _rl_against_feedforward(board)),
+        "- " + _failures(board),
+    ]
+    return "\n".join(lines)
+
+
+def _shifters(board: Leaderboard, profiles: list[str]) -> str:
+    """The sentence on the :data:`SHIFTERS` agents whose rank differs most between the twins."""
+    ranks = {p: {r["agent"]: r for r in board.profiles[p]["ranking"]} for p in profiles}
+    spread = {
+        a: max(ranks[p][a]["rank"] for p in profiles) - min(ranks[p][a]["rank"] for p in profiles)
+        for a in ranks[profiles[0]]
+    }
+    movers = [a for a in sorted(spread, key=lambda a: (-spread[a], a)) if spread[a] > 0][:SHIFTERS]
+    if not movers:
+        return "Every agent has the same rank on every twin."
+
+    def moves(a: str) -> str:
+        return ", ".join(f"{ranks[p][a]['rank']} on `{p}` ({ranks[p][a]['mean_e_rms']:.3f} µm)" for p in profiles)
+
+    return "The ranks that move most between the twins: " + "; ".join(f"`{a}`: {moves(a)}" for a in movers) + "."
+
+
+def _rl_against_feedforward(board: Leaderboard) -> list[str]:
+    """One sentence per RL algorithm: its IQM over seeds against the feedforward, with the interval."""
+    n_tasks = len(board.spec["tasks"])
+    lines = []
+    for r in board.ranking:
+        if not r["seeds"]:
+            continue
+        low, high = r["vs_feedforward_ci"]
+        verdict = "below" if high < 1.0 else "above" if low > 1.0 else "around"
+        lines.append(
+            f"`{r['agent']}` ({r['seeds']} seeds): {r['vs_feedforward']:.3f}× the feedforward [{low:.3f}, {high:.3f}], "
+            f"its interval {verdict} 1; better on {r['tasks_better']} of {n_tasks} tasks."
+        )
+    return lines
+
+
+def _failures(board: Leaderboard) -> str:
+    """The sentence on the agents with failed episodes, over every twin."""
+    failing = [r for r in board.seed_ranking if r["failures"]]
+    if not failing:
+        return "No agent fails on any plant of any twin."
+    return (
+        "Failed episodes (breakdown or loss of tension): "
+        + ", ".join(f"`{r['agent']}` {r['failures']}" for r in failing)
+        + "."
+    )
+
+
 BLOCKS: dict[str, Callable[[Path], str]] = {
     "leaderboard": _leaderboard,
     "tracks": _tracks,
@@ -260,6 +335,7 @@ BLOCKS: dict[str, Callable[[Path], str]] = {
     "agents": _agents,
     "agents-summary": _agents_summary,
     "env-arguments": _env_arguments,
+    "ensemble": _ensemble,
 }
 """Block name -> its text, built from the results folder."""
 

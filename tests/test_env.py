@@ -261,3 +261,15 @@ def test_observed_references_are_the_trajectory_at_now_and_the_preview_times(dt)
     assert reference_layout(dt)[0] == (7 if dt == 7e-4 else 1)
     np.testing.assert_allclose(rows, direct, rtol=0, atol=1e-15)
     assert np.array_equal(rows[:, 0], direct[:, 0])  # the reference now is the same number
+
+
+def test_public_params_are_what_an_agent_is_told():
+    """The env's public model is the one ``run_episode`` tells an agent (``profile_model``): the
+    paper's parameters on the paper's rig, whatever the hidden truth of the profile."""
+    from dea_gym.physics.params import PAPER
+    from dea_gym.plant import profile_model
+
+    for plant in ("twin", "twin-offset", "nominal"):
+        env = DEAActuatorEnv(plant=plant)
+        assert env.public_params == profile_model(plant) == PAPER
+        assert env.plant.membrane != PAPER or plant == "nominal"

@@ -87,12 +87,8 @@ def run_benchmark(
         write_json(out / "manifest.json", manifest)
         start = time.perf_counter()
         bar = _progress(len(cells), len(payloads), progress)
-        try:
-            for cell, result in run_cells(todo, executor, workers, address, agent_search_path(spec.agents)):
-                store.save(cell, result, commit, sources[cell.agent])
-                bar(cell)
-        finally:
-            bar(None)
+        results = run_cells(todo, executor, workers, address, agent_search_path(spec.agents))
+        _compute_cells(results, store, commit, sources, bar)
         stored = _read_back(store, cells, sources)
         floor = None if oracle is None else floors(spec, oracle, say)
         board = leaderboard.aggregate(spec, stored, floor, command)
@@ -184,6 +180,22 @@ def _read_back(
             raise RuntimeError(f"cell {store.cell_path(cell)} could not be read back after writing: {problem}")
         stored[(cell.agent, cell.task, cell.profile, cell.plant_index)] = payload
     return stored
+
+
+def _compute_cells(
+    results: Iterable[tuple[Cell, Any]],
+    store: CellStore,
+    commit: dict[str, Any],
+    sources: dict[str, str],
+    bar: Callable[[Cell | None], None],
+) -> None:
+    """Store each cell's result as ``results`` (:func:`run_cells`) yields it, advancing the progress ``bar``."""
+    try:
+        for cell, result in results:
+            store.save(cell, result, commit, sources[cell.agent])
+            bar(cell)
+    finally:
+        bar(None)
 
 
 def _write_leaderboard(

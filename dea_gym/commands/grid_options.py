@@ -33,7 +33,8 @@ def add_grid_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--plant",
         default=None,
-        help=f"plant profile or comma list of profiles of {sorted(PROFILES)} (default: the track's)",
+        help=f"plant profile or comma list of profiles of {sorted(PROFILES)}, or of profile files "
+        "(my-rig.json, from dea-gym calibrate) (default: the track's)",
     )
     parser.add_argument("--dt", type=float, default=1.0, help="control period in ms (default 1)")
 

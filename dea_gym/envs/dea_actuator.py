@@ -29,6 +29,7 @@ from dea_gym.plant import (
     as_disturbance,
     as_randomization,
     get_profile,
+    profile_model,
     without_effects,
 )
 from dea_gym.tasks import TRAIN_DURATION, Sampled, Trajectory, get_task, load_trajectory, sample_training_task
@@ -171,7 +172,8 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
       paper), ``"nominal"`` (exactly Eq. (1) with the paper's parameters, ideal hardware), the twin
       changed beyond the training ranges (``"ood-heavy"``, ``"ood-aged"``, ``"ood-visco"``,
       ``"ood-slow-amp"``, ``"ood-noisy"``, ``"ood-late"``) or disturbed (``"twin+load-step"``, ...);
-      or a ``dea_gym.plant.PlantConfig``.
+      the path of a profile file (``my-rig.json``, a twin of your own actuator that
+      ``dea-gym calibrate`` fitted to your rig's records); or a ``dea_gym.plant.PlantConfig``.
     - ``dt``: control period, s, in ``[1e-6, 0.01]``. Default ``1e-3``.
     - ``randomize``: ``True`` (default: the ranges of ``dea_gym.plant.DEFAULT_RANGES``), ``False``
       (the profile's calibrated instance), or a dict ``{field: (low, high)}`` of scale factors for
@@ -272,6 +274,7 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
         if disturbance is not None:
             self.base_config = replace(self.base_config, disturbance=as_disturbance(disturbance))
         self.plant_name = plant if isinstance(plant, str) else "custom"
+        self._public_params = profile_model(plant) if isinstance(plant, str) else PAPER
         self.randomization = as_randomization(randomize)
         if self.randomization is not None:
             self.randomization.check(self.base_config)
@@ -311,8 +314,10 @@ class DEAActuatorEnv(gym.Env[np.ndarray, np.ndarray]):
 
     @property
     def public_params(self) -> MembraneParams:
-        """What an agent may know of the plant: the paper's identified parameters, not the hidden truth."""
-        return PAPER
+        """What an agent may know of the plant, not the hidden truth: the identified model of its
+        profile (:func:`dea_gym.plant.profile_model`: the paper's parameters for the paper's rig,
+        those identified on a lab's records for a profile file)."""
+        return self._public_params
 
     # -- Gymnasium API -----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
