@@ -259,7 +259,8 @@ def _ensemble(results: Path) -> str:
     """What holds across the twins of the in-distribution leaderboard, in sentences made from its
     numbers: the agreement of their rankings, their top three, the agents whose rank moves most
     between them, the RL algorithms against the feedforward, and the failures."""
-    board = _track_boards(results)["in-distribution"]
+    path = results / "leaderboard.json"
+    board = Leaderboard.from_json(json.loads(path.read_text()), str(path))
     profiles = list(board.profiles)
     taus = [p["kendall_tau"] for p in board.agreement["pairs"]]
     tops = board.agreement["top"]

@@ -131,3 +131,11 @@ def test_the_leaderboard_has_one_row_per_algorithm_and_every_seed_in_its_own_sec
     md = to_markdown(board)
     assert "### Every training seed" in md and "| x@seed4" in md
     assert board.performance_profile["fraction"]["feedforward"][-1] == 1.0
+
+
+def test_the_interval_of_an_error_stays_at_or_above_zero():
+    """One seed far off (heavy tails): Student's t reaches below 0, an e_rms cannot."""
+    scores = np.array([[1.0, 1.2], [1.1, 0.9], [1.0, 1.0], [0.9, 1.1], [60.0, 80.0]])
+    assert over_seeds(scores)["ci_low"] < 0.0
+    s = over_seeds(scores, least=0.0)
+    assert s["ci_low"] >= 0.0 and s["ci_high"] == over_seeds(scores)["ci_high"]

@@ -337,7 +337,7 @@ def _algorithm_row(
     """The ranking row of an algorithm from its seeds' rows and their e_rms ``e`` (seeds x cells,
     task by task): the IQM over seeds of each seed's mean and its interval over whole seeds
     (:func:`over_seeds`), the worst case, failures and trials of any seed."""
-    stats = over_seeds(e)
+    stats = over_seeds(e, least=0.0)
     ff = float(np.mean(reference)) if reference is not None else math.nan
     tasks_better = None
     if reference is not None:
@@ -823,7 +823,8 @@ def seeded_stats(spec: BenchmarkSpec, payloads: dict[tuple[str, str, str, int], 
             ],
             dtype=float,
         )
-        out[agent] = {"seeds": list(names), "tasks": {t: over_seeds(e[:, k, :]) for k, t in enumerate(spec.tasks)}}
+        tasks = {t: over_seeds(e[:, k, :], least=0.0) for k, t in enumerate(spec.tasks)}
+        out[agent] = {"seeds": list(names), "tasks": tasks}
     return out
 
 
@@ -851,7 +852,13 @@ def seeded_section(board: Leaderboard, name: Names) -> list[str]:
     ]
     lines.append(markdown_table(["agent", "seeds", *tasks], rows, 3))
     seeded_names = {n for r in board.ranking if r["seeds"] for n in _seed_names(board, r["agent"])}
-    lines += ["", "### Every training seed", "", "Each seed's model as its own agent, ranked as the ranking ranks:", ""]
+    lines += [
+        "",
+        "### Every training seed",
+        "",
+        "Each seed's model as its own agent; `rank` is its place among every agent and every seed.",
+        "",
+    ]
     lines.append(_rows_table(board, [r for r in board.seed_ranking if r["agent"] in seeded_names], name))
     return lines
 

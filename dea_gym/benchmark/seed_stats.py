@@ -55,7 +55,11 @@ the percentiles' Monte Carlo error is well below the spread over seeds."""
 
 
 def over_seeds(
-    scores: np.ndarray, confidence: float = CONFIDENCE, resamples: int = SEED_RESAMPLES, seed: int = BOOTSTRAP_SEED
+    scores: np.ndarray,
+    confidence: float = CONFIDENCE,
+    resamples: int = SEED_RESAMPLES,
+    seed: int = BOOTSTRAP_SEED,
+    least: float = -np.inf,
 ) -> dict[str, Any]:
     """The statistics of one algorithm whose unit of replication is the training seed.
 
@@ -74,7 +78,8 @@ def over_seeds(
     - Student's t interval of the seeds' scores,
 
     so that neither a bootstrap that sees five values nor a normal model of them understates how
-    far another set of seeds could land. ``(nan, nan)`` with fewer than 2 seeds."""
+    far another set of seeds could land; ``least`` is the lowest score there can be (0 for an
+    e_rms), below which the normal model's interval is cut. ``(nan, nan)`` with fewer than 2 seeds."""
     scores = np.asarray(scores, dtype=float)
     if scores.ndim != 2:
         raise ValueError(f"scores must be seeds x episodes; got shape {scores.shape}")
@@ -88,7 +93,7 @@ def over_seeds(
         boot = _seed_bootstrap(scores, resamples, seed)
         sem = float(np.std(means, ddof=1) / np.sqrt(n))
         half = float(stats.t.ppf(1.0 - alpha, n - 1)) * sem
-        low = min(float(np.quantile(boot, level)), float(means.mean()) - half)
+        low = min(float(np.quantile(boot, level)), max(float(means.mean()) - half, least))
         high = max(float(np.quantile(boot, 1.0 - level)), float(means.mean()) + half)
     return {
         "seeds": n,
