@@ -210,7 +210,10 @@ class DEAActuatorVectorEnv(VectorEnv):
             elapsed=self._elapsed,
             lag=self.references.lag,
             a=a,
-            episodes=self.episodes,
+            x_meas=self.episodes.x_meas,
+            x_meas_prev=self.episodes.x_meas_prev,
+            squared_errors=self.episodes.squared_errors,
+            action=self.episodes.action,
             window=self.references.window,
             obs=np.empty((n, self.single_observation_space.shape[0]), dtype=np.float32),
             reward=np.empty(n),
@@ -310,8 +313,16 @@ class _StepArrays(NamedTuple):
     """Periods that a failed sub-env has fallen behind the phase of the reference windows."""
     a: np.ndarray
     """The actions, clipped to [-1, 1]."""
-    episodes: EpisodeRow
-    """Every sub-env's episode row, an array per field (updated)."""
+    x_meas: np.ndarray
+    """Measured displacement now, m (updated): the fields of the sub-envs' :class:`EpisodeRow`
+    follow, one array each (a tuple nested in this one would keep numba's parallel loop from
+    taking it)."""
+    x_meas_prev: np.ndarray
+    """Measured displacement one period earlier, m (updated)."""
+    squared_errors: np.ndarray
+    """Sum of the squared true tracking errors of the episode's periods, m^2 (updated)."""
+    action: np.ndarray
+    """The previous action (updated to this one)."""
     window: np.ndarray
     """The reference windows, m."""
     obs: np.ndarray
@@ -343,12 +354,11 @@ def _step_result(i, m: _StepArrays, resolution, phase, stride, columns, max_step
     t = (phase - m.lag[i]) * stride
     x_ref = m.window[t, i]
     m.x_ref[i] = x_ref
-    e = m.episodes
-    row = EpisodeRow(e.x_meas[i], e.x_meas_prev[i], e.squared_errors[i], e.action[i])
+    row = EpisodeRow(m.x_meas[i], m.x_meas_prev[i], m.squared_errors[i], m.action[i])
     failed = m.alive[i] & (m.codes[i] > 0)
     m.reward[i] = select(new, 0.0, core.reward(m.x[i], x_ref, m.a[i], row.action, failed, m.elapsed[i], horizon))
     row = core.chosen(new, core.initial(now), core.transition(row, moved, now, m.x[i], x_ref, m.a[i]))
-    e.x_meas[i], e.x_meas_prev[i], e.squared_errors[i], e.action[i] = row
+    m.x_meas[i], m.x_meas_prev[i], m.squared_errors[i], m.action[i] = row
     m.terminated[i] = select(new, False, core.terminated(m.codes[i]))
     m.truncated[i] = select(new, False, m.elapsed[i] >= max_steps)
     refs = _REFERENCE_ZEROS

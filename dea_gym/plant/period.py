@@ -294,11 +294,20 @@ if ENABLED:
         _commit_members(b, rig, lo, hi)
 
     @kernel(parallel=True)
-    def _step_shares(b: BatchStep, shares) -> None:
+    def _step_shares(
+        state, voltage, codes, command, decays, end_decay, membranes, rig, h, load, zeros, past, head, x, drives, new,
+        shares,
+    ) -> None:  # fmt: skip
         """:func:`_step_members` of every member, split into ``shares`` contiguous shares, one per
-        thread (given, not asked of numba here: that would keep the kernel from numba's cache)."""
-        n = b.state.shape[1]
+        thread (given, not asked of numba here: that would keep the kernel from numba's cache). It
+        takes the fields of a :class:`BatchStep` one by one: numba's parallel loop refuses a tuple
+        (the rig's) inside a tuple argument."""
+        n = state.shape[1]
         for k in numba.prange(shares):
+            b = BatchStep(
+                state, voltage, codes, command, decays, end_decay, membranes, rig, h, load, zeros, past, head, x,
+                drives, new,
+            )  # fmt: skip
             _step_members(b, np.uint64(k * n // shares), np.uint64((k + 1) * n // shares))
 
     def step_batch(b: BatchStep) -> None:
@@ -306,6 +315,6 @@ if ENABLED:
         :func:`~dea_gym.physics.jit.batch_shares` threads, or :func:`_step_members` on this one."""
         shares = batch_shares(b.state.shape[1])
         if shares > 1:
-            _step_shares(b, shares)
+            _step_shares(*b, shares)
         else:
             _step_members(b, np.uint64(0), np.uint64(b.state.shape[1]))
