@@ -81,6 +81,7 @@ def plot_performance_profile(board: Leaderboard, path: Path) -> None:
         xlabel=rf"$\tau$: e_rms over the {REFERENCE_AGENT}'s on the same cell",
         ylabel=r"share of episodes with ratio $\leq \tau$",
         linestyles={a: "dashed" if a == REFERENCE_AGENT else "solid" for a in curves},
+        color_palette="tab20",  # a colour per row of the ranking (seaborn's default repeats after 10)
     )
     ax.set_xscale("log")
     ax.axvline(1.0, color="k", lw=0.8, alpha=0.5)
