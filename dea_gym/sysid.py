@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from dea_gym.csvfile import read_columns
+from dea_gym.inputs import checked_size
 from dea_gym.physics import model
 from dea_gym.physics.params import MembraneParams
 from dea_gym.plant import PlantConfig, run_open_loop
@@ -117,12 +118,7 @@ def load_record(path: str | Path) -> Record:
     file that cannot be one (see its checks), or a file larger than :data:`MAX_RECORD_BYTES`,
     raises ``ValueError`` naming the file and the column."""
     path = Path(path)
-    try:
-        size = path.stat().st_size
-    except OSError as e:
-        raise ValueError(f"{path}: cannot read it ({e.strerror or e})") from None
-    if size > MAX_RECORD_BYTES:
-        raise ValueError(f"{path}: {size} bytes, more than a record file may have ({MAX_RECORD_BYTES}); not read")
+    checked_size(path, MAX_RECORD_BYTES, "record file")
     cells, scales = _header_units(path)
     names = [cells.get(n, n) for n in UNITS]
     units = "time [s|ms], voltage [V|kV], displacement [m|mm|um]; no unit: SI"

@@ -52,6 +52,7 @@ from typing import Any
 import tomllib
 
 from dea_gym.hardware import DAC, Amplifier, Sensor
+from dea_gym.inputs import read_bounded
 from dea_gym.physics.params import PAPER, MembraneParams, check_range
 
 MAX_RIG_BYTES = 64 * 2**10
@@ -222,13 +223,7 @@ def read_rig(path: str | Path) -> Rig:
     """The rig of the rig file at ``path`` (``.toml``, or ``.json`` of the same tables); a
     ``ValueError`` naming the file, the key and its allowed range for anything else."""
     path = Path(path)
-    try:
-        size = path.stat().st_size
-        if size > MAX_RIG_BYTES:
-            raise ValueError(f"{path}: {size} bytes, more than a rig file may have ({MAX_RIG_BYTES}); not read")
-        raw = path.read_bytes()
-    except OSError as e:
-        raise ValueError(f"{path}: cannot read the rig file ({e.strerror or e})") from None
+    raw = read_bounded(path, MAX_RIG_BYTES, "rig file")
     try:
         text = raw.decode()
         data = json.loads(text) if path.suffix == ".json" else tomllib.loads(text)

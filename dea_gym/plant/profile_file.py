@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from dea_gym.inputs import read_bounded
 from dea_gym.physics.params import PAPER, MembraneParams
 from dea_gym.plant.config import PlantConfig
 from dea_gym.plant.profiles import TWIN_FIELDS, twin_config
@@ -168,16 +169,9 @@ def load_profile_file(path: str | Path) -> ProfileFile:
     """The profile file at ``path``; ``ValueError`` naming the file for anything that is not one
     (read whole each time: some 10 kB, parsed in well under a millisecond)."""
     path = Path(path)
+    raw = read_bounded(path, MAX_PROFILE_BYTES, "profile file")
     try:
-        size = path.stat().st_size
-    except OSError as e:
-        raise ValueError(f"{path}: cannot read the profile file ({e.strerror or e})") from None
-    if size > MAX_PROFILE_BYTES:
-        raise ValueError(f"{path}: {size} bytes, more than a profile file may have ({MAX_PROFILE_BYTES}); not read")
-    try:
-        data = json.loads(path.read_bytes())
-    except OSError as e:
-        raise ValueError(f"{path}: cannot read the profile file ({e.strerror or e})") from None
+        data = json.loads(raw)
     except (ValueError, RecursionError) as e:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
         raise ValueError(f"{path}: not a JSON profile file ({str(e)[:80]})") from None
     try:
