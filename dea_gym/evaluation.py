@@ -4,16 +4,21 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
+from gymnasium.vector import AutoresetMode
 
 from dea_gym.agents.base import AgentContext
 from dea_gym.envs.dea_actuator import DEAActuatorEnv, failure_name
 from dea_gym.physics.params import PAPER
 from dea_gym.plant import PlantConfig, RandomizeArg, profile_model
 from dea_gym.tasks import OSCILLATION_WINDOW, Stair, Trajectory
+
+if TYPE_CHECKING:
+    from dea_gym.agents.batch import AgentBatch
 
 UM = 1e-6
 
@@ -115,8 +120,7 @@ def run_episode(
     """
     env = DEAActuatorEnv(task=task, plant=plant, dt=dt, randomize=randomize)
     obs, info = env.reset(seed=seed)
-    model = profile_model(plant) if isinstance(plant, str) else PAPER
-    context = AgentContext.for_plant(env.plant.config, dt, seed, model=model)
+    context = _context(env, plant, seed)
     agent.reset(env.task, context)
     rows, act_s = [], []
     for _ in range(env.max_episode_steps):
@@ -128,8 +132,76 @@ def run_episode(
         if terminated:
             break
     episode = Episode(*np.array(rows).T, failure=failure_name(info["failure"]))
-    episode.act_ms_mean, episode.act_ms_max = 1e3 * float(np.mean(act_s)), 1e3 * float(np.max(act_s))
-    episode.metrics = tracking_metrics(episode, env.task) | dict(agent.stats)
-    episode.metrics["experiment_s"] = context.experiments.seconds
     env.close()
+    return _measured(episode, env.task, agent.stats, context, act_s)
+
+
+def run_episodes(
+    batch: AgentBatch,
+    task: str | Trajectory,
+    plant: str | PlantConfig = "nominal",
+    dt: float = 1e-3,
+    seeds: Sequence[int] = (0,),
+    randomize: RandomizeArg = False,
+) -> list[Episode]:
+    """Run the ``len(seeds)`` episodes of ``batch`` (:class:`dea_gym.agents.batch.AgentBatch`) on
+    ``task`` and ``plant`` together, episode ``i`` reset with ``seeds[i]``, and return them as
+    :func:`run_episode` would one by one: the same numbers, from one vector env
+    (:class:`dea_gym.envs.vector.DEAActuatorVectorEnv`, whose sub-envs are the scalar env's) stepped
+    once per control period for all, with one call of the batch. Each episode's context is made as
+    :func:`run_episode` makes it; its ``act_ms`` is its share of the batch's time per period
+    (:meth:`~dea_gym.agents.batch.AgentBatch.timed_act`)."""
+    from dea_gym.envs.vector import DEAActuatorVectorEnv
+
+    n = len(seeds)
+    if batch.n != n:
+        raise ValueError(f"the batch acts for {batch.n} episodes; got {n} seeds")
+    contexts = []
+    for seed in seeds:  # each episode's plant instance, as run_episode's env draws it
+        env = DEAActuatorEnv(task=task, plant=plant, dt=dt, randomize=randomize)
+        env.reset(seed=seed)
+        contexts.append(_context(env, plant, seed))
+    envs = DEAActuatorVectorEnv(
+        n, autoreset_mode=AutoresetMode.DISABLED, task=task, plant=plant, dt=dt, randomize=randomize
+    )
+    obs, info = envs.reset(seed=list(seeds))
+    the_task, steps = envs.template.task, envs.max_episode_steps
+    batch.reset(the_task, contexts)
+    samples = np.empty((steps, 5, n))
+    length = np.full(n, steps)
+    failure = np.zeros(n, dtype=np.int64)
+    alive = np.ones(n, dtype=bool)
+    actions = np.zeros(n, dtype=np.float32)
+    for k in range(steps):
+        actions[alive] = np.asarray(batch.timed_act(obs, alive)).reshape(n)[alive]
+        obs, _, terminated, _, info = envs.step(actions)
+        samples[k] = [info["t"], info["x"], info["x_meas"], info["x_ref"], info["voltage"]]
+        ended = alive & terminated
+        length[ended], failure[ended] = k + 1, info["failure"][ended]
+        alive &= ~terminated
+        if not alive.any():
+            break
+    failure[alive] = info["failure"][alive]
+    stats = batch.stats
+    episodes = []
+    for i in range(n):
+        episode = Episode(*samples[: length[i], :, i].T, failure=failure_name(int(failure[i])))
+        episodes.append(_measured(episode, the_task, stats[i], contexts[i], batch.act_seconds[i]))
+    return episodes
+
+
+def _context(env: DEAActuatorEnv, plant: str | PlantConfig, seed: int) -> AgentContext:
+    """The agent's context for ``env``'s episode reset with ``seed`` (:func:`run_episode`)."""
+    model = profile_model(plant) if isinstance(plant, str) else PAPER
+    return AgentContext.for_plant(env.plant.config, env.dt, seed, model=model)
+
+
+def _measured(
+    episode: Episode, task: Trajectory, stats: dict[str, float], context: AgentContext, act_s: Sequence[float]
+) -> Episode:
+    """``episode`` with its metrics (:func:`tracking_metrics`, the agent's ``stats``, the seconds of
+    its experiments) and the agent's time per period."""
+    episode.act_ms_mean, episode.act_ms_max = 1e3 * float(np.mean(act_s)), 1e3 * float(np.max(act_s))
+    episode.metrics = tracking_metrics(episode, task) | dict(stats)
+    episode.metrics["experiment_s"] = context.experiments.seconds
     return episode

@@ -28,7 +28,7 @@ from dea_gym.benchmark import (
     run_benchmark,
 )
 from dea_gym.benchmark.executors import run_cells
-from dea_gym.benchmark.grid import default_profiles, library_versions, run_cell, source_fingerprint
+from dea_gym.benchmark.grid import default_profiles, library_versions, run_group, source_fingerprint
 from dea_gym.benchmark.leaderboard import (
     COMPUTE_HEADING,
     ORACLE_ROW,
@@ -251,7 +251,7 @@ def test_an_rl_cell_gives_the_same_numbers_in_a_worker_process_and_in_this_one()
     executor's fresh interpreter and from this one (the feedforward cells above use no torch)."""
     pytest.importorskip("stable_baselines3")
     cell = BenchmarkSpec(agents=("residual-ppo@seed0",), tasks=(TASK,), plants=0, profiles=SPEC.profiles[:1]).cells()[0]
-    here = run_cell(cell)
+    (here,) = run_group((cell,))
     ((_, there),) = list(run_cells([cell], "process", workers=1))
     assert there["metrics"] == here["metrics"]
     for name, series in here["trace"].items():

@@ -212,17 +212,17 @@ def _kill_parent_and_wait_for_orphans(command: list[str], cwd: Path, workers: in
 @pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
 def test_no_pool_worker_outlives_its_killed_parent(tmp_path):
-    """The mechanism the benchmark and ``dea-gym train --seeds`` share (``run_cells``), with work that
+    """The mechanism the benchmark and ``dea-gym train --seeds`` share (``run_jobs``), with work that
     would take a minute."""
     script = tmp_path / "pool.py"
     script.write_text(
         textwrap.dedent(
             """
             import time
-            from dea_gym.benchmark.executors import run_cells
+            from dea_gym.benchmark.executors import run_jobs
 
             if __name__ == "__main__":
-                for _ in run_cells([60.0, 60.0, 60.0], "process", 2, work=time.sleep):
+                for _ in run_jobs([60.0, 60.0, 60.0], "process", 2, None, time.sleep):
                     pass
             """
         )

@@ -12,6 +12,7 @@ import hashlib
 import json
 import math
 import warnings
+from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -21,8 +22,9 @@ import numpy as np
 from baselines.base import Agent
 from baselines.rl.inference import ALGORITHMS, NumpyPolicy
 from baselines.rl.loading import ModelFileError, load_policy, read_vecnormalize
-from baselines.rl.residual import N_FEATURES, FeedforwardResidual, features_sha256
+from baselines.rl.residual import N_FEATURES, FeedforwardResidual, ResidualRows, features_sha256, feedforward_actions
 from dea_gym.agents import Knowledge
+from dea_gym.agents.batch import AgentBatch
 from dea_gym.benchmark.grid import installed_versions
 from dea_gym.benchmark.seed_stats import SEED_MARK
 from dea_gym.envs.dea_actuator import N_OBS
@@ -264,6 +266,33 @@ class SB3Agent(Agent):
         if self._residual is None:
             return self.policy(obs).astype(np.float32)
         return self._residual.act(self.policy(self._residual.observe(obs)))
+
+    def batch(self, n: int) -> PolicyBatch:
+        """``n`` episodes acted for by one forward pass of the policy per period."""
+        return PolicyBatch(self.policy, None if self._residual is None else self._residual.scale, n)
+
+
+class PolicyBatch(AgentBatch):
+    """:class:`SB3Agent`'s actions in ``n`` episodes at once: the policy's forward pass on all
+    their observations (a residual agent's features and feedforward, :class:`ResidualRows`, a row
+    per episode), row by row the numbers of one episode's."""
+
+    def __init__(self, policy: NumpyPolicy, residual_scale: float | None, n: int) -> None:
+        super().__init__(n)
+        self.policy = policy
+        self.residual_scale = residual_scale
+        self._rows: ResidualRows | None = None
+        self._every = np.arange(n)
+
+    def reset(self, task: Trajectory, contexts: Sequence[AgentContext]) -> None:
+        if self.residual_scale is not None:
+            self._rows = ResidualRows(self.residual_scale, self.n, contexts[0].dt)
+            self._rows.begin(self._every, [feedforward_actions(task, c.dt, c.model) for c in contexts])
+
+    def act(self, obs: np.ndarray, alive: np.ndarray) -> np.ndarray:
+        if self._rows is None:
+            return self.policy(obs).astype(np.float32).reshape(self.n)
+        return self._rows.act(self.policy(self._rows.observe(obs, self._every)))
 
 
 def model_companions(

@@ -45,13 +45,14 @@ ACTOR_PREFIX = {"ppo": "mlp_extractor.policy_net.", "sac": "actor.latent_pi.", "
 
 @dataclass(frozen=True)
 class Dense:
-    """An affine layer ``weight @ x + bias`` (float64)."""
+    """An affine layer ``weight @ x + bias`` (float64) of one input ``x`` or of each row of a batch
+    of them (each row summed as one input is: the same numbers)."""
 
     weight: np.ndarray
     bias: np.ndarray
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        return np.sum(self.weight * x, axis=1) + self.bias
+        return np.sum(self.weight * x[..., None, :], axis=-1) + self.bias
 
 
 @dataclass(frozen=True)
@@ -88,8 +89,10 @@ class NumpyPolicy:
         return (self.hidden[0] if self.hidden else self.head).weight.shape[1]
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        """The action for one observation, float64, of the action space's shape."""
-        x = np.asarray(obs, dtype=np.float64).reshape(-1)
+        """The action for one observation, float64, of the action space's shape; for a batch of
+        observations ``(n, observation_size)``, the ``(n, action size)`` actions of its rows."""
+        x = np.asarray(obs, dtype=np.float64)
+        x = x.reshape(-1) if x.ndim < 2 else x
         if self.normalization is not None:
             x = self.normalization(x)
         act = ACTIVATIONS[self.activation]

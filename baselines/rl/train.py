@@ -34,7 +34,7 @@ from baselines.rl.options import TrainOptions
 from baselines.rl.residual import features_sha256, start_at_feedforward
 from baselines.rl.seeds import parse_seeds, training_env_seeds, validation_seeds
 from baselines.rl.validation import ValidationCallback, validation_score
-from dea_gym.benchmark.executors import run_cells
+from dea_gym.benchmark.executors import run_jobs
 from dea_gym.physics import jit
 from dea_gym.plant import TWIN_MEMBERS, twin_data_sha256
 
@@ -155,7 +155,7 @@ def train_seeds(opts: TrainOptions) -> list[dict[str, Any]]:
         training_env_seeds(seed, hp.n_envs)  # every seed checked before any run starts
     jobs = [replace(opts, seed=seed, seeds=None, progress_bar=False, install=False) for seed in seeds]
     entries = {}
-    for job, entry in run_cells(jobs, opts.executor, opts.workers, opts.address, work=train):
+    for job, entry in run_jobs(jobs, opts.executor, opts.workers, opts.address, train):
         entries[job.seed] = entry
         if opts.install:
             install(

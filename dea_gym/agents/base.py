@@ -12,7 +12,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -24,6 +24,9 @@ from dea_gym.plant import PlantConfig
 from dea_gym.plant import run_open_loop as simulate_open_loop
 from dea_gym.sysid import Record
 from dea_gym.tasks import Trajectory
+
+if TYPE_CHECKING:
+    from dea_gym.agents.batch import AgentBatch
 
 NOT_DECLARED = "not declared"
 """What :class:`Knowledge` says of what an agent did not declare."""
@@ -187,6 +190,12 @@ class Agent(ABC):
             task: the reference of the episode.
             context: what the agent may know and do before it (:class:`AgentContext`).
         """
+
+    def batch(self, n: int) -> AgentBatch | None:
+        """A batch that acts for ``n`` episodes of one task in one call per period
+        (:class:`~dea_gym.agents.batch.AgentBatch`), with the actions this agent would take in each,
+        or ``None`` (the default: the benchmark then plays ``n`` copies of the agent in lockstep)."""
+        return None
 
     @abstractmethod
     def act(self, obs: np.ndarray) -> np.ndarray:

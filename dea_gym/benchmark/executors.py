@@ -1,8 +1,9 @@
 """Where the cells run: in this process, in a local process pool, or on Ray.
 
-Each executor maps :func:`dea_gym.benchmark.grid.run_cell` over the cells and yields
-``(cell, result)`` as each finishes (in any order); the caller stores the results. Cells are
-self-contained and seeded, so the numbers do not depend on the executor.
+Each executor maps a picklable function over jobs and yields ``(job, result)`` as each finishes
+(in any order, :func:`run_jobs`); for the benchmark the jobs are the groups of cells that play
+together (:func:`dea_gym.benchmark.grid.run_group`, :func:`run_cells`), and the caller stores each
+cell's result. Cells are self-contained and seeded, so the numbers do not depend on the executor.
 
 Workers of the ``process`` and ``ray`` executors are fresh Python interpreters: each makes its
 cell's agent from the cell's spec (:func:`dea_gym.agents.make_agent`), so an agent must be built in,
@@ -34,12 +35,12 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from functools import partial
 from typing import Any
 
-from dea_gym.benchmark.grid import Cell, run_cell
+from dea_gym.benchmark.grid import Cell, cell_groups, run_group
 
 EXECUTORS = ("serial", "process", "ray")
 """Names of the executors (``process`` is the default)."""
 
-Results = Iterator[tuple[Cell, dict[str, Any]]]
+Results = Iterator[tuple[Any, Any]]
 PR_SET_PDEATHSIG = 1
 """Linux's ``prctl`` option: the signal a process gets when its parent ends."""
 
@@ -50,22 +51,34 @@ def run_cells(
     workers: int | None = None,
     address: str | None = None,
     search_path: Sequence[str] = (),
-    work: Callable[[Any], dict[str, Any]] | None = None,
+) -> Iterator[tuple[Cell, dict[str, Any]]]:
+    """Run ``cells`` on ``executor`` (:func:`run_jobs`), a job per group of cells that play
+    together (:func:`dea_gym.benchmark.grid.cell_groups`), each worker with ``search_path`` in
+    front of its ``sys.path`` (module doc). Yields each ``(cell, result)`` as its group finishes."""
+    work = partial(run_group, search_path=tuple(search_path))
+    for group, results in run_jobs(cell_groups(cells), executor, workers, address, work):
+        yield from zip(group, results, strict=True)
+
+
+def run_jobs(
+    jobs: Sequence[Any],
+    executor: str,
+    workers: int | None,
+    address: str | None,
+    work: Callable[[Any], Any],
 ) -> Results:
-    """Run ``cells`` on ``executor`` with ``workers`` parallel workers (default: all cores; for a
-    Ray cluster joined at ``address``, the cluster's), each worker with ``search_path`` in front of
-    its ``sys.path`` (module doc). Yields each ``(cell, result)`` as it finishes. ``work`` (a
-    picklable function of one cell; default :func:`run_cell` with ``search_path``) is what runs
-    each cell: ``dea-gym train --seeds`` maps its training runs with it."""
-    work = work or partial(run_cell, search_path=tuple(search_path))
+    """Run ``work`` (a picklable function of one job) on each of ``jobs`` on ``executor`` with
+    ``workers`` parallel workers (default: all cores; for a Ray cluster joined at ``address``, the
+    cluster's). Yields each ``(job, result)`` as it finishes: ``dea-gym train --seeds`` maps its
+    training runs with it, :func:`run_cells` the benchmark's groups of cells."""
     check_executor(executor, workers, address)
-    if not cells:
+    if not jobs:
         return iter(())
     if executor == "serial":
-        return ((cell, work(cell)) for cell in cells)
+        return ((job, work(job)) for job in jobs)
     if executor == "process":
-        return _process_pool(cells, workers or available_cores(), work)
-    return _ray(cells, workers, address, work)
+        return _process_pool(jobs, workers or available_cores(), work)
+    return _ray(jobs, workers, address, work)
 
 
 def check_executor(executor: str, workers: int | None = None, address: str | None = None) -> None:
@@ -100,8 +113,8 @@ def die_with_parent(parent: int) -> None:
     threading.Thread(target=watch, name="die-with-parent", daemon=True).start()
 
 
-def _call(work: Callable[[Any], dict[str, Any]], cell: Any) -> dict[str, Any]:
-    return work(cell)
+def _call(work: Callable[[Any], Any], job: Any) -> Any:
+    return work(job)
 
 
 def available_cores() -> int:
@@ -112,13 +125,13 @@ def available_cores() -> int:
         return os.cpu_count() or 1
 
 
-def _process_pool(cells: Sequence[Cell], workers: int, work: Callable[[Any], dict[str, Any]]) -> Results:
+def _process_pool(jobs: Sequence[Any], workers: int, work: Callable[[Any], Any]) -> Results:
     # spawn: fresh workers that share no state (or torch thread pools) with this process
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(
-        max_workers=min(workers, len(cells)), mp_context=context, initializer=die_with_parent, initargs=(os.getpid(),)
+        max_workers=min(workers, len(jobs)), mp_context=context, initializer=die_with_parent, initargs=(os.getpid(),)
     ) as pool:
-        pending = {pool.submit(work, cell): cell for cell in cells}
+        pending = {pool.submit(work, job): job for job in jobs}
         try:
             while pending:
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
@@ -129,9 +142,7 @@ def _process_pool(cells: Sequence[Cell], workers: int, work: Callable[[Any], dic
                 future.cancel()
 
 
-def _ray(
-    cells: Sequence[Cell], workers: int | None, address: str | None, work: Callable[[Any], dict[str, Any]]
-) -> Results:
+def _ray(jobs: Sequence[Any], workers: int | None, address: str | None, work: Callable[[Any], Any]) -> Results:
     import ray
 
     started = not ray.is_initialized()
@@ -142,7 +153,7 @@ def _ray(
             ray.init(address=address, log_to_driver=False)
     try:
         remote = ray.remote(num_cpus=1)(_call)  # Ray takes functions, not partials: the work goes as an argument
-        pending = {remote.remote(work, cell): cell for cell in cells}
+        pending = {remote.remote(work, job): job for job in jobs}
         try:
             while pending:
                 done, _ = ray.wait(list(pending), num_returns=1)

@@ -15,13 +15,14 @@ import sys
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass
-from functools import lru_cache
+from functools import lru_cache, partial
 from importlib import import_module, metadata
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from dea_gym.agents.batch import agent_batch
 from dea_gym.agents.registry import (
     AgentSpecError,
     agent_factory,
@@ -37,6 +38,10 @@ from dea_gym.envs.dea_actuator import check_dt
 from dea_gym.plant import DISTURBED, OUT_OF_DISTRIBUTION, PROFILES, TWIN_MEMBERS, get_profile, is_profile_file
 from dea_gym.plant.profile_file import SUFFIX
 from dea_gym.tasks import PAPER_TASKS
+
+if TYPE_CHECKING:
+    from dea_gym.agents import Agent
+    from dea_gym.evaluation import Episode
 
 DEFAULT_PLANTS = 3
 """Randomised evaluation plants of the full benchmark per plant profile (besides its calibrated
@@ -247,7 +252,7 @@ def agent_sources(agents: Iterable[str], source: str) -> dict[str, str]:
 def agent_search_path(agents: Iterable[str]) -> tuple[str, ...]:
     """The ``sys.path`` entries that the modules of agents from outside ``baselines`` were imported
     from (for an agent in ``mymod.py`` in the current directory: that directory); workers put them
-    on their own ``sys.path`` (:func:`run_cell`)."""
+    on their own ``sys.path`` (:func:`run_group`)."""
     roots = (module_root(module) for module in map(agent_module, agents) if module is not None)
     return tuple(dict.fromkeys(root for root in roots if root is not None))
 
@@ -261,28 +266,58 @@ def check_agents(agents: Iterable[str]) -> None:
             make_agent(agent)
 
 
-def run_cell(cell: Cell, search_path: Sequence[str] = ()) -> dict[str, Any]:
-    """Run one cell with :func:`dea_gym.evaluation.run_episode` and return its result: the cell,
-    the metrics (µm, kV, as ``run_episode`` gives them), the agent's ``trials`` and ``knowledge``
-    (:class:`dea_gym.agents.Knowledge`), the library versions, the wall-clock seconds and, for the
-    calibrated plant (index 0), the trace ``t, x_ref, x, voltage`` (SI) for the plots.
+Group = tuple[Cell, ...]
+"""Cells played together (:func:`cell_groups`)."""
+
+
+def cell_groups(cells: Iterable[Cell]) -> list[Group]:
+    """``cells`` in the groups that play together, in lockstep (:func:`run_group`): those of one
+    agent, task, profile and control period, the calibrated plant's apart from the randomised ones
+    (a vector env randomises all its plants or none), in the order of ``cells``."""
+    groups: dict[tuple[Any, ...], list[Cell]] = {}
+    for cell in cells:
+        groups.setdefault((cell.agent, cell.task, cell.profile, cell.dt, cell.randomize), []).append(cell)
+    return [tuple(group) for group in groups.values()]
+
+
+def run_group(group: Group, search_path: Sequence[str] = ()) -> list[dict[str, Any]]:
+    """Run the cells of ``group`` (one of :func:`cell_groups`) together with
+    :func:`dea_gym.evaluation.run_episodes` (each the numbers of its own
+    :func:`dea_gym.evaluation.run_episode`) and return each one's result: the cell, the metrics
+    (µm, kV, as ``run_episode`` gives them), the agent's ``trials`` and ``knowledge``
+    (:class:`dea_gym.agents.Knowledge`), the library versions, its share of the group's wall-clock
+    seconds, its agent's time per period and, for the calibrated plant (index 0), the trace ``t,
+    x_ref, x, voltage`` (SI) for the plots.
 
     ``search_path`` (:func:`agent_search_path`) is put in front of ``sys.path`` first (each entry not yet
     on it), so a worker imports an agent's module from where the caller found it."""
-    from dea_gym.evaluation import run_episode
+    from dea_gym.evaluation import run_episodes
 
     for entry in reversed(search_path):
         if entry not in sys.path:
             sys.path.insert(0, entry)
+    first = group[0]
     start = time.perf_counter()
     try:
-        agent = make_agent(cell.agent)
+        agent, batch = agent_batch(partial(make_agent, first.agent), len(group))
         _single_thread_torch()
-        episode = run_episode(
-            agent, cell.task, plant=cell.profile, dt=cell.dt, seed=cell.seed, randomize=cell.randomize
+        episodes = run_episodes(
+            batch,
+            first.task,
+            plant=first.profile,
+            dt=first.dt,
+            seeds=[cell.seed for cell in group],
+            randomize=first.randomize,
         )
     except Exception as e:
-        raise CellFailed(f"cell {cell.key} ({cell.describe()}) failed: {type(e).__name__}: {e}") from e
+        keys = ", ".join(cell.key for cell in group)
+        raise CellFailed(f"cells {keys} ({first.describe()}, ...) failed: {type(e).__name__}: {e}") from e
+    seconds = (time.perf_counter() - start) / len(group)
+    return [_result(cell, episode, agent, seconds) for cell, episode in zip(group, episodes, strict=True)]
+
+
+def _result(cell: Cell, episode: Episode, agent: Agent, seconds: float) -> dict[str, Any]:
+    """What the store keeps of ``cell``'s ``episode`` (:func:`run_group`)."""
     metrics = {k: v.item() if isinstance(v, np.generic) else v for k, v in episode.metrics.items()}
     trace = None
     if cell.plant_index == 0:
@@ -293,7 +328,7 @@ def run_cell(cell: Cell, search_path: Sequence[str] = ()) -> dict[str, Any]:
         "trials": agent.trials,
         "knowledge": agent.knowledge.as_dict(),
         "versions": library_versions(),
-        "seconds": time.perf_counter() - start,
+        "seconds": seconds,
         "act_ms": {"mean": episode.act_ms_mean, "max": episode.act_ms_max},
         "trace": trace,
     }

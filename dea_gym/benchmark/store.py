@@ -132,7 +132,7 @@ class CellStore:
         return self.traces_dir / f"{cell.key}.npz"
 
     def save(self, cell: Cell, result: dict[str, Any], commit: dict[str, Any], source: str) -> None:
-        """Store the result of :func:`dea_gym.benchmark.grid.run_cell`, computed at git ``commit``
+        """Store the result of :func:`dea_gym.benchmark.grid.run_group` for a cell, computed at git ``commit``
         from the source of fingerprint ``source``: its trace first, then the cell file that vouches
         for it (so a cell file never points at a trace not yet written)."""
         payload = {k: v for k, v in result.items() if k != "trace"} | {

@@ -1,0 +1,74 @@
+"""Batched evaluation (``run_episodes``, the benchmark's groups of cells) gives the numbers of
+one-episode runs (``run_episode``): the same metrics and traces, bit for bit, on a sample of cells
+covering every kind of batch (lockstep copies of a classical agent, one forward pass of a plain and
+of a residual policy), the calibrated and the randomised plants, and episodes that end early."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from dea_gym.agents import make_agent
+from dea_gym.agents.batch import Lockstep, agent_batch
+from dea_gym.benchmark.grid import BenchmarkSpec, cell_groups
+from dea_gym.evaluation import run_episode, run_episodes
+
+SERIES = ("t", "x", "x_meas", "x_ref", "voltage")
+
+
+def same_metrics(a: dict, b: dict) -> bool:
+    return a.keys() == b.keys() and all(
+        a[k] == b[k] or (isinstance(a[k], float) and math.isnan(a[k]) and math.isnan(b[k])) for k in a
+    )
+
+
+def assert_batched_equals_one_by_one(agent: str, task: str, profile: str, seeds: list[int], randomize: bool) -> list:
+    _, batch = agent_batch(lambda: make_agent(agent), len(seeds))
+    together = run_episodes(batch, task, plant=profile, seeds=seeds, randomize=randomize)
+    for seed, episode in zip(seeds, together, strict=True):
+        alone = run_episode(make_agent(agent), task, plant=profile, seed=seed, randomize=randomize)
+        assert same_metrics(alone.metrics, episode.metrics), (agent, task, profile, seed)
+        assert alone.failure == episode.failure
+        for name in SERIES:
+            np.testing.assert_array_equal(getattr(alone, name), getattr(episode, name), err_msg=f"{agent} {name}")
+    return together
+
+
+@pytest.mark.parametrize(
+    ("agent", "task", "profile"),
+    [("feedforward", "sine-5hz", "twin-offset"), ("pid", "sine-5hz", "twin-creep")],
+)
+def test_a_classical_agent_in_lockstep_gives_the_one_episode_numbers(agent, task, profile):
+    assert_batched_equals_one_by_one(agent, task, profile, [10001, 10002, 10003], randomize=True)
+    assert_batched_equals_one_by_one(agent, task, profile, [10000], randomize=False)
+
+
+@pytest.mark.parametrize("agent", ["residual-ppo@seed0", "td3@seed1"])
+def test_one_forward_pass_for_every_episode_gives_the_one_episode_numbers(agent):
+    pytest.importorskip("torch")
+    _, batch = agent_batch(lambda: make_agent(agent), 3)
+    assert not isinstance(batch, Lockstep)  # the policy's own batch: one forward pass a period
+    assert_batched_equals_one_by_one(agent, "sine-5hz", "twin", [10001, 10002, 10003], randomize=True)
+
+
+@pytest.mark.slow
+def test_episodes_that_end_early_stop_there_and_leave_the_others_running():
+    """sac@seed0 breaks the membrane down on the stair of the twin's randomised plant 10001 (one of
+    the committed leaderboard's two sac failures), not on 10002 or 10003: a batch of the three gives
+    each its own end."""
+    pytest.importorskip("torch")
+    together = assert_batched_equals_one_by_one("sac@seed0", "stair", "twin", [10001, 10002, 10003], randomize=True)
+    assert [e.failure for e in together] == ["breakdown", None, None]
+    assert len(together[0].t) < len(together[2].t)
+
+
+def test_the_benchmark_groups_cells_of_one_agent_task_profile_and_kind_of_plant():
+    spec = BenchmarkSpec(agents=("feedforward", "pid"), tasks=("sine-5hz", "stair"), plants=3, profiles=("twin",))
+    groups = cell_groups(spec.cells())
+    assert [c for g in groups for c in g] == spec.cells()  # every cell once, in the grid's order
+    assert len(groups) == 2 * 2 * 2  # agents x tasks x (calibrated, randomised)
+    for group in groups:
+        assert len({(c.agent, c.task, c.profile, c.dt, c.randomize) for c in group}) == 1
+    assert sorted(len(g) for g in groups) == [1] * 4 + [3] * 4
