@@ -11,7 +11,8 @@ between them by the block of that name, built from the files that ``dea-gym benc
 results`` and ``dea-gym reproduce --out results/reproduce`` wrote, or from the code's own
 declarations (the agents' and the env's arguments). ``--check`` changes nothing and exits 1 if a
 page is out of date (a test runs it), so no number in the README is typed by hand or left behind
-by a new run.
+by a new run. Both also report every result number typed by hand outside a block
+(:func:`dea_gym.prose.stray_numbers`: file, line and the number) and then exit 1.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from dea_gym.benchmark.leaderboard import Leaderboard
+from dea_gym.prose import stray_numbers
 
 if TYPE_CHECKING:
     from dea_gym.agents import Agent
@@ -327,6 +329,187 @@ def _failures(board: Leaderboard) -> str:
     )
 
 
+def _rl_models(results: Path) -> str:
+    """The committed RL models per algorithm, from ``baselines/rl/models/manifest.json`` beside
+    ``results``: seeds, training plants, budget, wall clock over all seeds and best validation
+    e_rms, with the feedforward's on the same validation episodes."""
+    from dea_gym.tables import markdown_table
+
+    path = results.parent / "baselines" / "rl" / "models" / "manifest.json"
+    if not path.is_file():
+        raise ValueError(f"no {path}; train and install the RL models (dea-gym train --install)")
+    families: dict[str, list[dict[str, Any]]] = {}
+    for entry in json.loads(path.read_text()).values():
+        families.setdefault(entry["agent"], []).append(entry)
+    rows = []
+    for agent, entries in sorted(families.items()):
+        scores = [e["validation"]["e_rms_um"] for e in entries]
+        feedforward = sorted({round(e["validation"]["feedforward_e_rms_um"], 3) for e in entries})
+        plants = sorted({e["plant"] for e in entries})
+        rows.append(
+            [
+                f"`{agent}`",
+                len(entries),
+                ", ".join(f"`{p}`" for p in plants),
+                _steps(max(e["run_timesteps"] for e in entries)),
+                _duration(_wall_clock(entries)),
+                f"{min(scores):.2f}–{max(scores):.2f}",
+                ", ".join(f"{f:.2f}" for f in feedforward),
+            ]
+        )
+    headers = ["agent", "seeds", "trained on", "env steps a seed", "wall clock, all seeds"]
+    headers += ["best validation e_rms µm", "feedforward, same episodes µm"]
+    commands = sorted({e["command"] for entries in families.values() for e in entries})
+    return "\n".join(
+        [
+            "Generated from `baselines/rl/models/manifest.json`: each algorithm's committed models, the env steps "
+            "each run took, the wall clock from the first run's start (in its name) to the last one's end "
+            "(`training_wall_clock_s`, validation included), and the range over seeds of the best validation e_rms "
+            "with the feedforward's on the same validation episodes (on each training plant's validation "
+            "episodes: a score on several twins is not comparable with one on `twin` alone). The commands:",
+            "",
+            *(f"- `{c}`" for c in commands),
+            "",
+            markdown_table(headers, rows),
+        ]
+    )
+
+
+def _wall_clock(entries: list[dict[str, Any]]) -> float:
+    """Seconds from the first run's start (the Unix time that ends its name) to the last run's end."""
+    starts = [float(e["run_name"].rsplit("__", 1)[1]) for e in entries]
+    return max(s + e["training_wall_clock_s"] for s, e in zip(starts, entries, strict=True)) - min(starts)
+
+
+def _duration(seconds: float) -> str:
+    seconds = round(seconds)
+    return f"{seconds // 60} min {seconds % 60} s" if seconds >= 60 else f"{seconds} s"
+
+
+def _steps(n: int) -> str:
+    return f"{n / 1e6:.3g} M" if n >= 1e6 else f"{n / 1e3:.3g} k"
+
+
+def _paper_tasks(results: Path) -> str:
+    """The paper tasks' table, from :data:`dea_gym.tasks.PAPER_TASKS` (``results`` is not read)."""
+    from dea_gym.tables import markdown_table
+    from dea_gym.tasks import PAPER_TASKS
+    from dea_gym.tasks.trajectories import Sinusoid, Stair, Triangle
+
+    def um(x: float) -> str:
+        return f"{x * 1e6:g}"
+
+    rows = []
+    for name, task in PAPER_TASKS.items():
+        low, high = task.value_range()
+        if isinstance(task, Triangle):
+            shape = f"{task.period:g} s period, starts at {um(task.low)}"
+        elif isinstance(task, Sinusoid):
+            shape = f"{task.frequency:g} Hz, `{um(task.mean)} − {um(task.amplitude)} cos(2πft)` µm"
+        elif isinstance(task, Stair):
+            shape = ", ".join(um(level) for level in task.levels) + f" µm, {task.hold:g} s each"
+        else:
+            shape = type(task).__name__
+        rows.append(
+            [f"`{name}`", task.name, f"{um(round(low, 9))} – {um(round(high, 9))}", shape, f"{task.duration:g} s"]
+        )
+    return "Generated from `dea_gym.tasks.PAPER_TASKS`.\n\n" + markdown_table(
+        ["name", "shape", "range (µm)", "period / levels", "duration"], rows
+    )
+
+
+def _feedforward_nominal(results: Path) -> str:
+    """The feedforward on ``nominal`` (Eq. (1) itself), per task, from the out-of-distribution track's
+    leaderboard."""
+    from dea_gym.tables import markdown_table
+
+    board = _track_boards(results)["out-of-distribution"]
+    cells = board.profiles["nominal"]["results"]["feedforward"]
+    rows = [
+        [
+            task,
+            r["e_rms_mean"],
+            r["e_rms_meas_mean"],
+            r["max_abs_e_worst"],
+            r["rel_e_rms_mean"],
+            r["v_rms_mean"],
+            r["failures"],
+        ]
+        for task, r in cells.items()
+    ]
+    headers = ["task", "e_rms µm", "e_rms meas µm", "max abs e µm", "rel %", "V rms kV", "failures"]
+    return f"Generated from `{board.command}` (its `nominal` cells).\n\n" + markdown_table(headers, rows, 3)
+
+
+def _sine_floor(results: Path) -> str:
+    """The oracle floor of ``sine-5hz`` on each twin's evaluation plants, from ``results/oracle/floor.json``."""
+    from dea_gym.plant import TWIN_MEMBERS
+    from dea_gym.tables import markdown_table
+
+    path = results / "oracle" / "floor.json"
+    if not path.is_file():
+        raise ValueError(f"no {path}; run dea-gym oracle --track all")
+    floor = json.loads(path.read_text())
+    entries = {
+        member: sorted(
+            (e for e in floor.values() if e["task"] == "sine-5hz" and e["profile"] == member), key=lambda e: e["plant"]
+        )
+        for member in TWIN_MEMBERS
+    }
+    width = max(len(e) for e in entries.values())
+    headers = ["twin", "calibrated plant", *(f"randomised plant {k}" for k in range(1, width))]
+    rows = [[f"`{m}`", *(e["e_rms"] for e in es), *([None] * (width - len(es)))] for m, es in entries.items()]
+    commands = sorted({e["command"] for es in entries.values() for e in es})
+    return (
+        "Generated from `results/oracle/floor.json` (`" + "`, `".join(commands) + "`): the oracle floor's e_rms on "
+        "sine-5hz (µm, true displacement) on each twin's evaluation plants.\n\n" + markdown_table(headers, rows, 3)
+    )
+
+
+def _twins(results: Path) -> str:
+    """Each twin's calibrated values, from its file in ``dea_gym/data`` (``results`` is not read)."""
+    from dea_gym.plant import TWIN_MEMBERS
+    from dea_gym.tables import markdown_table
+
+    rows = []
+    for member, file in TWIN_MEMBERS.items():
+        path = Path(__file__).parent / "data" / file
+        if not path.is_file():
+            raise ValueError(f"no {path}; run scripts/calibrate_twin.py --member {member}")
+        data = json.loads(path.read_text())
+        values, fitted = data["values"], set(data.get("fitted", {}))
+        branches = ", ".join(
+            f"{mu / 1e3:.1f} / {tau:.3g}" for mu, tau in zip(values["visco_mu"], values["visco_tau"], strict=True)
+        )
+        rows.append(
+            [
+                f"`{member}`",
+                f"{values['mu'] / 1e3:.1f}",
+                branches,
+                f"{sum(values['visco_mu']) / 1e3:.1f}",
+                f"{values['M'] * 1e3:.2f}",
+                f"{values['c']:.3f}",
+                f"{values['sensor_noise'] * 1e6:.3g}" + (" (fitted)" if "sensor_noise" in fitted else ""),
+                f"{values['sensor_offset'] * 1e6:.3g}" + (" (fitted)" if "sensor_offset" in fitted else ""),
+                values["sensor_latency"],
+                f"`{data['calibration']['commit']}`",
+            ]
+        )
+    headers = ["twin", "mu kPa", "branches kPa / s", "branch moduli, sum kPa", "M g", "c N s/m"]
+    headers += ["sensor noise µm rms", "sensor zero error µm", "latency periods", "calibrated at"]
+    return "Generated from `dea_gym/data/<twin>.json` (written by `scripts/calibrate_twin.py`).\n\n" + markdown_table(
+        headers, rows
+    )
+
+
+def _out_of_distribution(results: Path) -> str:
+    """The out-of-distribution plants as :data:`dea_gym.plant.OUT_OF_DISTRIBUTION` declares them
+    (``results`` is not read)."""
+    from dea_gym.plant import OUT_OF_DISTRIBUTION
+
+    return "\n".join(f"- `{name}`: {what}." for name, what in OUT_OF_DISTRIBUTION.items())
+
+
 BLOCKS: dict[str, Callable[[Path], str]] = {
     "leaderboard": _leaderboard,
     "tracks": _tracks,
@@ -337,6 +520,12 @@ BLOCKS: dict[str, Callable[[Path], str]] = {
     "agents-summary": _agents_summary,
     "env-arguments": _env_arguments,
     "ensemble": _ensemble,
+    "rl-models": _rl_models,
+    "paper-tasks": _paper_tasks,
+    "feedforward-nominal": _feedforward_nominal,
+    "sine-floor": _sine_floor,
+    "twins": _twins,
+    "out-of-distribution": _out_of_distribution,
 }
 """Block name -> its text, built from the results folder."""
 
@@ -377,7 +566,12 @@ def main(argv: list[str] | None = None) -> int:
         print(("out of date: " if args.check else "updated: ") + entry)
     if args.check and stale:
         print("run `python -m dea_gym.publish` to copy the generated tables from results/")
-    return 1 if args.check and stale else 0
+    strays = stray_numbers(args.root)
+    for finding in strays:
+        print(finding)
+    if strays:
+        print("move each into a generated block of dea_gym/publish.py, or say it without the number")
+    return 1 if (args.check and stale) or strays else 0
 
 
 if __name__ == "__main__":
