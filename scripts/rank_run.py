@@ -1,13 +1,15 @@
-"""A training run's model on the leaderboard's in-distribution cells: mean e_rms, and its ratio to the feedforward's.
+"""A training run's model on the selection grid: mean e_rms, and its ratio to the feedforward's.
 
-Runs the run's ``best.zip`` (or ``final.zip``) on every cell of the in-distribution track (the six
-paper tasks on each twin's calibrated instance and its 3 randomised draws: the benchmark's seeds),
-with the same episode function as the benchmark (:func:`dea_gym.evaluation.run_episode`), and the
-feedforward on the same cells. Prints the means over all cells and per twin (µm).
+Runs the run's ``best.zip`` (or ``final.zip``) on every cell of the selection grid (the six paper
+tasks on each twin's calibrated instance and 3 randomised draws, with validation seeds:
+:func:`dea_gym.seeds.selection_seed`, never a test seed), with the same episode function as the
+benchmark (:func:`dea_gym.evaluation.run_episode`), and the feedforward on the same cells. Prints
+the means over all cells and per twin (µm).
 
-Training selects its model on validation episodes (training-distribution references); these are
-the benchmark's test cells. Use this to see where a run would land before ``--install``, not to
-tune on.
+This is where features, training plants and settings are compared: 72 episodes a candidate, each
+paired with the feedforward on the same episode. One run is one training seed, and seeds of the
+same settings differ (residual-td3's five ranged from 0.56 to 1.09 of the feedforward on the
+former leaderboard): compare candidates over several seeds, never on the test set.
 
     python scripts/rank_run.py runs/DEAActuator-v0__residual-ppo__0__1797481043
     python scripts/rank_run.py RUN --model final --algo ppo
@@ -23,8 +25,11 @@ import torch
 
 from baselines import make_agent
 from baselines.rl.agent import SB3Agent, model_companions, read_manifest
-from dea_gym.benchmark.grid import DEFAULT_PLANTS, BenchmarkSpec, default_profiles
+from dea_gym.benchmark.grid import BenchmarkSpec, default_profiles
 from dea_gym.evaluation import run_episode
+
+SELECTION_PLANTS = 3
+"""Randomised plants of the selection grid per twin and task (besides the calibrated instance)."""
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -38,7 +43,9 @@ def main(argv: list[str] | None = None) -> None:
     model = args.run / f"{args.model}.zip"
     residual = entry.get("residual_scale") is not None
     scale, vecnormalize = model_companions(model, residual, None, None)
-    spec = BenchmarkSpec(agents=("feedforward",), tasks="all", profiles=default_profiles(), plants=DEFAULT_PLANTS)
+    spec = BenchmarkSpec(
+        agents=("feedforward",), tasks="all", profiles=default_profiles(), plants=SELECTION_PLANTS, split="validation"
+    )
     algo = args.algo or entry["algorithm"]
 
     def e_rms(agent, cell) -> float:
@@ -51,7 +58,7 @@ def main(argv: list[str] | None = None) -> None:
     for cell in spec.cells():
         policy = SB3Agent.from_file(model, algo, scale, vecnormalize)
         rows.append((cell.profile, e_rms(policy, cell), e_rms(make_agent("feedforward"), cell)))
-    print(f"{args.run.name} {args.model}.zip on {len(rows)} in-distribution cells (e_rms, um):")
+    print(f"{args.run.name} {args.model}.zip on the {len(rows)} cells of the selection grid (e_rms, um):")
     for profile in ("all", *spec.profiles):
         chosen = np.array([r[1:] for r in rows if profile in ("all", r[0])])
         rl, ff = chosen.mean(axis=0)

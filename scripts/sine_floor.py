@@ -5,7 +5,7 @@ task, :mod:`dea_gym.benchmark.oracle`, optimises by receding windows and reaches
     PYTHONPATH=. python scripts/sine_floor.py [--plants 4] [--profile twin] [--iterations 12]
 
 A DIAGNOSTIC, not an agent: it reads the evaluation plants' hidden configuration (the benchmark's
-plants, :func:`dea_gym.benchmark.seeds.evaluation_seed`: the calibrated instance and the randomised
+plants, :func:`dea_gym.seeds.test_seed`: the calibrated instance and the randomised
 ones). For each plant it minimises the squared error of the TRUE displacement against the
 reference of ``sine-5hz`` over the voltage sequence itself (one voltage per control period, bounded to the
 amplifier's ``[0, v_max]``):
@@ -42,11 +42,11 @@ import numpy as np
 
 from baselines.ilc import bounded_least_squares
 from dea_gym.benchmark.oracle import Replay
-from dea_gym.benchmark.seeds import evaluation_seed
 from dea_gym.envs.dea_actuator import DEAActuatorEnv
 from dea_gym.evaluation import run_episode
 from dea_gym.physics.feedforward import visco_voltages
 from dea_gym.plant import PlantConfig, run_open_loop
+from dea_gym.seeds import test_seed
 from dea_gym.tasks import get_task
 
 UM = 1e-6
@@ -65,7 +65,7 @@ def evaluation_plants(profile: str, task: str, plants: int) -> list[PlantConfig]
     configs = []
     for i in range(plants + 1):
         env = DEAActuatorEnv(task=task, plant=profile, randomize=i > 0)
-        env.reset(seed=evaluation_seed(i))
+        env.reset(seed=test_seed(profile, task, i))
         configs.append(env.plant.config)
     return configs
 
@@ -142,14 +142,14 @@ def main() -> None:
     low = target < LOW / UM
     rows = []
     for i, config in enumerate(evaluation_plants(args.profile, TASK, args.plants)):
-        print(f"plant {i} (seed {evaluation_seed(i)}):")
+        print(f"plant {i} (seed {test_seed(args.profile, TASK, i)}):")
         w_max = (config.amplifier.v_max / 1e3) ** 2
         start, _ = visco_voltages(task, args.dt, n, config.membrane)
         w = optimise(config, target, np.minimum((start / 1e3) ** 2, w_max), args.dt, args.iterations, w_max)
         e = displacement(batched(config, 1), w[:, None], args.dt)[:, 0] / UM - target
         volts = np.sqrt(w * KV2)
         replay = run_episode(
-            Replay(volts), task, plant=args.profile, dt=args.dt, seed=evaluation_seed(i), randomize=i > 0
+            Replay(volts), task, plant=args.profile, dt=args.dt, seed=test_seed(args.profile, TASK, i), randomize=i > 0
         )
         share = float(np.sum(e[first] ** 2) / np.sum(e * e)), float(np.sum(e[low] ** 2) / np.sum(e * e))
         rows.append(

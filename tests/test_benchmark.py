@@ -19,14 +19,7 @@ import pytest
 from baselines import Feedforward
 from dea_gym import cli
 from dea_gym.agents import Knowledge
-from dea_gym.benchmark import (
-    EVALUATION_SEED_BASE,
-    BenchmarkSpec,
-    Leaderboard,
-    OutputLocked,
-    evaluation_seed,
-    run_benchmark,
-)
+from dea_gym.benchmark import BenchmarkSpec, Leaderboard, OutputLocked, run_benchmark
 from dea_gym.benchmark.executors import run_cells
 from dea_gym.benchmark.grid import default_profiles, library_versions, run_group, source_fingerprint
 from dea_gym.benchmark.leaderboard import (
@@ -40,6 +33,7 @@ from dea_gym.benchmark.leaderboard import (
 )
 from dea_gym.benchmark.store import CellStore, atomic_write, git_commit, output_lock, verify
 from dea_gym.evaluation import run_episode
+from dea_gym.seeds import test_seed as seed_of_test_episode  # (a name pytest does not collect)
 
 TASK = "sine-5hz"
 PLANTS = 2
@@ -60,12 +54,17 @@ def reference(tmp_path_factory) -> tuple[Path, Leaderboard]:
     return out, _run(out)
 
 
-def test_cells_are_run_episode_on_the_evaluation_seeds(reference):
+def test_cells_are_run_episode_on_the_test_seeds(reference):
     out, board = reference
     store = CellStore(out)
     source = json.loads((out / "manifest.json").read_text())["source"]
     cells = SPEC.cells()
-    assert [c.seed for c in cells] == [evaluation_seed(i) for i in range(PLANTS + 1)] == [10_000, 10_001, 10_002]
+    profile = SPEC.profiles[0]
+    episodes = [(0, 0), (1, 0), (2, 0)]  # the calibrated instance, then the randomised plants
+    assert [(c.plant_index, c.realisation) for c in cells] == episodes
+    twice = BenchmarkSpec(agents=SPEC.agents, tasks=SPEC.tasks, plants=PLANTS, profiles=SPEC.profiles, realisations=2)
+    assert [(c.plant_index, c.realisation) for c in twice.cells()] == [(0, 0), (0, 1), (1, 0), (2, 0)]
+    assert [c.seed for c in cells] == [seed_of_test_episode(profile, TASK, i, r) for i, r in episodes]
     for cell in cells:
         payload, problem = store.load(cell, source)
         assert problem is None
@@ -93,12 +92,6 @@ def test_each_cell_times_its_agent_apart_from_its_metrics(reference):
     assert "act ms mean" in to_markdown(board) and "act_ms" not in to_csv(board)
 
 
-def test_evaluation_seeds_are_above_every_training_seed():
-    assert EVALUATION_SEED_BASE == 10_000 and evaluation_seed(0) == EVALUATION_SEED_BASE
-    with pytest.raises(ValueError, match="evaluation plant index"):
-        evaluation_seed(-1)
-
-
 @pytest.mark.slow
 def test_process_pool_gives_the_same_numbers_as_serial(reference, tmp_path):
     assert _numbers(_run(tmp_path, "process")) == _numbers(reference[1])
@@ -119,6 +112,8 @@ def _cli_args(out: Path, plants: int, executor: str = "serial") -> list[str]:
         TASK,
         "--plants",
         str(plants),
+        "--realisations",
+        "1",
         "--plant",
         SPEC.profiles[0],
         "--executor",
@@ -329,10 +324,12 @@ def test_leaderboard_ranks_marks_trials_and_compares_with_feedforward(monkeypatc
     for agent, (e_tri, e_stair) in e.items():
         for i in range(2):
             fail = "breakdown" if agent == "breaker" and i == 1 else None
-            payloads[(agent, "triangle-1", "nominal", i)] = _payload(
+            payloads[(agent, "triangle-1", "nominal", i, 0)] = _payload(
                 agent, "triangle-1", e_tri * (1 + i), 3 if agent == "learner" else 0, fail
             )
-            payloads[(agent, "stair", "nominal", i)] = _payload(agent, "stair", e_stair, 3 if agent == "learner" else 0)
+            payloads[(agent, "stair", "nominal", i, 0)] = _payload(
+                agent, "stair", e_stair, 3 if agent == "learner" else 0
+            )
     board = aggregate(spec, payloads, command="dea-gym benchmark ...")
     ranking = {r["agent"]: r for r in board.ranking}
     assert [r["agent"] for r in board.ranking] == ["learner", "feedforward", "breaker"]  # a failure ranks last
@@ -368,7 +365,7 @@ def test_the_leaderboard_divides_each_agent_by_the_floor_of_the_same_plants(monk
         "better": {"triangle-1": (1.0, 1.0), "stair": (2.0, 4.0)},
     }
     payloads = {
-        (agent, task, "nominal", i): _payload(agent, task, e[agent][task][i])
+        (agent, task, "nominal", i, 0): _payload(agent, task, e[agent][task][i])
         for agent in e
         for task in e[agent]
         for i in (0, 1)
@@ -377,8 +374,8 @@ def test_the_leaderboard_divides_each_agent_by_the_floor_of_the_same_plants(monk
     floor[("stair", "nominal", 1)] = 2.0
     board = aggregate(spec, payloads, floor)
     assert board.oracle == {
-        "triangle-1": {"e_rms_mean": 1.0, "e_rms_worst": 1.5},
-        "stair": {"e_rms_mean": 1.5, "e_rms_worst": 2.0},
+        "triangle-1": {"e_rms_mean": 1.0, "e_rms_worst": 1.5, "cells": 2},
+        "stair": {"e_rms_mean": 1.5, "e_rms_worst": 2.0, "cells": 2},
     }
     assert board.results["feedforward"]["triangle-1"]["vs_oracle"] == 5.0
     assert board.results["better"]["stair"]["vs_oracle"] == 2.0
@@ -392,6 +389,12 @@ def test_the_leaderboard_divides_each_agent_by_the_floor_of_the_same_plants(monk
     without = aggregate(spec, payloads)
     assert without.oracle is None and "oracle" not in to_markdown(without)
     assert without.ranking[0]["vs_oracle"] is None
+    del floor[("stair", "nominal", 1)]  # a plant without a floor: the ratios leave its cells out
+    partial = aggregate(spec, payloads, floor)
+    assert partial.oracle["stair"] == {"e_rms_mean": 1.0, "e_rms_worst": 1.0, "cells": 1}
+    assert partial.results["better"]["stair"]["vs_oracle"] == 2.0  # plant 0 alone: 2.0 / 1.0
+    better = next(r for r in partial.ranking if r["agent"] == "better")
+    assert better["vs_oracle"] == pytest.approx(((1.0 + 2.0) / 2) / ((1.0 + 1.0) / 2))
 
 
 def test_leaderboard_ranks_per_profile_and_measures_their_agreement(monkeypatch):
@@ -409,7 +412,9 @@ def test_leaderboard_ranks_per_profile_and_measures_their_agreement(monkeypatch)
         "nominal": {"feedforward": 4.0, "a": 1.0, "b": 2.0, "c": 3.0},
         "twin": {"feedforward": 4.0, "a": 2.0, "b": 1.0, "c": 3.0},
     }
-    payloads = {(agent, "triangle-1", p, 0): _payload(agent, "triangle-1", e[p][agent], 0) for p in e for agent in e[p]}
+    payloads = {
+        (agent, "triangle-1", p, 0, 0): _payload(agent, "triangle-1", e[p][agent], 0) for p in e for agent in e[p]
+    }
     board = aggregate(spec, payloads)
     assert [r["agent"] for r in board.profiles["nominal"]["ranking"]] == ["a", "b", "c", "feedforward"]
     assert [r["agent"] for r in board.profiles["twin"]["ranking"]] == ["b", "a", "c", "feedforward"]

@@ -92,6 +92,7 @@ def _entry(cell: Cell, e: float, **changes) -> dict:
         "e_rms": e,
         "failure": None,
         "seconds": 1.0,
+        "seed": cell.seed,
         "twin_data_sha256": profile_data_sha256(cell.profile),
         "dt": cell.dt,
         "window": 300,
@@ -170,10 +171,12 @@ def test_dea_gym_oracle_prints_the_stored_floor_and_checks_its_settings(tmp_path
     assert "is corrupt" in capsys.readouterr().err
 
 
-def test_the_committed_floor_covers_every_track_on_todays_twin_data():
-    """``results/oracle/floor.json`` holds an entry for every task x plant of the three tracks, made
-    on today's twin data with the default settings, so the benchmark reuses it (a changed twin
-    fails here: rerun ``dea-gym oracle --track all``)."""
+def test_the_committed_floor_covers_every_calibrated_instance_on_todays_twin_data():
+    """``results/oracle/floor.json`` holds an entry for every task on the calibrated instance of
+    every profile of the three tracks, made on today's twin data with the default settings, so the
+    benchmark reuses it (a changed twin fails here: rerun ``dea-gym oracle --track all --plants 0``);
+    the randomised test plants it holds are on today's seeds (the leaderboard compares with the
+    floor on those and says on how many cells)."""
     from dea_gym.benchmark.grid import TRACKS, track_plants, track_profiles
 
     store = FloorStore(Path(__file__).resolve().parent.parent / "results" / "oracle" / "floor.json")
@@ -182,8 +185,13 @@ def test_the_committed_floor_covers_every_track_on_todays_twin_data():
         spec = BenchmarkSpec(
             agents=("feedforward",), tasks="all", plants=track_plants(track), profiles=track_profiles(track)
         )
-        missing = [entry_key(c) for c in oracle_cells(spec) if store.get(c, entries) is None]
+        cells = oracle_cells(spec)
+        missing = [entry_key(c) for c in cells if not c.randomize and store.get(c, entries) is None]
         assert not missing, f"{store.path}: no entry on today's twin data for {missing[:5]}"
+        stale = [
+            entry_key(c) for c in cells if c.randomize and entry_key(c) in entries and store.get(c, entries) is None
+        ]
+        assert not stale, f"{store.path}: entries of other seeds or twin data for {stale[:5]}"
     assert all(e["failure"] is None and 0 < e["e_rms"] < 5 for e in entries.values())
 
 

@@ -98,6 +98,7 @@ def test_the_leaderboard_has_one_row_per_algorithm_and_every_seed_in_its_own_sec
     """Five seeds of `x` and the feedforward on two plants of one task: the ranking has the rows
     `x` and `feedforward`, `x`'s score the IQM of its seeds' means, and the seeds' rows are in
     ``seed_ranking`` and the section on training seeds."""
+    from dea_gym.benchmark.grid import BenchmarkSpec
     from dea_gym.benchmark.leaderboard import aggregate, to_markdown
 
     class Spec:  # the fields aggregate reads (BenchmarkSpec checks agents against the registry)
@@ -106,11 +107,15 @@ def test_the_leaderboard_has_one_row_per_algorithm_and_every_seed_in_its_own_sec
         plants = 1
         profiles = ("twin",)
         dt = 1e-3
+        realisations = 1
+        split = "test"
+        episodes = BenchmarkSpec.episodes
+        episodes_sha256 = BenchmarkSpec.episodes_sha256
 
     e = {"feedforward": (4.0, 6.0), **{f"x@seed{k}": (k + 1.0, k + 2.0) for k in range(5)}}  # seed means 1.5 .. 5.5
     metrics = dict(e_rms_meas=1.0, max_abs_e=1.0, rel_e_rms=1.0, v_rms=1.0, dv_rms=1.0, failure=None, experiment_s=0.0)
     payloads = {
-        (a, "sine-5hz", "twin", i): {
+        (a, "sine-5hz", "twin", i, 0): {
             "metrics": {"e_rms": v[i], **metrics},
             "trials": 0,
             "knowledge": {"model": "none", "identified": "", "simulator_family": False, "preview": True},
@@ -120,7 +125,7 @@ def test_the_leaderboard_has_one_row_per_algorithm_and_every_seed_in_its_own_sec
         for a, v in e.items()
         for i in (0, 1)
     }
-    board = aggregate(Spec, payloads)
+    board = aggregate(Spec(), payloads)
     rows = {r["agent"]: r for r in board.ranking}
     assert set(rows) == {"x", "feedforward"} and len(board.seed_ranking) == 6
     assert rows["x"]["seeds"] == 5 and rows["x"]["mean_e_rms"] == 3.5  # the middle three of 1.5 .. 5.5

@@ -64,4 +64,4 @@ def test_validation_seeds_other_than_the_validation_sets_are_a_problem():
     name = "ppo@seed0"
     entry = MANIFEST[name] | {"validation": MANIFEST[name]["validation"] | {"seeds": [10_000, 10_001]}}
     (problem,) = revalidation_problems(name, entry)
-    assert "validation seeds must be validation_seeds(n)" in problem and "[10000, 10001]" in problem
+    assert "validation seeds must be rl_validation_seeds(n)" in problem and "[10000, 10001]" in problem

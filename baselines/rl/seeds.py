@@ -1,37 +1,25 @@
-"""Seeds of training and validation, kept below the benchmark's evaluation plant seeds.
+"""Seeds of RL training and validation, from the training and validation sets of :mod:`dea_gym.seeds`.
 
-The benchmark evaluates on plant seeds ``>= EVALUATION_SEED_BASE`` (``dea_gym.benchmark.seeds``);
-validation uses :func:`validation_seeds` (9000+), and the ``n_envs`` training envs of training seed
-``s`` are seeded with ``s * n_envs, ..., (s + 1) * n_envs - 1`` (:func:`training_env_seeds`), all
-below them: runs of different seeds never share a sub-env's stream of plants and references.
+The ``n_envs`` training envs of training seed ``s`` are seeded with ``s * n_envs, ..., (s + 1) *
+n_envs - 1`` (:func:`training_env_seeds`), all in :data:`dea_gym.seeds.TRAINING`, so runs of
+different seeds never share a sub-env's stream of plants and references; validation uses
+:func:`dea_gym.seeds.rl_validation_seeds` (9000 onwards, in :data:`dea_gym.seeds.VALIDATION`).
 """
 
 from __future__ import annotations
 
-from dea_gym.benchmark.seeds import EVALUATION_SEED_BASE
-
-VALIDATION_SEED_START = 9_000
-"""First validation seed: validation episode ``i`` draws its reference and plant from seed ``9000 + i``."""
-MAX_VALIDATION_EPISODES = 100
-"""Most validation episodes (seeds 9000-9099)."""
-
-
-def validation_seeds(n: int) -> list[int]:
-    """The seeds of ``n`` validation episodes (the same for every run, so scores compare)."""
-    if not 1 <= n <= MAX_VALIDATION_EPISODES:
-        raise ValueError(f"validation episodes must be in [1, {MAX_VALIDATION_EPISODES}]; got {n!r}")
-    return list(range(VALIDATION_SEED_START, VALIDATION_SEED_START + n))
+from dea_gym.seeds import TRAINING
 
 
 def training_env_seeds(seed: int, n_envs: int) -> range:
     """The reset seeds of the ``n_envs`` training envs of training seed ``seed``: ``seed * n_envs``
-    onwards, which must stay below :data:`VALIDATION_SEED_START` (a ``ValueError`` otherwise)."""
-    top = VALIDATION_SEED_START // n_envs - 1
+    onwards, which must stay in :data:`dea_gym.seeds.TRAINING` (a ``ValueError`` otherwise)."""
+    top = TRAINING.stop // n_envs - 1
     if not isinstance(seed, int) or not 0 <= seed <= top:
         raise ValueError(
             f"seed must be an integer in [0, {top}] with {n_envs} training envs (their seeds seed * {n_envs} .. "
-            f"(seed + 1) * {n_envs} - 1 stay below the validation seeds {VALIDATION_SEED_START}+ and the "
-            f"evaluation seeds {EVALUATION_SEED_BASE}+); got {seed!r}"
+            f"(seed + 1) * {n_envs} - 1 stay in the training seeds 0-{TRAINING.stop - 1}, below the validation "
+            f"and test seeds); got {seed!r}"
         )
     return range(seed * n_envs, (seed + 1) * n_envs)
 

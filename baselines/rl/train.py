@@ -32,11 +32,12 @@ from baselines.rl.envs import episode_source, make_training_env
 from baselines.rl.hyperparams import ENV_ID, load_hyperparams
 from baselines.rl.options import TrainOptions
 from baselines.rl.residual import features_sha256, start_at_feedforward
-from baselines.rl.seeds import parse_seeds, training_env_seeds, validation_seeds
+from baselines.rl.seeds import parse_seeds, training_env_seeds
 from baselines.rl.validation import ValidationCallback, validation_score
 from dea_gym.benchmark.executors import run_jobs
 from dea_gym.physics import jit
 from dea_gym.plant import TWIN_MEMBERS, twin_data_sha256
+from dea_gym.seeds import rl_validation_seeds
 
 
 def train(opts: TrainOptions) -> dict[str, Any]:
@@ -129,7 +130,7 @@ def train(opts: TrainOptions) -> dict[str, Any]:
             "e_rms_um": validation.best,
             "at_step": validation.best_step,
             "history": validation.history,
-            "seeds": validation_seeds(opts.val_episodes),
+            "seeds": rl_validation_seeds(opts.val_episodes),
             "feedforward_e_rms_um": validation_score(Feedforward(), plant, opts.val_episodes),
         },
         "versions": library_versions(),

@@ -1,7 +1,7 @@
 """Validation during training: fixed references and plants drawn from the training distribution.
 
 Validation episode ``i`` runs the reference ``sample_training_task(default_rng(seed_i))`` on the
-randomised plant of reset seed ``seed_i`` (``VALIDATION_SEEDS``, below the evaluation seeds), so
+randomised plant of reset seed ``seed_i`` (:func:`dea_gym.seeds.rl_validation_seeds`, validation seeds), so
 every evaluation of every run sees the same episodes, and none of them is a paper task.
 """
 
@@ -17,8 +17,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 from baselines.base import Agent
 from baselines.rl.agent import VECNORMALIZE_SUFFIX, SB3Agent
 from baselines.rl.inference import normalization_from_vecnormalize, policy_from_model
-from baselines.rl.seeds import validation_seeds
 from dea_gym.evaluation import run_episode
+from dea_gym.seeds import rl_validation_seeds
 from dea_gym.tasks import sample_training_task
 
 
@@ -28,7 +28,7 @@ def validation_score(agent: Agent, plant: str, n_episodes: int) -> float:
     list, as trained on), episode ``j`` is on plant ``j`` modulo their number."""
     scores = []
     plants = plant.split(",")
-    for j, seed in enumerate(validation_seeds(n_episodes)):
+    for j, seed in enumerate(rl_validation_seeds(n_episodes)):
         task = sample_training_task(np.random.default_rng(seed))
         metrics = run_episode(agent, task, plant=plants[j % len(plants)], seed=seed, randomize=True).metrics
         scores.append(np.inf if metrics["failure"] else metrics["e_rms"])
@@ -43,14 +43,14 @@ between the training run and a rerun is the order of a few sums (about 1e-14 see
 
 def revalidation_problems(name: str, entry: dict[str, Any], folder: Path | None = None) -> list[str]:
     """What disqualifies the shipped model ``name`` of manifest ``entry`` when its validation
-    episodes are run again (empty if nothing): seeds other than :func:`validation_seeds` gives, or a
+    episodes are run again (empty if nothing): seeds other than :func:`~dea_gym.seeds.rl_validation_seeds` gives, or a
     score more than :data:`REVALIDATION_RTOL` from the recorded one. Unlike the metadata checks of
     :func:`baselines.rl.agent.shipped_model_problems`, this runs the model: another seed's weights
     or an untrained policy under a re-hashed manifest entry score otherwise."""
     validation = entry.get("validation") or {}
     seeds, recorded = validation.get("seeds"), validation.get("e_rms_um")
-    if not isinstance(seeds, list) or not seeds or seeds != validation_seeds(len(seeds)):
-        return [f"{name}: validation seeds must be validation_seeds(n); the manifest records {seeds!r:.80}"]
+    if not isinstance(seeds, list) or not seeds or seeds != rl_validation_seeds(len(seeds)):
+        return [f"{name}: validation seeds must be rl_validation_seeds(n); the manifest records {seeds!r:.80}"]
     score = validation_score(SB3Agent.from_package(name, folder), entry["plant"], len(seeds))
     if not isinstance(recorded, float) or not abs(score - recorded) <= REVALIDATION_RTOL * abs(recorded):
         return [

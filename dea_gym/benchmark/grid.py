@@ -3,7 +3,7 @@
 A :class:`Cell` is self-contained: the agent's spec (a name or an import path ``module:factory``,
 :mod:`dea_gym.agents.registry`), the task's name, the plant profile, the evaluation plant's index
 and the control period fix everything about it (the agent is made fresh from its spec, the plant
-and its sensor noise come from the seed of :mod:`dea_gym.benchmark.seeds`), so every executor
+and its sensor noise come from its seed, :mod:`dea_gym.seeds`), so every executor
 gives the same numbers.
 """
 
@@ -33,19 +33,22 @@ from dea_gym.agents.registry import (
     module_fingerprint,
     module_root,
 )
-from dea_gym.benchmark.seeds import MAX_EVALUATION_PLANTS, evaluation_seed
 from dea_gym.envs.dea_actuator import check_dt
 from dea_gym.plant import DISTURBED, OUT_OF_DISTRIBUTION, PROFILES, TWIN_MEMBERS, get_profile, is_profile_file
 from dea_gym.plant.profile_file import SUFFIX
+from dea_gym.seeds import MAX_PLANTS, MAX_REALISATIONS, SPLITS, episode_seed
 from dea_gym.tasks import PAPER_TASKS
 
 if TYPE_CHECKING:
     from dea_gym.agents import Agent
     from dea_gym.evaluation import Episode
 
-DEFAULT_PLANTS = 3
-"""Randomised evaluation plants of the full benchmark per plant profile (besides its calibrated
-instance): with the three twins of the ensemble, twelve evaluation plants in all."""
+DEFAULT_PLANTS = 10
+"""Randomised test plants of the in-distribution track per plant profile and task, besides its
+calibrated instance: each a draw of its own (:func:`dea_gym.seeds.test_seed`)."""
+DEFAULT_REALISATIONS = 3
+"""Noise realisations of each calibrated instance per task on the in-distribution track: with
+:data:`DEFAULT_PLANTS`, 13 episodes per profile and task, 234 per agent on the three twins."""
 
 VERSIONED_PACKAGES = ("dea-gym", "numpy", "scipy", "gymnasium", "matplotlib", "torch", "stable-baselines3", "ray")
 """Libraries whose versions each cell records (those installed)."""
@@ -81,9 +84,15 @@ def track_folder(out: Path, track: str) -> Path:
 
 
 def track_plants(track: str) -> int:
-    """Randomised evaluation plants per profile of ``track``: :data:`DEFAULT_PLANTS` in distribution;
-    none on the others, whose plants are each named, fixed instances."""
+    """Randomised test plants per profile and task of ``track``: :data:`DEFAULT_PLANTS` in
+    distribution; none on the others, whose plants are each named, fixed instances."""
     return DEFAULT_PLANTS if track == "in-distribution" else 0
+
+
+def track_realisations(track: str) -> int:
+    """Noise realisations of each calibrated instance of ``track``: :data:`DEFAULT_REALISATIONS` in
+    distribution; one on the others (each named instance is one episode per task)."""
+    return DEFAULT_REALISATIONS if track == "in-distribution" else 1
 
 
 def names_from(arg: str | Sequence[str], choices: Iterable[str], option: str, profile_files: bool = False) -> list[str]:
@@ -127,19 +136,23 @@ def select_agents(arg: str | Sequence[str]) -> list[str]:
 
 @dataclass(frozen=True)
 class Cell:
-    """One episode of the benchmark: agent ``agent`` (its spec) on ``task`` on evaluation plant
-    ``plant_index`` of ``profile``."""
+    """One episode of the benchmark: agent ``agent`` (its spec) on ``task`` on plant ``plant_index``
+    of ``profile`` (0: its calibrated instance, ``i > 0``: its ``i``-th randomised draw) in noise
+    realisation ``realisation``, at control period ``dt``, with a seed of the set ``split``
+    (``"test"``, the leaderboard's, or ``"validation"``, the selection grid's: :mod:`dea_gym.seeds`)."""
 
     agent: str
     task: str
     profile: str
     plant_index: int
     dt: float
+    realisation: int = 0
+    split: str = "test"
 
     @property
     def seed(self) -> int:
-        """The env's reset seed (plant draw and sensor noise)."""
-        return evaluation_seed(self.plant_index)
+        """The env's reset seed (plant draw and sensor noise): :func:`dea_gym.seeds.episode_seed`."""
+        return episode_seed(self.split, self.profile, self.task, self.plant_index, self.realisation)
 
     @property
     def randomize(self) -> bool:
@@ -147,50 +160,84 @@ class Cell:
         return self.plant_index > 0
 
     @property
+    def episode(self) -> tuple[str, int, int]:
+        """``(profile, plant_index, realisation)``: which episode of a task the cell is."""
+        return (self.profile, self.plant_index, self.realisation)
+
+    @property
     def key(self) -> str:
         """A file-name-safe identifier."""
-        return re.sub(r"[^A-Za-z0-9.+-]", "_", f"{self.agent}__{self.task}__{self.profile}__plant{self.plant_index}")
+        name = f"{self.agent}__{self.task}__{self.profile}__plant{self.plant_index}"
+        name += f"__noise{self.realisation}" if self.realisation else ""
+        name += "" if self.split == "test" else f"__{self.split}"
+        return re.sub(r"[^A-Za-z0-9.+-]", "_", name)
 
     def describe(self) -> dict[str, Any]:
         """Everything that defines the cell (stored with its result and checked on resume)."""
         return asdict(self) | {"seed": self.seed, "randomize": self.randomize}
 
 
+def _count(value: Any, name: str, low: int, high: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise ValueError(f"{name} must be an integer in [{low}, {high}]; got {value!r}")
+    return value
+
+
 @dataclass(frozen=True)
 class BenchmarkSpec:
-    """The grid: ``agents`` x ``tasks`` x, for each plant profile of ``profiles``, its calibrated
-    plant and ``plants`` randomised ones, at control period ``dt`` (s). ``agents``, ``tasks`` and
-    ``profiles`` may be given as ``"all"``, a comma list or a sequence; agents are names or import
-    paths ``module:factory`` (:func:`select_agents`), tasks names of ``dea_gym.tasks.PAPER_TASKS``,
-    profiles names of ``dea_gym.plant.PROFILES``; all are stored as tuples."""
+    """The grid: ``agents`` x ``tasks`` x, for each plant profile of ``profiles``, ``realisations``
+    episodes of its calibrated instance (each its own sensor noise) and ``plants`` randomised
+    instances, at control period ``dt`` (s), with the seeds of ``split`` (``"test"``: the
+    leaderboard's; ``"validation"``: the selection grid, :mod:`dea_gym.seeds`). ``agents``, ``tasks``
+    and ``profiles`` may be given as ``"all"``, a comma list or a sequence; agents are names or
+    import paths ``module:factory`` (:func:`select_agents`), tasks names of
+    ``dea_gym.tasks.PAPER_TASKS``, profiles names of ``dea_gym.plant.PROFILES``; all are stored as
+    tuples."""
 
     agents: tuple[str, ...]
     tasks: tuple[str, ...]
     plants: int = DEFAULT_PLANTS
     profiles: tuple[str, ...] = ("nominal",)
     dt: float = 1e-3
+    realisations: int = 1
+    split: str = "test"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "agents", tuple(select_agents(self.agents)))
         object.__setattr__(self, "tasks", tuple(names_from(self.tasks, PAPER_TASKS, "tasks")))
-        if (
-            isinstance(self.plants, bool)
-            or not isinstance(self.plants, int)
-            or not 0 <= self.plants <= MAX_EVALUATION_PLANTS
-        ):
-            raise ValueError(f"plants must be an integer in [0, {MAX_EVALUATION_PLANTS}]; got {self.plants!r}")
+        _count(self.plants, "plants", 0, MAX_PLANTS)
+        _count(self.realisations, "realisations", 1, MAX_REALISATIONS)
+        if self.split not in SPLITS:
+            raise ValueError(f"split must be one of {list(SPLITS)}; got {self.split!r}")
         object.__setattr__(self, "profiles", tuple(profile_names(self.profiles, "plant")))
         object.__setattr__(self, "dt", check_dt(self.dt))
 
-    def cells(self) -> list[Cell]:
-        """All cells, agent by agent, task by task, profile by profile, plant by plant."""
+    def episodes(self, profiles: Sequence[str] | None = None) -> list[tuple[str, int, int]]:
+        """Each task's episodes on ``profiles`` (default: all of the grid's), as
+        :attr:`Cell.episode`: per profile, the calibrated instance's realisations, then the randomised plants."""
         return [
-            Cell(agent, task, profile, i, self.dt)
+            (profile, i, r)
+            for profile in (self.profiles if profiles is None else profiles)
+            for i, r in [*((0, r) for r in range(self.realisations)), *((i, 0) for i in range(1, self.plants + 1))]
+        ]
+
+    def cells(self) -> list[Cell]:
+        """All cells, agent by agent, task by task, episode by episode (:meth:`episodes`)."""
+        return [
+            Cell(agent, task, profile, i, self.dt, r, self.split)
             for agent in self.agents
             for task in self.tasks
-            for profile in self.profiles
-            for i in range(self.plants + 1)
+            for profile, i, r in self.episodes()
         ]
+
+    def episodes_sha256(self) -> str:
+        """sha256 of the grid's episodes as an agent plays them (task, profile, plant, realisation,
+        seed, whether randomised, control period): the definition of its test (or selection) set."""
+        cells = [Cell("", task, p, i, self.dt, r, self.split) for task in self.tasks for p, i, r in self.episodes()]
+        text = "\n".join(
+            f"{c.task}/{c.profile}/{c.plant_index}/{c.realisation}/{c.seed}/{c.randomize}/{c.dt!r}" for c in cells
+        )
+        return hashlib.sha256(text.encode()).hexdigest()
 
 
 def installed_versions(names: Iterable[str]) -> dict[str, str]:
@@ -272,11 +319,11 @@ Group = tuple[Cell, ...]
 
 def cell_groups(cells: Iterable[Cell]) -> list[Group]:
     """``cells`` in the groups that play together, in lockstep (:func:`run_group`): those of one
-    agent, task, profile and control period, the calibrated plant's apart from the randomised ones
+    agent, task, profile, control period and seed set, the calibrated plant's apart from the randomised ones
     (a vector env randomises all its plants or none), in the order of ``cells``."""
     groups: dict[tuple[Any, ...], list[Cell]] = {}
     for cell in cells:
-        groups.setdefault((cell.agent, cell.task, cell.profile, cell.dt, cell.randomize), []).append(cell)
+        groups.setdefault((cell.agent, cell.task, cell.profile, cell.dt, cell.split, cell.randomize), []).append(cell)
     return [tuple(group) for group in groups.values()]
 
 
@@ -286,7 +333,7 @@ def run_group(group: Group, search_path: Sequence[str] = ()) -> list[dict[str, A
     :func:`dea_gym.evaluation.run_episode`) and return each one's result: the cell, the metrics
     (µm, kV, as ``run_episode`` gives them), the agent's ``trials`` and ``knowledge``
     (:class:`dea_gym.agents.Knowledge`), the library versions, its share of the group's wall-clock
-    seconds, its agent's time per period and, for the calibrated plant (index 0), the trace ``t,
+    seconds, its agent's time per period and, for the calibrated plant's first realisation, the trace ``t,
     x_ref, x, voltage`` (SI) for the plots.
 
     ``search_path`` (:func:`agent_search_path`) is put in front of ``sys.path`` first (each entry not yet
@@ -320,7 +367,7 @@ def _result(cell: Cell, episode: Episode, agent: Agent, seconds: float) -> dict[
     """What the store keeps of ``cell``'s ``episode`` (:func:`run_group`)."""
     metrics = {k: v.item() if isinstance(v, np.generic) else v for k, v in episode.metrics.items()}
     trace = None
-    if cell.plant_index == 0:
+    if cell.plant_index == 0 and cell.realisation == 0:
         trace = {name: np.asarray(getattr(episode, name), dtype=np.float32) for name in ("t", "x_ref", "x", "voltage")}
     return {
         "cell": cell.describe(),

@@ -128,7 +128,7 @@ class Leaderboard:
 
 def aggregate(
     spec: BenchmarkSpec,
-    payloads: dict[tuple[str, str, str, int], dict[str, Any]],
+    payloads: dict[tuple[str, str, str, int, int], dict[str, Any]],
     floor: dict[tuple[str, str, int], float] | None = None,
     command: str | None = None,
 ) -> Leaderboard:
@@ -138,23 +138,28 @@ def aggregate(
     oracle floor's e_rms (µm) keyed by task, profile and plant index
     (:func:`dea_gym.benchmark.oracle.floors`), also the floor's statistics (``oracle``) and every
     agent's ratio to it (``vs_oracle``). ``command``: the command that made it."""
-    knowledge = {agent: payloads[(agent, spec.tasks[0], spec.profiles[0], 0)]["knowledge"] for agent in spec.agents}
+    knowledge = {agent: payloads[(agent, spec.tasks[0], *spec.episodes()[0])]["knowledge"] for agent in spec.agents}
 
     def board(profiles: Sequence[str]) -> dict[str, Any]:
-        plants = [(p, i) for p in profiles for i in range(spec.plants + 1)]
+        episodes = spec.episodes(profiles)
         results = {
-            agent: {task: _task_stats([payloads[(agent, task, p, i)] for p, i in plants]) for task in spec.tasks}
+            agent: {task: _task_stats([payloads[(agent, task, *ep)] for ep in episodes]) for task in spec.tasks}
             for agent in spec.agents
         }
-        oracle = None if floor is None else _oracle_stats(spec.tasks, plants, floor)
-        for tasks in results.values():
-            for task, stats in tasks.items():
-                stats["vs_oracle"] = stats["e_rms_mean"] / oracle[task]["e_rms_mean"] if oracle else None
-        e = {agent: _cell_errors(spec, payloads, agent, plants) for agent in spec.agents}
-        rows = _ranking(spec, results, knowledge, oracle, e)
+        e = {agent: _cell_errors(spec, payloads, agent, episodes) for agent in spec.agents}
+        f = None if floor is None else _floor_errors(spec.tasks, episodes, floor)
+        oracle = None if f is None else _oracle_stats(spec.tasks, f)
+        for agent, tasks in results.items():
+            for k, stats in enumerate(tasks.values()):
+                stats["vs_oracle"] = (
+                    None
+                    if f is None
+                    else vs_floor(_task_part(e[agent], k, len(spec.tasks)), _task_part(f, k, len(spec.tasks)))
+                )
+        rows = _ranking(spec, results, knowledge, f, e)
         return {
             "results": results,
-            "ranking": _headline(spec, rows, e, oracle),
+            "ranking": _headline(spec, rows, e, f),
             "seed_ranking": rows,
             "oracle": oracle,
             "errors": e,
@@ -181,15 +186,47 @@ def aggregate(
     )
 
 
-def _oracle_stats(
-    tasks: Sequence[str], plants: Sequence[tuple[str, int]], floor: dict[tuple[str, str, int], float]
-) -> dict[str, dict[str, float]]:
-    """Per task, the oracle floor's mean and worst e_rms (µm) over ``plants``; NaN where a plant has
-    no floor."""
+def _floor_errors(
+    tasks: Sequence[str], episodes: Sequence[tuple[str, int, int]], floor: dict[tuple[str, str, int], float]
+) -> np.ndarray:
+    """The floor's e_rms (µm) on every cell of ``episodes``, task by task (as :func:`_cell_errors`):
+    a plant's, whatever its noise realisation; NaN where the store has none or its replay failed."""
+    return np.array([floor.get((task, p, i), math.nan) for task in tasks for p, i, _ in episodes], dtype=float)
+
+
+def _task_part(e: np.ndarray, k: int, n_tasks: int) -> np.ndarray:
+    """Task ``k``'s cells of ``e`` (``(..., cells)``, task by task)."""
+    return e.reshape(*e.shape[:-1], n_tasks, -1)[..., k, :]
+
+
+def vs_floor(e: np.ndarray, f: np.ndarray, n_tasks: int = 1) -> Any:
+    """e_rms ``e`` (``(..., cells)``, task by task) over the floor's ``f`` (``(cells,)``) on the cells
+    that have a floor: the mean over the tasks that have one of the mean of ``e`` on those cells,
+    over the same of ``f`` (a float, or an array over ``e``'s leading axes); ``None`` where no
+    cell has a floor. With a floor on every cell: mean e_rms over the floor's mean e_rms."""
+    covered = ~np.isnan(f).reshape(n_tasks, -1)
+    keep = covered.any(axis=1)
+    if not keep.any():
+        return None
+    count = covered.sum(axis=1)[keep]
+    mine = np.where(covered, e.reshape(*e.shape[:-1], n_tasks, -1), 0.0).sum(axis=-1)[..., keep] / count
+    theirs = np.where(covered, f.reshape(n_tasks, -1), 0.0).sum(axis=-1)[keep] / count
+    ratio = mine.mean(axis=-1) / theirs.mean()
+    return float(ratio) if np.ndim(ratio) == 0 else ratio
+
+
+def _oracle_stats(tasks: Sequence[str], f: np.ndarray) -> dict[str, dict[str, float]]:
+    """Per task, the oracle floor's mean and worst e_rms (µm) over its cells that have one, and
+    how many they are; NaN where none has."""
     stats = {}
-    for task in tasks:
-        e = np.array([floor.get((task, p, i), math.nan) for p, i in plants], dtype=float)
-        stats[task] = {"e_rms_mean": float(np.mean(e)), "e_rms_worst": float(np.max(e))}
+    for k, task in enumerate(tasks):
+        part = _task_part(f, k, len(tasks))
+        covered = part[~np.isnan(part)]
+        stats[task] = {
+            "e_rms_mean": float(np.mean(covered)) if covered.size else math.nan,
+            "e_rms_worst": float(np.max(covered)) if covered.size else math.nan,
+            "cells": int(covered.size),
+        }
     return stats
 
 
@@ -266,13 +303,14 @@ def _mean(values) -> float:
 
 def _cell_errors(
     spec: BenchmarkSpec,
-    payloads: dict[tuple[str, str, str, int], dict[str, Any]],
+    payloads: dict[tuple[str, str, str, int, int], dict[str, Any]],
     agent: str,
-    plants: Sequence[tuple[str, int]],
+    episodes: Sequence[tuple[str, int, int]],
 ) -> np.ndarray:
-    """``agent``'s e_rms (µm) on every cell of ``plants``, task by task (tasks x plants, flattened)."""
+    """``agent``'s e_rms (µm) on every cell of ``episodes``, task by task (tasks x episodes, flattened)."""
     return np.array(
-        [payloads[(agent, task, *plant)]["metrics"]["e_rms"] for task in spec.tasks for plant in plants], dtype=float
+        [payloads[(agent, task, *episode)]["metrics"]["e_rms"] for task in spec.tasks for episode in episodes],
+        dtype=float,
     )
 
 
@@ -288,16 +326,20 @@ def _ranking(
     spec: BenchmarkSpec,
     results: dict[str, dict[str, dict[str, Any]]],
     knowledge: dict[str, dict[str, Any]],
-    oracle: dict[str, dict[str, float]] | None,
+    f: np.ndarray | None,
     errors: dict[str, np.ndarray],
 ) -> list[dict[str, Any]]:
-    """A row for every agent of ``results`` (:attr:`Leaderboard.seed_ranking`), best first."""
+    """A row for every agent of ``results`` (:attr:`Leaderboard.seed_ranking`), best first; ``f``
+    the floor on each cell (:func:`_floor_errors`) or ``None``."""
     ref = results.get(REFERENCE_AGENT)
-    oracle_score = _mean(oracle[t]["e_rms_mean"] for t in spec.tasks) if oracle else None
     reference = errors.get(REFERENCE_AGENT)
     rows = [
-        _ranking_row(agent, tasks, ref, oracle_score)
-        | {"p_better": probability_of_improvement(errors[agent][None, :], reference), "knowledge": knowledge[agent]}
+        _ranking_row(agent, tasks, ref)
+        | {
+            "vs_oracle": None if f is None else vs_floor(errors[agent], f, len(spec.tasks)),
+            "p_better": probability_of_improvement(errors[agent][None, :], reference),
+            "knowledge": knowledge[agent],
+        }
         for agent, tasks in results.items()
     ]
     return _ranked(rows)
@@ -307,7 +349,7 @@ def _headline(
     spec: BenchmarkSpec,
     rows: list[dict[str, Any]],
     errors: dict[str, np.ndarray],
-    oracle: dict[str, dict[str, float]] | None,
+    f: np.ndarray | None,
 ) -> list[dict[str, Any]]:
     """The ranking (:attr:`Leaderboard.ranking`): the rows of the agents of one model as they are,
     and one row per algorithm trained with several seeds in place of its seeds' (:func:`_algorithm_row`)."""
@@ -316,13 +358,12 @@ def _headline(
     by_agent = {r["agent"]: r for r in rows}
     single = {"seeds": None, "mean_e_rms_ci": None, "vs_feedforward_ci": None}
     headline = [single | {k: v for k, v in r.items() if k != "rank"} for r in rows if r["agent"] not in seeded]
-    oracle_score = _mean(oracle[t]["e_rms_mean"] for t in spec.tasks) if oracle else None
     for algorithm, names in groups.items():
         seed_rows = [by_agent[name] for name in names.values()]
         e = np.array([errors[name] for name in names.values()])
-        headline.append(
-            _algorithm_row(algorithm, seed_rows, e, errors.get(REFERENCE_AGENT), len(spec.tasks), oracle_score)
-        )
+        row = _algorithm_row(algorithm, seed_rows, e, errors.get(REFERENCE_AGENT), len(spec.tasks))
+        row["vs_oracle"] = None if f is None else _vs_floor_over_seeds(e, f, len(spec.tasks))
+        headline.append(row)
     return _ranked(headline)
 
 
@@ -332,11 +373,10 @@ def _algorithm_row(
     e: np.ndarray,
     reference: np.ndarray | None,
     n_tasks: int,
-    oracle_score: float | None,
 ) -> dict[str, Any]:
-    """The ranking row of an algorithm from its seeds' rows and their e_rms ``e`` (seeds x cells,
-    task by task): the IQM over seeds of each seed's mean and its interval over whole seeds
-    (:func:`over_seeds`), the worst case, failures and trials of any seed."""
+    """The ranking row of an algorithm (its ``vs_oracle`` aside) from its seeds' rows and their
+    e_rms ``e`` (seeds x cells, task by task): the IQM over seeds of each seed's mean and its
+    interval over whole seeds (:func:`over_seeds`), the worst case, failures and trials of any seed."""
     stats = over_seeds(e, least=0.0)
     ff = float(np.mean(reference)) if reference is not None else math.nan
     tasks_better = None
@@ -352,7 +392,6 @@ def _algorithm_row(
         "mean_e_rms": stats["iqm"],
         "worst_e_rms": max(r["worst_e_rms"] for r in seed_rows),
         "vs_feedforward": stats["iqm"] / ff,
-        "vs_oracle": stats["iqm"] / oracle_score if oracle_score else None,
         "tasks_better": tasks_better,
         "failures": sum(r["failures"] for r in seed_rows),
         "trials": max(r["trials"] for r in seed_rows),
@@ -360,6 +399,12 @@ def _algorithm_row(
         "p_better": probability_of_improvement(e, reference),
         "knowledge": seed_rows[0]["knowledge"],
     }
+
+
+def _vs_floor_over_seeds(e: np.ndarray, f: np.ndarray, n_tasks: int) -> float | None:
+    """An algorithm's ratio to the floor: the IQM over its seeds (rows of ``e``) of each seed's (:func:`vs_floor`)."""
+    ratios = vs_floor(e, f, n_tasks)
+    return None if ratios is None else iqm(ratios)
 
 
 PROFILE_TAUS = tuple(float(t) for t in np.geomspace(0.05, 20.0, 53))
@@ -389,17 +434,15 @@ def _ranking_row(
     agent: str,
     tasks: dict[str, dict[str, Any]],
     ref: dict[str, dict[str, Any]] | None,
-    oracle_score: float | None,
 ) -> dict[str, Any]:
-    """One agent's ranking row (its ``knowledge`` and ``rank`` aside), against the reference's task
-    statistics ``ref`` and the floor's mean ``oracle_score`` (either may be absent)."""
+    """One agent's ranking row (its ``vs_oracle``, ``knowledge`` and ``rank`` aside), against the
+    reference's task statistics ``ref`` (if any)."""
     score = _mean(s["e_rms_mean"] for s in tasks.values())
     return {
         "agent": agent,
         "mean_e_rms": score,
         "worst_e_rms": max(s["e_rms_worst"] for s in tasks.values()),
         "vs_feedforward": score / _mean(r["e_rms_mean"] for r in ref.values()) if ref else math.nan,
-        "vs_oracle": score / oracle_score if oracle_score else None,
         "tasks_better": sum(s["e_rms_mean"] < ref[t]["e_rms_mean"] for t, s in tasks.items()) if ref else None,
         "failures": sum(s["failures"] for s in tasks.values()),
         "trials": max(s["trials"] for s in tasks.values()),
@@ -408,15 +451,17 @@ def _ranking_row(
 
 
 def spec_dict(spec: BenchmarkSpec) -> dict[str, Any]:
-    """The grid as recorded in the leaderboard and the manifest (dt in ms)."""
-    from dea_gym.benchmark.seeds import evaluation_seed
-
+    """The grid as recorded in the leaderboard and the manifest (dt in ms): its episodes per agent
+    and the sha256 of their definition (:meth:`BenchmarkSpec.episodes_sha256`), from the seed set ``split``."""
     return {
         "agents": list(spec.agents),
         "tasks": list(spec.tasks),
         "profiles": list(spec.profiles),
         "randomised_plants": spec.plants,
-        "seeds": [evaluation_seed(i) for i in range(spec.plants + 1)],
+        "realisations": spec.realisations,
+        "split": spec.split,
+        "episodes_per_agent": len(spec.tasks) * len(spec.episodes()),
+        "episodes_sha256": spec.episodes_sha256(),
         "dt_ms": spec.dt * 1e3,
     }
 
@@ -465,20 +510,17 @@ def to_markdown(board: Leaderboard) -> str:
 def _header(board: Leaderboard, name: Names) -> list[str]:
     """The title, the grid in a sentence, and the command, commits and libraries that made it."""
     spec, prov = board.spec, board.provenance
-    seeds, n = spec["seeds"], spec["randomised_plants"]
-    held_out = (
-        "no randomised instances"
-        if n == 0
-        else f"{n} held-out randomised instance{'s' if n > 1 else ''} "
-        f"(seed{'s' if n > 1 else ''} {seeds[1]}{f'–{seeds[-1]}' if n > 1 else ''})"
-    )
+    n, r = spec["randomised_plants"], spec["realisations"]
+    calibrated = "its calibrated instance" + (f" {r} times, each with its own sensor noise" if r > 1 else "")
+    randomised = "" if n == 0 else f", and {n} randomised instance{'s' if n > 1 else ''}, each a draw of its own"
     profiles = ", ".join(f"`{p}`" for p in spec["profiles"])
     lines = ["# dea-gym leaderboard", ""]
     lines.append(
-        f"Plant profile{'s' if len(spec['profiles']) > 1 else ''} {profiles}: of each, the calibrated instance "
-        f"(seed {seeds[0]}) and {held_out}; control period {spec['dt_ms']:g} ms; errors in µm on the true displacement "
-        "unless marked. "
-        "Statistics are over every evaluation plant of every profile unless a section names one."
+        f"The {spec['split']} set (`dea_gym.seeds`): on each task of each plant profile ({profiles}), {calibrated}"
+        f"{randomised}: {spec['episodes_per_agent']} episodes per agent, every episode its own seed; the set's "
+        f"sha256 `{spec['episodes_sha256'][:16]}`. Control period {spec['dt_ms']:g} ms; errors in µm on the true "
+        "displacement unless marked. "
+        "Statistics are over every episode of every profile unless a section names one."
     )
     lines.append("")
     if board.command:
@@ -809,16 +851,16 @@ def to_csv(board: Leaderboard) -> str:
     return buf.getvalue()
 
 
-def seeded_stats(spec: BenchmarkSpec, payloads: dict[tuple[str, str, str, int], dict[str, Any]]) -> dict[str, Any]:
+def seeded_stats(spec: BenchmarkSpec, payloads: dict[tuple[str, str, str, int, int], dict[str, Any]]) -> dict[str, Any]:
     """For each algorithm registered per training seed (``<agent>@seed<k>``,
     :mod:`dea_gym.benchmark.seed_stats`): per task, the IQM over seeds of each seed's mean e_rms over
-    the evaluation plants, with its 95 % interval over whole seeds (:func:`over_seeds`)."""
-    plants = [(p, i) for p in spec.profiles for i in range(spec.plants + 1)]  # every evaluation plant of every profile
+    the episodes, with its 95 % interval over whole seeds (:func:`over_seeds`)."""
+    episodes = spec.episodes()  # every episode of every profile
     out: dict[str, Any] = {}
     for agent, names in seed_groups(spec.agents).items():
         e = np.array(
             [
-                [[payloads[(name, t, *plant)]["metrics"]["e_rms"] for plant in plants] for t in spec.tasks]
+                [[payloads[(name, t, *episode)]["metrics"]["e_rms"] for episode in episodes] for t in spec.tasks]
                 for name in names.values()
             ],
             dtype=float,

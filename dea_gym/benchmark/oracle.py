@@ -272,9 +272,13 @@ class FloorStore:
 
     def get(self, cell: Cell, entries: dict[str, dict[str, Any]] | None = None) -> dict[str, Any] | None:
         """The entry of ``cell`` if it was computed on today's twin data at the cell's control
-        period with the store's settings, else ``None``."""
+        period with the store's settings and, for a randomised plant, on the cell's seed (which
+        draws the plant; a calibrated instance's floor is its true displacement, which the seed's
+        sensor noise does not touch), else ``None``."""
         entry = (self.entries() if entries is None else entries).get(entry_key(cell))
         wanted = {"twin_data_sha256": profile_data_sha256(cell.profile), "dt": cell.dt, **asdict(self.settings)}
+        if cell.randomize:
+            wanted["seed"] = cell.seed
         if entry is None or any(entry.get(k) != v for k, v in wanted.items()):
             return None
         return entry
@@ -295,9 +299,10 @@ class FloorStore:
 
 
 def oracle_cells(spec: BenchmarkSpec) -> list[Cell]:
-    """The oracle's cells of the grid ``spec``: one per task x evaluation plant (its agents aside)."""
+    """The oracle's cells of the grid ``spec``: one per task x evaluation plant (its agents and the
+    noise realisations aside)."""
     return [
-        Cell(ORACLE, task, profile, i, spec.dt)
+        Cell(ORACLE, task, profile, i, spec.dt, split=spec.split)
         for task in spec.tasks
         for profile in spec.profiles
         for i in range(spec.plants + 1)
@@ -314,11 +319,14 @@ def oracle_command(spec: BenchmarkSpec, store: FloorStore) -> str:
     )
 
 
-def floors(spec: BenchmarkSpec, store: FloorStore, say: Callable[[str], None]) -> dict[tuple[str, str, int], float]:
-    """The floor e_rms (µm) of every task x evaluation plant of ``spec``, keyed by ``(task, profile,
-    plant index)``: the stored ones, and the missing ones computed with the store's settings
-    (:func:`compute_floor`) and stored with the command that computes them (:func:`oracle_command`).
-    A floor whose replay failed is NaN.
+def floors(
+    spec: BenchmarkSpec, store: FloorStore, say: Callable[[str], None], compute: bool = True
+) -> dict[tuple[str, str, int], float]:
+    """The floor e_rms (µm) of the task x evaluation plants of ``spec`` that have one, keyed by
+    ``(task, profile, plant index)``: the stored ones and, with ``compute``, the missing ones
+    computed with the store's settings (:func:`compute_floor`) and stored with the command that
+    computes them (:func:`oracle_command`); without it the missing ones are reported with that
+    command and left out. A floor whose replay failed is NaN.
 
     The missing entries are computed one at a time in this process, each on one thread
     (:func:`dea_gym.physics.jit.one_thread`)."""
@@ -326,9 +334,15 @@ def floors(spec: BenchmarkSpec, store: FloorStore, say: Callable[[str], None]) -
     entries = store.entries()
     found = {c: store.get(c, entries) for c in wanted}
     todo = [c for c, e in found.items() if e is None]
-    if todo:
-        say(f"oracle floor: computing {len(todo)} of {len(wanted)} task x plant entries into {store.path}")
     command = oracle_command(spec, store)
+    if todo and not compute:
+        say(
+            f"oracle floor: {len(todo)} of {len(wanted)} task x plant entries are not in {store.path}; the "
+            f"leaderboard compares with the floor on the others (`{command}` computes them, ~1 min each)"
+        )
+        todo = []
+    elif todo:
+        say(f"oracle floor: computing {len(todo)} of {len(wanted)} task x plant entries into {store.path}")
     for cell in todo:
         entry = compute_floor(cell, store.settings) | {"command": command}
         store.put(cell, entry)
@@ -337,4 +351,5 @@ def floors(spec: BenchmarkSpec, store: FloorStore, say: Callable[[str], None]) -
     return {
         (c.task, c.profile, c.plant_index): math.nan if e["failure"] is not None else float(e["e_rms"])
         for c, e in found.items()
+        if e is not None
     }

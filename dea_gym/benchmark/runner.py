@@ -59,8 +59,9 @@ def run_benchmark(
     """Run ``spec`` into ``out``; return the leaderboard (also in ``out/leaderboard.{md,csv,json}``,
     a plot per task in ``out/plots/``). ``fresh`` discards the last run's cells in ``out``; ``command``
     is recorded as the command that made it; ``log`` gets the reports (default: standard error).
-    With ``oracle``, every agent is compared with the floor of each task and plant
-    (:mod:`dea_gym.benchmark.oracle`): stored entries are reused, missing ones computed and added.
+    With ``oracle``, every agent is compared with the floor of each task and plant that the store
+    holds (:mod:`dea_gym.benchmark.oracle`); the missing ones are reported with the ``dea-gym
+    oracle`` command that computes them (about a minute each: never part of a benchmark run).
 
     Every argument and input is checked before anything in ``out`` changes (an outside agent whose
     factory fails raises :class:`~dea_gym.agents.AgentSpecError`): ``out`` must be new, empty or a
@@ -90,7 +91,7 @@ def run_benchmark(
         results = run_cells(todo, executor, workers, address, agent_search_path(spec.agents))
         _compute_cells(results, store, commit, sources, bar)
         stored = _read_back(store, cells, sources)
-        floor = None if oracle is None else floors(spec, oracle, say)
+        floor = None if oracle is None else floors(spec, oracle, say, compute=False)
         board = leaderboard.aggregate(spec, stored, floor, command)
         _write_leaderboard(board, spec, cells, store)
         manifest |= {
@@ -170,15 +171,15 @@ def _reusable_cells(
 
 def _read_back(
     store: CellStore, cells: list[Cell], sources: dict[str, str]
-) -> dict[tuple[str, str, str, int], dict[str, Any]]:
-    """Every cell's payload as stored, keyed by agent, task, profile and plant index: the leaderboard
+) -> dict[tuple[str, str, str, int, int], dict[str, Any]]:
+    """Every cell's payload as stored, keyed by agent, task and episode (:attr:`Cell.episode`): the leaderboard
     is built from the files alone, so a resumed run and an uninterrupted one give the same."""
     stored = {}
     for cell in cells:
         payload, problem = store.load(cell, sources[cell.agent])
         if payload is None:
             raise RuntimeError(f"cell {store.cell_path(cell)} could not be read back after writing: {problem}")
-        stored[(cell.agent, cell.task, cell.profile, cell.plant_index)] = payload
+        stored[(cell.agent, cell.task, *cell.episode)] = payload
     return stored
 
 
@@ -226,9 +227,7 @@ def _plot_tasks(
     """One plot per task of the plotted agents' traces on the first profile's calibrated plant."""
     for task in spec.tasks:
         by_agent = {
-            cell.agent: cell
-            for cell in cells
-            if cell.task == task and cell.profile == spec.profiles[0] and cell.plant_index == 0
+            cell.agent: cell for cell in cells if cell.task == task and cell.episode == (spec.profiles[0], 0, 0)
         }
         plots.plot_task(
             task,

@@ -42,7 +42,9 @@ def add_parser(subcommands: Subcommands) -> argparse.ArgumentParser:
         "in-distribution into OUT/<track>",
     )
     parser.add_argument(
-        "--quick", action="store_true", help="each profile's calibrated plant only (no randomised plants)"
+        "--quick",
+        action="store_true",
+        help="each profile's calibrated plant only, one episode per task (no randomised plants)",
     )
     parser.add_argument(
         "--fresh", action="store_true", help="discard the cells of the last run in the output folder (nothing else)"
@@ -51,8 +53,8 @@ def add_parser(subcommands: Subcommands) -> argparse.ArgumentParser:
         "--oracle",
         default=str(store),
         metavar="PATH|none",
-        help=f"the oracle floor's file, reused and completed (default {store}; a missing entry "
-        "takes tens of seconds per task and plant to compute); 'none' leaves the oracle out",
+        help=f"the oracle floor's file (default {store}): agents are compared with its entries; the missing "
+        "ones are reported with the `dea-gym oracle` command that computes them; 'none' leaves the oracle out",
     )
     return parser
 
@@ -63,8 +65,10 @@ def run(args: argparse.Namespace) -> int:
     from dea_gym.benchmark.oracle import FloorStore
     from dea_gym.benchmark.store import check_run_folder
 
-    if args.quick and args.plants is not None:
-        raise ValueError("--quick runs 0 randomised plants; leave out --plants or --quick")
+    if args.quick and (args.plants is not None or args.realisations is not None):
+        raise ValueError(
+            "--quick runs one episode per profile and task; leave out --plants and --realisations, or --quick"
+        )
     tracks = grid_tracks(args)
     base = Path(args.out or ("results/quick" if args.quick else "results"))
     check_executor(args.executor, args.workers, args.address)
@@ -85,12 +89,13 @@ def _benchmark_track(args: argparse.Namespace, track: str, out: Path, oracle: Fl
     folder itself, every other into a folder of its name inside it), beside the floor of ``oracle``."""
     from dea_gym.benchmark import CellFailed, OutputLocked, run_benchmark
 
-    spec = track_spec(args, track, args.agents, 0 if args.quick else args.plants)
+    quick = (0, 1) if args.quick else (args.plants, args.realisations)
+    spec = track_spec(args, track, args.agents, *quick)
     if args.agents == "all":
         print(f"track {track}, agents: {', '.join(spec.agents)}", file=sys.stderr)
     command = (
         f"dea-gym benchmark --track {track} --agents {args.agents} --tasks {args.tasks} --plants {spec.plants} "
-        f"--plant {','.join(spec.profiles)} --dt {args.dt:g} --out {out}"
+        f"--realisations {spec.realisations} --plant {','.join(spec.profiles)} --dt {args.dt:g} --out {out}"
     )
     if oracle is not None:
         command += f" --oracle {oracle.path}"

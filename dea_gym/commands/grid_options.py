@@ -13,7 +13,7 @@ if TYPE_CHECKING:
 
 
 def add_grid_options(parser: argparse.ArgumentParser) -> None:
-    """``--track``, ``--tasks``, ``--plants``, ``--plant`` and ``--dt``."""
+    """``--track``, ``--tasks``, ``--plants``, ``--realisations``, ``--plant`` and ``--dt``."""
     parser.add_argument(
         "--track",
         default="in-distribution",
@@ -27,8 +27,15 @@ def add_grid_options(parser: argparse.ArgumentParser) -> None:
         "--plants",
         type=int,
         default=None,
-        help="held-out randomised plants of each profile besides its calibrated one "
-        "(default: 3 in distribution, 0 on the other tracks)",
+        help="randomised test plants of each profile and task besides its calibrated instance "
+        "(default: 10 in distribution, 0 on the other tracks)",
+    )
+    parser.add_argument(
+        "--realisations",
+        type=int,
+        default=None,
+        help="episodes of each calibrated instance per task, each with its own sensor noise "
+        "(default: 3 in distribution, 1 on the other tracks)",
     )
     parser.add_argument(
         "--plant",
@@ -49,12 +56,23 @@ def grid_tracks(args: argparse.Namespace) -> list[str]:
     return tracks
 
 
-def track_spec(args: argparse.Namespace, track: str, agents: str, plants: int | None) -> BenchmarkSpec:
+def track_spec(
+    args: argparse.Namespace, track: str, agents: str, plants: int | None, realisations: int | None = None
+) -> BenchmarkSpec:
     """The grid of ``agents`` on ``track``'s profiles (or ``--plant``'s), with ``plants`` randomised
-    plants of each (``None``: the track's number) and the tasks and dt of ``args``."""
+    plants and ``realisations`` episodes of the calibrated instance of each (``None``: the track's
+    numbers) and the tasks and dt of ``args``."""
     from dea_gym.benchmark import BenchmarkSpec
-    from dea_gym.benchmark.grid import track_plants, track_profiles
+    from dea_gym.benchmark.grid import track_plants, track_profiles, track_realisations
 
     plants = track_plants(track) if plants is None else plants
+    realisations = track_realisations(track) if realisations is None else realisations
     profiles = args.plant or track_profiles(track)
-    return BenchmarkSpec(agents=agents, tasks=args.tasks, plants=plants, profiles=profiles, dt=args.dt * 1e-3)
+    return BenchmarkSpec(
+        agents=agents,
+        tasks=args.tasks,
+        plants=plants,
+        profiles=profiles,
+        dt=args.dt * 1e-3,
+        realisations=realisations,
+    )
