@@ -768,7 +768,8 @@ def _compute_section(board: Leaderboard, name: Names) -> list[str]:
         "",
         "The wall-clock time of each agent's `act` per control period, in ms: its mean and its worst period over "
         "every cell, on the machine that ran them (so machine-dependent, and not in `leaderboard.csv`). A "
-        "controller of the rig has the period to compute its output in.",
+        "controller of the rig has the period to compute its output in. An agent that acts for a group of episodes "
+        "in one call (an RL policy: one forward pass for all) is charged an equal share of each call.",
         "",
         markdown_table(["agent", "act ms mean", "act ms worst"], rows, 3),
     ]
