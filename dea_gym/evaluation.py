@@ -164,6 +164,8 @@ def run_episodes(
     envs = DEAActuatorVectorEnv(
         n, autoreset_mode=AutoresetMode.DISABLED, task=task, plant=plant, dt=dt, randomize=randomize
     )
+    if envs.template.train:
+        raise ValueError("run_episodes plays one reference: task must be a task's name or a Trajectory, not 'train'")
     obs, info = envs.reset(seed=list(seeds))
     the_task, steps = envs.template.task, envs.max_episode_steps
     batch.reset(the_task, contexts)

@@ -58,9 +58,9 @@ def _leaderboard(results: Path) -> str:
         "An RL algorithm has one row: the IQM over its training seeds of each seed's mean, with a 95 % interval over "
         "whole seeds; `P(better than feedforward)` is rliable's probability of improvement (on a cell, the chance "
         "that a seed's e_rms is the lower). "
-        "`vs oracle` is the mean e_rms over the oracle floor's on the episodes whose plant has one: the lowest "
+        "`vs oracle` is the mean e_rms over the reference optimum's on the episodes whose plant has one: the lowest "
         "e_rms any 0-10 kV voltage sequence was found to reach with full knowledge of each plant "
-        "([benchmark page](docs/benchmark.md#the-oracle-floor)). "
+        "([benchmark page](docs/benchmark.md#the-reference-optimum)). "
         "The full tables (per task, per twin, every seed, std, worst case, effort, failures, what each agent "
         "knows) are in "
         "[results/leaderboard.md](results/leaderboard.md).\n\n"
@@ -78,8 +78,8 @@ def _leaderboard_details(results: Path) -> str:
             _section(board, "What each agent knows"),
             "### Mean e_rms per task (µm)",
             _section(board, "Mean e_rms per task (µm)"),
-            "### Ratio to the oracle floor",
-            _section(board, "Ratio to the oracle floor"),
+            "### Ratio to the reference optimum",
+            _section(board, "Ratio to the reference optimum"),
             "### Ranking per twin",
             _section(board, "Ranking per profile"),
             "### RL agents over training seeds",
@@ -440,18 +440,44 @@ def _feedforward_nominal(results: Path) -> str:
     return f"Generated from `{board.command}` (its `nominal` cells).\n\n" + markdown_table(headers, rows, 3)
 
 
-def _sine_floor(results: Path) -> str:
-    """The oracle floor of ``sine-5hz`` on each twin's evaluation plants, from ``results/oracle/floor.json``."""
+def _optimum_convergence(results: Path) -> str:
+    """The convergence checks recorded in ``results/oracle/optimum.json``, and how many entries have none."""
+    from dea_gym.benchmark.oracle import CONVERGENCE_TOLERANCE
+    from dea_gym.tables import markdown_table
+
+    entries = json.loads((results / "oracle" / "optimum.json").read_text())
+    checked = {k: e for k, e in sorted(entries.items()) if "convergence" in e}
+    rows = [
+        [
+            k,
+            e["e_rms"],
+            e["convergence"]["e_rms"],
+            f"{100 * e['convergence']['change']:+.2f} %",
+            e["convergence"]["converged"],
+        ]
+        for k, e in checked.items()
+    ]
+    return (
+        f"Generated from `results/oracle/optimum.json`: {len(checked)} of its {len(entries)} entries were found again "
+        "with the window, commit and iterations doubled (a random sample, `dea-gym oracle --check N`); an entry is "
+        f"converged if that moves it by at most {100 * CONVERGENCE_TOLERANCE:g} %. The other entries are not "
+        "checked.\n\n" + markdown_table(["entry", "e_rms µm", "doubled settings µm", "change", "converged"], rows, 4)
+    )
+
+
+def _sine_optimum(results: Path) -> str:
+    """The reference optimum of ``sine-5hz`` on each twin's evaluation plants, from ``results/oracle/optimum.json``."""
     from dea_gym.plant import TWIN_MEMBERS
     from dea_gym.tables import markdown_table
 
-    path = results / "oracle" / "floor.json"
+    path = results / "oracle" / "optimum.json"
     if not path.is_file():
         raise ValueError(f"no {path}; run dea-gym oracle --track all")
-    floor = json.loads(path.read_text())
+    optimum = json.loads(path.read_text())
     entries = {
         member: sorted(
-            (e for e in floor.values() if e["task"] == "sine-5hz" and e["profile"] == member), key=lambda e: e["plant"]
+            (e for e in optimum.values() if e["task"] == "sine-5hz" and e["profile"] == member),
+            key=lambda e: e["plant"],
         )
         for member in TWIN_MEMBERS
     }
@@ -460,8 +486,9 @@ def _sine_floor(results: Path) -> str:
     rows = [[f"`{m}`", *(e["e_rms"] for e in es), *([None] * (width - len(es)))] for m, es in entries.items()]
     commands = sorted({e["command"] for es in entries.values() for e in es})
     return (
-        "Generated from `results/oracle/floor.json` (`" + "`, `".join(commands) + "`): the oracle floor's e_rms on "
-        "sine-5hz (µm, true displacement) on each twin's evaluation plants.\n\n" + markdown_table(headers, rows, 3)
+        "Generated from `results/oracle/optimum.json` (`" + "`, `".join(commands) + "`): the reference optimum's "
+        "e_rms on sine-5hz (µm, true displacement) on each twin's evaluation plants.\n\n"
+        + markdown_table(headers, rows, 3)
     )
 
 
@@ -522,7 +549,8 @@ BLOCKS: dict[str, Callable[[Path], str]] = {
     "rl-models": _rl_models,
     "paper-tasks": _paper_tasks,
     "feedforward-nominal": _feedforward_nominal,
-    "sine-floor": _sine_floor,
+    "sine-optimum": _sine_optimum,
+    "optimum-convergence": _optimum_convergence,
     "twins": _twins,
     "out-of-distribution": _out_of_distribution,
 }

@@ -64,6 +64,12 @@ def test_episodes_that_end_early_stop_there_and_leave_the_others_running():
     assert len(together[0].t) < len(together[2].t)
 
 
+def test_a_batch_plays_one_reference():
+    _, batch = agent_batch(lambda: make_agent("feedforward"), 2)
+    with pytest.raises(ValueError, match="not 'train'"):
+        run_episodes(batch, "train", plant="twin", seeds=[1, 2])
+
+
 def test_the_benchmark_groups_cells_of_one_agent_task_profile_and_kind_of_plant():
     spec = BenchmarkSpec(agents=("feedforward", "pid"), tasks=("sine-5hz", "stair"), plants=3, profiles=("twin",))
     groups = cell_groups(spec.cells())

@@ -370,9 +370,9 @@ def test_the_leaderboard_divides_each_agent_by_the_floor_of_the_same_plants(monk
         for task in e[agent]
         for i in (0, 1)
     }
-    floor = {("triangle-1", "nominal", 0): 0.5, ("triangle-1", "nominal", 1): 1.5, ("stair", "nominal", 0): 1.0}
-    floor[("stair", "nominal", 1)] = 2.0
-    board = aggregate(spec, payloads, floor)
+    optimum = {("triangle-1", "nominal", 0): 0.5, ("triangle-1", "nominal", 1): 1.5, ("stair", "nominal", 0): 1.0}
+    optimum[("stair", "nominal", 1)] = 2.0
+    board = aggregate(spec, payloads, optimum)
     assert board.oracle == {
         "triangle-1": {"e_rms_mean": 1.0, "e_rms_worst": 1.5, "cells": 2},
         "stair": {"e_rms_mean": 1.5, "e_rms_worst": 2.0, "cells": 2},
@@ -383,14 +383,14 @@ def test_the_leaderboard_divides_each_agent_by_the_floor_of_the_same_plants(monk
     assert ranking["better"]["vs_oracle"] == pytest.approx(((1.0 + 3.0) / 2) / ((1.0 + 1.5) / 2))
     md = to_markdown(board)
     assert re.search(rf"\| {re.escape(ORACLE_ROW)} +\| 1\.000 +\| 1\.500 +\|", md)
-    assert "## Ratio to the oracle floor" in md and "| all tasks |" in md
+    assert "## Ratio to the reference optimum" in md and "| all tasks |" in md
     assert re.search(r"\| better +\| 1\.00 +\| 2\.00 +\| 1\.60 +\|", md)
     assert to_csv(board).splitlines()[0].endswith(",vs_oracle")
     without = aggregate(spec, payloads)
     assert without.oracle is None and "oracle" not in to_markdown(without)
     assert without.ranking[0]["vs_oracle"] is None
-    del floor[("stair", "nominal", 1)]  # a plant without a floor: the ratios leave its cells out
-    partial = aggregate(spec, payloads, floor)
+    del optimum[("stair", "nominal", 1)]  # a plant without an optimum: the ratios leave its cells out
+    partial = aggregate(spec, payloads, optimum)
     assert partial.oracle["stair"] == {"e_rms_mean": 1.0, "e_rms_worst": 1.0, "cells": 1}
     assert partial.results["better"]["stair"]["vs_oracle"] == 2.0  # plant 0 alone: 2.0 / 1.0
     better = next(r for r in partial.ranking if r["agent"] == "better")

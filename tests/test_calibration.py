@@ -266,7 +266,7 @@ def test_evaluate_takes_a_profile_file(tmp_path, capsys):
 @pytest.mark.slow
 def test_oracle_and_reproduce_take_a_profile_file(tmp_path, capsys):
     path = str(_ideal_profile(tmp_path))
-    store = tmp_path / "floor.json"
+    store = tmp_path / "optimum.json"
     assert cli.main(["oracle", "--plant", path, "--tasks", "sine-5hz", "--plants", "0", "--store", str(store)]) == 0
     assert path in capsys.readouterr().out and store.exists()
     assert cli.main(["reproduce", "--plant", path, "--out", str(tmp_path / "rep")]) == 0

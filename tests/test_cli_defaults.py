@@ -1,5 +1,5 @@
 """The command line's defaults as an outside user meets them (issue 25): ``evaluate`` on the env's
-default plant, ``evaluate --plot``, ``--agents all,mymod:factory``, the oracle floor found from any
+default plant, ``evaluate --plot``, ``--agents all,mymod:factory``, the reference optimum found from any
 folder."""
 
 import inspect
@@ -46,12 +46,12 @@ def test_all_and_an_own_factory_enter_the_board_together(tmp_path, monkeypatch):
 
 def test_the_oracle_floor_resolves_from_any_folder(tmp_path, monkeypatch):
     monkeypatch.chdir(ROOT)
-    assert cache.default_oracle_store() == Path("results/oracle/floor.json")  # as the leaderboards name it
+    assert cache.default_oracle_store() == Path("results/oracle/optimum.json")  # as the leaderboards name it
     monkeypatch.chdir(tmp_path)
-    assert cache.default_oracle_store() == ROOT / "results/oracle/floor.json"  # the checkout's, not ./results
+    assert cache.default_oracle_store() == ROOT / "results/oracle/optimum.json"  # the checkout's, not ./results
     monkeypatch.setattr(cache, "__file__", str(tmp_path / "site-packages" / "dea_gym" / "cache.py"))  # a wheel
     monkeypatch.setenv("DEA_GYM_CACHE", str(tmp_path / "cache"))
-    assert cache.default_oracle_store() == tmp_path / "cache" / "oracle" / "floor.json"
+    assert cache.default_oracle_store() == tmp_path / "cache" / "oracle" / "optimum.json"
     assert not (tmp_path / "results").exists()
 
 

@@ -1,4 +1,4 @@
-"""The oracle floor: its optimiser finds a voltage sequence that is known to exist, its windows start
+"""The reference optimum: its optimiser finds a voltage sequence that is known to exist, its windows start
 where the plant is (the disturbance's clock included), its store is reused only for the same twin
 data, control period and settings, and the leaderboard divides by it."""
 
@@ -16,12 +16,14 @@ from dea_gym.benchmark import BenchmarkSpec
 from dea_gym.benchmark.grid import Cell
 from dea_gym.benchmark.leaderboard import ORACLE_ROW
 from dea_gym.benchmark.oracle import (
-    FloorStore,
+    CONVERGENCE_TOLERANCE,
+    OptimumStore,
     OracleSettings,
     Start,
+    check_convergence,
     entry_key,
-    floor_voltages,
-    floors,
+    optima,
+    optimum_voltages,
     oracle_cells,
     profile_data_sha256,
     run_from,
@@ -60,7 +62,7 @@ def test_the_optimiser_finds_a_sequence_that_reaches_the_target_exactly():
 
     guess = e_rms(np.minimum(visco_voltages(target, DT, 500, config.membrane)[0], config.amplifier.v_max))
     with jit.one_thread():
-        found = e_rms(floor_voltages(PROFILES["twin"], target, DT, OracleSettings(window=200, commit=100)))
+        found = e_rms(optimum_voltages(PROFILES["twin"], target, DT, OracleSettings(window=200, commit=100)))
     assert guess > 0.1
     assert found < 1e-6, f"the optimiser stopped at {found} µm of a reachable target"
 
@@ -103,7 +105,7 @@ def _entry(cell: Cell, e: float, **changes) -> dict:
 
 
 def test_the_store_counts_an_entry_only_for_the_same_twin_data_period_and_settings(tmp_path):
-    store = FloorStore(tmp_path / "floor.json")
+    store = OptimumStore(tmp_path / "optimum.json")
     cell = Cell("oracle", "stair", "twin-creep", 1, DT)
     assert store.get(cell) is None  # no file yet
     store.put(cell, _entry(cell, 0.5))
@@ -116,28 +118,28 @@ def test_the_store_counts_an_entry_only_for_the_same_twin_data_period_and_settin
     for changed in ({"twin_data_sha256": twin_data_sha256("twin")}, {"dt": 2e-3}, {"window": 200}):
         store.put(cell, _entry(cell, 0.5, **changed))
         assert store.get(cell) is None, changed
-    assert FloorStore(store.path, OracleSettings(window=200)).get(cell)["e_rms"] == 0.5
+    assert OptimumStore(store.path, OracleSettings(window=200)).get(cell)["e_rms"] == 0.5
     assert store.get(replace(cell, dt=2e-3)) is None
 
 
 def test_a_corrupt_store_is_an_error_that_names_it(tmp_path):
-    path = tmp_path / "floor.json"
+    path = tmp_path / "optimum.json"
     path.write_text('{"stair/twin/0": {"e_rms": 0.5')
-    with pytest.raises(ValueError, match=re.escape(f"oracle floor file {path} is corrupt")):
-        FloorStore(path).entries()
+    with pytest.raises(ValueError, match=re.escape(f"reference optimum file {path} is corrupt")):
+        OptimumStore(path).entries()
     path.write_text("[1, 2]")
     with pytest.raises(ValueError, match="must hold a JSON object of entries"):
-        FloorStore(path).entries()
+        OptimumStore(path).entries()
 
 
-def test_floors_reuse_the_store_and_compute_only_what_is_missing(tmp_path, monkeypatch):
+def test_optima_reuse_the_store_and_compute_only_what_is_missing(tmp_path, monkeypatch):
     """Two of the grid's three plants are stored; only the third is computed, stored with the
-    command that computes the grid, and a failed floor is NaN."""
+    command that computes the grid, and a failed optimum is NaN."""
     import dea_gym.benchmark.oracle as oracle
 
     spec = BenchmarkSpec(agents=("feedforward",), tasks=("sine-5hz",), plants=2, profiles=("twin",))
     cells = oracle_cells(spec)
-    store = FloorStore(tmp_path / "floor.json")
+    store = OptimumStore(tmp_path / "optimum.json")
     store.put(cells[0], _entry(cells[0], 0.9))
     store.put(cells[1], _entry(cells[1], 0.8, failure="breakdown"))
     computed = []
@@ -146,19 +148,19 @@ def test_floors_reuse_the_store_and_compute_only_what_is_missing(tmp_path, monke
         computed.append(cell)
         return _entry(cell, 0.7)
 
-    monkeypatch.setattr(oracle, "compute_floor", fake)
-    floor = floors(spec, store, lambda msg: None)
+    monkeypatch.setattr(oracle, "compute_optimum", fake)
+    optimum = optima(spec, store, lambda msg: None)
     assert computed == [cells[2]]
-    assert floor[("sine-5hz", "twin", 0)] == 0.9 and np.isnan(floor[("sine-5hz", "twin", 1)])
-    assert floor[("sine-5hz", "twin", 2)] == 0.7
+    assert optimum[("sine-5hz", "twin", 0)] == 0.9 and np.isnan(optimum[("sine-5hz", "twin", 1)])
+    assert optimum[("sine-5hz", "twin", 2)] == 0.7
     stored = store.entries()[entry_key(cells[2])]
     assert stored["command"].startswith("dea-gym oracle --tasks sine-5hz --plants 2 --plant twin --dt 1 ")
-    floors(spec, store, lambda msg: None)
+    optima(spec, store, lambda msg: None)
     assert len(computed) == 1  # all three reused now
 
 
 def test_dea_gym_oracle_prints_the_stored_floor_and_checks_its_settings(tmp_path, capsys):
-    store = FloorStore(tmp_path / "floor.json")
+    store = OptimumStore(tmp_path / "optimum.json")
     cell = Cell("oracle", "sine-5hz", "twin", 0, DT)
     store.put(cell, _entry(cell, 0.866))
     args = ["oracle", "--tasks", "sine-5hz", "--plants", "0", "--plant", "twin", "--store", str(store.path)]
@@ -166,20 +168,20 @@ def test_dea_gym_oracle_prints_the_stored_floor_and_checks_its_settings(tmp_path
     assert re.search(r"\| sine-5hz +\| twin +\| 0 +\| 0\.866 +\|", capsys.readouterr().out)
     assert cli.main([*args, "--commit", "400"]) == 2
     assert "OracleSettings.commit must be <= window (300); got 400" in capsys.readouterr().err
-    (tmp_path / "floor.json").write_text("{")
+    (tmp_path / "optimum.json").write_text("{")
     assert cli.main(args) == 2
     assert "is corrupt" in capsys.readouterr().err
 
 
 def test_the_committed_floor_covers_every_calibrated_instance_on_todays_twin_data():
-    """``results/oracle/floor.json`` holds an entry for every task on the calibrated instance of
+    """``results/oracle/optimum.json`` holds an entry for every task on the calibrated instance of
     every profile of the three tracks, made on today's twin data with the default settings, so the
     benchmark reuses it (a changed twin fails here: rerun ``dea-gym oracle --track all --plants 0``);
     the randomised test plants it holds are on today's seeds (the leaderboard compares with the
-    floor on those and says on how many cells)."""
+    optimum on those and says on how many cells)."""
     from dea_gym.benchmark.grid import TRACKS, track_plants, track_profiles
 
-    store = FloorStore(Path(__file__).resolve().parent.parent / "results" / "oracle" / "floor.json")
+    store = OptimumStore(Path(__file__).resolve().parent.parent / "results" / "oracle" / "optimum.json")
     entries = store.entries()
     for track in TRACKS:
         spec = BenchmarkSpec(
@@ -196,15 +198,72 @@ def test_the_committed_floor_covers_every_calibrated_instance_on_todays_twin_dat
 
 
 def test_the_benchmark_command_shows_the_stored_floor(tmp_path, capsys):
-    """``dea-gym benchmark --oracle PATH`` reuses the stored floor: the leaderboard has the oracle's
+    """``dea-gym benchmark --oracle PATH`` reuses the stored optimum: the leaderboard has the oracle's
     row and every agent's ratio to it (here nothing is computed: the one entry is stored)."""
-    store = FloorStore(tmp_path / "floor.json")
+    store = OptimumStore(tmp_path / "optimum.json")
     cell = Cell("oracle", "sine-5hz", "twin", 0, DT)
     store.put(cell, _entry(cell, 0.866))
     args = ["benchmark", "--agents", "feedforward", "--tasks", "sine-5hz", "--plants", "0", "--plant", "twin"]
     out = tmp_path / "out"
     assert cli.main([*args, "--executor", "serial", "--out", str(out), "--oracle", str(store.path)]) == 0
     md = (out / "leaderboard.md").read_text()
-    assert re.search(rf"\| {re.escape(ORACLE_ROW)} +\| 0\.866 +\|", md) and "## Ratio to the oracle floor" in md
+    assert re.search(rf"\| {re.escape(ORACLE_ROW)} +\| 0\.866 +\|", md) and "## Ratio to the reference optimum" in md
     assert f"--oracle {store.path}" in md
-    assert "oracle floor: computing" not in capsys.readouterr().err
+    assert "reference optimum: computing" not in capsys.readouterr().err
+
+
+def test_a_convergence_check_finds_the_optimum_again_with_doubled_settings(tmp_path, monkeypatch):
+    """A sample of the stored entries is found again with the window, commit and iterations doubled;
+    each entry keeps the change, and an entry moved by more than 1 % is not converged."""
+    import dea_gym.benchmark.oracle as oracle
+
+    spec = BenchmarkSpec(agents=("feedforward",), tasks=("sine-5hz",), plants=2, profiles=("twin",))
+    cells = oracle_cells(spec)
+    store = OptimumStore(tmp_path / "optimum.json")
+    for cell in cells:
+        store.put(cell, _entry(cell, 1.0))
+    found_again = {300 * 2: 0.98}  # a doubled window finds 2 % lower: not converged
+
+    def fake(cell, settings):
+        assert (settings.window, settings.commit, settings.iterations) == (600, 300, 12)
+        return _entry(cell, found_again[settings.window]) | {"window": 600, "commit": 300, "iterations": 12}
+
+    monkeypatch.setattr(oracle, "compute_optimum", fake)
+    checks = check_convergence(spec, store, 2, lambda msg: None, executor="serial")
+    assert len(checks) == 2 and set(checks) <= {entry_key(c) for c in cells}
+    for key, check in checks.items():
+        assert check["change"] == pytest.approx(-0.02) and check["converged"] is False
+        assert store.entries()[key]["convergence"] == check
+    assert check_convergence(spec, store, 2, lambda msg: None, executor="serial") == checks  # the same sample, kept
+    assert all(store.entries()[k].get("convergence") is None for k in {entry_key(c) for c in cells} - set(checks))
+
+
+def test_no_agent_beats_the_reference_optimum_on_any_cell_by_more_than_its_check():
+    """On every committed track, each episode whose plant has a reference optimum: no agent's true
+    e_rms is below the optimum's by more than the convergence check's tolerance (1 %, or the largest
+    change a check found, if larger). Below it, the optimiser stopped short there: the optimum is
+    no upper bound of the floor on that cell and must be found again with more effort."""
+    import csv
+
+    from dea_gym.benchmark.grid import TRACKS, track_folder
+
+    root = Path(__file__).resolve().parent.parent / "results"
+    entries = OptimumStore(root / "oracle" / "optimum.json").entries()
+    changes = [abs(e["convergence"]["change"]) for e in entries.values() if "convergence" in e]
+    tolerance = max([CONVERGENCE_TOLERANCE, *changes])
+    below = []
+    for track in TRACKS:
+        with (track_folder(root, track) / "episodes.csv").open(newline="") as f:
+            for row in csv.DictReader(f):
+                entry = entries.get(f"{row['task']}/{row['profile']}/{row['plant']}")
+                if (
+                    entry is None
+                    or entry["failure"] is not None
+                    or (row["randomize"] == "True") != (entry["plant"] > 0)
+                ):
+                    continue
+                if int(row["plant"]) > 0 and int(row["seed"]) != entry["seed"]:
+                    continue  # an entry of another draw (the store's key is the plant index)
+                if float(row["e_rms"]) < entry["e_rms"] * (1 - tolerance):
+                    below.append(f"{row['agent']} on {row['task']}/{row['profile']}/{row['plant']}: {row['e_rms']}")
+    assert not below, f"below the reference optimum by more than {tolerance:.1%}: {below[:5]} ({len(below)} in all)"

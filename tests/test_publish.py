@@ -17,7 +17,7 @@ def _copy(tmp_path: Path) -> Path:
     shutil.copytree(ROOT / "docs", tmp_path / "docs")
     for folder in ("reproduce", "out-of-distribution", "disturbance", "oracle"):
         (tmp_path / "results" / folder).mkdir(parents=True)
-    names = ["leaderboard.md", "leaderboard.json", "manifest.json", "reproduce/ensemble.md", "oracle/floor.json"]
+    names = ["leaderboard.md", "leaderboard.json", "manifest.json", "reproduce/ensemble.md", "oracle/optimum.json"]
     names += [f"{track}/leaderboard.json" for track in ("out-of-distribution", "disturbance")]
     for name in names:
         shutil.copy(ROOT / "results" / name, tmp_path / "results" / name)

@@ -21,7 +21,7 @@ import pytest
 
 from dea_gym import cli
 from dea_gym.benchmark.grid import Cell
-from dea_gym.benchmark.oracle import ORACLE, FloorStore, entry_key
+from dea_gym.benchmark.oracle import ORACLE, OptimumStore, entry_key
 from dea_gym.benchmark.store import cell_files
 
 TASK = "sine-5hz"
@@ -162,8 +162,8 @@ def test_a_folder_holding_only_other_runs_and_the_oracle_store_is_dea_gyms(finis
     base = tmp_path / "results"
     shutil.copytree(finished_run, base / "disturbance")
     (base / "oracle").mkdir()
-    (base / "oracle" / "floor.json").write_text("{}")
-    check_run_folder(base, keep=base / "oracle" / "floor.json")
+    (base / "oracle" / "optimum.json").write_text("{}")
+    check_run_folder(base, keep=base / "oracle" / "optimum.json")
     with pytest.raises(ValueError, match="holds 'oracle'"):
         check_run_folder(base)
 
@@ -271,8 +271,8 @@ def test_no_benchmark_worker_outlives_a_killed_benchmark(tmp_path):
 
 
 def test_the_oracle_store_keeps_every_entry_of_concurrent_writers_and_removes_leftovers(tmp_path):
-    store = FloorStore(tmp_path / "floor.json")
-    leftover = tmp_path / ".floor.json.999999.tmp"
+    store = OptimumStore(tmp_path / "optimum.json")
+    leftover = tmp_path / ".optimum.json.999999.tmp"
     leftover.write_text("half a write")
     cells = [[Cell(ORACLE, TASK, f"writer{w}", i, 1e-3) for i in range(25)] for w in range(2)]
 
@@ -300,7 +300,7 @@ def test_the_oracle_store_keeps_every_entry_of_concurrent_writers_and_removes_le
     ],
 )
 def test_a_malformed_oracle_store_is_refused_naming_it(tmp_path, capsys, content, named):
-    path = tmp_path / "floor.json"
+    path = tmp_path / "optimum.json"
     path.write_text(content)
     args = ["oracle", "--tasks", TASK, "--plants", "0", "--plant", "twin", "--store", str(path)]
     one_line_exit_2(capsys, args, str(path), named)

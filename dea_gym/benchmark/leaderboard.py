@@ -37,7 +37,7 @@ from __future__ import annotations
 import csv
 import io
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -54,8 +54,8 @@ REFERENCE_AGENT = "feedforward"
 TRIALS_MARK = "†"
 """Appended to the names of agents that use earlier trials of the task on the same plant."""
 
-ORACLE_ROW = "oracle (floor)"
-"""The reference row of the oracle floor in the per-task table."""
+ORACLE_ROW = "reference optimum"
+"""The row of the reference optimum in the per-task table."""
 
 SIMULATOR_FAMILY_MARK = "‡"
 """Appended to the model of agents that identify a model family that is the simulator's own."""
@@ -78,8 +78,8 @@ class Leaderboard:
     ``seeds`` (null for an agent of one model), ``mean_e_rms`` (the mean over tasks of
     ``e_rms_mean``; of an algorithm, the IQM over its seeds of each seed's), ``mean_e_rms_ci`` (its
     95 % interval over seeds; null for one model), ``worst_e_rms``, ``vs_feedforward`` and
-    ``vs_oracle`` (that mean over the reference's and the floor's; ``vs_oracle`` null without a
-    floor) and ``vs_feedforward_ci``, ``p_better`` (the probability of improvement over the
+    ``vs_oracle`` (that mean over the reference's and the optimum's; ``vs_oracle`` null without a
+    optimum) and ``vs_feedforward_ci``, ``p_better`` (the probability of improvement over the
     reference), ``tasks_better`` (tasks where it beats the reference), ``failures``, ``trials``,
     ``experiment_s`` and ``knowledge`` (its :class:`dea_gym.agents.Knowledge`: ``model``,
     ``identified``, ``simulator_family``, ``preview``)."""
@@ -90,8 +90,8 @@ class Leaderboard:
     """Agent -> task -> the statistics of the module docstring (``plants``, ``e_rms_mean``, ...,
     ``failure_kinds``, ``vs_oracle``)."""
     oracle: dict[str, dict[str, float]] | None
-    """Task -> the oracle floor's ``e_rms_mean`` and ``e_rms_worst`` over the same plants; null
-    without a floor."""
+    """Task -> the reference optimum's ``e_rms_mean`` and ``e_rms_worst`` over the same plants; null
+    without an optimum."""
     profiles: dict[str, dict[str, Any]]
     """Profile -> ``results``, ``ranking``, ``seed_ranking`` and ``oracle`` as above, over that
     profile's plants alone."""
@@ -129,14 +129,14 @@ class Leaderboard:
 def aggregate(
     spec: BenchmarkSpec,
     payloads: dict[tuple[str, str, str, int, int], dict[str, Any]],
-    floor: dict[tuple[str, str, int], float] | None = None,
+    optimum: dict[tuple[str, str, int], float] | None = None,
     command: str | None = None,
 ) -> Leaderboard:
     """The leaderboard of ``spec`` from its cells' payloads (keyed by agent, task, profile, plant
     index): statistics and ranking over every evaluation plant of every profile, the same per
-    profile, and how far the profiles' rankings agree (:func:`agreement`). With ``floor``, the
-    oracle floor's e_rms (µm) keyed by task, profile and plant index
-    (:func:`dea_gym.benchmark.oracle.floors`), also the floor's statistics (``oracle``) and every
+    profile, and how far the profiles' rankings agree (:func:`agreement`). With ``optimum``, the
+    reference optimum's e_rms (µm) keyed by task, profile and plant index
+    (:func:`dea_gym.benchmark.oracle.optima`), also the optimum's statistics (``oracle``) and every
     agent's ratio to it (``vs_oracle``). ``command``: the command that made it."""
     knowledge = {agent: payloads[(agent, spec.tasks[0], *spec.episodes()[0])]["knowledge"] for agent in spec.agents}
 
@@ -147,14 +147,14 @@ def aggregate(
             for agent in spec.agents
         }
         e = {agent: _cell_errors(spec, payloads, agent, episodes) for agent in spec.agents}
-        f = None if floor is None else _floor_errors(spec.tasks, episodes, floor)
+        f = None if optimum is None else _optimum_errors(spec.tasks, episodes, optimum)
         oracle = None if f is None else _oracle_stats(spec.tasks, f)
         for agent, tasks in results.items():
             for k, stats in enumerate(tasks.values()):
                 stats["vs_oracle"] = (
                     None
                     if f is None
-                    else vs_floor(_task_part(e[agent], k, len(spec.tasks)), _task_part(f, k, len(spec.tasks)))
+                    else vs_optimum(_task_part(e[agent], k, len(spec.tasks)), _task_part(f, k, len(spec.tasks)))
                 )
         rows = _ranking(spec, results, knowledge, f, e)
         return {
@@ -186,12 +186,12 @@ def aggregate(
     )
 
 
-def _floor_errors(
-    tasks: Sequence[str], episodes: Sequence[tuple[str, int, int]], floor: dict[tuple[str, str, int], float]
+def _optimum_errors(
+    tasks: Sequence[str], episodes: Sequence[tuple[str, int, int]], optimum: dict[tuple[str, str, int], float]
 ) -> np.ndarray:
-    """The floor's e_rms (µm) on every cell of ``episodes``, task by task (as :func:`_cell_errors`):
+    """The optimum's e_rms (µm) on every cell of ``episodes``, task by task (as :func:`_cell_errors`):
     a plant's, whatever its noise realisation; NaN where the store has none or its replay failed."""
-    return np.array([floor.get((task, p, i), math.nan) for task in tasks for p, i, _ in episodes], dtype=float)
+    return np.array([optimum.get((task, p, i), math.nan) for task in tasks for p, i, _ in episodes], dtype=float)
 
 
 def _task_part(e: np.ndarray, k: int, n_tasks: int) -> np.ndarray:
@@ -199,11 +199,11 @@ def _task_part(e: np.ndarray, k: int, n_tasks: int) -> np.ndarray:
     return e.reshape(*e.shape[:-1], n_tasks, -1)[..., k, :]
 
 
-def vs_floor(e: np.ndarray, f: np.ndarray, n_tasks: int = 1) -> Any:
-    """e_rms ``e`` (``(..., cells)``, task by task) over the floor's ``f`` (``(cells,)``) on the cells
-    that have a floor: the mean over the tasks that have one of the mean of ``e`` on those cells,
+def vs_optimum(e: np.ndarray, f: np.ndarray, n_tasks: int = 1) -> Any:
+    """e_rms ``e`` (``(..., cells)``, task by task) over the optimum's ``f`` (``(cells,)``) on the cells
+    that have an optimum: the mean over the tasks that have one of the mean of ``e`` on those cells,
     over the same of ``f`` (a float, or an array over ``e``'s leading axes); ``None`` where no
-    cell has a floor. With a floor on every cell: mean e_rms over the floor's mean e_rms."""
+    cell has an optimum. With an optimum on every cell: mean e_rms over the optimum's mean e_rms."""
     covered = ~np.isnan(f).reshape(n_tasks, -1)
     keep = covered.any(axis=1)
     if not keep.any():
@@ -216,7 +216,7 @@ def vs_floor(e: np.ndarray, f: np.ndarray, n_tasks: int = 1) -> Any:
 
 
 def _oracle_stats(tasks: Sequence[str], f: np.ndarray) -> dict[str, dict[str, float]]:
-    """Per task, the oracle floor's mean and worst e_rms (µm) over its cells that have one, and
+    """Per task, the reference optimum's mean and worst e_rms (µm) over its cells that have one, and
     how many they are; NaN where none has."""
     stats = {}
     for k, task in enumerate(tasks):
@@ -330,13 +330,13 @@ def _ranking(
     errors: dict[str, np.ndarray],
 ) -> list[dict[str, Any]]:
     """A row for every agent of ``results`` (:attr:`Leaderboard.seed_ranking`), best first; ``f``
-    the floor on each cell (:func:`_floor_errors`) or ``None``."""
+    the optimum on each cell (:func:`_optimum_errors`) or ``None``."""
     ref = results.get(REFERENCE_AGENT)
     reference = errors.get(REFERENCE_AGENT)
     rows = [
         _ranking_row(agent, tasks, ref)
         | {
-            "vs_oracle": None if f is None else vs_floor(errors[agent], f, len(spec.tasks)),
+            "vs_oracle": None if f is None else vs_optimum(errors[agent], f, len(spec.tasks)),
             "p_better": probability_of_improvement(errors[agent][None, :], reference),
             "knowledge": knowledge[agent],
         }
@@ -362,7 +362,7 @@ def _headline(
         seed_rows = [by_agent[name] for name in names.values()]
         e = np.array([errors[name] for name in names.values()])
         row = _algorithm_row(algorithm, seed_rows, e, errors.get(REFERENCE_AGENT), len(spec.tasks))
-        row["vs_oracle"] = None if f is None else _vs_floor_over_seeds(e, f, len(spec.tasks))
+        row["vs_oracle"] = None if f is None else _vs_optimum_over_seeds(e, f, len(spec.tasks))
         headline.append(row)
     return _ranked(headline)
 
@@ -401,9 +401,10 @@ def _algorithm_row(
     }
 
 
-def _vs_floor_over_seeds(e: np.ndarray, f: np.ndarray, n_tasks: int) -> float | None:
-    """An algorithm's ratio to the floor: the IQM over its seeds (rows of ``e``) of each seed's (:func:`vs_floor`)."""
-    ratios = vs_floor(e, f, n_tasks)
+def _vs_optimum_over_seeds(e: np.ndarray, f: np.ndarray, n_tasks: int) -> float | None:
+    """An algorithm's ratio to the optimum: the IQM over its seeds (rows of ``e``) of each seed's
+    (:func:`vs_optimum`)."""
+    ratios = vs_optimum(e, f, n_tasks)
     return None if ratios is None else iqm(ratios)
 
 
@@ -591,6 +592,19 @@ def _task_mean(board: Leaderboard, agent: str, task: str) -> float:
     return board.seeded[agent]["tasks"][task]["iqm"]
 
 
+def _partial(board: Leaderboard) -> bool:
+    """Whether the reference optimum is known on some episodes of a task only."""
+    episodes = board.spec["episodes_per_agent"] // len(board.spec["tasks"])
+    return bool(board.oracle) and any(o["cells"] < episodes for o in board.oracle.values())
+
+
+def _task_vs_oracle(board: Leaderboard, agent: str, task: str) -> float | None:
+    """A ranking row's ratio to the reference optimum on ``task``: the agent's, or the IQM over an
+    algorithm's seeds of each seed's (``None`` where no episode of the task has an optimum)."""
+    ratios = [board.results[m][task]["vs_oracle"] for m in _models(board, agent)]
+    return None if None in ratios else iqm(ratios)
+
+
 def _knowledge_section(board: Leaderboard, name: Names) -> list[str]:
     """What each agent knows: trials, open-loop seconds, model, what it identifies, preview."""
     rows = []
@@ -604,42 +618,51 @@ def _knowledge_section(board: Leaderboard, name: Names) -> list[str]:
 
 
 def _per_task_section(board: Leaderboard, name: Names) -> list[str]:
-    """Each agent's mean e_rms per task, below the oracle floor's."""
+    """Each agent's mean e_rms per task, below the reference optimum's."""
     tasks, oracle = board.spec["tasks"], board.oracle
-    floor_row = [[ORACLE_ROW, *(oracle[t]["e_rms_mean"] for t in tasks)]] if oracle else []
-    rows = floor_row + [[name[r["agent"]], *(_task_mean(board, r["agent"], t) for t in tasks)] for r in board.ranking]
+    optimum_row = [[ORACLE_ROW, *(oracle[t]["e_rms_mean"] for t in tasks)]] if oracle else []
+    rows = optimum_row + [[name[r["agent"]], *(_task_mean(board, r["agent"], t) for t in tasks)] for r in board.ranking]
     return [
         "",
         "## Mean e_rms per task (µm)",
         "",
-        "An RL algorithm's: the IQM over its seeds of each seed's mean.",
+        "An RL algorithm's: the IQM over its seeds of each seed's mean."
+        + (f" The `{ORACLE_ROW}` row: over the episodes whose plant has one alone." if _partial(board) else ""),
         "",
         markdown_table(["agent", *tasks], rows, 3),
     ]
 
 
 def _oracle_ratio_section(board: Leaderboard, name: Names) -> list[str]:
-    """Each agent's ratio to the oracle floor per task and over the tasks (none without a floor)."""
+    """Each agent's ratio to the reference optimum per task and over the tasks (none without an optimum)."""
     if not board.oracle:
         return []
     tasks = board.spec["tasks"]
     rows = [
         [
             name[r["agent"]],
-            *(_task_mean(board, r["agent"], t) / board.oracle[t]["e_rms_mean"] for t in tasks),
+            *(_task_vs_oracle(board, r["agent"], t) for t in tasks),
             r["vs_oracle"],
         ]
         for r in board.ranking
     ]
+    episodes = board.spec["episodes_per_agent"] // len(tasks)
+    covered = sorted({board.oracle[t]["cells"] for t in tasks})
+    coverage = (
+        f"The optimum is known on {'–'.join(map(str, covered))} of the {episodes} episodes of each task (the "
+        "others' plants are not computed yet: `dea-gym oracle` names them); every ratio is over those alone. "
+        if _partial(board)
+        else ""
+    )
     return [
         "",
-        "## Ratio to the oracle floor",
+        "## Ratio to the reference optimum",
         "",
-        "Each agent's mean e_rms on a task divided by the oracle floor's on the same plants (`oracle (floor)` "
-        "above, `dea_gym.benchmark.oracle`), and its mean over the tasks divided by the floor's (`all tasks`). "
-        "The floor is the lowest e_rms that any 0-10 kV voltage sequence was found to reach on each plant with "
-        "full knowledge of it: 1 means nothing left to gain, and since the floor is an achievable value, a ratio "
-        "below 1 means the agent beat the optimiser where it stopped short.",
+        "Each agent's mean e_rms on a task divided by the reference optimum's on the same episodes (`reference "
+        "optimum` above, `dea_gym.benchmark.oracle`; an RL algorithm's: the IQM over its seeds), and its mean over "
+        "the tasks divided by the optimum's (`all tasks`). " + coverage + "The optimum is the best 0-10 kV voltage "
+        "sequence found for each plant with full knowledge of it, an upper bound on the floor: 1 means the agent "
+        "does as well as that sequence, and a ratio below 1 that it beat the optimiser where it stopped short.",
         "",
         markdown_table(["agent", *tasks, "all tasks"], rows, 2),
     ]
@@ -849,6 +872,39 @@ def to_csv(board: Leaderboard) -> str:
         for task, s in board.results[r["agent"]].items():
             row = {"agent": r["agent"], "task": task, "rank": r["rank"]} | s | r["knowledge"]
             writer.writerow([repr(row[f]) if isinstance(row[f], float) else row[f] for f in CSV_FIELDS])
+    return buf.getvalue()
+
+
+EPISODE_FIELDS = (
+    "agent",
+    "task",
+    "profile",
+    "plant",
+    "realisation",
+    "seed",
+    "randomize",
+    "e_rms",
+    "e_rms_meas",
+    "max_abs_e",
+    "v_rms",
+    "failure",
+)
+"""The columns of ``episodes.csv``: which episode (:class:`dea_gym.benchmark.grid.Cell`) and its
+main metrics (µm, kV)."""
+
+
+def episodes_csv(payloads: Iterable[dict[str, Any]]) -> str:
+    """One row per cell (``episodes.csv``, :data:`EPISODE_FIELDS`), in the order given: the
+    per-episode numbers every statistic of the leaderboard is computed from."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(EPISODE_FIELDS)
+    for payload in payloads:
+        cell, m = payload["cell"], payload["metrics"]
+        row = {"plant": cell["plant_index"], **cell, **m}
+        writer.writerow(
+            ["" if row[f] is None else repr(row[f]) if isinstance(row[f], float) else row[f] for f in EPISODE_FIELDS]
+        )
     return buf.getvalue()
 
 

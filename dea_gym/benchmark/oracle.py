@@ -1,5 +1,6 @@
-"""The oracle floor: the lowest true-displacement e_rms a 0-10 kV voltage sequence reaches on a
-paper task and evaluation plant, found with full knowledge of that plant.
+"""The reference optimum: the best open-loop 0-10 kV voltage sequence found, with full knowledge of
+the plant, for a paper task and evaluation plant, and its true-displacement e_rms: an upper bound
+on the floor (the least e_rms any voltage sequence reaches), not the floor itself.
 
 A DIAGNOSTIC, not an agent: it reads the evaluation plant's hidden configuration (made exactly as
 :func:`dea_gym.evaluation.run_episode` makes it for the cell's seed), its disturbance included. It
@@ -23,11 +24,11 @@ sequence's: an achievable value, an upper bound of the true floor (a receding ho
 optimiser need not find the global optimum), which an agent beats only where this optimiser
 stopped short.
 
-:class:`FloorStore` keeps one entry per task x profile x plant index in a JSON file (by default
-``results/oracle/floor.json``, :data:`DEFAULT_STORE`) with the sha256 of the twin data the plant
+:class:`OptimumStore` keeps one entry per task x profile x plant index in a JSON file (by default
+``results/oracle/optimum.json``, :data:`DEFAULT_STORE`) with the sha256 of the twin data the plant
 was made from, the control period and the settings; an entry counts only while all three match, so
 a changed twin is recomputed. ``dea-gym oracle`` fills it; ``dea-gym benchmark`` reuses it and
-computes what is missing.
+names the command that computes what is missing.
 """
 
 from __future__ import annotations
@@ -64,9 +65,9 @@ STEP_KV2 = 1e-2
 ORACLE = "oracle"
 """The agent name of the oracle's cells (:class:`dea_gym.benchmark.grid.Cell`) and its rows."""
 DEFAULT_STORE = default_oracle_store()
-"""Where the benchmark and ``dea-gym oracle`` keep the floor (:func:`dea_gym.cache.default_oracle_store`):
-``results/oracle/floor.json`` of the working directory or of the source checkout, else the cache
-folder's, so ranking an agent from any folder reuses the floor computed once."""
+"""Where the benchmark and ``dea-gym oracle`` keep the optimum (:func:`dea_gym.cache.default_oracle_store`):
+``results/oracle/optimum.json`` of the working directory or of the source checkout, else the cache
+folder's, so ranking an agent from any folder reuses the optimum computed once."""
 
 
 @dataclass(frozen=True)
@@ -174,7 +175,7 @@ def optimise_window(
     return w
 
 
-def floor_voltages(config: PlantConfig, task: Trajectory, dt: float, settings: OracleSettings) -> np.ndarray:
+def optimum_voltages(config: PlantConfig, task: Trajectory, dt: float, settings: OracleSettings) -> np.ndarray:
     """The receding-horizon optimum's voltages (V, one per period) for ``task`` on ``config``."""
     smooth = replace(config, dac=None)
     n = task.steps(dt)
@@ -207,13 +208,13 @@ def entry_key(cell: Cell) -> str:
     return f"{cell.task}/{cell.profile}/{cell.plant_index}"
 
 
-def compute_floor(cell: Cell, settings: OracleSettings = OracleSettings()) -> dict[str, Any]:
-    """The oracle floor of ``cell`` (its agent is ignored) as a store entry: the e_rms (µm) of the
+def compute_optimum(cell: Cell, settings: OracleSettings = OracleSettings()) -> dict[str, Any]:
+    """The reference optimum of ``cell`` (its agent is ignored) as a store entry: the e_rms (µm) of the
     optimum replayed through ``run_episode``, its failure, the seconds it took and what it depends
     on (twin data, control period, settings)."""
     began = time.perf_counter()
     with jit.one_thread():
-        volts = floor_voltages(evaluation_plant(cell), PAPER_TASKS[cell.task], cell.dt, settings)
+        volts = optimum_voltages(evaluation_plant(cell), PAPER_TASKS[cell.task], cell.dt, settings)
     metrics = run_episode(
         Replay(volts), cell.task, plant=cell.profile, dt=cell.dt, seed=cell.seed, randomize=cell.randomize
     ).metrics
@@ -231,14 +232,48 @@ def compute_floor(cell: Cell, settings: OracleSettings = OracleSettings()) -> di
     }
 
 
-class FloorStore:
-    """The floor entries of one JSON file (module doc), as computed with ``settings``. Each
+CONVERGENCE_TOLERANCE = 0.01
+"""How far (relative) doubling the window, the commit and the iterations may move an entry for it to
+count as converged."""
+CONVERGENCE_SAMPLE_SEED = 20_261_223
+"""The seed of the random sample of entries whose convergence is checked (``dea-gym oracle --check N``)."""
+
+
+def doubled(settings: OracleSettings) -> OracleSettings:
+    """``settings`` with the window, the commit and the iterations doubled: the convergence check's."""
+    return OracleSettings(2 * settings.window, 2 * settings.commit, 2 * settings.iterations)
+
+
+def convergence(cell: Cell, entry: dict[str, Any], settings: OracleSettings) -> dict[str, Any]:
+    """The convergence check of ``entry`` (the optimum of ``cell`` with ``settings``): the optimum
+    found again with :func:`doubled` settings, and how far that moves it, ``change`` = (e_rms with
+    doubled settings - e_rms) / e_rms (negative: the longer search found better); ``converged`` if
+    ``|change| <= CONVERGENCE_TOLERANCE``."""
+    again = compute_optimum(cell, doubled(settings))
+    change = (again["e_rms"] - entry["e_rms"]) / entry["e_rms"]
+    return {
+        **{k: again[k] for k in ("window", "commit", "iterations", "e_rms", "failure", "seconds")},
+        "change": change,
+        "converged": again["failure"] is None and abs(change) <= CONVERGENCE_TOLERANCE,
+    }
+
+
+def convergence_sample(cells: list[Cell], n: int) -> list[Cell]:
+    """``n`` of ``cells`` drawn at random (seed :data:`CONVERGENCE_SAMPLE_SEED`), in their order: the
+    same sample for the same cells."""
+    rng = np.random.default_rng(CONVERGENCE_SAMPLE_SEED)
+    chosen = sorted(rng.choice(len(cells), size=min(n, len(cells)), replace=False))
+    return [cells[i] for i in chosen]
+
+
+class OptimumStore:
+    """The optimum entries of one JSON file (module doc), as computed with ``settings``. Each
     :meth:`put` takes the store's lock (``flock`` on its folder), rereads the file and replaces it
     atomically, so runs that share it keep each other's entries and an interrupted run keeps every
     finished one; it also removes the temporary files an interrupted write left."""
 
     REQUIRED = {"e_rms": (int, float), "failure": (str, type(None))}
-    """What every entry must hold for :func:`floors` to read it, and of which types."""
+    """What every entry must hold for :func:`optima` to read it, and of which types."""
 
     def __init__(self, path: str | Path = DEFAULT_STORE, settings: OracleSettings | None = None) -> None:
         self.path = Path(path)
@@ -254,26 +289,26 @@ class FloorStore:
             data = json.loads(self.path.read_text())
         except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as e:
             raise ValueError(
-                f"oracle floor file {self.path} is corrupt ({e}); move it away to recompute the floor"
+                f"reference optimum file {self.path} is corrupt ({e}); move it away to recompute the optimum"
             ) from None
         if not isinstance(data, dict) or not all(isinstance(v, dict) for v in data.values()):
-            raise ValueError(f"oracle floor file {self.path} must hold a JSON object of entries; move it away")
+            raise ValueError(f"reference optimum file {self.path} must hold a JSON object of entries; move it away")
         for key, entry in data.items():
             for field, types in self.REQUIRED.items():
                 value = entry.get(field, ...)
                 if isinstance(value, bool) or not isinstance(value, types):
                     raise ValueError(
-                        f"oracle floor file {self.path}: entry {key!r:.60} has {field} "
+                        f"reference optimum file {self.path}: entry {key!r:.60} has {field} "
                         f"{'nothing' if value is ... else json.dumps(value)[:40]}, "
                         f"must be {' or '.join('null' if t is type(None) else t.__name__ for t in types)}; "
-                        "move the file away to recompute the floor"
+                        "move the file away to recompute the optimum"
                     )
         return data
 
     def get(self, cell: Cell, entries: dict[str, dict[str, Any]] | None = None) -> dict[str, Any] | None:
         """The entry of ``cell`` if it was computed on today's twin data at the cell's control
         period with the store's settings and, for a randomised plant, on the cell's seed (which
-        draws the plant; a calibrated instance's floor is its true displacement, which the seed's
+        draws the plant; a calibrated instance's optimum is its true displacement, which the seed's
         sensor noise does not touch), else ``None``."""
         entry = (self.entries() if entries is None else entries).get(entry_key(cell))
         wanted = {"twin_data_sha256": profile_data_sha256(cell.profile), "dt": cell.dt, **asdict(self.settings)}
@@ -285,6 +320,14 @@ class FloorStore:
 
     def put(self, cell: Cell, entry: dict[str, Any]) -> None:
         """Add (or replace) the entry of ``cell``, under the store's lock."""
+        self._update(cell, lambda old: entry)
+
+    def put_convergence(self, cell: Cell, check: dict[str, Any]) -> None:
+        """Record the convergence check ``check`` (:func:`convergence`) in the entry of ``cell``."""
+        self._update(cell, lambda old: old | {"convergence": check})
+
+    def _update(self, cell: Cell, new: Callable[[dict[str, Any] | None], dict[str, Any]]) -> None:
+        """Replace the entry of ``cell`` by ``new(its entry now)``, under the store's lock."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
         folder = os.open(self.path.parent, os.O_RDONLY)
         try:
@@ -292,7 +335,7 @@ class FloorStore:
             for leftover in self.path.parent.glob(f".{self.path.name}.*.tmp"):  # no writer is mid-write now
                 leftover.unlink(missing_ok=True)
             entries = self.entries()
-            entries[entry_key(cell)] = entry
+            entries[entry_key(cell)] = new(entries.get(entry_key(cell)))
             atomic_write(self.path, (json.dumps(dict(sorted(entries.items())), indent=1) + "\n").encode())
         finally:
             os.close(folder)  # releases the lock
@@ -309,8 +352,8 @@ def oracle_cells(spec: BenchmarkSpec) -> list[Cell]:
     ]
 
 
-def oracle_command(spec: BenchmarkSpec, store: FloorStore) -> str:
-    """The ``dea-gym oracle`` command that computes the floor of the grid ``spec`` into ``store``."""
+def oracle_command(spec: BenchmarkSpec, store: OptimumStore) -> str:
+    """The ``dea-gym oracle`` command that computes the optimum of the grid ``spec`` into ``store``."""
     settings = store.settings
     return (
         f"dea-gym oracle --tasks {','.join(spec.tasks)} --plants {spec.plants} --plant {','.join(spec.profiles)} "
@@ -319,14 +362,14 @@ def oracle_command(spec: BenchmarkSpec, store: FloorStore) -> str:
     )
 
 
-def floors(
-    spec: BenchmarkSpec, store: FloorStore, say: Callable[[str], None], compute: bool = True
+def optima(
+    spec: BenchmarkSpec, store: OptimumStore, say: Callable[[str], None], compute: bool = True
 ) -> dict[tuple[str, str, int], float]:
-    """The floor e_rms (µm) of the task x evaluation plants of ``spec`` that have one, keyed by
+    """The optimum e_rms (µm) of the task x evaluation plants of ``spec`` that have one, keyed by
     ``(task, profile, plant index)``: the stored ones and, with ``compute``, the missing ones
-    computed with the store's settings (:func:`compute_floor`) and stored with the command that
+    computed with the store's settings (:func:`compute_optimum`) and stored with the command that
     computes them (:func:`oracle_command`); without it the missing ones are reported with that
-    command and left out. A floor whose replay failed is NaN.
+    command and left out. An optimum whose replay failed is NaN.
 
     The missing entries are computed one at a time in this process, each on one thread
     (:func:`dea_gym.physics.jit.one_thread`)."""
@@ -337,19 +380,53 @@ def floors(
     command = oracle_command(spec, store)
     if todo and not compute:
         say(
-            f"oracle floor: {len(todo)} of {len(wanted)} task x plant entries are not in {store.path}; the "
-            f"leaderboard compares with the floor on the others (`{command}` computes them, ~1 min each)"
+            f"reference optimum: {len(todo)} of {len(wanted)} task x plant entries are not in {store.path}; the "
+            f"leaderboard compares with the optimum on the others (`{command}` computes them, ~1 min each)"
         )
         todo = []
     elif todo:
-        say(f"oracle floor: computing {len(todo)} of {len(wanted)} task x plant entries into {store.path}")
+        say(f"reference optimum: computing {len(todo)} of {len(wanted)} task x plant entries into {store.path}")
     for cell in todo:
-        entry = compute_floor(cell, store.settings) | {"command": command}
+        entry = compute_optimum(cell, store.settings) | {"command": command}
         store.put(cell, entry)
         found[cell] = entry
-        say(f"oracle floor {entry_key(cell)}: e_rms {entry['e_rms']:.3f} um ({entry['seconds']:.0f} s)")
+        say(f"reference optimum {entry_key(cell)}: e_rms {entry['e_rms']:.3f} um ({entry['seconds']:.0f} s)")
     return {
         (c.task, c.profile, c.plant_index): math.nan if e["failure"] is not None else float(e["e_rms"])
         for c, e in found.items()
         if e is not None
     }
+
+
+def check_convergence(
+    spec: BenchmarkSpec,
+    store: OptimumStore,
+    n: int,
+    say: Callable[[str], None],
+    workers: int | None = None,
+    executor: str = "process",
+) -> dict[str, dict[str, Any]]:
+    """Check the convergence (:func:`convergence`) of a random sample of ``n`` of the entries of
+    ``spec``'s cells that ``store`` holds (:func:`convergence_sample`; those already checked with
+    these settings are kept), ``workers`` at a time on ``executor``, each recorded in its entry
+    as it finishes; return the sample's checks by entry key."""
+    from dea_gym.benchmark.executors import run_jobs
+
+    entries = store.entries()
+    held = [c for c in oracle_cells(spec) if store.get(c, entries) is not None]
+    sample = convergence_sample(held, n)
+    wanted = asdict(doubled(store.settings))
+    todo = [
+        c for c in sample if any(entries[entry_key(c)].get("convergence", {}).get(k) != v for k, v in wanted.items())
+    ]
+    say(f"reference optimum: checking the convergence of {len(todo)} of a sample of {len(sample)} entries")
+    jobs = [(c, entries[entry_key(c)], store.settings) for c in todo]
+    for (cell, _, _), check in run_jobs(jobs, executor, workers, None, _convergence_job):
+        store.put_convergence(cell, check)
+        say(f"reference optimum {entry_key(cell)}: doubled settings move it by {100 * check['change']:+.2f} %")
+    entries = store.entries()
+    return {entry_key(c): entries[entry_key(c)]["convergence"] for c in sample}
+
+
+def _convergence_job(job: tuple[Cell, dict[str, Any], OracleSettings]) -> dict[str, Any]:
+    return convergence(*job)

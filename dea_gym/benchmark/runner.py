@@ -27,7 +27,7 @@ from dea_gym.benchmark.grid import (
     library_versions,
     source_fingerprint,
 )
-from dea_gym.benchmark.oracle import FloorStore, floors
+from dea_gym.benchmark.oracle import OptimumStore, optima
 from dea_gym.benchmark.store import (
     RUN_SCHEMA,
     CellStore,
@@ -54,12 +54,12 @@ def run_benchmark(
     fresh: bool = False,
     progress: bool = True,
     log: Callable[[str], None] | None = None,
-    oracle: FloorStore | None = None,
+    oracle: OptimumStore | None = None,
 ) -> leaderboard.Leaderboard:
     """Run ``spec`` into ``out``; return the leaderboard (also in ``out/leaderboard.{md,csv,json}``,
     a plot per task in ``out/plots/``). ``fresh`` discards the last run's cells in ``out``; ``command``
     is recorded as the command that made it; ``log`` gets the reports (default: standard error).
-    With ``oracle``, every agent is compared with the floor of each task and plant that the store
+    With ``oracle``, every agent is compared with the optimum of each task and plant that the store
     holds (:mod:`dea_gym.benchmark.oracle`); the missing ones are reported with the ``dea-gym
     oracle`` command that computes them (about a minute each: never part of a benchmark run).
 
@@ -91,9 +91,9 @@ def run_benchmark(
         results = run_cells(todo, executor, workers, address, agent_search_path(spec.agents))
         _compute_cells(results, store, commit, sources, bar)
         stored = _read_back(store, cells, sources)
-        floor = None if oracle is None else floors(spec, oracle, say, compute=False)
-        board = leaderboard.aggregate(spec, stored, floor, command)
-        _write_leaderboard(board, spec, cells, store)
+        optimum = None if oracle is None else optima(spec, oracle, say, compute=False)
+        board = leaderboard.aggregate(spec, stored, optimum, command)
+        _write_leaderboard(board, spec, cells, store, stored)
         manifest |= {
             "status": "complete",
             "finished": utc_now(),
@@ -200,13 +200,19 @@ def _compute_cells(
 
 
 def _write_leaderboard(
-    board: leaderboard.Leaderboard, spec: BenchmarkSpec, cells: list[Cell], store: CellStore
+    board: leaderboard.Leaderboard,
+    spec: BenchmarkSpec,
+    cells: list[Cell],
+    store: CellStore,
+    stored: dict[tuple[str, str, str, int, int], dict[str, Any]],
 ) -> None:
-    """``leaderboard.json``, ``.md`` and ``.csv`` and the plots, into the store's folder."""
+    """``leaderboard.json``, ``.md`` and ``.csv``, every episode's numbers (``episodes.csv``, from
+    the ``stored`` cells) and the plots, into the store's folder."""
     out = store.out
     write_json(out / "leaderboard.json", board.to_json())
     atomic_write(out / "leaderboard.md", leaderboard.to_markdown(board).encode())
     atomic_write(out / "leaderboard.csv", leaderboard.to_csv(board).encode())
+    atomic_write(out / "episodes.csv", leaderboard.episodes_csv(stored.values()).encode())
     _plot_tasks(spec, cells, board, store, out)
     if board.performance_profile:
         plots.plot_performance_profile(board, out / "plots" / "performance_profile.png")

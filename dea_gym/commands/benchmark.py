@@ -14,7 +14,7 @@ from dea_gym.commands.evaluate import AGENT_PATH
 from dea_gym.commands.grid_options import add_grid_options, grid_tracks, track_spec
 
 if TYPE_CHECKING:
-    from dea_gym.benchmark.oracle import FloorStore
+    from dea_gym.benchmark.oracle import OptimumStore
     from dea_gym.commands import Subcommands
 
 
@@ -53,7 +53,7 @@ def add_parser(subcommands: Subcommands) -> argparse.ArgumentParser:
         "--oracle",
         default=str(store),
         metavar="PATH|none",
-        help=f"the oracle floor's file (default {store}): agents are compared with its entries; the missing "
+        help=f"the reference optimum's file (default {store}): agents are compared with its entries; the missing "
         "ones are reported with the `dea-gym oracle` command that computes them; 'none' leaves the oracle out",
     )
     return parser
@@ -62,7 +62,7 @@ def add_parser(subcommands: Subcommands) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     from dea_gym.benchmark.executors import check_executor
     from dea_gym.benchmark.grid import track_folder
-    from dea_gym.benchmark.oracle import FloorStore
+    from dea_gym.benchmark.oracle import OptimumStore
     from dea_gym.benchmark.store import check_run_folder
 
     if args.quick and (args.plants is not None or args.realisations is not None):
@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     tracks = grid_tracks(args)
     base = Path(args.out or ("results/quick" if args.quick else "results"))
     check_executor(args.executor, args.workers, args.address)
-    oracle = None if args.oracle == "none" else FloorStore(args.oracle)
+    oracle = None if args.oracle == "none" else OptimumStore(args.oracle)
     if oracle is not None:
         oracle.entries()
     for track in tracks:  # every track's folder checked before the first one changes
@@ -84,9 +84,9 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _benchmark_track(args: argparse.Namespace, track: str, out: Path, oracle: FloorStore | None) -> int:
+def _benchmark_track(args: argparse.Namespace, track: str, out: Path, oracle: OptimumStore | None) -> int:
     """``dea-gym benchmark`` of one track into ``out`` (the in-distribution track into the output
-    folder itself, every other into a folder of its name inside it), beside the floor of ``oracle``."""
+    folder itself, every other into a folder of its name inside it), beside the optimum of ``oracle``."""
     from dea_gym.benchmark import CellFailed, OutputLocked, run_benchmark
 
     quick = (0, 1) if args.quick else (args.plants, args.realisations)

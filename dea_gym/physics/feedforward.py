@@ -2,7 +2,7 @@
 Eq. (1) follow a reference (:func:`feedforward_voltages`), and the same with the membrane's Maxwell
 branches (:func:`visco_voltages`). The feedforward agents (``baselines.feedforward``,
 ``baselines.visco_feedforward``), the paper's experiments (:mod:`dea_gym.experiments`) and the
-oracle floor's starting point (:mod:`dea_gym.benchmark.oracle`) use them."""
+reference optimum's starting point (:mod:`dea_gym.benchmark.oracle`) use them."""
 
 from __future__ import annotations
 

@@ -116,7 +116,7 @@ def batch_shares(n: int) -> int:
 @contextmanager
 def one_thread() -> Iterator[None]:
     """Compiled kernels run on one thread inside the block (numba's thread count is restored
-    after). For many small batches, such as the oracle floor's Jacobians: there a parallel kernel
+    after). For many small batches, such as the reference optimum's Jacobians: there a parallel kernel
     spends more on waking its threads than it saves, and two of them on the same cores, in two
     processes, wait on each other. The numbers are the same on any number of threads (each member
     of a batch is computed alone)."""
