@@ -330,15 +330,15 @@ def cell_groups(cells: Iterable[Cell]) -> list[Group]:
 def run_group(group: Group, search_path: Sequence[str] = ()) -> list[dict[str, Any]]:
     """Run the cells of ``group`` (one of :func:`cell_groups`) together with
     :func:`dea_gym.evaluation.run_episodes` (each the numbers of its own
-    :func:`dea_gym.evaluation.run_episode`) and return each one's result: the cell, the metrics
-    (µm, kV, as ``run_episode`` gives them), the agent's ``trials`` and ``knowledge``
-    (:class:`dea_gym.agents.Knowledge`), the library versions, its share of the group's wall-clock
-    seconds, its agent's time per period and, for the calibrated plant's first realisation, the trace ``t,
-    x_ref, x, voltage`` (SI) for the plots.
+    :func:`dea_gym.evaluation.run_episode`, which runs a group of one) and return each one's result:
+    the cell, the metrics (µm, kV, as ``run_episode`` gives them), the agent's ``trials`` and
+    ``knowledge`` (:class:`dea_gym.agents.Knowledge`), the library versions, its share of the group's
+    wall-clock seconds, its agent's time per period and, for the calibrated plant's first
+    realisation, the trace ``t, x_ref, x, voltage`` (SI) for the plots.
 
     ``search_path`` (:func:`agent_search_path`) is put in front of ``sys.path`` first (each entry not yet
     on it), so a worker imports an agent's module from where the caller found it."""
-    from dea_gym.evaluation import run_episodes
+    from dea_gym.evaluation import run_episode, run_episodes
 
     for entry in reversed(search_path):
         if entry not in sys.path:
@@ -348,14 +348,12 @@ def run_group(group: Group, search_path: Sequence[str] = ()) -> list[dict[str, A
     try:
         agent, batch = agent_batch(partial(make_agent, first.agent), len(group))
         _single_thread_torch()
-        episodes = run_episodes(
-            batch,
-            first.task,
-            plant=first.profile,
-            dt=first.dt,
-            seeds=[cell.seed for cell in group],
-            randomize=first.randomize,
-        )
+        seeds = [cell.seed for cell in group]
+        where = {"plant": first.profile, "dt": first.dt, "randomize": first.randomize}
+        if len(group) == 1:  # one episode: the scalar env, whose step costs less than the vector env's for one
+            episodes = [run_episode(agent, first.task, seed=seeds[0], **where)]
+        else:
+            episodes = run_episodes(batch, first.task, seeds=seeds, **where)
     except Exception as e:
         keys = ", ".join(cell.key for cell in group)
         raise CellFailed(f"cells {keys} ({first.describe()}, ...) failed: {type(e).__name__}: {e}") from e
