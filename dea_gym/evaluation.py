@@ -156,16 +156,16 @@ def run_episodes(
     n = len(seeds)
     if batch.n != n:
         raise ValueError(f"the batch acts for {batch.n} episodes; got {n} seeds")
-    contexts = []
-    for seed in seeds:  # each episode's plant instance, as run_episode's env draws it
-        env = DEAActuatorEnv(task=task, plant=plant, dt=dt, randomize=randomize)
-        env.reset(seed=seed)
-        contexts.append(_context(env, plant, seed))
     envs = DEAActuatorVectorEnv(
         n, autoreset_mode=AutoresetMode.DISABLED, task=task, plant=plant, dt=dt, randomize=randomize
     )
     if envs.template.train:
         raise ValueError("run_episodes plays one reference: task must be a task's name or a Trajectory, not 'train'")
+    contexts = []
+    for seed in seeds:  # each episode's plant instance, as run_episode's env draws it
+        env = DEAActuatorEnv(task=task, plant=plant, dt=dt, randomize=randomize)
+        env.reset(seed=seed)
+        contexts.append(_context(env, plant, seed))
     obs, info = envs.reset(seed=list(seeds))
     the_task, steps = envs.template.task, envs.max_episode_steps
     batch.reset(the_task, contexts)

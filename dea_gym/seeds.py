@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import hashlib
 
+from dea_gym.physics.params import check_integer
+
 TRAINING = range(0, 9_000)
 """Seeds of training."""
 VALIDATION = range(9_000, 20_000)
@@ -57,10 +59,8 @@ def rl_validation_seeds(n: int) -> list[int]:
 
 
 def _check(plant: int, realisation: int) -> None:
-    if not (isinstance(plant, int) and 0 <= plant <= MAX_PLANTS):
-        raise ValueError(f"plant index must be an integer in [0, {MAX_PLANTS}]; got {plant!r}")
-    if not (isinstance(realisation, int) and 0 <= realisation < MAX_REALISATIONS):
-        raise ValueError(f"noise realisation must be an integer in [0, {MAX_REALISATIONS - 1}]; got {realisation!r}")
+    check_integer("plant index", plant, 0, MAX_PLANTS)
+    check_integer("noise realisation", realisation, 0, MAX_REALISATIONS - 1)
 
 
 def selection_seed(plant: int, realisation: int = 0) -> int:

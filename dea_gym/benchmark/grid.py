@@ -34,6 +34,7 @@ from dea_gym.agents.registry import (
     module_root,
 )
 from dea_gym.envs.dea_actuator import check_dt
+from dea_gym.physics.params import check_integer
 from dea_gym.plant import DISTURBED, OUT_OF_DISTRIBUTION, PROFILES, TWIN_MEMBERS, get_profile, is_profile_file
 from dea_gym.plant.profile_file import SUFFIX
 from dea_gym.seeds import MAX_PLANTS, MAX_REALISATIONS, SPLITS, episode_seed
@@ -177,12 +178,6 @@ class Cell:
         return asdict(self) | {"seed": self.seed, "randomize": self.randomize}
 
 
-def _count(value: Any, name: str, low: int, high: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-        raise ValueError(f"{name} must be an integer in [{low}, {high}]; got {value!r}")
-    return value
-
-
 @dataclass(frozen=True)
 class BenchmarkSpec:
     """The grid: ``agents`` x ``tasks`` x, for each plant profile of ``profiles``, ``realisations``
@@ -205,8 +200,8 @@ class BenchmarkSpec:
     def __post_init__(self) -> None:
         object.__setattr__(self, "agents", tuple(select_agents(self.agents)))
         object.__setattr__(self, "tasks", tuple(names_from(self.tasks, PAPER_TASKS, "tasks")))
-        _count(self.plants, "plants", 0, MAX_PLANTS)
-        _count(self.realisations, "realisations", 1, MAX_REALISATIONS)
+        check_integer("plants", self.plants, 0, MAX_PLANTS)
+        check_integer("realisations", self.realisations, 1, MAX_REALISATIONS)
         if self.split not in SPLITS:
             raise ValueError(f"split must be one of {list(SPLITS)}; got {self.split!r}")
         object.__setattr__(self, "profiles", tuple(profile_names(self.profiles, "plant")))

@@ -54,6 +54,7 @@ from dea_gym.envs.dea_actuator import DEAActuatorEnv
 from dea_gym.evaluation import run_episode
 from dea_gym.physics import jit
 from dea_gym.physics.feedforward import visco_voltages
+from dea_gym.physics.params import check_integer
 from dea_gym.plant import DISTURBED, OUT_OF_DISTRIBUTION, TWIN_MEMBERS, Plant, PlantConfig, twin_data_sha256
 from dea_gym.tasks import PAPER_TASKS, Trajectory
 
@@ -81,9 +82,7 @@ class OracleSettings:
 
     def __post_init__(self) -> None:
         for name in ("window", "commit", "iterations"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 10_000:
-                raise ValueError(f"OracleSettings.{name} must be an integer in [1, 10000]; got {value!r}")
+            check_integer(f"OracleSettings.{name}", getattr(self, name), 1, 10_000)
         if self.commit > self.window:
             raise ValueError(f"OracleSettings.commit must be <= window ({self.window}); got {self.commit}")
 

@@ -13,6 +13,14 @@ import numpy as np
 T = TypeVar("T")
 
 
+def check_integer(name: str, value: Any, low: int, high: int) -> int:
+    """``value`` if it is an integer (not a bool) in ``[low, high]``; else a ``ValueError`` naming
+    ``name`` and the range."""
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise ValueError(f"{name} must be an integer in [{low}, {high}]; got {value!r}")
+    return value
+
+
 def check_range(
     name: str,
     value: Any,
