@@ -28,6 +28,7 @@ from scipy.optimize import least_squares
 from dea_gym.agents import AgentContext
 from dea_gym.hardware import Amplifier
 from dea_gym.physics import model
+from dea_gym.physics.params import replace_unchecked
 from dea_gym.plant import PlantConfig, run_open_loop
 
 STEP_TARGET = 300e-6
@@ -80,7 +81,8 @@ def fit_onset(context: AgentContext, volts: np.ndarray, reading: np.ndarray, lat
 
     def residual(theta: np.ndarray) -> np.ndarray:
         mass, damping, mu, bandwidth = np.exp(theta)
-        config = PlantConfig(membrane=p.replace(M=mass, c=damping, mu=mu), amplifier=Amplifier(bandwidth=bandwidth))
+        membrane = replace_unchecked(p, M=mass, c=damping, mu=mu)  # within FIT_BOUNDS of the paper's: valid
+        config = PlantConfig(membrane=membrane, amplifier=Amplifier(bandwidth=bandwidth))
         x = run_open_loop(config, volts[: len(volts) - latency], context.dt).x
         return (np.concatenate([np.zeros(latency), x]) - reading) / STEP_TARGET
 

@@ -35,19 +35,23 @@ feedforward's at the end), which applies the first input. The model takes one RK
 period (its error on the 63 Hz mode is about 0.05 % of the motion). Stairs are tracked through
 ``feedforward-shaped``'s minimum-time transitions.
 
-The function is evaluated in place on numpy buffers (no conversion per call): at a 20-period
-horizon it is some 90 000 instructions of CasADi's virtual machine. What a period costs on the
-machine that ran the benchmark is in the leaderboard's compute section.
+At a 20-period horizon the function is some 100 000 operations. It is built once per structure
+(number of branches, sensor latency) and process, with the fitted values as an input, and compiled
+to C once per machine (:mod:`baselines.codegen`; CasADi's virtual machine, with the same numbers,
+where there is no C compiler); it is evaluated in place on numpy buffers (no conversion per call).
+What a period costs on the machine that ran the benchmark is in the leaderboard's compute section.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
 from baselines.base import Agent
+from baselines.codegen import compiled
 from baselines.feedforward import lag_inverse
 from baselines.latency import LATENCY_FAMILY, identify_step
 from baselines.mpc import NOISE_EXPERIMENT, box_qp
@@ -57,7 +61,7 @@ from baselines.visco_feedforward import identified_stats, identify, identify_dyn
 from dea_gym.agents import AgentContext, Knowledge
 from dea_gym.physics import model
 from dea_gym.physics.feedforward import visco_voltages
-from dea_gym.physics.params import MembraneParams
+from dea_gym.physics.params import MembraneParams, replace_unchecked
 from dea_gym.tasks import Trajectory
 
 try:
@@ -96,22 +100,23 @@ def rk4(state: tuple, w, d, p: MembraneParams, h: float) -> tuple:
     return tuple(s + h / 6.0 * (a + 2.0 * b + 2.0 * c + e) for s, a, b, c, e in zip(state, k1, k2, k3, k4, strict=True))
 
 
-def period_step(z, w, p: MembraneParams, dt: float, bandwidth: float, substeps: int):
+def period_step(z, w, p: MembraneParams, dt: float, means, end):
     """The model's state ``z = (lam, lam', q_1 .. q_n, w_amp, d)`` (a CasADi column) one control
-    period later, the squared voltage ``w`` demanded over it (module doc)."""
+    period later, the squared voltage ``w`` demanded over it (module doc), the amplifier's lag
+    given by ``means`` and ``end`` of :func:`substep_decays` (numbers or symbols)."""
     n = 2 + p.n_branches
     state = tuple(z[i] for i in range(n))
     w_amp, d = z[n], z[n + 1]
-    means, end = substep_decays(bandwidth, dt, substeps)
     for mean in means:
-        state = rk4(state, w + (w_amp - w) * float(mean), d, p, dt / substeps)
+        state = rk4(state, w + (w_amp - w) * mean, d, p, dt / len(means))
     return casadi.vertcat(*state, w + (w_amp - w) * end, d)
 
 
 def period_function(p: MembraneParams, dt: float, bandwidth: float, substeps: int) -> casadi.Function:
     """:func:`period_step` as a CasADi function ``(z, w) -> z_next``."""
     z, w = casadi.SX.sym("z", p.n_branches + 4), casadi.SX.sym("w")
-    return casadi.Function("period", [z, w], [period_step(z, w, p, dt, bandwidth, substeps)])
+    means, end = substep_decays(bandwidth, dt, substeps)
+    return casadi.Function("period", [z, w], [period_step(z, w, p, dt, [float(m) for m in means], end)])
 
 
 def rest_state(p: MembraneParams, x: float = 0.0, w: float = 0.0) -> np.ndarray:
@@ -138,25 +143,52 @@ def kalman_gain(period: casadi.Function, p: MembraneParams, x: float, process: f
     return (cov @ c.T / (c @ cov @ c.T + noise)).ravel() * scale
 
 
-def control_function(
-    period: casadi.Function, p: MembraneParams, latency: int, horizon: int, gain: np.ndarray, weight: float
-) -> casadi.Function:
-    """The period's numerical work as one CasADi function (module doc)
+def control_parameters(
+    p: MembraneParams, dt: float, bandwidth: float, substeps: int, gain: np.ndarray, weight: float
+) -> np.ndarray:
+    """The last input of :func:`control_function`: what the identification fits (``mu``, ``M``,
+    ``c``, the branches' moduli and times), the amplifier's lag over a period (:func:`substep_decays`),
+    the Kalman gain and the input weight."""
+    means, end = substep_decays(bandwidth, dt, substeps)
+    return np.concatenate([[p.mu, p.M, p.c], p.visco_mu, p.visco_tau, means, [end], gain, [weight]])
 
-        (z_past, applied, y, w_guess, r, w_ff) -> (z_corrected, H, g),
+
+@functools.lru_cache(maxsize=32)
+def control_function(
+    geometry: MembraneParams, dt: float, substeps: int, latency: int, horizon: int, compile: bool = True
+) -> casadi.Function:
+    """The period's numerical work as one CasADi function (module doc), one per structure and
+    process: ``geometry`` gives the membrane's geometry, permittivity and number of branches (its
+    fitted values are inputs); with ``compile``, compiled to C where it can be
+    (:func:`baselines.codegen.compiled`: the same numbers)
+
+        (z_past, applied, y, w_guess, r, w_ff, theta) -> (z_corrected, H, g),
 
     ``z_past`` the corrected estimate of the state ``latency + 1`` periods ago, ``applied`` the last
     ``latency + 1`` squared voltages (oldest first), ``y`` the reading (m, the sensor's zero taken
     out), ``w_guess`` the squared voltages of the next ``horizon`` periods about which the
-    prediction of the displacement at the end of each is linearised, ``r`` the reference there and
-    ``w_ff`` the feedforward's squared voltages; ``H`` and ``g`` are the Hessian and gradient of the
-    Gauss-Newton QP in the step from ``w_guess``, with ``weight`` on the squared input deviation."""
-    nz = p.n_branches + 4
+    prediction of the displacement at the end of each is linearised, ``r`` the reference there,
+    ``w_ff`` the feedforward's squared voltages and ``theta`` the :func:`control_parameters`; ``H``
+    and ``g`` are the Hessian and gradient of the Gauss-Newton QP in the step from ``w_guess``."""
+    n = geometry.n_branches
+    nz = n + 4
+    theta = casadi.SX.sym("theta", 3 + 2 * n + substeps + 1 + nz + 1)
+    values = casadi.vertsplit(theta)
+    p = replace_unchecked(
+        geometry, mu=values[0], M=values[1], c=values[2], visco_mu=tuple(values[3 : 3 + n]),
+        visco_tau=tuple(values[3 + n : 3 + 2 * n]),
+    )  # fmt: skip
+    means, end = values[3 + 2 * n : 3 + 2 * n + substeps], values[3 + 2 * n + substeps]
+    gain, weight = theta[4 + 2 * n + substeps : 4 + 2 * n + substeps + nz], values[-1]
+
+    def period(z, w):
+        return period_step(z, w, p, dt, means, end)
+
     z_past, applied = casadi.SX.sym("z_past", nz), casadi.SX.sym("applied", latency + 1)
     y, w_guess = casadi.SX.sym("y"), casadi.SX.sym("w_guess", horizon)
     r, w_ff = casadi.SX.sym("r", horizon), casadi.SX.sym("w_ff", horizon)
     z = period(z_past, applied[0])
-    z = z + casadi.DM(gain) * (y - model.displacement(z[0], p))
+    z = z + gain * (y - model.displacement(z[0], p))
     corrected = z
     for i in range(1, latency + 1):
         z = period(z, applied[i])
@@ -168,7 +200,12 @@ def control_function(
     jac = casadi.jacobian(x_pred, w_guess)
     hessian = casadi.densify(casadi.mtimes(jac.T, jac) + weight * casadi.SX.eye(horizon))
     gradient = casadi.mtimes(jac.T, x_pred - r) + weight * (w_guess - w_ff)
-    return casadi.Function("control", [z_past, applied, y, w_guess, r, w_ff], [corrected, hessian, gradient])
+    function = casadi.Function(
+        f"dea_gym_nmpc_b{n}_l{latency}_h{horizon}",
+        [z_past, applied, y, w_guess, r, w_ff, theta],
+        [corrected, hessian, gradient],
+    )
+    return compiled(function) if compile else function
 
 
 class Buffers:
@@ -196,19 +233,17 @@ class NMPC(Agent):
     experiments of ``feedforward-visco`` plus 0.2 s at 0 V (the sensor's zero and noise). No trials.
 
     Real time: the benchmark times every agent's ``act``, here each period's whole work (observer,
-    prediction, Jacobian and QP; CasADi's virtual machine and numpy, one core): the leaderboard's
-    *act ms* columns. At 0.2-0.25 ms mean the computation fits the 1 kHz loop four times over, but
-    not hard real time as it runs here: in Python on a shared, non-real-time OS a few periods per
-    episode take 1-10 ms (the worst period).
-    On the rig the same CasADi function would be generated as C (``Function.generate``) and run on
-    a real-time target, where a fixed instruction count and a bounded number of QP iterations give
-    a bounded time. ``stats`` also holds the identified values (as ``feedforward-visco``'s), the
+    prediction, Jacobian and QP; the compiled CasADi function and numpy, one core): the
+    leaderboard's *act ms* columns. That is not hard real time: in Python on a shared, non-real-time
+    OS a few periods per episode take far longer than the mean (the worst period). On the rig the
+    same C would run on a real-time target, where a fixed operation count and a bounded number of
+    QP iterations give a bounded time. ``stats`` also holds the identified values (as ``feedforward-visco``'s), the
     sensor's zero and noise, and ``constrained``, the periods in which a bound was active.
     """
 
     name = "nmpc"
     summary = (
-        "nonlinear MPC by real-time iteration (one Gauss–Newton QP per period, CasADi's AD, 20-period "
+        "nonlinear MPC by real-time iteration (one Gauss–Newton QP per period, CasADi's AD compiled to C, 20-period "
         "horizon, 0–10 kV as a box) on the model `feedforward-visco` identifies, with a constant-gain EKF and"
         " a disturbance force; its time per period is the leaderboard's *act ms*"
     )
@@ -265,8 +300,12 @@ class NMPC(Agent):
         period = period_function(fitted, dt, step.bandwidth, self.substeps)
         kalman = kalman_gain(period, fitted, mid, process, max(noise, self.noise_floor) ** 2)
         weight = self.rho * static_gain**2
-        self._work = Buffers(control_function(period, fitted, step.latency, self.horizon, kalman, weight))
-        self._z_past, self._applied, self._y, self._guess, self._r, self._w_ff_window = self._work.args
+        geometry = fitted.replace(
+            mu=1.0, M=1.0, c=1.0, visco_mu=(1.0,) * fitted.n_branches, visco_tau=(1.0,) * fitted.n_branches
+        )
+        self._work = Buffers(control_function(geometry, dt, self.substeps, step.latency, self.horizon))
+        self._z_past, self._applied, self._y, self._guess, self._r, self._w_ff_window, theta = self._work.args
+        theta[:] = control_parameters(fitted, dt, step.bandwidth, self.substeps, kalman, weight)
         self._z_past[:] = rest_state(fitted)
         self._guess[:] = self._w_ff[: self.horizon]
         self._n = n

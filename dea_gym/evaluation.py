@@ -138,57 +138,61 @@ def run_episode(
 
 def run_episodes(
     batch: AgentBatch,
-    task: str | Trajectory,
+    task: str | Trajectory | Sequence[str | Trajectory],
     plant: str | PlantConfig = "nominal",
     dt: float = 1e-3,
     seeds: Sequence[int] = (0,),
     randomize: RandomizeArg = False,
 ) -> list[Episode]:
     """Run the ``len(seeds)`` episodes of ``batch`` (:class:`dea_gym.agents.batch.AgentBatch`) on
-    ``task`` and ``plant`` together, episode ``i`` reset with ``seeds[i]``, and return them as
-    :func:`run_episode` would one by one: the same numbers, from one vector env
-    (:class:`dea_gym.envs.vector.DEAActuatorVectorEnv`, whose sub-envs are the scalar env's) stepped
-    once per control period for all, with one call of the batch. Each episode's context is made as
-    :func:`run_episode` makes it; its ``act_ms`` is its share of the batch's time per period
+    ``task`` (one for all, or a list of one per episode) and ``plant`` together, episode ``i``
+    reset with ``seeds[i]``, and return them as :func:`run_episode` would one by one: the same
+    numbers, from one vector env (:class:`dea_gym.envs.vector.DEAActuatorVectorEnv`, whose sub-envs
+    are the scalar env's, each on its task) stepped once per control period for all until the
+    last ends, with one call of the batch. Each episode's context is made as :func:`run_episode`
+    makes it; its ``act_ms`` is its share of the batch's time per period
     (:meth:`~dea_gym.agents.batch.AgentBatch.timed_act`)."""
     from dea_gym.envs.vector import DEAActuatorVectorEnv
 
     n = len(seeds)
     if batch.n != n:
         raise ValueError(f"the batch acts for {batch.n} episodes; got {n} seeds")
-    envs = DEAActuatorVectorEnv(
-        n, autoreset_mode=AutoresetMode.DISABLED, task=task, plant=plant, dt=dt, randomize=randomize
-    )
-    if envs.template.train:
+    tasks = list(task) if isinstance(task, (list, tuple)) else [task] * n
+    if len(tasks) != n:
+        raise ValueError(f"task must be one task or a list of {n}, one per seed; got {len(tasks)}")
+    if any(isinstance(t, str) and t == "train" for t in tasks):
         raise ValueError("run_episodes plays one reference: task must be a task's name or a Trajectory, not 'train'")
+    envs = DEAActuatorVectorEnv(
+        n, autoreset_mode=AutoresetMode.DISABLED, tasks=tasks, plant=plant, dt=dt, randomize=randomize
+    )
     contexts = []
-    for seed in seeds:  # each episode's plant instance, as run_episode's env draws it
-        env = DEAActuatorEnv(task=task, plant=plant, dt=dt, randomize=randomize)
+    for task_i, seed in zip(tasks, seeds, strict=True):  # each episode's plant instance, as run_episode's env draws it
+        env = DEAActuatorEnv(task=task_i, plant=plant, dt=dt, randomize=randomize)
         env.reset(seed=seed)
         contexts.append(_context(env, plant, seed))
     obs, info = envs.reset(seed=list(seeds))
-    the_task, steps = envs.template.task, envs.max_episode_steps
-    batch.reset(the_task, contexts)
+    the_tasks = envs.tasks
+    batch.reset(the_tasks, contexts)
+    steps = envs.max_episode_steps
     samples = np.empty((steps, 5, n))
-    length = np.full(n, steps)
+    length = envs.max_steps.copy()
     failure = np.zeros(n, dtype=np.int64)
     alive = np.ones(n, dtype=bool)
     actions = np.zeros(n, dtype=np.float32)
     for k in range(steps):
         actions[alive] = np.asarray(batch.timed_act(obs, alive)).reshape(n)[alive]
-        obs, _, terminated, _, info = envs.step(actions)
+        obs, _, terminated, truncated, info = envs.step(actions)
         samples[k] = [info["t"], info["x"], info["x_meas"], info["x_ref"], info["voltage"]]
         ended = alive & terminated
         length[ended], failure[ended] = k + 1, info["failure"][ended]
-        alive &= ~terminated
+        alive &= ~(terminated | truncated)
         if not alive.any():
             break
-    failure[alive] = info["failure"][alive]
     stats = batch.stats
     episodes = []
     for i in range(n):
         episode = Episode(*samples[: length[i], :, i].T, failure=failure_name(int(failure[i])))
-        episodes.append(_measured(episode, the_task, stats[i], contexts[i], batch.act_seconds[i]))
+        episodes.append(_measured(episode, the_tasks[i], stats[i], contexts[i], batch.act_seconds[i]))
     return episodes
 
 

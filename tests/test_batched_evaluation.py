@@ -24,11 +24,15 @@ def same_metrics(a: dict, b: dict) -> bool:
     )
 
 
-def assert_batched_equals_one_by_one(agent: str, task: str, profile: str, seeds: list[int], randomize: bool) -> list:
+def assert_batched_equals_one_by_one(
+    agent: str, task: str | list[str], profile: str, seeds: list[int], randomize: bool
+) -> list:
+    """``task`` one for all the episodes, or one per seed."""
     _, batch = agent_batch(lambda: make_agent(agent), len(seeds))
     together = run_episodes(batch, task, plant=profile, seeds=seeds, randomize=randomize)
-    for seed, episode in zip(seeds, together, strict=True):
-        alone = run_episode(make_agent(agent), task, plant=profile, seed=seed, randomize=randomize)
+    tasks = task if isinstance(task, list) else [task] * len(seeds)
+    for task_i, seed, episode in zip(tasks, seeds, together, strict=True):
+        alone = run_episode(make_agent(agent), task_i, plant=profile, seed=seed, randomize=randomize)
         assert same_metrics(alone.metrics, episode.metrics), (agent, task, profile, seed)
         assert alone.failure == episode.failure
         for name in SERIES:
@@ -45,12 +49,21 @@ def test_a_classical_agent_in_lockstep_gives_the_one_episode_numbers(agent, task
     assert_batched_equals_one_by_one(agent, task, profile, [10000], randomize=False)
 
 
+def test_episodes_on_tasks_of_different_lengths_play_together_each_to_its_own_end():
+    """A 2 s sine, an 8 s stair and a 5 s triangle in one batch, each its own one-episode numbers."""
+    episodes = assert_batched_equals_one_by_one(
+        "feedforward", ["sine-5hz", "stair", "triangle-1"], "twin", [10001, 10002, 10003], randomize=True
+    )
+    assert len({len(e.t) for e in episodes}) == 3
+
+
 @pytest.mark.parametrize("agent", ["residual-ppo@seed0", "td3@seed1"])
 def test_one_forward_pass_for_every_episode_gives_the_one_episode_numbers(agent):
     pytest.importorskip("torch")
     _, batch = agent_batch(lambda: make_agent(agent), 3)
     assert not isinstance(batch, Lockstep)  # the policy's own batch: one forward pass a period
     assert_batched_equals_one_by_one(agent, "sine-5hz", "twin", [10001, 10002, 10003], randomize=True)
+    assert_batched_equals_one_by_one(agent, ["stair", "sine-0.5hz"], "twin-creep", [10000, 10000], randomize=False)
 
 
 @pytest.mark.slow
@@ -70,11 +83,14 @@ def test_a_batch_plays_one_reference():
         run_episodes(batch, "train", plant="twin", seeds=[1, 2])
 
 
-def test_the_benchmark_groups_cells_of_one_agent_task_profile_and_kind_of_plant():
-    spec = BenchmarkSpec(agents=("feedforward", "pid"), tasks=("sine-5hz", "stair"), plants=3, profiles=("twin",))
+def test_the_benchmark_groups_cells_of_one_agent_profile_and_kind_of_plant():
+    spec = BenchmarkSpec(
+        agents=("feedforward", "pid"), tasks=("sine-5hz", "stair"), plants=3, profiles=("twin", "twin-creep")
+    )
     groups = cell_groups(spec.cells())
-    assert [c for g in groups for c in g] == spec.cells()  # every cell once, in the grid's order
-    assert len(groups) == 2 * 2 * 2  # agents x tasks x (calibrated, randomised)
+    assert sorted(c.key for g in groups for c in g) == sorted(c.key for c in spec.cells())  # every cell once
+    assert len(groups) == 2 * 2 * 2  # agents x profiles x (calibrated, randomised)
     for group in groups:
-        assert len({(c.agent, c.task, c.profile, c.dt, c.randomize) for c in group}) == 1
-    assert sorted(len(g) for g in groups) == [1] * 4 + [3] * 4
+        assert len({(c.agent, c.profile, c.dt, c.randomize) for c in group}) == 1
+        assert {c.task for c in group} == {"sine-5hz", "stair"}
+    assert sorted(len(g) for g in groups) == [2] * 4 + [6] * 4

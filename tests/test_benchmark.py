@@ -475,3 +475,15 @@ def test_track_all_writes_a_leaderboard_per_track_and_the_tracks_table(tmp_path,
     capsys.readouterr()
     assert cli.main([*args, "--plant", "twin", "--out", str(tmp_path / "x")]) == 2
     assert "--plant picks the plants of one track" in capsys.readouterr().err
+
+
+def test_process_workers_start_with_one_blas_thread_and_the_callers_environment_is_kept(monkeypatch):
+    """Two workers of a 2-thread OpenBLAS on 2 cores wait on each other's threads (executors.WORKER_THREADS)."""
+    from dea_gym.benchmark.executors import WORKER_THREADS, run_jobs
+
+    for name in WORKER_THREADS:
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setenv("MKL_NUM_THREADS", "3")  # a caller's own setting is the workers' too
+    seen = dict(run_jobs(list(WORKER_THREADS), "process", 2, None, os.getenv))
+    assert seen == {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "3"}
+    assert "OPENBLAS_NUM_THREADS" not in os.environ and os.environ["MKL_NUM_THREADS"] == "3"

@@ -8,7 +8,7 @@ import pytest
 
 casadi = pytest.importorskip("casadi")
 
-from baselines import nmpc  # noqa: E402
+from baselines import codegen, nmpc  # noqa: E402
 from baselines.nmpc import NMPC, period_function, rates, rest_state  # noqa: E402
 from dea_gym.evaluation import run_episode  # noqa: E402
 from dea_gym.hardware import Amplifier  # noqa: E402
@@ -103,3 +103,40 @@ def test_without_casadi_the_error_says_how_to_install_it(monkeypatch):
     monkeypatch.setattr(nmpc, "casadi", None)
     with pytest.raises(ImportError, match=r'pip install "dea-gym\[nmpc\]"'):
         NMPC()
+
+
+def _geometry(branches: int):
+    return PAPER.replace(visco_mu=(1.0,) * branches, visco_tau=(1.0,) * branches)
+
+
+@pytest.mark.skipif(codegen.compiler() is None, reason="no C compiler")
+def test_the_compiled_control_function_gives_the_virtual_machines_numbers_bit_for_bit():
+    """The generated C (baselines.codegen) against CasADi's virtual machine, on random inputs
+    about a twin-like state, for two structures (branches, latency)."""
+    rng = np.random.default_rng(8)
+    for branches, latency in ((2, 4), (1, 0)):
+        machine = nmpc.control_function(_geometry(branches), DT, 1, latency, 20, compile=False)
+        c = nmpc.control_function(_geometry(branches), DT, 1, latency, 20)
+        assert (c.class_name(), machine.class_name()) == ("External", "SXFunction")
+        fitted = MEMBRANE.replace(visco_mu=MEMBRANE.visco_mu[:branches], visco_tau=MEMBRANE.visco_tau[:branches])
+        theta = nmpc.control_parameters(fitted, DT, 3000.0, 1, rng.uniform(1e-4, 1e-2, branches + 4), 1e-9)
+        args = [
+            rest_state(fitted, 50 * UM, 1.6e7) + rng.normal(0.0, 1e-4, branches + 4),
+            rng.uniform(0.0, 4e7, latency + 1),
+            55 * UM,
+            rng.uniform(0.0, 4e7, 20),
+            rng.uniform(0.0, 100 * UM, 20),
+            rng.uniform(0.0, 4e7, 20),
+            theta,
+        ]
+        for expected, got in zip(machine(*args), c(*args), strict=True):
+            assert np.array_equal(np.array(expected), np.array(got))
+        assert np.any(np.array(machine(*args)[2]) != 0.0)
+
+
+def test_without_a_c_compiler_the_control_function_runs_on_the_virtual_machine(monkeypatch):
+    monkeypatch.setenv("CC", "no-such-compiler-dea-gym")
+    monkeypatch.setattr(codegen, "_WARNED", [])
+    function = casadi.Function("twice", [x := casadi.SX.sym("x")], [2 * x])
+    with pytest.warns(UserWarning, match="no C compiler .no-such-compiler-dea-gym. on the PATH"):
+        assert codegen.compiled(function) is function

@@ -149,13 +149,13 @@ def test_optima_reuse_the_store_and_compute_only_what_is_missing(tmp_path, monke
         return _entry(cell, 0.7)
 
     monkeypatch.setattr(oracle, "compute_optimum", fake)
-    optimum = optima(spec, store, lambda msg: None)
+    optimum = optima(spec, store, lambda msg: None, executor="serial")
     assert computed == [cells[2]]
     assert optimum[("sine-5hz", "twin", 0)] == 0.9 and np.isnan(optimum[("sine-5hz", "twin", 1)])
     assert optimum[("sine-5hz", "twin", 2)] == 0.7
     stored = store.entries()[entry_key(cells[2])]
     assert stored["command"].startswith("dea-gym oracle --tasks sine-5hz --plants 2 --plant twin --dt 1 ")
-    optima(spec, store, lambda msg: None)
+    optima(spec, store, lambda msg: None, executor="serial")
     assert len(computed) == 1  # all three reused now
 
 

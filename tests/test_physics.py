@@ -4,13 +4,14 @@ import math
 import os
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
 from dea_gym.physics import PAPER, MembraneParams, integrator, jit, model
-from dea_gym.plant import Plant, PlantConfig, get_profile, period
+from dea_gym.plant import Plant, PlantConfig, get_profile, period, run_open_loop
 from dea_gym.sysid import chirp_resonance
 from dea_gym.tasks import VoltageChirp
 
@@ -170,6 +171,54 @@ def test_compiled_steps_give_the_python_numbers_bit_for_bit():
         assert np.array_equal(x, model.displacement(state[0], batch)) and np.array_equal(past[k % 2], x)
     assert 0 in codes and 1 in codes  # some members broke down, others did not
     assert np.ptp(x) > 10e-6  # the run moved the masses
+
+
+@pytest.mark.skipif(not jit.ENABLED, reason="numba is not installed (the `fast` extra)")
+def test_a_run_of_periods_gives_the_numbers_of_its_steps_bit_for_bit():
+    """``Plant.run`` (one compiled loop over the periods) against ``Plant.step`` period by period,
+    on five twin members (three branches, DAC, lagging amplifier, a two-period sensor delay line)
+    over 300 random commands, through breakdowns (60 MV/m) of the members driven hardest."""
+    twin = get_profile("twin")
+    mu = twin.membrane.mu * np.random.default_rng(4).uniform(0.9, 1.1, 5)
+    config = replace(
+        twin, membrane=twin.membrane.replace(mu=mu), sensor=replace(twin.sensor, latency=2), breakdown_field=60e6
+    )
+    commands = np.random.default_rng(5).uniform(0.0, [4000.0, 4000.0, 10e3, 10e3, 10e3], (300, 5))
+    run, stepped = Plant(config), Plant(config)
+    assert run.runs_compiled()
+    xs, vs = run.run(commands, 1e-3)
+    for k, u in enumerate(commands):
+        stepped.step(u, 1e-3)
+        assert np.array_equal(xs[k], stepped.x) and np.array_equal(vs[k], stepped.voltage)
+    for name in ("state", "voltage", "failure_code", "elapsed", "_past", "x"):
+        assert np.array_equal(getattr(run, name), getattr(stepped, name)), name
+    assert run.delayed.tolist() == stepped.delayed.tolist()
+    assert 0 in run.failure_code and np.any(run.failure_code)  # some members broke down, others did not
+    assert np.ptp(xs[:, 0]) > 10e-6  # the run moved the masses
+
+
+@pytest.mark.parametrize("profile", ["twin", "twin-offset", "ood-late"])
+def test_an_open_loop_run_gives_the_numbers_of_steps_and_readings_bit_for_bit(profile):
+    """``run_open_loop`` (compiled: the periods in one loop, the readings after) against a plant
+    stepped and read period by period: one plant and a batch of three on random voltages, and one
+    plant on a ramp that breaks it down (70 MV/m) half way, on sensors with noise, zero error and
+    delay lines of 3-5 periods."""
+    config = get_profile(profile)
+    rng = np.random.default_rng(6)
+    ramp = np.linspace(0.0, 9000.0, 2000)
+    for c, voltages in (
+        (config, rng.uniform(0.0, 9000.0, 2000)),
+        (config.batch(3), rng.uniform(0.0, 9000.0, (2000, 3))),
+        (replace(config, breakdown_field=70e6), ramp),
+    ):
+        record = run_open_loop(c, voltages, 1e-3, 11)
+        plant = Plant(c, rng=np.random.default_rng(11))
+        for k, u in enumerate(voltages):
+            plant.step(u, 1e-3)
+            assert np.array_equal(record.x[k], plant.x) and np.array_equal(record.voltage[k], plant.voltage)
+            assert np.array_equal(record.x_meas[k], plant.measure())
+        assert record.x.shape == voltages.shape and np.ptp(record.x) > 10e-6
+    assert plant.failure is not None and plant.elapsed < 1900  # the last one broke down on the way
 
 
 def test_linear_and_chirp_resonance_agree_with_the_paper():

@@ -270,3 +270,24 @@ def test_a_packaged_model_runs_without_sb3_and_says_what_to_install_without_torc
         [sys.executable, "-c", BLOCK_IMPORTS.format(blocked=set(blocked))], capture_output=True, text=True, timeout=600
     )
     assert done.returncode == status and says in done.stdout + done.stderr, (done.stdout[-500:], done.stderr[-500:])
+
+
+def test_a_layer_sums_its_products_in_input_order_compiled_or_not():
+    """Each output is ((0 + w_0 x_0) + w_1 x_1) + ... + bias, one rounding after another, on
+    every path (numba's, NumPy's) and any batch size: the order no CPU-specific kernel chooses."""
+    from baselines.rl.inference import Dense, _affine_numpy
+
+    rng = np.random.default_rng(9)
+    layer = Dense(rng.standard_normal((64, 10)), rng.standard_normal(64))
+    x = rng.standard_normal((37, 10)) * 10.0 ** rng.integers(-3, 4, (37, 10))
+    expected = np.empty((37, 64))
+    for i in range(37):
+        for j in range(64):
+            total = 0.0
+            for k in range(10):
+                total = total + float(layer.weight[j, k]) * float(x[i, k])
+            expected[i, j] = total + float(layer.bias[j])
+    numpy_path = np.empty_like(expected)
+    _affine_numpy(layer.weight_t, layer.bias, x, numpy_path)
+    assert np.array_equal(layer(x), expected) and np.array_equal(numpy_path, expected)
+    assert np.array_equal(layer(x[5]), expected[5]) and layer(x[5]).shape == (64,)

@@ -260,7 +260,9 @@ def factory():
 def test_no_benchmark_worker_outlives_a_killed_benchmark(tmp_path):
     (tmp_path / "slowmod.py").write_text(SLOW_AGENT)
     command = [sys.executable, "-m", "dea_gym.cli", "benchmark", "--agents", "slowmod:factory", "--tasks", "all"]
-    command += ["--quick", "--plant", "twin", "--workers", "2", "--oracle", "none", "--out", str(tmp_path / "out")]
+    # two profiles: two groups of cells (one a profile), so two workers
+    command += ["--quick", "--plant", "twin,twin-offset", "--workers", "2", "--oracle", "none"]
+    command += ["--out", str(tmp_path / "out")]
     alive = _kill_parent_and_wait_for_orphans(command, tmp_path, workers=2)
     for pid in alive:
         os.kill(pid, signal.SIGKILL)

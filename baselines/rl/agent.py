@@ -284,10 +284,11 @@ class PolicyBatch(AgentBatch):
         self._rows: ResidualRows | None = None
         self._every = np.arange(n)
 
-    def reset(self, task: Trajectory, contexts: Sequence[AgentContext]) -> None:
+    def reset(self, tasks: Sequence[Trajectory], contexts: Sequence[AgentContext]) -> None:
         if self.residual_scale is not None:
             self._rows = ResidualRows(self.residual_scale, self.n, contexts[0].dt)
-            self._rows.begin(self._every, [feedforward_actions(task, c.dt, c.model) for c in contexts])
+            actions = [feedforward_actions(t, c.dt, c.model) for t, c in zip(tasks, contexts, strict=True)]
+            self._rows.begin(self._every, actions)
 
     def act(self, obs: np.ndarray, alive: np.ndarray) -> np.ndarray:
         if self._rows is None:

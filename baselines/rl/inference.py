@@ -3,8 +3,10 @@
 SB3's ``predict(obs, deterministic=True)`` runs the actor in float32 torch, whose CPU kernels (and
 so the last bits of every action) differ between machines; in a closed loop those differences grow
 into the scores (a fresh clone reproduced the committed RL rows only to ~7e-4 relative). Here the
-same forward pass runs in float64 NumPy with no BLAS call: each layer is an elementwise product
-summed along its rows by NumPy's pairwise summation, whose order no CPU-specific kernel chooses.
+same forward pass runs in float64 with no BLAS call: each output of a layer is its products summed
+in the order of the inputs, one rounding after another (:func:`affine`, compiled by numba when it
+is installed, without fast-math or fused multiply-adds, or as NumPy operations in the same order),
+an order that no CPU-specific kernel chooses.
 What SB3 computes, per algorithm (``MlpPolicy``, a flat ``Box`` observation):
 
 - PPO (``ActorCriticPolicy``): the policy MLP (``mlp_extractor.policy_net``, an activation after
@@ -22,10 +24,12 @@ from __future__ import annotations
 import itertools
 import re
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
+from dea_gym.physics.jit import ENABLED, kernel
 
 ALGORITHMS = ("ppo", "sac", "td3")
 """The SB3 algorithms whose policies run here."""
@@ -43,16 +47,51 @@ ACTOR_PREFIX = {"ppo": "mlp_extractor.policy_net.", "sac": "actor.latent_pi.", "
 """Where each algorithm's actor MLP lives in the policy's ``state_dict``."""
 
 
+def affine(weight_t: np.ndarray, bias: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
+    """``out[i] = weight @ x[i] + bias`` for each row ``i`` of ``x`` (float64), ``weight_t`` the
+    weight transposed (``(inputs, outputs)``, C-contiguous): each output is
+    ``((0 + w_0 x_0) + w_1 x_1) + ...``, then ``+ bias``, in this order on every machine (the loop
+    over outputs is innermost, so it vectorises without reordering any sum)."""
+    for i in range(x.shape[0]):
+        row = out[i]
+        row[:] = 0.0
+        for k in range(weight_t.shape[0]):
+            xk = x[i, k]
+            for j in range(weight_t.shape[1]):
+                row[j] = row[j] + weight_t[k, j] * xk
+        for j in range(weight_t.shape[1]):
+            row[j] = row[j] + bias[j]
+
+
+def _affine_numpy(weight_t: np.ndarray, bias: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
+    """:func:`affine` as NumPy operations over all rows and outputs at once, in its order."""
+    acc = np.zeros_like(out)
+    for k in range(weight_t.shape[0]):
+        acc = acc + weight_t[k] * x[:, k, None]
+    out[:] = acc + bias
+
+
+_affine = kernel(error_model="numpy", nogil=True)(affine) if ENABLED else _affine_numpy
+""":func:`affine`, compiled when numba is installed, else :func:`_affine_numpy` (the same numbers)."""
+
+
 @dataclass(frozen=True)
 class Dense:
-    """An affine layer ``weight @ x + bias`` (float64) of one input ``x`` or of each row of a batch
-    of them (each row summed as one input is: the same numbers)."""
+    """An affine layer ``weight @ x + bias`` (float64, :func:`affine`) of one input ``x`` or of each
+    row of a batch of them (each row summed as one input is: the same numbers)."""
 
     weight: np.ndarray
     bias: np.ndarray
+    weight_t: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "weight_t", np.ascontiguousarray(self.weight.T, dtype=np.float64))
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        return np.sum(self.weight * x[..., None, :], axis=-1) + self.bias
+        rows = np.ascontiguousarray(np.asarray(x, dtype=np.float64).reshape(-1, self.weight.shape[1]))
+        out = np.empty((rows.shape[0], self.weight.shape[0]))
+        _affine(self.weight_t, np.ascontiguousarray(self.bias, dtype=np.float64), rows, out)
+        return out.reshape(*np.shape(x)[:-1], self.weight.shape[0])
 
 
 @dataclass(frozen=True)

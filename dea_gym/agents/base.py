@@ -192,7 +192,7 @@ class Agent(ABC):
         """
 
     def batch(self, n: int) -> AgentBatch | None:
-        """A batch that acts for ``n`` episodes of one task in one call per period
+        """A batch that acts for ``n`` episodes (each on its task) in one call per period
         (:class:`~dea_gym.agents.batch.AgentBatch`), with the actions this agent would take in each,
         or ``None`` (the default: the benchmark then plays ``n`` copies of the agent in lockstep)."""
         return None

@@ -1,8 +1,8 @@
-"""Episodes played together: an :class:`AgentBatch` acts for ``n`` episodes of one task at once.
+"""Episodes played together: an :class:`AgentBatch` acts for ``n`` episodes at once.
 
-The benchmark steps a group of episodes (one agent, one task, one plant profile) in lockstep
-through the vector env (:func:`dea_gym.evaluation.run_episodes`): one call of the batch per
-control period. An agent that can act for many episodes in one call (a neural policy: one forward
+The benchmark steps a group of episodes (one agent, one plant profile, each episode on its task)
+in lockstep through the vector env (:func:`dea_gym.evaluation.run_episodes`): one call of the
+batch per control period. An agent that can act for many episodes in one call (a neural policy: one forward
 pass for all of them) returns its own batch from :meth:`dea_gym.agents.Agent.batch`; any other
 agent is played as :class:`Lockstep`, ``n`` copies of it, each called exactly as
 :func:`dea_gym.evaluation.run_episode` calls one, so the numbers are those of one-episode runs.
@@ -24,7 +24,7 @@ if TYPE_CHECKING:
 
 
 class AgentBatch(ABC):
-    """``n`` episodes of one task, acted for together.
+    """``n`` episodes, each on its task, acted for together.
 
     ``stats`` holds each episode's :attr:`dea_gym.agents.Agent.stats`; ``act_seconds`` each
     episode's wall-clock seconds of acting, one entry per period it acted in (:meth:`timed_act`).
@@ -42,8 +42,8 @@ class AgentBatch(ABC):
         return [{} for _ in range(self.n)]
 
     @abstractmethod
-    def reset(self, task: Trajectory, contexts: Sequence[AgentContext]) -> None:
-        """Prepare episode ``i`` of ``task`` with ``contexts[i]`` (as :meth:`Agent.reset`)."""
+    def reset(self, tasks: Sequence[Trajectory], contexts: Sequence[AgentContext]) -> None:
+        """Prepare episode ``i`` on ``tasks[i]`` with ``contexts[i]`` (as :meth:`Agent.reset`)."""
 
     @abstractmethod
     def act(self, obs: np.ndarray, alive: np.ndarray) -> np.ndarray:
@@ -73,8 +73,8 @@ class Lockstep(AgentBatch):
     def stats(self) -> list[dict[str, float]]:
         return [agent.stats for agent in self.agents]
 
-    def reset(self, task: Trajectory, contexts: Sequence[AgentContext]) -> None:
-        for agent, context in zip(self.agents, contexts, strict=True):
+    def reset(self, tasks: Sequence[Trajectory], contexts: Sequence[AgentContext]) -> None:
+        for agent, task, context in zip(self.agents, tasks, contexts, strict=True):
             agent.reset(task, context)
 
     def act(self, obs: np.ndarray, alive: np.ndarray) -> np.ndarray:

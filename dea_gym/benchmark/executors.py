@@ -32,6 +32,7 @@ import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from contextlib import contextmanager
 from functools import partial
 from typing import Any
 
@@ -125,13 +126,33 @@ def available_cores() -> int:
         return os.cpu_count() or 1
 
 
+WORKER_THREADS = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+"""The environment a ``process`` worker starts with, unless the caller's sets them: one thread for
+the BLAS and OpenMP libraries, which read it when they load. The workers already take every core;
+two workers each running a 2-thread OpenBLAS on 2 cores made a 300 x 300 least squares 7x slower
+than one thread each (spinning threads waiting on each other's cores)."""
+
+
+@contextmanager
+def _worker_environment() -> Iterator[None]:
+    """:data:`WORKER_THREADS` in ``os.environ`` (where not set) inside the block, for the workers it spawns."""
+    added = {k: v for k, v in WORKER_THREADS.items() if k not in os.environ}
+    os.environ.update(added)
+    try:
+        yield
+    finally:
+        for key in added:
+            os.environ.pop(key, None)
+
+
 def _process_pool(jobs: Sequence[Any], workers: int, work: Callable[[Any], Any]) -> Results:
     # spawn: fresh workers that share no state (or torch thread pools) with this process
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(
         max_workers=min(workers, len(jobs)), mp_context=context, initializer=die_with_parent, initargs=(os.getpid(),)
     ) as pool:
-        pending = {pool.submit(work, job): job for job in jobs}
+        with _worker_environment():  # a spawn context starts each worker at a submit
+            pending = {pool.submit(work, job): job for job in jobs}
         try:
             while pending:
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)

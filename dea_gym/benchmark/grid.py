@@ -314,11 +314,11 @@ Group = tuple[Cell, ...]
 
 def cell_groups(cells: Iterable[Cell]) -> list[Group]:
     """``cells`` in the groups that play together, in lockstep (:func:`run_group`): those of one
-    agent, task, profile, control period and seed set, the calibrated plant's apart from the randomised ones
-    (a vector env randomises all its plants or none), in the order of ``cells``."""
+    agent, profile, control period and seed set, each on its task, the calibrated plant's apart from the
+    randomised ones (a vector env randomises all its plants or none), in the order of ``cells``."""
     groups: dict[tuple[Any, ...], list[Cell]] = {}
     for cell in cells:
-        groups.setdefault((cell.agent, cell.task, cell.profile, cell.dt, cell.split, cell.randomize), []).append(cell)
+        groups.setdefault((cell.agent, cell.profile, cell.dt, cell.split, cell.randomize), []).append(cell)
     return [tuple(group) for group in groups.values()]
 
 
@@ -348,7 +348,7 @@ def run_group(group: Group, search_path: Sequence[str] = ()) -> list[dict[str, A
         if len(group) == 1:  # one episode: the scalar env, whose step costs less than the vector env's for one
             episodes = [run_episode(agent, first.task, seed=seeds[0], **where)]
         else:
-            episodes = run_episodes(batch, first.task, seeds=seeds, **where)
+            episodes = run_episodes(batch, [cell.task for cell in group], seeds=seeds, **where)
     except Exception as e:
         keys = ", ".join(cell.key for cell in group)
         raise CellFailed(f"cells {keys} ({first.describe()}, ...) failed: {type(e).__name__}: {e}") from e

@@ -1,4 +1,4 @@
-"""The leaderboard: per agent and task statistics over the evaluation plants, and the ranking.
+"""The leaderboard: per agent and task statistics over the episodes, and the ranking.
 
 Statistics over the plants of one agent and task (µm, kV, as in the cells):
 
@@ -745,9 +745,10 @@ def _notes_section(board: Leaderboard, name: Names) -> list[str]:
         "",
         "## Notes",
         "",
-        "Mean, std (population) and worst case are over the evaluation plants. `e_rms meas` is the error of the "
-        "measured displacement; `rel %` is e_rms in % of the task's range; `V rms` and `ΔV rms` (rms voltage change "
-        "per control period) are the control effort. Agents with a failure rank after those without.",
+        "Mean, std (population) and worst case are over the episodes (every plant and noise realisation). "
+        "`e_rms meas` is the error of the measured displacement; `rel %` is e_rms in % of the task's range; "
+        "`V rms` and `ΔV rms` (rms voltage change per control period) are the control effort. Agents with a failure "
+        "rank after those without.",
         "",
         "What each agent knows: `trials`, the earlier attempts of the same task on the same plant it uses (as it "
         "declares); `open-loop s`, the simulated seconds of open-loop experiments it ran on a copy of the evaluation "
@@ -941,7 +942,7 @@ def seeded_section(board: Leaderboard, name: Names) -> list[str]:
     lines = ["", "## RL agents over training seeds", ""]
     lines.append(
         "The unit of replication is the training seed. Per task: the IQM over seeds of each seed's mean e_rms (µm) "
-        "over the evaluation plants, and its 95 % interval over whole seeds: the hull of the expanded-percentile "
+        "over its episodes, and its 95 % interval over whole seeds: the hull of the expanded-percentile "
         "bootstrap that resamples seeds and, within each, its episodes, and Student's t interval of the seeds' means "
         "(`dea_gym.benchmark.seed_stats.over_seeds`)."
     )

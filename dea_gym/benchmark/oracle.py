@@ -134,12 +134,7 @@ def run_from(config: PlantConfig, start: Start, w: np.ndarray, dt: float) -> np.
     plant.state[:] = np.array(start.state)[:, None]
     plant.voltage = np.full(w.shape[1], start.voltage)
     plant.elapsed[:] = start.elapsed
-    x = np.empty_like(w)
-    volts = np.sqrt(w * KV2)
-    for k in range(len(w)):
-        plant.step(volts[k], dt)
-        x[k] = plant.x
-    return x
+    return plant.run(np.sqrt(w * KV2), dt)[0]
 
 
 def optimise_window(
@@ -362,7 +357,12 @@ def oracle_command(spec: BenchmarkSpec, store: OptimumStore) -> str:
 
 
 def optima(
-    spec: BenchmarkSpec, store: OptimumStore, say: Callable[[str], None], compute: bool = True
+    spec: BenchmarkSpec,
+    store: OptimumStore,
+    say: Callable[[str], None],
+    compute: bool = True,
+    workers: int | None = None,
+    executor: str = "process",
 ) -> dict[tuple[str, str, int], float]:
     """The optimum e_rms (µm) of the task x evaluation plants of ``spec`` that have one, keyed by
     ``(task, profile, plant index)``: the stored ones and, with ``compute``, the missing ones
@@ -370,8 +370,11 @@ def optima(
     computes them (:func:`oracle_command`); without it the missing ones are reported with that
     command and left out. An optimum whose replay failed is NaN.
 
-    The missing entries are computed one at a time in this process, each on one thread
-    (:func:`dea_gym.physics.jit.one_thread`)."""
+    The missing entries are computed ``workers`` at a time on ``executor``
+    (:func:`dea_gym.benchmark.executors.run_jobs`; default: all cores), each on one thread
+    (:func:`dea_gym.physics.jit.one_thread`), and stored as each finishes: an interrupted run keeps them."""
+    from dea_gym.benchmark.executors import run_jobs
+
     wanted = oracle_cells(spec)
     entries = store.entries()
     found = {c: store.get(c, entries) for c in wanted}
@@ -385,8 +388,8 @@ def optima(
         todo = []
     elif todo:
         say(f"reference optimum: computing {len(todo)} of {len(wanted)} task x plant entries into {store.path}")
-    for cell in todo:
-        entry = compute_optimum(cell, store.settings) | {"command": command}
+    for (cell, _), entry in run_jobs([(c, store.settings) for c in todo], executor, workers, None, _optimum_job):
+        entry = entry | {"command": command}
         store.put(cell, entry)
         found[cell] = entry
         say(f"reference optimum {entry_key(cell)}: e_rms {entry['e_rms']:.3f} um ({entry['seconds']:.0f} s)")
@@ -395,6 +398,10 @@ def optima(
         for c, e in found.items()
         if e is not None
     }
+
+
+def _optimum_job(job: tuple[Cell, OracleSettings]) -> dict[str, Any]:
+    return compute_optimum(*job)
 
 
 def check_convergence(

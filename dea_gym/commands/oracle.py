@@ -34,7 +34,7 @@ def add_parser(subcommands: Subcommands) -> argparse.ArgumentParser:
         help="also check the convergence of a random sample of N entries of each track: each found again with the "
         "window, commit and iterations doubled, the change recorded in the entry (default 0)",
     )
-    parser.add_argument("--workers", type=int, default=None, help="parallel workers of --check (default: all cores)")
+    parser.add_argument("--workers", type=int, default=None, help="parallel workers (default: all cores)")
     return parser
 
 
@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     )
     for track in tracks:
         spec = track_spec(args, track, REFERENCE_AGENT, args.plants)  # the grid's plants; no agent runs
-        optimum = optima(spec, store, lambda msg: print(msg, file=sys.stderr))
+        optimum = optima(spec, store, lambda msg: print(msg, file=sys.stderr), workers=args.workers)
         rows = [[task, profile, i, optimum[(task, profile, i)]] for task, profile, i in optimum]
         print(f"reference optimum, track {track} ({store.path}):\n")
         print(markdown_table(["task", "profile", "plant", "e_rms µm"], rows, 3) + "\n")

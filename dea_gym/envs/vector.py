@@ -63,8 +63,10 @@ class DEAActuatorVectorEnv(VectorEnv):
     """``num_envs`` copies of ``DEAActuator-v0`` stepped together (see the module docstring).
 
     ``env_kwargs`` are the scalar env's arguments (``task``, ``plant``, ``dt``, ``randomize``);
-    ``max_episode_steps`` overrides the scalar env's time limit; ``reference_chunk`` is how many
-    control periods of references and noise are computed at once per sub-env.
+    ``tasks``, instead of ``task``, gives each sub-env a task of its own (one per sub-env: each is
+    then the scalar env of its task, its time limit that task's); ``max_episode_steps`` overrides
+    the scalar env's time limit; ``reference_chunk`` is how many control periods of references and
+    noise are computed at once per sub-env.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
@@ -75,6 +77,7 @@ class DEAActuatorVectorEnv(VectorEnv):
         max_episode_steps: int | None = None,
         reference_chunk: int = VECTOR_REFERENCE_CHUNK,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        tasks: Sequence[str | Trajectory] | None = None,
         **env_kwargs: Any,
     ) -> None:
         if not isinstance(num_envs, (int, np.integer)) or not 1 <= num_envs <= 10_000_000:
@@ -89,18 +92,37 @@ class DEAActuatorVectorEnv(VectorEnv):
             raise ValueError(f"autoreset_mode must be 'NextStep' or 'Disabled'; got {autoreset_mode!r}") from None
         if autoreset_mode == AutoresetMode.SAME_STEP:
             raise ValueError("autoreset_mode must be 'NextStep' or 'Disabled'; got SAME_STEP")
-        self.template = DEAActuatorEnv(**env_kwargs)
-        """A scalar env with the same arguments: its spaces, its episode draws, its constants."""
+        if tasks is not None:
+            if "task" in env_kwargs:
+                raise ValueError("give task (one for every sub-env) or tasks (one per sub-env), not both")
+            if isinstance(tasks, str) or len(tasks) != num_envs:
+                raise ValueError(f"tasks must be a list of {num_envs} tasks, one per sub-env; got {tasks!r:.80}")
+        made: dict[Any, DEAActuatorEnv] = {}
+
+        def scalar_env(task: str | Trajectory) -> DEAActuatorEnv:
+            key = task if isinstance(task, str) else id(task)
+            if key not in made:
+                made[key] = DEAActuatorEnv(**env_kwargs, task=task)
+            return made[key]
+
+        self.templates: list[DEAActuatorEnv] = (
+            [DEAActuatorEnv(**env_kwargs)] * int(num_envs) if tasks is None else [scalar_env(t) for t in tasks]
+        )
+        """Each sub-env's scalar env (one per distinct task): its episode draws and its time limit."""
+        self.template = self.templates[0]
+        """A scalar env with the same arguments (the first sub-env's): its spaces, its constants."""
         self.num_envs = int(num_envs)
         self.dt = self.template.dt
-        self.max_episode_steps = (
-            self.template.max_episode_steps if max_episode_steps is None else int(max_episode_steps)
-        )
+        limits = np.array([t.max_episode_steps for t in self.templates], dtype=np.int64)
+        self.max_steps = limits if max_episode_steps is None else np.full(self.num_envs, int(max_episode_steps))
+        """Each sub-env's time limit, periods."""
+        self.max_episode_steps = int(self.max_steps.max())
+        """The longest time limit of the sub-envs (every one's, with one task)."""
         if self.max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be a positive integer; got {max_episode_steps!r}")
-        self._horizon = max(self.max_episode_steps, self.template.max_episode_steps)
-        """The ``N`` of a failure's cost (:func:`core.reward`): the reference's periods, as the scalar
-        env's, or the time limit if it is longer."""
+        self._horizon = np.maximum(self.max_steps, limits)
+        """Each sub-env's ``N`` of a failure's cost (:func:`core.reward`): its reference's periods, as
+        the scalar env's, or the time limit if it is longer."""
         self.chunk = int(reference_chunk)
         self.metadata = {**self.metadata, "autoreset_mode": autoreset_mode}
         self.single_observation_space = self.template.observation_space
@@ -109,7 +131,7 @@ class DEAActuatorVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
 
         n, base = self.num_envs, self.template.base_config
-        self.tasks: list[Trajectory] = [self.template.task] * n
+        self.tasks: list[Trajectory] = [t.task for t in self.templates]
         self.rngs: list[np.random.Generator | None] = [None] * n
         self.plant = Plant(base.batch(n))  # its sensor is read by _step_result, with each sub-env's noise
         self._resolution = float(base.sensor.resolution)
@@ -215,6 +237,8 @@ class DEAActuatorVectorEnv(VectorEnv):
             squared_errors=self.episodes.squared_errors,
             action=self.episodes.action,
             window=self.references.window,
+            max_steps=self.max_steps,
+            horizon=self._horizon,
             obs=np.empty((n, self.single_observation_space.shape[0]), dtype=np.float32),
             reward=np.empty(n),
             x_ref=np.empty(n),
@@ -222,7 +246,7 @@ class DEAActuatorVectorEnv(VectorEnv):
             truncated=np.empty(n, dtype=bool),
         )
         stride, columns = self.references.layout
-        period = (self._resolution, self.references.phase, stride, columns, self.max_episode_steps, self._horizon)
+        period = (self._resolution, self.references.phase, stride, columns)
         if ENABLED:
             shares = batch_shares(n)
             if shares > 1:
@@ -242,7 +266,7 @@ class DEAActuatorVectorEnv(VectorEnv):
                 self.rngs[i], _ = seeding.np_random(seed)
             else:
                 self.noise.rewind(i, self.rngs[i])
-            drawn, self.tasks[i] = self.template.draw_episode(self.rngs[i])
+            drawn, self.tasks[i] = self.templates[i].draw_episode(self.rngs[i])
             factors.append(drawn)
             self.references.begin(i, self.tasks[i])
             self.noise.begin(i)
@@ -267,7 +291,7 @@ class DEAActuatorVectorEnv(VectorEnv):
             new = np.flatnonzero(active)
         elif new.size:
             refs.fill(new, refs.phase, self.tasks, self._k)
-        self.noise.draw(new, refs.phase, self.rngs, self.max_episode_steps + 1 - self._k[new])
+        self.noise.draw(new, refs.phase, self.rngs, self.max_steps[new] + 1 - self._k[new])
 
     def _info(self, x_ref: np.ndarray) -> dict[str, Any]:
         plant = self.plant
@@ -325,6 +349,11 @@ class _StepArrays(NamedTuple):
     """The previous action (updated to this one)."""
     window: np.ndarray
     """The reference windows, m."""
+    max_steps: np.ndarray
+    """The time limits, periods: a longer episode is truncated."""
+    horizon: np.ndarray
+    """The ``N`` of a failure's cost (:func:`core.reward`): the periods of the reference, or the
+    time limit if it is longer."""
     obs: np.ndarray
     """Out: the observations."""
     reward: np.ndarray
@@ -338,14 +367,14 @@ class _StepArrays(NamedTuple):
 
 
 @jitable(inline=True)  # not inlined, each call would pass (and count references to) every array
-def _step_result(i, m: _StepArrays, resolution, phase, stride, columns, max_steps, horizon) -> None:
+def _step_result(i, m: _StepArrays, resolution, phase, stride, columns) -> None:
     """Sub-env ``i`` (an index, or an array of them) after the plant's period, as the scalar env
     computes it: the sensor's reading, the measured displacements, the reward, the flags and the
     observation. A sub-env that began an episode (``m.new``) shows its first reading, reward 0 and
     both flags false; one that had failed (not ``m.alive``) holds its readings. Its references
     are in row ``(phase - lag) * stride`` of the windows, laid out as ``(stride, columns)`` say
-    (:func:`reference_layout`). ``max_steps`` truncates the episode; a failure costs the periods
-    left of ``horizon`` (:func:`core.reward`)."""
+    (:func:`reference_layout`). ``m.max_steps`` truncates the episode; a failure costs the periods
+    left of ``m.horizon`` (:func:`core.reward`)."""
     new = m.new[i]
     moved = select(new, False, m.alive[i])
     z = m.normals[clip(m.noise_start[i] + m.noise_used[i], 0, m.normals.shape[0] - 1), i]
@@ -356,11 +385,11 @@ def _step_result(i, m: _StepArrays, resolution, phase, stride, columns, max_step
     m.x_ref[i] = x_ref
     row = EpisodeRow(m.x_meas[i], m.x_meas_prev[i], m.squared_errors[i], m.action[i])
     failed = m.alive[i] & (m.codes[i] > 0)
-    m.reward[i] = select(new, 0.0, core.reward(m.x[i], x_ref, m.a[i], row.action, failed, m.elapsed[i], horizon))
+    m.reward[i] = select(new, 0.0, core.reward(m.x[i], x_ref, m.a[i], row.action, failed, m.elapsed[i], m.horizon[i]))
     row = core.chosen(new, core.initial(now), core.transition(row, moved, now, m.x[i], x_ref, m.a[i]))
     m.x_meas[i], m.x_meas_prev[i], m.squared_errors[i], m.action[i] = row
     m.terminated[i] = select(new, False, core.terminated(m.codes[i]))
-    m.truncated[i] = select(new, False, m.elapsed[i] >= max_steps)
+    m.truncated[i] = select(new, False, m.elapsed[i] >= m.max_steps[i])
     refs = _REFERENCE_ZEROS
     for j in range(len(refs)):
         refs = replaced(refs, j, scaled(m.window[t + columns[j], i]))
@@ -378,13 +407,11 @@ if ENABLED:
         phase: int,
         stride: int,
         columns: np.ndarray,
-        max_steps: int,
-        horizon: int,
         lo: int,
         hi: int,
     ) -> None:
         for i in range(lo, hi):
-            _step_result(i, m, resolution, phase, stride, columns, max_steps, horizon)
+            _step_result(i, m, resolution, phase, stride, columns)
 
     @kernel(parallel=True)
     def _step_results(
@@ -393,8 +420,6 @@ if ENABLED:
         phase: int,
         stride: int,
         columns: np.ndarray,
-        max_steps: int,
-        horizon: int,
         shares: int,
     ) -> None:
         """:func:`_step_result` of every sub-env, compiled: ``shares`` contiguous shares of them, one
@@ -402,7 +427,7 @@ if ENABLED:
         n = len(m.x)
         for k in numba.prange(shares):
             lo, hi = k * n // shares, (k + 1) * n // shares
-            _step_share(m, resolution, phase, stride, columns, max_steps, horizon, lo, hi)
+            _step_share(m, resolution, phase, stride, columns, lo, hi)
 
 
 def make_dea_actuator_vector(num_envs: int = 1, **kwargs: Any) -> DEAActuatorVectorEnv:

@@ -10,7 +10,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from dea_gym.hardware import DAC, Amplifier, Sensor
-from dea_gym.physics.params import PAPER, MembraneParams, check_range
+from dea_gym.physics.params import PAPER, MembraneParams, check_range, replace_unchecked
 from dea_gym.plant.disturbance import Disturbance
 
 
@@ -51,7 +51,8 @@ class PlantConfig:
         """``n`` copies of this plant as one batch configuration (its mass an array of ``n``; a
         :class:`dea_gym.plant.Plant` broadcasts every other field to it and can then give each member
         parameters of its own, :meth:`dea_gym.plant.Plant.set_members`)."""
-        return replace(self, membrane=self.membrane.replace(M=np.full(n, self.membrane.M, dtype=np.float64)))
+        mass = np.full(n, self.membrane.M, dtype=np.float64)  # this plant's mass, valid: no checks again
+        return replace(self, membrane=replace_unchecked(self.membrane, M=mass))
 
     @property
     def batch_shape(self) -> tuple[int, ...]:

@@ -310,6 +310,23 @@ if ENABLED:
             )  # fmt: skip
             _step_members(b, np.uint64(k * n // shares), np.uint64((k + 1) * n // shares))
 
+    @kernel(error_model="numpy", nogil=True)
+    def run_batch(b: BatchStep, commands: np.ndarray, xs: np.ndarray, vs: np.ndarray) -> None:
+        """:func:`step_batch` for each row of ``commands`` (C-contiguous, ``(periods, batch)``) in
+        one compiled loop on this thread (:func:`_step_members` of every member, one row a period),
+        row ``k`` of ``xs`` and ``vs`` (the same shape) taking the displacements and amplifier
+        outputs after period ``k``; ``b.x`` is not written. The same numbers as a loop of
+        :func:`step_batch`."""
+        n, head = np.uint64(b.state.shape[1]), b.head
+        for k in range(commands.shape[0]):
+            step = BatchStep(
+                b.state, b.voltage, b.codes, commands[k], b.decays, b.end_decay, b.membranes, b.rig, b.h, b.load,
+                b.zeros, b.past, head, xs[k], b.drives, b.new,
+            )  # fmt: skip
+            _step_members(step, np.uint64(0), n)
+            vs[k] = b.voltage
+            head = (head + 1) % b.past.shape[0]
+
     def step_batch(b: BatchStep) -> None:
         """One period of every member of a batch, in place: :func:`_step_shares` on
         :func:`~dea_gym.physics.jit.batch_shares` threads, or :func:`_step_members` on this one."""

@@ -249,30 +249,33 @@ class Plant:
         self._x = self._past[self._head] = self._displacement()
         self._head = (self._head + 1) % len(self._past)
 
+    def _batch_step(self, command: np.ndarray, x: np.ndarray, dt: float) -> period.BatchStep:
+        """The :class:`period.BatchStep` of a period ``dt`` of this batch demanding ``command``,
+        the new displacements going to ``x``."""
+        decays, end_decay, _, rig_values = self._period(dt)
+        return period.BatchStep(
+            state=self.state,
+            voltage=self.voltage,
+            codes=self.failure_code,
+            command=command,
+            decays=decays,
+            end_decay=end_decay,
+            membranes=self.packed,
+            rig=rig_values,
+            h=dt / self.config.substeps,
+            load=self._load,
+            zeros=self._zeros,
+            past=self._past,
+            head=self._head,
+            x=x,
+            drives=self._drives,
+            new=self._next,
+        )
+
     def _step_batch_compiled(self, command, dt: float) -> None:
         n = self.batch_shape[0]
-        decays, end_decay, _, rig_values = self._period(dt)
         x = self._x = np.empty(n)  # a new array: the last step's may still be read
-        period.step_batch(
-            period.BatchStep(
-                state=self.state,
-                voltage=self.voltage,
-                codes=self.failure_code,
-                command=_members(command, n),
-                decays=decays,
-                end_decay=end_decay,
-                membranes=self.packed,
-                rig=rig_values,
-                h=dt / self.config.substeps,
-                load=self._load,
-                zeros=self._zeros,
-                past=self._past,
-                head=self._head,
-                x=x,
-                drives=self._drives,
-                new=self._next,
-            )
-        )
+        period.step_batch(self._batch_step(_members(command, n), x, dt))
         self._head = (self._head + 1) % len(self._past)
 
     def _step_batch_python(self, command, dt: float) -> None:
@@ -289,6 +292,38 @@ class Plant:
         x = self._x = self._displacement()
         self._past[self._head] = x
         self._head = (self._head + 1) % len(self._past)
+
+    def runs_compiled(self) -> bool:
+        """Whether :meth:`run` takes one compiled loop: a batch, compiled, without a disturbance,
+        too small to share out over threads."""
+        return (
+            self._compiled
+            and len(self.batch_shape) == 1
+            and self.disturbance is None
+            and jit.batch_shares(self.batch_shape[0]) == 1
+        )
+
+    def run(self, commands, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`step` a batch once for each row of ``commands`` (V, shape ``(periods, batch)``);
+        return its true displacements (m) and the amplifier's outputs (V) after each period, each of
+        that shape. Where :meth:`runs_compiled`, in one compiled loop (:func:`period.run_batch`),
+        with the numbers of the loop of steps."""
+        commands = np.ascontiguousarray(commands, dtype=float)
+        n = self.batch_shape[0] if len(self.batch_shape) == 1 else 0
+        if commands.ndim != 2 or commands.shape[1] != n:
+            raise ValueError(f"Plant.run: commands must have shape (periods, {n}); got {commands.shape}")
+        xs, vs = np.empty_like(commands), np.empty_like(commands)
+        if not self.runs_compiled() or not len(commands):
+            for k, u in enumerate(commands):
+                self.step(u, dt)
+                xs[k], vs[k] = self.x, self.voltage
+            return xs, vs
+        self._dt = dt
+        period.run_batch(self._batch_step(commands[0], xs[0], dt), commands, xs, vs)
+        self._head = (self._head + len(commands)) % len(self._past)
+        self.elapsed += len(commands)
+        self._x = xs[-1].copy()
+        return xs, vs
 
     @property
     def delayed(self):
@@ -324,9 +359,27 @@ class Response:
 def run_open_loop(config: PlantConfig, voltages, dt: float, rng: np.random.Generator | int = 0) -> Response:
     """Demand one voltage per period of ``dt`` from a fresh plant at rest, open loop, and record it.
 
-    A failed plant (e.g. breakdown) holds its last state for the rest of the record.
+    A failed plant (e.g. breakdown) holds its last state for the rest of the record. Where
+    :meth:`Plant.runs_compiled` (one plant is run as a batch of one), the periods run in one
+    compiled loop and the sensor reads the record afterwards, drawing its noise in the order a
+    reading per period draws it: the numbers of the loop of steps and readings, which runs otherwise
+    (and where a member failed: a failed plant's sensor holds its delay line, a batch's moves on).
     """
-    plant = Plant(config, rng=np.random.default_rng(rng) if isinstance(rng, int) else rng)
+    rng = np.random.default_rng(rng) if isinstance(rng, int) else rng
+    one = not config.batch_shape
+    plant = Plant(config.batch(1) if one else config, rng=rng)
+    if plant.runs_compiled() and len(voltages):
+        rest = plant.x
+        commands = np.asarray(voltages, dtype=float).reshape(len(voltages), -1)
+        x, v = plant.run(np.broadcast_to(commands, (len(commands), plant.batch_shape[0])), dt)
+        if not np.any(plant.failure_code):
+            latency = config.sensor.latency
+            delayed = np.concatenate([np.broadcast_to(rest, (latency, len(rest))), x])[: len(x)]
+            x_meas = sensor_reading(delayed, rng, plant.sensor_noise, config.sensor.resolution, plant.sensor_offset)
+            if one:
+                x, x_meas, v = x[:, 0], x_meas[:, 0], v[:, 0]
+            return Response(t=(np.arange(len(voltages)) + 1) * dt, x=x, x_meas=x_meas, voltage=v)
+    plant = Plant(config, rng=rng)
     shape = (len(voltages), *plant.batch_shape)
     x, x_meas, v = np.empty(shape), np.empty(shape), np.empty(shape)
     for k, u in enumerate(voltages):
