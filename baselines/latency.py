@@ -28,8 +28,8 @@ from scipy.optimize import least_squares
 from dea_gym.agents import AgentContext
 from dea_gym.hardware import Amplifier
 from dea_gym.physics import model
-from dea_gym.physics.params import replace_unchecked
-from dea_gym.plant import PlantConfig, run_open_loop
+from dea_gym.physics.params import MembraneParams, replace_unchecked
+from dea_gym.plant import Plant, PlantConfig, run_open_loop
 
 STEP_TARGET = 300e-6
 """Displacement whose static voltage (paper model) the step demands, m (6.3 kV: the first peak,
@@ -73,21 +73,88 @@ class StepFit:
     """Mean squared residual of the fit, m^2."""
 
 
+DIFF_STEP = 1e-3
+"""Relative step of the fit's finite-difference Jacobian (``least_squares``' ``diff_step``)."""
+
+
 def fit_onset(context: AgentContext, volts: np.ndarray, reading: np.ndarray, latency: int) -> StepFit:
     """The lagged-amplifier model fitted to ``reading`` taken ``latency`` periods late (module doc)."""
     p = context.model
     start = np.log([p.M, p.c, p.mu, START_BANDWIDTH])
     factors = np.log(np.array(list(FIT_BOUNDS.values())))
-
-    def residual(theta: np.ndarray) -> np.ndarray:
-        mass, damping, mu, bandwidth = np.exp(theta)
-        membrane = replace_unchecked(p, M=mass, c=damping, mu=mu)  # within FIT_BOUNDS of the paper's: valid
-        config = PlantConfig(membrane=membrane, amplifier=Amplifier(bandwidth=bandwidth))
-        x = run_open_loop(config, volts[: len(volts) - latency], context.dt).x
-        return (np.concatenate([np.zeros(latency), x]) - reading) / STEP_TARGET
-
-    fit = least_squares(residual, start, bounds=(start + factors[:, 0], start + factors[:, 1]), diff_step=1e-3)
+    low, high = start + factors[:, 0], start + factors[:, 1]
+    residual = StepResidual(p, volts[: len(volts) - latency], reading, latency, context.dt, low, high)
+    fit = least_squares(residual, start, bounds=(low, high), diff_step=DIFF_STEP)
     return StepFit(latency, float(np.exp(fit.x[3])), float(np.mean(fit.fun**2)) * STEP_TARGET**2)
+
+
+class StepResidual:
+    """The residual of :func:`fit_onset` at log-parameters ``theta`` (mass, damping, modulus,
+    bandwidth): the model's response to ``volts``, ``latency`` periods late, less ``reading``, in
+    units of the step.
+
+    At each new ``theta`` it also simulates the points ``least_squares`` asks for next, those of
+    its finite-difference Jacobian (``theta`` with one entry moved by :data:`DIFF_STEP` of itself,
+    away from a bound it would cross), as one batch of plants, and answers them from that batch.
+    Each member of a batch is the plant of one point, so every answer is the one-point
+    simulation's, bit for bit; a point it did not foresee (or a batch in which a plant failed) is
+    simulated on its own."""
+
+    def __init__(
+        self, p: MembraneParams, volts: np.ndarray, reading: np.ndarray, latency: int, dt: float,
+        low: np.ndarray, high: np.ndarray,
+    ) -> None:  # fmt: skip
+        self.p, self.volts, self.reading, self.latency, self.dt = p, volts, reading, latency, dt
+        self.low, self.high = low, high
+        self._answers: dict[bytes, np.ndarray] = {}
+        self.batches = 0
+        """Batches simulated (a point and its Jacobian's)."""
+
+    def __call__(self, theta: np.ndarray) -> np.ndarray:
+        answer = self._answers.get(np.asarray(theta, dtype=float).tobytes())
+        if answer is not None:
+            return answer
+        points = [np.array(theta, dtype=float), *self._jacobian_points(np.array(theta, dtype=float))]
+        values = [np.exp(point) for point in points]  # one point at a time, as a one-point simulation takes them
+        x = self._simulate(values)
+        if x is None:
+            return self._residual(run_open_loop(self._config(*values[0]), self.volts, self.dt).x)
+        self._answers = {point.tobytes(): self._residual(x[:, i]) for i, point in enumerate(points)}
+        self.batches += 1
+        return self._answers[points[0].tobytes()]
+
+    def _jacobian_points(self, theta: np.ndarray) -> list[np.ndarray]:
+        """``theta`` with each entry moved as ``least_squares``' 2-point Jacobian moves it (SciPy's
+        ``_numdiff``: a relative step, its sign flipped where it would leave the bounds)."""
+        sign = np.where(theta >= 0.0, 1.0, -1.0)
+        h = DIFF_STEP * sign * np.abs(theta)
+        h = np.where((theta + h) - theta == 0.0, np.finfo(float).eps ** 0.5 * sign * np.maximum(1.0, np.abs(theta)), h)
+        h = np.where((theta + h < self.low) | (theta + h > self.high), -h, h)
+        points = []
+        for i in range(len(theta)):
+            point = theta.copy()
+            point[i] = theta[i] + h[i]
+            points.append(point)
+        return points
+
+    def _config(self, mass, damping, mu, bandwidth) -> PlantConfig:
+        membrane = replace_unchecked(self.p, M=mass, c=damping, mu=mu)  # within FIT_BOUNDS of the paper's: valid
+        return PlantConfig(membrane=membrane, amplifier=Amplifier(bandwidth=bandwidth))
+
+    def _simulate(self, values: list[np.ndarray]) -> np.ndarray | None:
+        """The true displacement of each point's plant (a column each), from one batch, or ``None``
+        if a plant failed or the batch does not run in one compiled loop."""
+        mass, damping, mu, bandwidth = (np.array(v) for v in zip(*values, strict=True))
+        membrane = replace_unchecked(self.p, M=mass, c=damping, mu=mu)
+        config = PlantConfig(membrane=membrane, amplifier=replace_unchecked(Amplifier(), bandwidth=bandwidth))
+        plant = Plant(config)
+        if not plant.runs_compiled():
+            return None
+        x, _ = plant.run(np.broadcast_to(self.volts[:, None], (len(self.volts), len(values))), self.dt)
+        return None if np.any(plant.failure_code) else x
+
+    def _residual(self, x: np.ndarray) -> np.ndarray:
+        return (np.concatenate([np.zeros(self.latency), x]) - self.reading) / STEP_TARGET
 
 
 def identify_step(context: AgentContext) -> StepFit:

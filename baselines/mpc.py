@@ -51,12 +51,12 @@ def box_qp(h: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray, iterati
     """``argmin 0.5 z'Hz + g'z`` over ``lo <= z <= hi`` by projected gradient from the clipped
     unconstrained optimum (``H`` symmetric positive definite)."""
     z = np.linalg.solve(h, -g)
-    if np.all((z >= lo) & (z <= hi)):
+    if ((z >= lo) & (z <= hi)).all():  # the array methods: np.all and np.clip's numbers, without their wrappers
         return z
     step = 1.0 / np.linalg.eigvalsh(h)[-1]
-    z = np.clip(z, lo, hi)
+    z = z.clip(lo, hi)
     for _ in range(iterations):
-        z = np.clip(z - step * (h @ z + g), lo, hi)
+        z = (z - step * (h @ z + g)).clip(lo, hi)
     return z
 
 
@@ -160,7 +160,7 @@ class MPC(Agent):
         hi = self._top[window] - self._w_nom[window] + d
         g = self._gamma.T @ (self._phi @ now[: self._order])
         z = box_qp(self._h, g, lo, hi, self.iterations)
-        if not np.all((z > lo) & (z < hi)):
+        if not ((z > lo) & (z < hi)).all():
             self.stats["constrained"] += 1
         dw = z[0] - d
         self._pending.append(dw)

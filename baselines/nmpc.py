@@ -328,9 +328,9 @@ class NMPC(Agent):
         self._z_past[:] = corrected
         lo, hi = -self._guess, self._top - self._guess
         step = box_qp(hessian.reshape(horizon, horizon), gradient, lo, hi, self.iterations)
-        if not np.all((step > lo) & (step < hi)):
+        if not ((step > lo) & (step < hi)).all():
             self.stats["constrained"] += 1
-        w = np.clip(self._guess + step, 0.0, self._top)
+        w = (self._guess + step).clip(0.0, self._top)
         self._applied[:-1] = self._applied[1:]
         self._applied[-1] = w[0]
         self._guess[:-1] = w[1:]

@@ -142,11 +142,11 @@ def run_episodes(
     plant: str | PlantConfig = "nominal",
     dt: float = 1e-3,
     seeds: Sequence[int] = (0,),
-    randomize: RandomizeArg = False,
+    randomize: RandomizeArg | Sequence[RandomizeArg] = False,
 ) -> list[Episode]:
     """Run the ``len(seeds)`` episodes of ``batch`` (:class:`dea_gym.agents.batch.AgentBatch`) on
-    ``task`` (one for all, or a list of one per episode) and ``plant`` together, episode ``i``
-    reset with ``seeds[i]``, and return them as :func:`run_episode` would one by one: the same
+    ``task`` and ``randomize`` (each one for all, or a list of one per episode) and ``plant``
+    together, episode ``i`` reset with ``seeds[i]``, and return them as :func:`run_episode` would one by one: the same
     numbers, from one vector env (:class:`dea_gym.envs.vector.DEAActuatorVectorEnv`, whose sub-envs
     are the scalar env's, each on its task) stepped once per control period for all until the
     last ends, with one call of the batch. Each episode's context is made as :func:`run_episode`
@@ -160,14 +160,17 @@ def run_episodes(
     tasks = list(task) if isinstance(task, (list, tuple)) else [task] * n
     if len(tasks) != n:
         raise ValueError(f"task must be one task or a list of {n}, one per seed; got {len(tasks)}")
+    randomizes = list(randomize) if isinstance(randomize, (list, tuple)) else [randomize] * n
+    if len(randomizes) != n:
+        raise ValueError(f"randomize must be one value or a list of {n}, one per seed; got {len(randomizes)}")
     if any(isinstance(t, str) and t == "train" for t in tasks):
         raise ValueError("run_episodes plays one reference: task must be a task's name or a Trajectory, not 'train'")
     envs = DEAActuatorVectorEnv(
-        n, autoreset_mode=AutoresetMode.DISABLED, tasks=tasks, plant=plant, dt=dt, randomize=randomize
+        n, autoreset_mode=AutoresetMode.DISABLED, tasks=tasks, plant=plant, dt=dt, randomizes=randomizes
     )
     contexts = []
-    for task_i, seed in zip(tasks, seeds, strict=True):  # each episode's plant instance, as run_episode's env draws it
-        env = DEAActuatorEnv(task=task_i, plant=plant, dt=dt, randomize=randomize)
+    for task_i, randomize_i, seed in zip(tasks, randomizes, seeds, strict=True):  # as run_episode's env draws it
+        env = DEAActuatorEnv(task=task_i, plant=plant, dt=dt, randomize=randomize_i)
         env.reset(seed=seed)
         contexts.append(_context(env, plant, seed))
     obs, info = envs.reset(seed=list(seeds))

@@ -25,14 +25,15 @@ def same_metrics(a: dict, b: dict) -> bool:
 
 
 def assert_batched_equals_one_by_one(
-    agent: str, task: str | list[str], profile: str, seeds: list[int], randomize: bool
+    agent: str, task: str | list[str], profile: str, seeds: list[int], randomize: bool | list[bool]
 ) -> list:
-    """``task`` one for all the episodes, or one per seed."""
+    """``task`` and ``randomize`` each one for all the episodes, or one per seed."""
     _, batch = agent_batch(lambda: make_agent(agent), len(seeds))
     together = run_episodes(batch, task, plant=profile, seeds=seeds, randomize=randomize)
     tasks = task if isinstance(task, list) else [task] * len(seeds)
-    for task_i, seed, episode in zip(tasks, seeds, together, strict=True):
-        alone = run_episode(make_agent(agent), task_i, plant=profile, seed=seed, randomize=randomize)
+    randomizes = randomize if isinstance(randomize, list) else [randomize] * len(seeds)
+    for task_i, randomize_i, seed, episode in zip(tasks, randomizes, seeds, together, strict=True):
+        alone = run_episode(make_agent(agent), task_i, plant=profile, seed=seed, randomize=randomize_i)
         assert same_metrics(alone.metrics, episode.metrics), (agent, task, profile, seed)
         assert alone.failure == episode.failure
         for name in SERIES:
@@ -55,6 +56,19 @@ def test_episodes_on_tasks_of_different_lengths_play_together_each_to_its_own_en
         "feedforward", ["sine-5hz", "stair", "triangle-1"], "twin", [10001, 10002, 10003], randomize=True
     )
     assert len({len(e.t) for e in episodes}) == 3
+
+
+@pytest.mark.parametrize("agent", ["pid", "residual-ppo@seed0"])
+def test_the_calibrated_plant_and_randomised_ones_play_together(agent):
+    """Two episodes of the calibrated instance (seeds 10000 and 20000: the same plant, each its own
+    noise) between randomised plants in one batch, each its one-episode numbers."""
+    if "@" in agent:
+        pytest.importorskip("torch")
+    seeds, randomize = [10000, 10001, 20000, 10002], [False, True, False, True]
+    episodes = assert_batched_equals_one_by_one(
+        agent, ["stair", "sine-5hz", "stair", "stair"], "twin", seeds, randomize
+    )
+    assert episodes[0].metrics["e_rms"] != episodes[2].metrics["e_rms"]
 
 
 @pytest.mark.parametrize("agent", ["residual-ppo@seed0", "td3@seed1"])
@@ -83,14 +97,15 @@ def test_a_batch_plays_one_reference():
         run_episodes(batch, "train", plant="twin", seeds=[1, 2])
 
 
-def test_the_benchmark_groups_cells_of_one_agent_profile_and_kind_of_plant():
+def test_the_benchmark_groups_cells_of_one_agent_and_profile():
     spec = BenchmarkSpec(
         agents=("feedforward", "pid"), tasks=("sine-5hz", "stair"), plants=3, profiles=("twin", "twin-creep")
     )
     groups = cell_groups(spec.cells())
     assert sorted(c.key for g in groups for c in g) == sorted(c.key for c in spec.cells())  # every cell once
-    assert len(groups) == 2 * 2 * 2  # agents x profiles x (calibrated, randomised)
+    assert len(groups) == 2 * 2  # agents x profiles
     for group in groups:
-        assert len({(c.agent, c.profile, c.dt, c.randomize) for c in group}) == 1
+        assert len({(c.agent, c.profile, c.dt) for c in group}) == 1
         assert {c.task for c in group} == {"sine-5hz", "stair"}
-    assert sorted(len(g) for g in groups) == [2] * 4 + [6] * 4
+        assert {c.randomize for c in group} == {False, True}
+    assert [len(g) for g in groups] == [8] * 4

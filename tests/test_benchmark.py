@@ -103,7 +103,7 @@ def test_ray_gives_the_same_numbers_as_serial(reference, tmp_path):
     assert _numbers(_run(tmp_path, "ray")) == _numbers(reference[1])
 
 
-def _cli_args(out: Path, plants: int, executor: str = "serial") -> list[str]:
+def _cli_args(out: Path, plants: int, executor: str = "serial", profiles: str = SPEC.profiles[0]) -> list[str]:
     return [
         "benchmark",
         "--agents",
@@ -115,7 +115,7 @@ def _cli_args(out: Path, plants: int, executor: str = "serial") -> list[str]:
         "--realisations",
         "1",
         "--plant",
-        SPEC.profiles[0],
+        profiles,
         "--executor",
         executor,
         "--workers",
@@ -138,12 +138,18 @@ def _leaderboard_numbers(out: Path) -> tuple[dict, list[str]]:
 
 
 @pytest.mark.slow
-def test_a_killed_run_resumes_to_the_same_leaderboard(reference, tmp_path, capsys):
-    killed = tmp_path / "killed"
+def test_a_killed_run_resumes_to_the_same_leaderboard(tmp_path, capsys):
+    killed, whole = tmp_path / "killed", tmp_path / "whole"
     source = source_fingerprint()
-    # the default executor, a process pool: its workers share the session and die with it
+    profiles = "twin,twin-offset"  # two groups of cells (one a profile): the first is written before the second
+    cells = 2 * (PLANTS + 1)
+    assert cli.main(_cli_args(whole, PLANTS, profiles=profiles)) == 0  # the uninterrupted run
+    # the default executor, a process pool (one worker, so the groups finish one after the other): its
+    # workers share the session and die with it
+    args = _cli_args(killed, PLANTS, "process", profiles)
+    args[args.index("--workers") + 1] = "1"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "dea_gym.cli", *_cli_args(killed, PLANTS, "process")],
+        [sys.executable, "-m", "dea_gym.cli", *args],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
         start_new_session=True,
@@ -155,19 +161,19 @@ def test_a_killed_run_resumes_to_the_same_leaderboard(reference, tmp_path, capsy
     # keeps the lock and does no more cells while the check below runs, so the kill lands mid-run
     os.killpg(proc.pid, signal.SIGSTOP)
     # a second run on the folder, while the first one holds it, is refused and names the holder
-    assert cli.main(_cli_args(killed, PLANTS)) == 1
+    assert cli.main(_cli_args(killed, PLANTS, profiles=profiles)) == 1
     assert f"is in use by another dea-gym benchmark run (pid {proc.pid} " in capsys.readouterr().err
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     done_at_kill = len(list((killed / "cells").glob("*.json")))
-    assert 1 <= done_at_kill < PLANTS + 1, f"the kill must land mid-run; {done_at_kill} cells were done"
+    assert 1 <= done_at_kill < cells, f"the kill must land mid-run; {done_at_kill} cells were done"
     assert not (killed / "leaderboard.json").exists()
 
-    assert cli.main(_cli_args(killed, PLANTS)) == 0  # takes the lock the killed run held, computes the rest
-    if source_fingerprint() != source or json.loads((reference[0] / "manifest.json").read_text())["source"] != source:
+    assert cli.main(_cli_args(killed, PLANTS, profiles=profiles)) == 0  # takes the lock the killed run held
+    if source_fingerprint() != source or json.loads((whole / "manifest.json").read_text())["source"] != source:
         pytest.skip("the source changed during the test (others are editing this work tree)")
-    assert f"resuming: {done_at_kill} of {PLANTS + 1}" in capsys.readouterr().err
-    assert _leaderboard_numbers(killed) == _leaderboard_numbers(reference[0])  # the uninterrupted run
+    assert f"resuming: {done_at_kill} of {cells}" in capsys.readouterr().err
+    assert _leaderboard_numbers(killed) == _leaderboard_numbers(whole)
 
 
 def test_corrupt_cell_files_are_reported_and_recomputed(tmp_path):

@@ -177,6 +177,49 @@ def test_latency_is_told_from_an_amplifier_lag(bandwidth):
         assert fit.bandwidth == pytest.approx(bandwidth, rel=0.1)
 
 
+def test_step_fit_batches_its_jacobian_and_gets_the_one_point_fits_bit_for_bit():
+    """The step fit's residual answers the Jacobian's points from one batch of plants; the fit
+    (each candidate latency's parameters and residual) is the one of a residual that simulates
+    each point on its own (``run_open_loop`` of one plant), bit for bit, with at most a third of
+    the simulations."""
+    from scipy.optimize import least_squares
+
+    from baselines.latency import DIFF_STEP, FIT_BOUNDS, START_BANDWIDTH, STEP_TARGET, StepResidual, tared
+    from dea_gym.agents import AgentContext
+    from dea_gym.hardware import Amplifier
+    from dea_gym.physics import model
+    from dea_gym.plant import run_open_loop
+
+    plant = PlantConfig(
+        membrane=PAPER.replace(M=1.2 * PAPER.M),
+        amplifier=Amplifier(bandwidth=150.0),
+        sensor=Sensor(noise=2.5 * UM, latency=2),
+    )
+    context = AgentContext.for_plant(plant, dt=1e-3, seed=3)
+    volts = np.full(round(STEP_DURATION / context.dt), float(model.static_voltage(STEP_TARGET, PAPER)))
+    reading = np.mean([tared(context, volts) for _ in range(STEP_REPEATS)], axis=0)
+    start = np.log([PAPER.M, PAPER.c, PAPER.mu, START_BANDWIDTH])
+    factors = np.log(np.array(list(FIT_BOUNDS.values())))
+    low, high = start + factors[:, 0], start + factors[:, 1]
+    for latency in (0, 2, 4):
+        one_by_one = []
+
+        def simulated(theta, latency=latency, one_by_one=one_by_one):
+            one_by_one.append(1)
+            mass, damping, mu, bandwidth = np.exp(theta)
+            config = PlantConfig(
+                membrane=PAPER.replace(M=mass, c=damping, mu=mu), amplifier=Amplifier(bandwidth=bandwidth)
+            )
+            x = run_open_loop(config, volts[: len(volts) - latency], context.dt).x
+            return (np.concatenate([np.zeros(latency), x]) - reading) / STEP_TARGET
+
+        batched = StepResidual(PAPER, volts[: len(volts) - latency], reading, latency, context.dt, low, high)
+        expected = least_squares(simulated, start, bounds=(low, high), diff_step=DIFF_STEP)
+        got = least_squares(batched, start, bounds=(low, high), diff_step=DIFF_STEP)
+        assert np.array_equal(got.x, expected.x) and np.array_equal(got.fun, expected.fun)
+        assert expected.nfev > 0 and batched.batches <= len(one_by_one) / 3
+
+
 def test_lag_inverse_gives_the_wanted_mean_square_through_the_lag():
     """Through a first-order lag (integrated finely with the amplifier's own ``lagged``), each
     period's mean squared output is the one asked for, except where even 0 V leaves more."""

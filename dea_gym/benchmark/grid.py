@@ -314,11 +314,11 @@ Group = tuple[Cell, ...]
 
 def cell_groups(cells: Iterable[Cell]) -> list[Group]:
     """``cells`` in the groups that play together, in lockstep (:func:`run_group`): those of one
-    agent, profile, control period and seed set, each on its task, the calibrated plant's apart from the
-    randomised ones (a vector env randomises all its plants or none), in the order of ``cells``."""
+    agent, profile, control period and seed set, each on its task and plant (calibrated or
+    randomised), in the order of ``cells``."""
     groups: dict[tuple[Any, ...], list[Cell]] = {}
     for cell in cells:
-        groups.setdefault((cell.agent, cell.profile, cell.dt, cell.split, cell.randomize), []).append(cell)
+        groups.setdefault((cell.agent, cell.profile, cell.dt, cell.split), []).append(cell)
     return [tuple(group) for group in groups.values()]
 
 
@@ -344,11 +344,12 @@ def run_group(group: Group, search_path: Sequence[str] = ()) -> list[dict[str, A
         agent, batch = agent_batch(partial(make_agent, first.agent), len(group))
         _single_thread_torch()
         seeds = [cell.seed for cell in group]
-        where = {"plant": first.profile, "dt": first.dt, "randomize": first.randomize}
+        where = {"plant": first.profile, "dt": first.dt}
         if len(group) == 1:  # one episode: the scalar env, whose step costs less than the vector env's for one
-            episodes = [run_episode(agent, first.task, seed=seeds[0], **where)]
+            episodes = [run_episode(agent, first.task, seed=seeds[0], randomize=first.randomize, **where)]
         else:
-            episodes = run_episodes(batch, [cell.task for cell in group], seeds=seeds, **where)
+            tasks, randomizes = [cell.task for cell in group], [cell.randomize for cell in group]
+            episodes = run_episodes(batch, tasks, seeds=seeds, randomize=randomizes, **where)
     except Exception as e:
         keys = ", ".join(cell.key for cell in group)
         raise CellFailed(f"cells {keys} ({first.describe()}, ...) failed: {type(e).__name__}: {e}") from e

@@ -49,7 +49,7 @@ from dea_gym.envs.dea_actuator import REFERENCE_OFFSETS, DEAActuatorEnv, action_
 from dea_gym.envs.vector_buffers import NoiseBuffer, ReferenceWindows
 from dea_gym.hardware import reading
 from dea_gym.physics.jit import ENABLED, batch_shares, clip, jitable, kernel, numba, replaced, select
-from dea_gym.plant import Plant
+from dea_gym.plant import Plant, RandomizeArg
 from dea_gym.tasks import Trajectory
 
 VECTOR_REFERENCE_CHUNK = 512
@@ -59,12 +59,31 @@ _REFERENCE_ZEROS = (0.0,) * len(REFERENCE_OFFSETS)
 """A tuple of one zero per reference the observation reads (its length fixes the compiled loop's)."""
 
 
+def _check_per_sub_env(name: str, values: Any, single: str, num_envs: int, env_kwargs: Mapping[str, Any]) -> None:
+    """A ``ValueError`` unless ``values`` (the argument ``name``: one value per sub-env, or ``None``) is
+    a list of ``num_envs`` and the scalar env's argument ``single`` is not given beside it."""
+    if values is None:
+        return
+    if single in env_kwargs:
+        raise ValueError(f"give {single} (one for every sub-env) or {name} (one per sub-env), not both")
+    if isinstance(values, (str, bool, Mapping)) or len(values) != num_envs:
+        raise ValueError(f"{name} must be a list of {num_envs} values, one per sub-env; got {values!r:.80}")
+
+
+def _identity(value: Any) -> Any:
+    """What tells two sub-envs' ``task`` (or ``randomize``) apart: a name or flag by its value,
+    anything else (a trajectory, a dict of ranges) by the object."""
+    return value if isinstance(value, (str, bool, type(None))) else id(value)
+
+
 class DEAActuatorVectorEnv(VectorEnv):
     """``num_envs`` copies of ``DEAActuator-v0`` stepped together (see the module docstring).
 
     ``env_kwargs`` are the scalar env's arguments (``task``, ``plant``, ``dt``, ``randomize``);
     ``tasks``, instead of ``task``, gives each sub-env a task of its own (one per sub-env: each is
-    then the scalar env of its task, its time limit that task's); ``max_episode_steps`` overrides
+    then the scalar env of its task, its time limit that task's), and ``randomizes``, instead of
+    ``randomize``, each its own randomisation (one per sub-env, of one plant profile: a calibrated
+    instance beside randomised ones); ``max_episode_steps`` overrides
     the scalar env's time limit; ``reference_chunk`` is how many control periods of references and
     noise are computed at once per sub-env.
     """
@@ -78,6 +97,7 @@ class DEAActuatorVectorEnv(VectorEnv):
         reference_chunk: int = VECTOR_REFERENCE_CHUNK,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         tasks: Sequence[str | Trajectory] | None = None,
+        randomizes: Sequence[RandomizeArg] | None = None,
         **env_kwargs: Any,
     ) -> None:
         if not isinstance(num_envs, (int, np.integer)) or not 1 <= num_envs <= 10_000_000:
@@ -92,23 +112,21 @@ class DEAActuatorVectorEnv(VectorEnv):
             raise ValueError(f"autoreset_mode must be 'NextStep' or 'Disabled'; got {autoreset_mode!r}") from None
         if autoreset_mode == AutoresetMode.SAME_STEP:
             raise ValueError("autoreset_mode must be 'NextStep' or 'Disabled'; got SAME_STEP")
-        if tasks is not None:
-            if "task" in env_kwargs:
-                raise ValueError("give task (one for every sub-env) or tasks (one per sub-env), not both")
-            if isinstance(tasks, str) or len(tasks) != num_envs:
-                raise ValueError(f"tasks must be a list of {num_envs} tasks, one per sub-env; got {tasks!r:.80}")
-        made: dict[Any, DEAActuatorEnv] = {}
-
-        def scalar_env(task: str | Trajectory) -> DEAActuatorEnv:
-            key = task if isinstance(task, str) else id(task)
+        _check_per_sub_env("tasks", tasks, "task", num_envs, env_kwargs)
+        _check_per_sub_env("randomizes", randomizes, "randomize", num_envs, env_kwargs)
+        made: dict[tuple[Any, Any], DEAActuatorEnv] = {}
+        self.templates: list[DEAActuatorEnv] = []
+        """Each sub-env's scalar env (one per distinct task and randomisation): its episode draws and its time limit."""
+        for i in range(int(num_envs)):
+            kwargs = dict(env_kwargs)
+            if tasks is not None:
+                kwargs["task"] = tasks[i]
+            if randomizes is not None:
+                kwargs["randomize"] = randomizes[i]
+            key = (_identity(kwargs.get("task")), _identity(kwargs.get("randomize")))
             if key not in made:
-                made[key] = DEAActuatorEnv(**env_kwargs, task=task)
-            return made[key]
-
-        self.templates: list[DEAActuatorEnv] = (
-            [DEAActuatorEnv(**env_kwargs)] * int(num_envs) if tasks is None else [scalar_env(t) for t in tasks]
-        )
-        """Each sub-env's scalar env (one per distinct task): its episode draws and its time limit."""
+                made[key] = DEAActuatorEnv(**kwargs)
+            self.templates.append(made[key])
         self.template = self.templates[0]
         """A scalar env with the same arguments (the first sub-env's): its spaces, its constants."""
         self.num_envs = int(num_envs)
@@ -270,10 +288,16 @@ class DEAActuatorVectorEnv(VectorEnv):
             factors.append(drawn)
             self.references.begin(i, self.tasks[i])
             self.noise.begin(i)
-        randomization = self.template.randomization
-        if randomization is not None and factors:  # the plants of every row at once, a batch configuration
-            drawn = randomization.apply(self.template.base_config, np.array(factors).T, checked=False)  # as reset's
-            self.plant.set_members(rows, drawn)
+        by_randomization: dict[int, list[int]] = {}
+        for j, i in enumerate(rows):
+            if factors[j] is not None:
+                by_randomization.setdefault(id(self.templates[i].randomization), []).append(j)
+        for picked in by_randomization.values():  # the plants of every row at once, a batch configuration
+            template = self.templates[rows[picked[0]]]
+            drawn = template.randomization.apply(
+                template.base_config, np.array([factors[j] for j in picked]).T, checked=False
+            )  # as reset's
+            self.plant.set_members(rows[picked], drawn)
         mask = np.zeros(self.num_envs, dtype=bool)
         mask[rows] = True
         self.plant.reset_members(mask)
