@@ -44,6 +44,13 @@ def _relative(a, b) -> float:
     return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300)))
 
 
+def _scalar_kwargs(kwargs: dict, i: int) -> dict:
+    """Sub-env ``i``'s scalar env arguments: ``tasks`` and ``randomizes`` (one per sub-env) as its own."""
+    out = {k: v for k, v in kwargs.items() if k not in ("tasks", "randomizes")}
+    out |= {"task": kwargs["tasks"][i]} if "tasks" in kwargs else {}
+    return out | ({"randomize": kwargs["randomizes"][i]} if "randomizes" in kwargs else {})
+
+
 @pytest.mark.parametrize(
     "kwargs",
     [
@@ -53,6 +60,7 @@ def _relative(a, b) -> float:
         dict(task=SHORT, plant="twin", randomize=True, dt=7e-4),
         dict(task=SHORT, plant="twin-offset", randomize=True),
         dict(task=SHORT, plant="twin", randomize=True, disturbance=EARLY),
+        dict(tasks=[SHORT, "train"] * 2, plant="twin", randomizes=[False, True, True, False], max_episode_steps=120),
     ],
     ids=[
         "twin-randomized-short",
@@ -61,6 +69,7 @@ def _relative(a, b) -> float:
         "previews-off-the-period-grid",
         "twin-offset-randomized",
         "twin-disturbed",
+        "a-task-and-randomisation-per-sub-env",
     ],
 )
 def test_vector_env_reproduces_scalar_envs_across_autoresets(kwargs):
@@ -71,7 +80,7 @@ def test_vector_env_reproduces_scalar_envs_across_autoresets(kwargs):
     venv = gym.make_vec(
         "DEAActuator-v0", num_envs=n, vectorization_mode="vector_entry_point", reference_chunk=16, **kwargs
     )
-    envs = [gym.make("DEAActuator-v0", **kwargs) for _ in range(n)]
+    envs = [gym.make("DEAActuator-v0", **_scalar_kwargs(kwargs, i)) for i in range(n)]
     obs, info = venv.reset(seed=seed)
     first = [e.reset(seed=seed + i) for i, e in enumerate(envs)]
     assert _relative(obs, np.stack([o for o, _ in first])) <= 1e-12
@@ -194,3 +203,12 @@ def test_sb3_ppo_trains_on_the_vector_env_through_the_adapter():
     model.learn(total_timesteps=4096)
     assert model.num_timesteps >= 4096
     assert len(model.ep_info_buffer) >= 8  # episodes completed and were logged through the adapter
+
+
+def test_arguments_per_sub_env_name_what_is_wrong():
+    with pytest.raises(ValueError, match="give randomize .* or randomizes .*, not both"):
+        DEAActuatorVectorEnv(2, randomize=True, randomizes=[True, False])
+    with pytest.raises(ValueError, match="randomizes must be a list of 2 values, one per sub-env"):
+        DEAActuatorVectorEnv(2, randomizes=[True])
+    with pytest.raises(ValueError, match="tasks must be a list of 2 values, one per sub-env"):
+        DEAActuatorVectorEnv(2, tasks="stair")
