@@ -18,11 +18,12 @@ if TYPE_CHECKING:
 
 
 def add_parser(subcommands: Subcommands) -> argparse.ArgumentParser:
-    """Add ``train``, and ``evaluate``'s ``--model`` options (:func:`model_options`, :func:`model_agent`)."""
+    """Add ``train``, ``tune``, and ``evaluate``'s ``--model`` options (:func:`model_options`, :func:`model_agent`)."""
     from baselines.rl.options import add_arguments
 
     parser = subcommands.add("train", run, "train an SB3 agent (ppo, sac, td3, residual-<algo>) on randomised plants")
     add_arguments(parser)
+    add_tune_parser(subcommands)
     add_agent_source(subcommands, model_options, model_agent)
     return parser
 
@@ -87,4 +88,38 @@ def run(args: argparse.Namespace) -> int:
 
     opts = from_namespace(args)
     train(opts) if opts.seeds is None else train_seeds(opts)
+    return 0
+
+
+def add_tune_parser(subcommands: Subcommands) -> argparse.ArgumentParser:
+    """``dea-gym tune``: one algorithm's hyperparameter study (:mod:`baselines.rl.tune`)."""
+    from baselines.rl.hyperparams import ALGOS
+
+    parser = subcommands.add(
+        "tune", run_tune, "a hyperparameter study of one RL algorithm (Optuna), scored on validation episodes only"
+    )
+    parser.add_argument("--algo", required=True, choices=ALGOS, help="the algorithm to tune")
+    parser.add_argument("--trials", type=int, default=20, help="finished trials the study has in the end")
+    parser.add_argument("--timesteps", type=int, default=100_000, help="environment steps each trial trains for")
+    parser.add_argument("--val-episodes", type=int, default=20, help="validation episodes a score is the mean of")
+    parser.add_argument("--eval-freq", type=int, default=20_000, help="environment steps between validation scores")
+    parser.add_argument("--plant", default="twin", help="plant profile(s) the trials train and validate on")
+    parser.add_argument("--out", type=Path, default=Path("results/tuning"), help="folder of the studies")
+    parser.add_argument("--runs", type=Path, default=Path("runs/tuning"), help="folder of the trials' training runs")
+    return parser
+
+
+def run_tune(args: argparse.Namespace) -> int:
+    """``dea-gym tune``."""
+    missing = [name for name in (*TRAINING_LIBRARIES, "optuna") if importlib.util.find_spec(name) is None]
+    if missing:
+        raise ValueError(f"tuning needs {' and '.join(missing)}: pip install 'dea-gym[rl]'")
+    from baselines.rl.tune import StudyOptions, run_study
+
+    opts = StudyOptions(
+        algo=args.algo, trials=args.trials, timesteps=args.timesteps, val_episodes=args.val_episodes,
+        eval_freq=args.eval_freq, plant=args.plant, out=args.out, runs=args.runs,
+    )  # fmt: skip
+    study = run_study(opts)
+    print(f"{opts.algo}: best trial {study.best_trial.number}, {study.best_value:.3f} um; {opts.folder / 'best.yml'}")
     return 0

@@ -114,6 +114,7 @@ def train(opts: TrainOptions) -> dict[str, Any]:
         "model": "best.zip: the best validation score of the run",
         "timesteps": validation.best_step,
         "run_timesteps": int(model.num_timesteps),
+        "gradient_steps": gradient_steps(model),
         "seed": opts.seed,
         "env_seeds": [env_seeds.start, env_seeds.stop - 1],
         "plant": plant,
@@ -144,6 +145,16 @@ def train(opts: TrainOptions) -> dict[str, Any]:
         f" (feedforward {entry['validation']['feedforward_e_rms_um']:.3f} um); wrote {run_dir}"
     )
     return entry | {"run_dir": str(run_dir)}
+
+
+def gradient_steps(model: Any) -> int:
+    """The gradient steps ``model`` has taken: SB3's update count (``train/n_updates``), which for PPO
+    counts epochs, each as many minibatches as its rollout holds."""
+    updates = int(model._n_updates)
+    if hasattr(model, "n_epochs"):  # PPO
+        rollout = model.n_steps * model.n_envs
+        updates *= -(-rollout // model.batch_size)
+    return updates
 
 
 def train_seeds(opts: TrainOptions) -> list[dict[str, Any]]:

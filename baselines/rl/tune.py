@@ -1,0 +1,221 @@
+"""``dea-gym tune``: a hyperparameter study of one RL algorithm, scored on validation episodes only.
+
+Every algorithm (``ppo``, ``sac``, ``td3`` and their ``residual-`` variants) gets the same study:
+``--trials`` trials of Optuna's TPE sampler over its search space (:data:`SEARCH_SPACES`, the
+ranges rl-zoo3 samples for the algorithm, narrowed to what a 2-core machine trains), each trial a
+training run (:func:`baselines.rl.train.train`, training seed 0) of ``--timesteps`` env steps from
+the algorithm's packaged YAML with the trial's values in place, scored by its best validation
+e_rms (µm, mean over ``--val-episodes`` of :func:`dea_gym.seeds.rl_validation_seeds`' episodes,
+``inf`` if one fails): the number the training run's checkpoint choice uses, so no trial sees a
+test episode.
+
+A study lives in ``<out>/<algo>/``: ``study.journal`` (Optuna's journal file: every trial, its
+values and its score), ``trials/<number>.yml`` (the YAML each trial trained with),
+``trials/<number>.json`` (its validation curve, env steps, gradient steps and wall clock) and
+``best.yml`` (the best trial's YAML so far, which a retraining copies into
+``baselines/rl/hyperparams/``). The study resumes where it stopped: a trial cut off by a kill is
+marked failed and run again with the same values, and the trial after ``n`` finished ones is
+sampled with the seed :data:`SAMPLER_SEED` + n from them (TPE reads finished trials only), so an
+interrupted study and an uninterrupted one sample the same values. The training runs themselves (checkpoints, models)
+go to ``<runs>/``, outside the committed study.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from baselines.rl.hyperparams import ENV_ID, check_algo, default_config, load_hyperparams
+
+SAMPLER_SEED = 0
+"""Seed of the first trial's sampler; the trial after ``n`` finished ones samples with ``SAMPLER_SEED + n``."""
+STARTUP_TRIALS = 5
+"""Trials sampled at random before TPE models the scores (Optuna's ``n_startup_trials``)."""
+TRAINING_SEED = 0
+"""The training seed of every trial (the retraining then runs seeds 0-4)."""
+NET_ARCHS = {"small": [64, 64], "medium": [128, 128], "large": [256, 256]}
+"""The hidden layers a trial may choose, by name (the shipped models use ``small``)."""
+
+
+@dataclass(frozen=True)
+class Param:
+    """One hyperparameter of a search space: ``choices`` (categorical) or ``low``-``high`` (log-uniform)."""
+
+    name: str
+    choices: tuple[Any, ...] = ()
+    low: float = 0.0
+    high: float = 0.0
+
+    def suggest(self, trial: Any) -> Any:
+        if self.choices:
+            return trial.suggest_categorical(self.name, list(self.choices))
+        return trial.suggest_float(self.name, self.low, self.high, log=True)
+
+
+_PPO = (
+    Param("learning_rate", low=1e-5, high=1e-3),
+    Param("n_steps", choices=(16, 32, 64)),
+    Param("batch_size", choices=(1024, 4096, 16384)),
+    Param("n_epochs", choices=(3, 5, 10)),
+    Param("gamma", choices=(0.95, 0.98, 0.99)),
+    Param("gae_lambda", choices=(0.9, 0.95, 0.98)),
+    Param("clip_range", choices=(0.1, 0.2, 0.3)),
+    Param("log_std_init", choices=(-3.0, -2.0, -1.5, -1.0, -0.5)),
+    Param("net_arch", choices=tuple(NET_ARCHS)),
+)
+_OFF_POLICY = (
+    Param("learning_rate", low=3e-5, high=3e-3),
+    Param("batch_size", choices=(256, 512, 1024)),
+    Param("gamma", choices=(0.95, 0.98, 0.99)),
+    Param("tau", choices=(0.005, 0.01, 0.02)),
+    Param("gradient_steps", choices=(1, 4, 16, 64)),
+    Param("learning_starts", choices=(1000, 10000)),
+    Param("net_arch", choices=tuple(NET_ARCHS)),
+)
+_RESIDUAL = (Param("residual_scale", choices=(0.05, 0.1, 0.2)),)
+SEARCH_SPACES: dict[str, tuple[Param, ...]] = {
+    "ppo": _PPO,
+    "sac": _OFF_POLICY,
+    "td3": (*_OFF_POLICY, Param("noise_std", choices=(0.05, 0.1, 0.2, 0.3))),
+}
+SEARCH_SPACES |= {f"residual-{a}": (*space, *_RESIDUAL) for a, space in list(SEARCH_SPACES.items())}
+"""Each algorithm's search space. ``gradient_steps`` are per step of all the training envs
+(``train_freq: 1``): with the YAMLs' 64 envs, 1 to 64 is 1/64 to 1 gradient step per env step (SB3's
+default ratio is 1). ``batch_size`` for PPO divides every rollout (``n_envs * n_steps``)."""
+
+
+def trial_entry(algo: str, values: dict[str, Any], timesteps: int) -> dict[str, Any]:
+    """The YAML entry a trial trains with: ``algo``'s packaged one with ``values`` in place (in the
+    YAML's own formats: ``policy_kwargs`` as ``"dict(...)"``) and ``n_timesteps`` the trial's budget."""
+    document = yaml.safe_load(default_config(algo).read_text())
+    entry = dict(document[ENV_ID])
+    values = dict(values)
+    policy_kwargs: dict[str, Any] = {}
+    if "net_arch" in values:
+        arch = NET_ARCHS[values.pop("net_arch")]
+        policy_kwargs["net_arch"] = dict(pi=arch, vf=arch) if algo.endswith("ppo") else arch
+    if "log_std_init" in values:
+        policy_kwargs["log_std_init"] = values.pop("log_std_init")
+    if policy_kwargs:
+        entry["policy_kwargs"] = "dict(" + ", ".join(f"{k}={v!r}" for k, v in policy_kwargs.items()) + ")"
+    entry.update(values)
+    entry["n_timesteps"] = int(timesteps)
+    return entry
+
+
+@dataclass(frozen=True)
+class StudyOptions:
+    """What a study depends on (the ``dea-gym tune`` flags)."""
+
+    algo: str
+    trials: int = 20
+    timesteps: int = 100_000
+    val_episodes: int = 20
+    eval_freq: int = 20_000
+    plant: str | None = "twin"
+    out: Path = Path("results/tuning")
+    runs: Path = Path("runs/tuning")
+
+    def __post_init__(self) -> None:
+        check_algo(self.algo)
+        for name, low in (("trials", 1), ("timesteps", 1), ("val_episodes", 1), ("eval_freq", 1)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise ValueError(f"{name} must be an integer >= {low}; got {value!r}")
+
+    @property
+    def folder(self) -> Path:
+        return Path(self.out) / self.algo
+
+
+Trainer = Callable[[Any], dict[str, Any]]
+"""``baselines.rl.train.train``'s signature: options in, the run's manifest entry out."""
+
+
+def run_study(opts: StudyOptions, trainer: Trainer | None = None, log: Callable[[str], None] = print) -> Any:
+    """Run ``opts.trials`` finished trials in all (module doc), resuming the study in
+    ``opts.folder``; return the Optuna study. ``trainer`` (default :func:`baselines.rl.train.train`)
+    trains one trial; a test passes a cheaper one."""
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+    from optuna.trial import TrialState
+
+    if trainer is None:
+        from baselines.rl.train import train as trainer
+    folder = opts.folder
+    (folder / "trials").mkdir(parents=True, exist_ok=True)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    storage = JournalStorage(JournalFileBackend(str(folder / "study.journal")))
+    study = optuna.create_study(study_name=opts.algo, storage=storage, direction="minimize", load_if_exists=True)
+    _check_settings(study, opts)
+    for trial in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):  # cut off by a kill
+        study.tell(trial.number, state=TrialState.FAIL)
+        study.enqueue_trial(trial.params, user_attrs={"rerun_of": trial.number})
+        log(f"trial {trial.number} was cut off: it runs again with the same values")
+    while (finished := len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))) < opts.trials:
+        study.sampler = optuna.samplers.TPESampler(seed=SAMPLER_SEED + finished, n_startup_trials=STARTUP_TRIALS)
+        study.optimize(lambda trial: _objective(trial, opts, trainer, log), n_trials=1)
+    _write_best(study, opts)
+    return study
+
+
+def _check_settings(study: Any, opts: StudyOptions) -> None:
+    """Record the study's budget and episodes on its first start; refuse to resume it with others."""
+    settings = {"timesteps": opts.timesteps, "val_episodes": opts.val_episodes, "eval_freq": opts.eval_freq,
+                "plant": opts.plant}  # fmt: skip
+    recorded = study.user_attrs.get("settings")
+    if recorded is None:
+        study.set_user_attr("settings", settings)
+    elif recorded != settings:
+        raise ValueError(
+            f"{opts.folder / 'study.journal'}: the study was run with {recorded}; resume it with the same "
+            f"--timesteps, --val-episodes, --eval-freq and --plant, or give another --out (got {settings})"
+        )
+
+
+def _objective(trial: Any, opts: StudyOptions, trainer: Trainer, log: Callable[[str], None]) -> float:
+    from baselines.rl.options import TrainOptions
+
+    values = {p.name: p.suggest(trial) for p in SEARCH_SPACES[opts.algo]}
+    config = opts.folder / "trials" / f"{trial.number}.yml"
+    config.write_text(yaml.safe_dump({ENV_ID: trial_entry(opts.algo, values, opts.timesteps)}, sort_keys=False))
+    load_hyperparams(opts.algo, config)  # a value the YAML cannot take stops here, before any training
+    start = time.perf_counter()
+    entry = trainer(
+        TrainOptions(
+            algo=opts.algo, config=config, seed=TRAINING_SEED, plant=opts.plant, out=Path(opts.runs) / opts.algo,
+            eval_freq=opts.eval_freq, val_episodes=opts.val_episodes, progress_bar=False,
+        )
+    )  # fmt: skip
+    score = float(entry["validation"]["e_rms_um"])
+    record = {
+        "values": values,
+        "score_um": score,
+        "feedforward_um": entry["validation"]["feedforward_e_rms_um"],
+        "best_at_step": entry["validation"]["at_step"],
+        "env_steps": entry["run_timesteps"],
+        "gradient_steps": entry.get("gradient_steps"),
+        "wall_clock_s": round(time.perf_counter() - start, 1),
+        "history": entry["validation"]["history"],
+    }
+    (opts.folder / "trials" / f"{trial.number}.json").write_text(json.dumps(record, indent=1) + "\n")
+    log(
+        f"{opts.algo} trial {trial.number}: {score:.3f} um (feedforward {record['feedforward_um']:.3f}) in "
+        f"{record['wall_clock_s']:.0f} s, {values}"
+    )
+    return score if math.isfinite(score) else float("inf")
+
+
+def _write_best(study: Any, opts: StudyOptions) -> None:
+    best = study.best_trial
+    source = opts.folder / "trials" / f"{best.number}.yml"
+    text = f"# dea-gym tune --algo {opts.algo}: trial {best.number} of {len(study.trials)}, {best.value:.4f} um\n"
+    (opts.folder / "best.yml").write_text(text + source.read_text())

@@ -1,0 +1,148 @@
+"""``dea-gym tune``: every search space trains, a study resumes as if never cut off, and a study's
+budget cannot change under it. The trials here train nothing (a stand-in trainer scores the values);
+one slow test runs a real trial."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("optuna")
+pytest.importorskip("stable_baselines3")
+
+import optuna  # noqa: E402
+import yaml  # noqa: E402
+from optuna.trial import FixedTrial, TrialState  # noqa: E402
+
+from baselines.rl.hyperparams import ALGOS, ENV_ID, default_config, load_hyperparams  # noqa: E402
+from baselines.rl.tune import SEARCH_SPACES, StudyOptions, run_study, trial_entry  # noqa: E402
+
+
+def _ends(algo: str) -> list[dict]:
+    """The values at the low end and at the high end of each of ``algo``'s ranges."""
+    space = SEARCH_SPACES[algo]
+    return [{p.name: (p.choices[end] if p.choices else (p.low, p.high)[end]) for p in space} for end in (0, -1)]
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_every_search_space_gives_yamls_that_train(algo, tmp_path):
+    """The ends of every range make a YAML that ``dea-gym train`` reads, with the budget and the values."""
+    for values in _ends(algo):
+        path = tmp_path / "trial.yml"
+        path.write_text(yaml.safe_dump({ENV_ID: trial_entry(algo, values, 1234)}))
+        hp = load_hyperparams(algo, path)
+        assert hp.n_timesteps == 1234
+        assert hp.kwargs["learning_rate"] == values["learning_rate"]
+        assert (hp.residual_scale is not None) == algo.startswith("residual-")
+        if "residual_scale" in values:
+            assert hp.residual_scale == values["residual_scale"]
+        assert (
+            len(
+                hp.kwargs["policy_kwargs"]["net_arch"]["pi"]
+                if "ppo" in algo
+                else hp.kwargs["policy_kwargs"]["net_arch"]
+            )
+            == 2
+        )
+        if "ppo" in algo:
+            assert (hp.n_envs * hp.kwargs["n_steps"]) % hp.kwargs["batch_size"] == 0
+
+
+def test_ppo_batch_sizes_divide_every_rollout():
+    space = {p.name: p.choices for p in SEARCH_SPACES["ppo"]}
+    n_envs = load_hyperparams("ppo").n_envs
+    for n_steps, batch in itertools.product(space["n_steps"], space["batch_size"]):
+        assert (n_envs * n_steps) % batch == 0, (n_steps, batch)
+
+
+def _stand_in_trainer(calls: list):
+    """A trainer that trains nothing: the score is a smooth function of the trial's YAML values."""
+
+    def train(opts) -> dict:
+        entry = yaml.safe_load(Path(opts.config).read_text())[ENV_ID]
+        calls.append(entry)
+        score = abs(math.log10(entry["learning_rate"]) + 3.5) + entry["gamma"]
+        history = [[0, 9.0, 0.1], [entry["n_timesteps"], score, 1.0]]
+        validation = {
+            "e_rms_um": score,
+            "feedforward_e_rms_um": 6.3,
+            "at_step": entry["n_timesteps"],
+            "history": history,
+        }
+        return {"validation": validation, "run_timesteps": entry["n_timesteps"], "gradient_steps": 7}
+
+    return train
+
+
+def _completed(study) -> list[dict]:
+    return [t.params for t in sorted(study.get_trials(states=(TrialState.COMPLETE,)), key=lambda t: t.number)]
+
+
+def test_a_study_cut_off_mid_trial_resumes_to_the_values_of_an_uninterrupted_one(tmp_path):
+    whole = run_study(
+        StudyOptions("sac", trials=7, timesteps=500, out=tmp_path / "whole"), _stand_in_trainer([]), log=lambda m: None
+    )
+
+    cut = StudyOptions("sac", trials=4, timesteps=500, out=tmp_path / "cut")
+    run_study(cut, _stand_in_trainer([]), log=lambda m: None)
+    # a kill in trial 4: asked for, values drawn, never told
+    storage = optuna.storages.JournalStorage(
+        optuna.storages.journal.JournalFileBackend(str(cut.folder / "study.journal"))
+    )
+    study = optuna.load_study(study_name="sac", storage=storage)
+    study.sampler = optuna.samplers.TPESampler(seed=4, n_startup_trials=5)  # as the study samples trial 4
+    killed = study.ask()
+    for p in SEARCH_SPACES["sac"]:
+        p.suggest(killed)
+    messages: list[str] = []
+    resumed = run_study(
+        StudyOptions("sac", trials=7, timesteps=500, out=tmp_path / "cut"), _stand_in_trainer([]), messages.append
+    )
+
+    assert any("trial 4 was cut off" in m for m in messages)
+    assert resumed.trials[4].state == TrialState.FAIL
+    assert resumed.trials[5].params == killed.params  # run again with the same values
+    assert _completed(resumed) == _completed(whole)  # the same values, trial for trial
+    best = (cut.folder / "best.yml").read_text()
+    assert f"trial {resumed.best_trial.number} of 8" in best
+    record = json.loads((cut.folder / "trials" / f"{resumed.best_trial.number}.json").read_text())
+    assert record["score_um"] == resumed.best_value and record["gradient_steps"] == 7
+
+
+def test_a_study_refuses_to_resume_on_another_budget(tmp_path):
+    run_study(StudyOptions("td3", trials=1, timesteps=500, out=tmp_path), _stand_in_trainer([]), log=lambda m: None)
+    with pytest.raises(ValueError, match="resume it with the same --timesteps"):
+        run_study(StudyOptions("td3", trials=2, timesteps=900, out=tmp_path), _stand_in_trainer([]), log=lambda m: None)
+
+
+def test_study_options_name_the_bad_field():
+    with pytest.raises(ValueError, match="trials must be an integer >= 1"):
+        StudyOptions("sac", trials=0)
+    with pytest.raises(ValueError, match="algo must be one of"):
+        StudyOptions("dqn")
+
+
+def test_a_trial_entry_is_the_packaged_yaml_with_the_trial_values():
+    (values, _) = _ends("residual-td3")
+    entry = trial_entry(
+        "residual-td3", {p.name: p.suggest(FixedTrial(values)) for p in SEARCH_SPACES["residual-td3"]}, 100
+    )
+    packaged = yaml.safe_load(default_config("residual-td3").read_text())[ENV_ID]
+    assert entry["sensor_offset"] == packaged["sensor_offset"]  # what the study does not tune stays
+    assert entry["policy_kwargs"] == "dict(net_arch=[64, 64])" and entry["n_timesteps"] == 100
+    assert entry["noise_std"] == values["noise_std"] and entry["gradient_steps"] == values["gradient_steps"]
+
+
+@pytest.mark.slow
+def test_a_real_trial_trains_validates_and_is_recorded(tmp_path):
+    opts = StudyOptions(
+        "residual-td3", trials=1, timesteps=256, val_episodes=1, eval_freq=128, out=tmp_path / "s", runs=tmp_path / "r"
+    )
+    study = run_study(opts, log=lambda m: None)
+    record = json.loads((opts.folder / "trials" / "0.json").read_text())
+    assert record["env_steps"] >= 256 and record["score_um"] == study.best_value
+    assert math.isfinite(record["score_um"]) and record["feedforward_um"] > 0
