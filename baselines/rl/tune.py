@@ -23,7 +23,6 @@ go to ``<runs>/``, outside the committed study.
 from __future__ import annotations
 
 import json
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -163,7 +162,7 @@ def run_study(opts: StudyOptions, trainer: Trainer | None = None, log: Callable[
     while (finished := len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))) < opts.trials:
         study.sampler = optuna.samplers.TPESampler(seed=SAMPLER_SEED + finished, n_startup_trials=STARTUP_TRIALS)
         study.optimize(lambda trial: _objective(trial, opts, trainer, log), n_trials=1)
-    _write_best(study, opts)
+        _write_best(study, opts)
     return study
 
 
@@ -211,10 +210,11 @@ def _objective(trial: Any, opts: StudyOptions, trainer: Trainer, log: Callable[[
         f"{opts.algo} trial {trial.number}: {score:.3f} um (feedforward {record['feedforward_um']:.3f}) in "
         f"{record['wall_clock_s']:.0f} s, {values}"
     )
-    return score if math.isfinite(score) else float("inf")
+    return score  # inf (a validation episode failed) is a finished trial that TPE ranks last
 
 
 def _write_best(study: Any, opts: StudyOptions) -> None:
+    """``best.yml``: the YAML of the best finished trial so far, with its number and score."""
     best = study.best_trial
     source = opts.folder / "trials" / f"{best.number}.yml"
     text = f"# dea-gym tune --algo {opts.algo}: trial {best.number} of {len(study.trials)}, {best.value:.4f} um\n"
