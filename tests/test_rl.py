@@ -563,3 +563,23 @@ def test_training_without_the_rl_extra_says_what_to_install(monkeypatch, capsys)
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "torch" else find_spec(name, *a))
     assert main(["train", "--algo", "ppo", "--timesteps", "100"]) == 2
     assert "training needs torch: pip install 'dea-gym[rl]'" in capsys.readouterr().err
+
+
+def test_a_residual_model_no_better_than_its_feedforward_is_not_installed(tmp_path):
+    """install refuses a residual model whose validation does not beat the feedforward it corrects
+    on the same episodes (the folder stays empty, the message names the model and both scores);
+    a residual model that beats it, or a model from scratch, is packaged."""
+    from baselines.rl.train import NotShipped
+
+    model = tmp_path / "best.zip"
+    model.write_bytes(b"a model")
+    folder = tmp_path / "models"
+    worse = {"residual_scale": 0.1, "validation": {"e_rms_um": 6.425, "feedforward_e_rms_um": 6.298}}
+    with pytest.raises(NotShipped, match=r"residual-td3@seed1 is not installed: it validates at 6\.425 um, no better"):
+        install(model, "residual-td3@seed1", worse, folder=folder)
+    assert not folder.exists()
+    better = {"residual_scale": 0.1, "validation": {"e_rms_um": 3.583, "feedforward_e_rms_um": 6.298}}
+    install(model, "residual-td3@seed2", better, folder=folder)
+    scratch = {"residual_scale": None, "validation": {"e_rms_um": 31.4, "feedforward_e_rms_um": 6.298}}
+    install(model, "td3@seed0", scratch, folder=folder)
+    assert sorted(read_manifest(folder)) == ["residual-td3@seed2", "td3@seed0"]

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import math
 import shutil
 import sys
 import time
@@ -160,21 +161,29 @@ def gradient_steps(model: Any) -> int:
 def train_seeds(opts: TrainOptions) -> list[dict[str, Any]]:
     """``opts`` for each seed of ``opts.seeds``, in parallel on the benchmark's executor
     ``opts.executor`` (each run in its own worker, no progress bar); the models are installed
-    here, one after the other, as each run finishes. Returns the runs' entries in seed order."""
+    here, one after the other, as each run finishes (a refused one, :func:`install`, after all
+    the others, with :class:`NotShipped`). Returns the runs' entries in seed order."""
     seeds = parse_seeds(opts.seeds)
     hp = load_hyperparams(opts.algo, opts.config)
     for seed in seeds:
         training_env_seeds(seed, hp.n_envs)  # every seed checked before any run starts
     jobs = [replace(opts, seed=seed, seeds=None, progress_bar=False, install=False) for seed in seeds]
     entries = {}
+    refused = []
     for job, entry in run_jobs(jobs, opts.executor, opts.workers, opts.address, train):
         entries[job.seed] = entry
         if opts.install:
-            install(
-                Path(entry["run_dir"]) / "best.zip",
-                f"{opts.algo}{SEED_MARK}{job.seed}",
-                {k: v for k, v in entry.items() if k != "run_dir"},
-            )
+            try:
+                install(
+                    Path(entry["run_dir"]) / "best.zip",
+                    f"{opts.algo}{SEED_MARK}{job.seed}",
+                    {k: v for k, v in entry.items() if k != "run_dir"},
+                )
+            except NotShipped as e:  # the other seeds still install
+                print(e, file=sys.stderr)
+                refused.append(str(e))
+    if refused:
+        raise NotShipped(f"{len(refused)} of {len(seeds)} seeds not installed (above)")
     return [entries[seed] for seed in seeds]
 
 
@@ -190,9 +199,24 @@ def _plant_provenance(plant: str) -> dict[str, Any] | None:
     return {"sha256": twin_data_sha256(plant), **{k: calibration.get(k) for k in ("date", "commit", "command")}}
 
 
+class NotShipped(ValueError):
+    """A trained model that :func:`install` refuses to package (the message says why)."""
+
+
 def install(model_path: Path, name: str, entry: dict[str, Any], folder: Path | None = None) -> Path:
     """Copy ``model_path`` (and its ``.vecnormalize.pkl`` if there) to the packaged
-    ``<folder>/<name>.zip`` and record ``entry`` with their sha256 in the manifest."""
+    ``<folder>/<name>.zip`` and record ``entry`` with their sha256 in the manifest. A residual model
+    that validates no better than the feedforward it corrects, on the same validation episodes, is
+    refused (:class:`NotShipped`): its run stays where it is, and nothing is packaged."""
+    validation = entry.get("validation") or {}
+    if entry.get("residual_scale") and not validation.get("e_rms_um", math.inf) < validation.get(
+        "feedforward_e_rms_um", -math.inf
+    ):
+        raise NotShipped(
+            f"{name} is not installed: it validates at {validation.get('e_rms_um')!r} um, no better than the "
+            f"feedforward it corrects ({validation.get('feedforward_e_rms_um')!r} um on the same episodes); "
+            f"its run is in {model_path.parent}"
+        )
     folder = folder or models_dir()
     folder.mkdir(parents=True, exist_ok=True)
     target = folder / f"{name}.zip"
