@@ -19,7 +19,7 @@ import yaml  # noqa: E402
 from optuna.trial import FixedTrial, TrialState  # noqa: E402
 
 from baselines.rl.hyperparams import ALGOS, ENV_ID, default_config, load_hyperparams  # noqa: E402
-from baselines.rl.tune import SEARCH_SPACES, StudyOptions, run_study, trial_entry  # noqa: E402
+from baselines.rl.tune import SEARCH_SPACES, StudyOptions, report, run_study, trial_entry  # noqa: E402
 
 
 def _ends(algo: str) -> list[dict]:
@@ -111,6 +111,8 @@ def test_a_study_cut_off_mid_trial_resumes_to_the_values_of_an_uninterrupted_one
     assert f"trial {resumed.best_trial.number} of 8" in best
     record = json.loads((cut.folder / "trials" / f"{resumed.best_trial.number}.json").read_text())
     assert record["score_um"] == resumed.best_value and record["gradient_steps"] == 7
+    table = report(cut.folder).splitlines()
+    assert len(table) == 2 + 7 and table[2].startswith(f"| {resumed.best_trial.number} | {resumed.best_value:.3f} |")
 
 
 def test_a_study_refuses_to_resume_on_another_budget(tmp_path):

@@ -106,6 +106,9 @@ def add_tune_parser(subcommands: Subcommands) -> argparse.ArgumentParser:
     parser.add_argument("--plant", default="twin", help="plant profile(s) the trials train and validate on")
     parser.add_argument("--out", type=Path, default=Path("results/tuning"), help="folder of the studies")
     parser.add_argument("--runs", type=Path, default=Path("runs/tuning"), help="folder of the trials' training runs")
+    parser.add_argument(
+        "--report", action="store_true", help="print the study's trials as a table, best first; run none"
+    )
     return parser
 
 
@@ -114,12 +117,15 @@ def run_tune(args: argparse.Namespace) -> int:
     missing = [name for name in (*TRAINING_LIBRARIES, "optuna") if importlib.util.find_spec(name) is None]
     if missing:
         raise ValueError(f"tuning needs {' and '.join(missing)}: pip install 'dea-gym[rl]'")
-    from baselines.rl.tune import StudyOptions, run_study
+    from baselines.rl.tune import StudyOptions, report, run_study
 
     opts = StudyOptions(
         algo=args.algo, trials=args.trials, timesteps=args.timesteps, val_episodes=args.val_episodes,
         eval_freq=args.eval_freq, plant=args.plant, out=args.out, runs=args.runs,
     )  # fmt: skip
+    if args.report:
+        print(report(opts.folder), end="")
+        return 0
     study = run_study(opts)
     print(f"{opts.algo}: best trial {study.best_trial.number}, {study.best_value:.3f} um; {opts.folder / 'best.yml'}")
     return 0

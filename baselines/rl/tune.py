@@ -219,3 +219,24 @@ def _write_best(study: Any, opts: StudyOptions) -> None:
     source = opts.folder / "trials" / f"{best.number}.yml"
     text = f"# dea-gym tune --algo {opts.algo}: trial {best.number} of {len(study.trials)}, {best.value:.4f} um\n"
     (opts.folder / "best.yml").write_text(text + source.read_text())
+
+
+def report(folder: Path) -> str:
+    """A markdown table of a study's trials (``folder`` is ``<out>/<algo>``), best first: score, the
+    feedforward's on the same episodes, env and gradient steps, wall clock and values, from the
+    trials' records (``trials/<n>.json``)."""
+    rows = []
+    for path in (Path(folder) / "trials").glob("*.json"):
+        record = json.loads(path.read_text())
+        rows.append((record["score_um"], int(path.stem), record))
+    lines = [
+        "| trial | validation e_rms µm | feedforward µm | env steps | gradient steps | wall clock s | values |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for score, number, r in sorted(rows, key=lambda row: (row[0], row[1])):
+        values = ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}" for k, v in r["values"].items())
+        lines.append(
+            f"| {number} | {score:.3f} | {r['feedforward_um']:.3f} | {r['env_steps']} | {r['gradient_steps']} "
+            f"| {r['wall_clock_s']:.0f} | {values} |"
+        )
+    return "\n".join(lines) + "\n"
