@@ -143,14 +143,26 @@ def kalman_gain(period: casadi.Function, p: MembraneParams, x: float, process: f
     return (cov @ c.T / (c @ cov @ c.T + noise)).ravel() * scale
 
 
+def theta_layout(n_branches: int, substeps: int) -> dict[str, slice]:
+    """Where each part of :func:`control_parameters` lies in ``theta``, in its order: ``mu``, ``M``,
+    ``c``, the branches' moduli and times, the amplifier's mean decays over the substeps and its
+    decay over the period, the Kalman gain (one entry per state) and the input weight."""
+    sizes = {"mu": 1, "M": 1, "c": 1, "visco_mu": n_branches, "visco_tau": n_branches, "means": substeps,
+             "end": 1, "gain": n_branches + 4, "weight": 1}  # fmt: skip
+    ends = np.cumsum(list(sizes.values()))
+    return {name: slice(int(end - size), int(end)) for (name, size), end in zip(sizes.items(), ends, strict=True)}
+
+
 def control_parameters(
     p: MembraneParams, dt: float, bandwidth: float, substeps: int, gain: np.ndarray, weight: float
 ) -> np.ndarray:
-    """The last input of :func:`control_function`: what the identification fits (``mu``, ``M``,
-    ``c``, the branches' moduli and times), the amplifier's lag over a period (:func:`substep_decays`),
-    the Kalman gain and the input weight."""
+    """The last input of :func:`control_function`, laid out as :func:`theta_layout` says: what the
+    identification fits (``mu``, ``M``, ``c``, the branches' moduli and times), the amplifier's lag
+    over a period (:func:`substep_decays`), the Kalman gain and the input weight."""
     means, end = substep_decays(bandwidth, dt, substeps)
-    return np.concatenate([[p.mu, p.M, p.c], p.visco_mu, p.visco_tau, means, [end], gain, [weight]])
+    parts = {"mu": [p.mu], "M": [p.M], "c": [p.c], "visco_mu": p.visco_mu, "visco_tau": p.visco_tau,
+             "means": means, "end": [end], "gain": gain, "weight": [weight]}  # fmt: skip
+    return np.concatenate([parts[name] for name in theta_layout(p.n_branches, substeps)])
 
 
 @functools.lru_cache(maxsize=32)
@@ -172,14 +184,16 @@ def control_function(
     and ``g`` are the Hessian and gradient of the Gauss-Newton QP in the step from ``w_guess``."""
     n = geometry.n_branches
     nz = n + 4
-    theta = casadi.SX.sym("theta", 3 + 2 * n + substeps + 1 + nz + 1)
+    layout = theta_layout(n, substeps)
+    theta = casadi.SX.sym("theta", layout["weight"].stop)
     values = casadi.vertsplit(theta)
+    (mu,), (mass,), (damping,) = (values[layout[name]] for name in ("mu", "M", "c"))
     p = replace_unchecked(
-        geometry, mu=values[0], M=values[1], c=values[2], visco_mu=tuple(values[3 : 3 + n]),
-        visco_tau=tuple(values[3 + n : 3 + 2 * n]),
+        geometry, mu=mu, M=mass, c=damping, visco_mu=tuple(values[layout["visco_mu"]]),
+        visco_tau=tuple(values[layout["visco_tau"]]),
     )  # fmt: skip
-    means, end = values[3 + 2 * n : 3 + 2 * n + substeps], values[3 + 2 * n + substeps]
-    gain, weight = theta[4 + 2 * n + substeps : 4 + 2 * n + substeps + nz], values[-1]
+    means, (end,), (weight,) = values[layout["means"]], values[layout["end"]], values[layout["weight"]]
+    gain = theta[layout["gain"]]
 
     def period(z, w):
         return period_step(z, w, p, dt, means, end)
