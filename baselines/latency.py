@@ -113,7 +113,7 @@ class StepResidual:
     def __call__(self, theta: np.ndarray) -> np.ndarray:
         answer = self._answers.get(np.asarray(theta, dtype=float).tobytes())
         if answer is not None:
-            return answer
+            return answer.copy()  # the caller's to keep or change
         points = [np.array(theta, dtype=float), *self._jacobian_points(np.array(theta, dtype=float))]
         values = [np.exp(point) for point in points]  # one point at a time, as a one-point simulation takes them
         x = self._simulate(values)
@@ -121,7 +121,7 @@ class StepResidual:
             return self._residual(run_open_loop(self._config(*values[0]), self.volts, self.dt).x)
         self._answers = {point.tobytes(): self._residual(x[:, i]) for i, point in enumerate(points)}
         self.batches += 1
-        return self._answers[points[0].tobytes()]
+        return self._answers[points[0].tobytes()].copy()
 
     def _jacobian_points(self, theta: np.ndarray) -> list[np.ndarray]:
         """``theta`` with each entry moved as ``least_squares``' 2-point Jacobian moves it (SciPy's
