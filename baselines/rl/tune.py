@@ -133,6 +133,15 @@ class StudyOptions:
     def folder(self) -> Path:
         return Path(self.out) / self.algo
 
+    @property
+    def command(self) -> str:
+        """The ``dea-gym tune`` command that runs (or resumes) this study."""
+        plant = f" --plant {self.plant}" if self.plant is not None else ""
+        return (
+            f"dea-gym tune --algo {self.algo} --trials {self.trials} --timesteps {self.timesteps} "
+            f"--val-episodes {self.val_episodes} --eval-freq {self.eval_freq}{plant} --out {self.out}"
+        )
+
 
 Trainer = Callable[[Any], dict[str, Any]]
 """``baselines.rl.train.train``'s signature: options in, the run's manifest entry out."""
@@ -217,7 +226,7 @@ def _write_best(study: Any, opts: StudyOptions) -> None:
     """``best.yml``: the YAML of the best finished trial so far, with its number and score."""
     best = study.best_trial
     source = opts.folder / "trials" / f"{best.number}.yml"
-    text = f"# dea-gym tune --algo {opts.algo}: trial {best.number} of {len(study.trials)}, {best.value:.4f} um\n"
+    text = f"# {opts.command}: trial {best.number} of {len(study.trials)}, {best.value:.4f} um\n"
     (opts.folder / "best.yml").write_text(text + source.read_text())
 
 
