@@ -148,3 +148,25 @@ def test_a_real_trial_trains_validates_and_is_recorded(tmp_path):
     record = json.loads((opts.folder / "trials" / "0.json").read_text())
     assert record["env_steps"] >= 256 and record["score_um"] == study.best_value
     assert math.isfinite(record["score_um"]) and record["feedforward_um"] > 0
+
+
+COMMITTED = Path(__file__).resolve().parents[1] / "results" / "tuning"
+
+
+@pytest.mark.parametrize("folder", sorted(COMMITTED.glob("*/study.journal")), ids=lambda p: p.parent.name)
+def test_each_committed_study_agrees_with_its_trial_records(folder):
+    """Every finished trial of a committed study has its YAML and its record, with the journal's
+    score; best.yml is the best finished trial's YAML."""
+    storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(str(folder)))
+    (summary,) = optuna.get_all_study_summaries(storage)
+    study = optuna.load_study(study_name=summary.study_name, storage=storage)
+    finished = study.get_trials(states=(TrialState.COMPLETE,))
+    assert finished, f"{folder}: no finished trial"
+    for trial in finished:
+        record = json.loads((folder.parent / "trials" / f"{trial.number}.json").read_text())
+        assert record["score_um"] == trial.value and record["values"] == trial.params
+        assert yaml.safe_load((folder.parent / "trials" / f"{trial.number}.yml").read_text())[ENV_ID]
+    best = (folder.parent / "best.yml").read_text()
+    assert (
+        best.splitlines()[1:] == (folder.parent / "trials" / f"{study.best_trial.number}.yml").read_text().splitlines()
+    )
