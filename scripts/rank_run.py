@@ -42,7 +42,7 @@ def main(argv: list[str] | None = None) -> None:
     (entry,) = read_manifest(args.run).values()
     model = args.run / f"{args.model}.zip"
     residual = entry.get("residual_scale") is not None
-    scale, vecnormalize = model_companions(model, residual, None, None)
+    scale, zero, vecnormalize = model_companions(model, residual, None, None)
     spec = BenchmarkSpec(
         agents=("feedforward",), tasks="all", profiles=default_profiles(), plants=SELECTION_PLANTS, split="validation"
     )
@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> None:
 
     rows = []
     for cell in spec.cells():
-        policy = SB3Agent.from_file(model, algo, scale, vecnormalize)
+        policy = SB3Agent.from_file(model, algo, scale, vecnormalize, zero)
         rows.append((cell.profile, e_rms(policy, cell), e_rms(make_agent("feedforward"), cell)))
     print(f"{args.run.name} {args.model}.zip on the {len(rows)} cells of the selection grid (e_rms, um):")
     for profile in ("all", *spec.profiles):

@@ -63,6 +63,22 @@ def test_sensor_latency_noise_and_resolution():
     assert shifted.x_meas[0] == pytest.approx(-2.5e-6)  # at rest the sensor reads its zero error
 
 
+def test_readings_at_rest_are_an_open_loop_run_at_0_V_of_the_plant_and_of_a_batch_member():
+    """Plant.readings_at_rest (the training envs' tare) reads what run_open_loop of 200 periods at
+    0 V reads, bit for bit on the same generator: one plant, and member 1 of a batch of three with
+    their own noise and zero errors; each reads its zero error plus its noise."""
+    sensor = Sensor(noise=np.array([1e-6, 2e-6, 3e-6]), offset=np.array([-1e-6, 2e-6, 0.0]), latency=2)
+    batch = PlantConfig(membrane=PAPER.replace(M=np.full(3, PAPER.M)), sensor=sensor)
+    one = PlantConfig(sensor=Sensor(noise=2e-6, offset=2e-6, latency=2))
+    expected = run_open_loop(one, np.zeros(200), 1e-3, rng=7).x_meas
+    np.testing.assert_array_equal(Plant(one).readings_at_rest(200, np.random.default_rng(7)), expected)
+    member = Plant(batch).readings_at_rest(200, np.random.default_rng(7), rows=np.array([1]))
+    np.testing.assert_array_equal(member[:, 0], expected)
+    every = Plant(batch).readings_at_rest(20000, np.random.default_rng(8))
+    np.testing.assert_allclose(every.mean(axis=0), sensor.offset, atol=5 * 3e-6 / np.sqrt(20000))
+    np.testing.assert_allclose(every.std(axis=0), sensor.noise, rtol=0.03)
+
+
 @pytest.mark.parametrize(
     "make, message",
     [

@@ -56,9 +56,11 @@ def test_untrained_residual_agent_is_exactly_the_feedforward(algo):
     model = hp.algorithm_class()(env=_env(hp.residual_scale), device="cpu", seed=0, **hp.kwargs)
     start_at_feedforward(model)
     stair = Stair(levels=(20 * UM, 70 * UM), hold=0.15)
-    ours = run_episode(SB3Agent(algo, policy_from_model(model), hp.residual_scale), stair, plant="nominal", seed=1)
+    agent = SB3Agent(algo, policy_from_model(model), hp.residual_scale, hp.sensor_zero)
+    ours = run_episode(agent, stair, plant="nominal", seed=1)
     theirs = run_episode(Feedforward(), stair, plant="nominal", seed=1)
     np.testing.assert_array_equal(ours.voltage, theirs.voltage)
+    assert hp.sensor_zero == "tare" and ours.metrics["experiment_s"] == pytest.approx(0.2)  # the tare, counted
 
 
 def test_missing_model_error_names_file_and_command(tmp_path):
@@ -244,10 +246,18 @@ def test_the_shipped_model_check_names_each_disqualification():
     assert "trained on twin-offset data of sha256 None" in one_stale
     from baselines.rl.residual import features_sha256
 
-    residual = good | {"residual_scale": 0.1, "residual_features_sha256": features_sha256()}
+    residual = good | {
+        "residual_scale": 0.1,
+        "residual_sensor_zero": "tare",
+        "residual_features_sha256": features_sha256("tare"),
+    }
     assert shipped_model_problems("m", residual) == []
     (old_features,) = shipped_model_problems("m", residual | {"residual_features_sha256": "e" * 64})
-    assert "trained on residual features of sha256 'eeee" in old_features and features_sha256() in old_features
+    assert "trained on residual features of sha256 'eeee" in old_features and features_sha256("tare") in old_features
+    (other_zero,) = shipped_model_problems("m", residual | {"residual_sensor_zero": "first-reading"})
+    assert features_sha256("first-reading") in other_zero  # the sensor zero is part of the features
+    (no_zero,) = shipped_model_problems("m", residual | {"residual_sensor_zero": None})
+    assert "residual_sensor_zero must be one of ['tare', 'first-reading']; got None" in no_zero
 
 
 def test_a_packaged_model_with_one_byte_changed_is_refused_by_its_sha256(tmp_path):
@@ -422,7 +432,8 @@ def test_the_residual_features_compiled_and_in_python_are_the_same_bits():
         np.full(n, 39),
         np.zeros((n, 2)),
         np.full((n, 3), -1.0),
-        np.zeros(n),
+        rng.normal(0.0, 0.3, size=n),
+        np.array([True, False, True, False, False]),
         np.zeros(n),
         np.zeros(n),
     ]
@@ -434,18 +445,53 @@ def test_the_residual_features_compiled_and_in_python_are_the_same_bits():
         obs = rng.normal(0.0, 3.0, size=(len(rows), 10)).astype(np.float32)
         actions = rng.uniform(-1, 1, size=n)
         results = []
-        for kernel, act, (ff, k, last, error_lp, reference_lp, zero, before, noise_lp) in zip(
+        for kernel, act, (ff, k, last, error_lp, reference_lp, zero, tared, before, noise_lp) in zip(
             (residual._observe, residual._observe_rows), (residual._act, residual._act_rows), copies, strict=True
         ):
             features, env_actions = np.empty((len(rows), residual.N_FEATURES), np.float32), np.empty(n, np.float32)
-            kernel(obs, rows, ff, k, last, error_lp, reference_lp, zero, before, noise_lp, *gains, features)
+            kernel(obs, rows, ff, k, last, error_lp, reference_lp, zero, tared, before, noise_lp, *gains, features)
             act(actions, ff, k, last, 0.1, env_actions)
             results.append((features, env_actions))
         (f1, a1), (f2, a2) = results
         np.testing.assert_array_equal(f1, f2)
         np.testing.assert_array_equal(a1, a2)
-    assert np.any(copies[0][3] != 0.0) and np.any(copies[0][5] != 0.0) and np.all(copies[0][7] > 0.0)
+    assert np.any(copies[0][3] != 0.0) and np.all(copies[0][8] > 0.0)
+    tared = state[6]
+    np.testing.assert_array_equal(copies[0][5][tared], state[5][tared])  # a tare's zero stays
+    assert np.all(copies[0][5][~tared] != state[5][~tared])  # the others take their first reading
     assert copies[0][1].max() == 200
+
+
+def test_a_tare_takes_the_sensor_zero_to_a_mean_of_readings_in_training_and_in_evaluation():
+    """The residual policy's sensor-zero feature. Training (ResidualVecEnv over SensorOffset over 64
+    randomised twins): with ``tare`` it is each episode's offset to within the standard error of a
+    mean of 200 readings of the twin's 2.4 um rms noise, 0.17 um (the sample's spread over 64
+    sub-envs is within 30 % of it, more than 3 standard errors of a spread over 64); with
+    ``first-reading``, one reading's noise, about 2.4 um. Evaluation: ``sensor_zero`` of a context
+    on ``twin-offset`` is its 3.25 um zero error to within 5 standard errors of 0.15 um / sqrt(200),
+    and the experiment's 0.2 s are counted."""
+    from baselines.rl import residual
+    from baselines.rl.envs import ResidualVecEnv, SensorOffset
+    from dea_gym.agents.base import AgentContext
+    from dea_gym.envs.core import X_SCALE
+    from dea_gym.envs.sb3 import SB3VecEnv
+    from dea_gym.plant import get_profile
+
+    column = residual.N_OBS + 1 + len(residual.FF_PREVIEW) + len(residual.ERROR_LOWPASS)
+    spreads = {}
+    for zero in residual.SENSOR_ZEROS:
+        offsets = SensorOffset(SB3VecEnv(64, task="train", plant="twin", randomize=True), 5e-6)
+        env = ResidualVecEnv(offsets, 0.1, zero)
+        env.seed(3)
+        features = env.reset()
+        error = features[:, column] * 10.0 - offsets._offset * X_SCALE / UM  # um
+        spreads[zero] = float(np.sqrt(np.mean(error**2)))
+    twin_noise = 2.436
+    assert spreads["tare"] == pytest.approx(twin_noise / np.sqrt(200), rel=0.3)
+    assert spreads["first-reading"] == pytest.approx(twin_noise, rel=0.3)
+    context = AgentContext.for_plant(get_profile("twin-offset"), 1e-3, seed=4)
+    assert residual.sensor_zero(context) / UM == pytest.approx(3.2521, abs=5 * 0.15 / np.sqrt(200))
+    assert context.experiments.seconds == pytest.approx(0.2)
 
 
 def test_the_noise_feature_estimates_the_sensor_noise_of_readings_at_rest():

@@ -22,7 +22,16 @@ import numpy as np
 from baselines.base import Agent
 from baselines.rl.inference import ALGORITHMS, NumpyPolicy
 from baselines.rl.loading import ModelFileError, load_policy, read_vecnormalize
-from baselines.rl.residual import N_FEATURES, FeedforwardResidual, ResidualRows, features_sha256, feedforward_actions
+from baselines.rl.residual import (
+    N_FEATURES,
+    SENSOR_ZEROS,
+    FeedforwardResidual,
+    ResidualRows,
+    check_sensor_zero,
+    features_sha256,
+    feedforward_actions,
+    sensor_zero,
+)
 from dea_gym.agents import Knowledge
 from dea_gym.agents.batch import AgentBatch
 from dea_gym.benchmark.grid import installed_versions
@@ -105,10 +114,13 @@ def shipped_model_problems(name: str, entry: dict[str, Any]) -> list[str]:
                 f"not today's {twin_data_sha256(plant)} "
                 f"(the twin changed under it: retrain with `{entry.get('command', 'dea-gym train')}`)"
             )
-    if entry.get("residual_scale") is not None and entry.get("residual_features_sha256") != features_sha256():
+    zero = entry.get("residual_sensor_zero")
+    if entry.get("residual_scale") is not None and zero not in SENSOR_ZEROS:
+        problems.append(f"{name}: residual_sensor_zero must be one of {list(SENSOR_ZEROS)}; got {zero!r}")
+    elif entry.get("residual_scale") is not None and entry.get("residual_features_sha256") != features_sha256(zero):
         problems.append(
             f"{name}: trained on residual features of sha256 {entry.get('residual_features_sha256')!r}, not today's "
-            f"{features_sha256()} (baselines.rl.residual changed under it: retrain with "
+            f"{features_sha256(zero)} (baselines.rl.residual changed under it: retrain with "
             f"`{entry.get('command', 'dea-gym train')}`)"
         )
     return problems
@@ -170,16 +182,19 @@ class SB3Agent(Agent):
     its forward pass in float64 NumPy (:mod:`baselines.rl.inference`: the same actions on every machine).
 
     Uses: the observation only; a residual agent also uses the reference and ``context.model``
-    (the paper's parameters) to compute the feedforward it corrects, as ``feedforward`` does.
+    (the paper's parameters) to compute the feedforward it corrects, as ``feedforward`` does, and,
+    with ``sensor_zero`` ``tare``, a tare through ``context.run_open_loop`` before each episode
+    (:func:`baselines.rl.residual.sensor_zero`).
     Trained on the training distribution of references and randomised plants, never on the
     evaluation tasks or evaluation plant seeds.
     """
 
-    def __init__(self, name: str, policy: NumpyPolicy, residual_scale: float | None = None) -> None:
+    def __init__(self, name: str, policy: NumpyPolicy, residual_scale: float | None = None, zero: str = "tare") -> None:
         super().__init__()
         self.name = name
         self.policy = policy
         self._residual = FeedforwardResidual(residual_scale) if residual_scale is not None else None
+        self.zero = check_sensor_zero(zero)
         # Both read the reference's preview in the observation (1-50 ms ahead); a residual agent's
         # feedforward is Eq. (2) of the paper's model over the whole reference.
         self.knowledge = Knowledge(model="paper Eq. (1)" if self._residual else "none", preview=True)
@@ -224,6 +239,7 @@ class SB3Agent(Agent):
             )
         warn_if_other_versions(name, path, entry.get("versions", {}))
         residual_scale = entry.get("residual_scale")
+        zero = entry.get("residual_sensor_zero") or "tare"
         try:
             policy = load_policy(
                 path,
@@ -240,14 +256,20 @@ class SB3Agent(Agent):
                 "restore it (git checkout) or retrain it with "
                 f"`dea-gym train --algo {name.split(SEED_MARK)[0]} --install`"
             ) from e
-        return cls(name, policy, residual_scale)
+        return cls(name, policy, residual_scale, zero)
 
     @classmethod
     def from_file(
-        cls, path: Path, algo: str, residual_scale: float | None = None, vecnormalize: Path | None = None
+        cls,
+        path: Path,
+        algo: str,
+        residual_scale: float | None = None,
+        vecnormalize: Path | None = None,
+        zero: str = "tare",
     ) -> SB3Agent:
         """A user's SB3 zip (``algo``: ``ppo``, ``sac`` or ``td3``), loaded without unpickling its
-        ``data`` (:mod:`baselines.rl.loading`); ``vecnormalize``: its ``VecNormalize.save`` file."""
+        ``data`` (:mod:`baselines.rl.loading`); ``vecnormalize``: its ``VecNormalize.save`` file;
+        ``zero``: a residual model's sensor zero (:data:`baselines.rl.residual.SENSOR_ZEROS`)."""
         normalization = (
             read_vecnormalize(vecnormalize, observation_shape(residual_scale is not None))
             if vecnormalize is not None
@@ -256,11 +278,12 @@ class SB3Agent(Agent):
         policy = load_policy(
             Path(path), algo, observation_shape(residual_scale is not None), ACTION_LOW, ACTION_HIGH, normalization
         )
-        return cls(Path(path).stem, policy, residual_scale)
+        return cls(Path(path).stem, policy, residual_scale, zero)
 
     def reset(self, task: Trajectory, context: AgentContext) -> None:
         if self._residual is not None:
-            self._residual.reset(task, context.dt, context.model)
+            zero = sensor_zero(context) if self.zero == "tare" else None
+            self._residual.reset(task, context.dt, context.model, zero)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         if self._residual is None:
@@ -269,7 +292,7 @@ class SB3Agent(Agent):
 
     def batch(self, n: int) -> PolicyBatch:
         """``n`` episodes acted for by one forward pass of the policy per period."""
-        return PolicyBatch(self.policy, None if self._residual is None else self._residual.scale, n)
+        return PolicyBatch(self.policy, None if self._residual is None else self._residual.scale, n, self.zero)
 
 
 class PolicyBatch(AgentBatch):
@@ -277,10 +300,11 @@ class PolicyBatch(AgentBatch):
     their observations (a residual agent's features and feedforward, :class:`ResidualRows`, a row
     per episode), row by row the numbers of one episode's."""
 
-    def __init__(self, policy: NumpyPolicy, residual_scale: float | None, n: int) -> None:
+    def __init__(self, policy: NumpyPolicy, residual_scale: float | None, n: int, zero: str = "tare") -> None:
         super().__init__(n)
         self.policy = policy
         self.residual_scale = residual_scale
+        self.zero = zero
         self._rows: ResidualRows | None = None
         self._every = np.arange(n)
 
@@ -288,7 +312,7 @@ class PolicyBatch(AgentBatch):
         if self.residual_scale is not None:
             self._rows = ResidualRows(self.residual_scale, self.n, contexts[0].dt)
             actions = [feedforward_actions(t, c.dt, c.model) for t, c in zip(tasks, contexts, strict=True)]
-            self._rows.begin(self._every, actions)
+            self._rows.begin(self._every, actions, [sensor_zero(c) for c in contexts] if self.zero == "tare" else None)
 
     def act(self, obs: np.ndarray, alive: np.ndarray) -> np.ndarray:
         if self._rows is None:
@@ -298,17 +322,22 @@ class PolicyBatch(AgentBatch):
 
 def model_companions(
     model: Path, residual: bool, residual_scale: float | None, vecnormalize: str | Path | None
-) -> tuple[float | None, Path | None]:
+) -> tuple[float | None, str, Path | None]:
     """For a user's model file: the residual scale (``residual_scale``, else the one recorded in a
-    ``manifest.json`` beside it, as ``dea-gym train`` writes) and the ``VecNormalize`` file
-    (``vecnormalize``, else ``<model>.vecnormalize.pkl`` or ``vecnormalize.pkl`` beside it, if there)."""
-    if residual and residual_scale is None:
+    ``manifest.json`` beside it, as ``dea-gym train`` writes), the residual sensor zero (the
+    manifest's, else ``tare``) and the ``VecNormalize`` file (``vecnormalize``, else
+    ``<model>.vecnormalize.pkl`` or ``vecnormalize.pkl`` beside it, if there)."""
+    entry: dict[str, Any] = {}
+    if residual:
         try:
             beside = read_manifest(model.parent)
         except ValueError:
             beside = {}
         entries = [beside[model.stem]] if model.stem in beside else list(beside.values()) if len(beside) == 1 else []
-        residual_scale = entries[0].get("residual_scale") if entries and isinstance(entries[0], dict) else None
+        entry = entries[0] if entries and isinstance(entries[0], dict) else {}
+    zero = check_sensor_zero(entry.get("residual_sensor_zero") or "tare")
+    if residual and residual_scale is None:
+        residual_scale = entry.get("residual_scale")
         if residual_scale is None:
             raise ValueError(
                 "--residual needs --residual-scale (the action range of the correction): "
@@ -322,10 +351,10 @@ def model_companions(
             for p in (model.with_name(model.stem + VECNORMALIZE_SUFFIX), model.with_name("vecnormalize.pkl"))
             if p.is_file()
         ]
-        return residual_scale, found[0] if found else None
+        return residual_scale, zero, found[0] if found else None
     if not Path(vecnormalize).is_file():
         raise ValueError(f"--vecnormalize: no file {vecnormalize}")
-    return residual_scale, Path(vecnormalize)
+    return residual_scale, zero, Path(vecnormalize)
 
 
 def _checked_bytes(name: str, path: Path, expected: Any, folder: Path) -> bytes:

@@ -66,8 +66,8 @@ def model_agent(args: argparse.Namespace) -> tuple[str, Agent] | None:
     model = Path(args.model)
     if not model.is_file():
         raise ValueError(f"--model: no file {model}")
-    scale, vecnormalize = model_companions(model, args.residual, args.residual_scale, args.vecnormalize)
-    agent = SB3Agent.from_file(model, args.algo, scale, vecnormalize)
+    scale, zero, vecnormalize = model_companions(model, args.residual, args.residual_scale, args.vecnormalize)
+    agent = SB3Agent.from_file(model, args.algo, scale, vecnormalize, zero)
     used = [f"residual scale {scale:g}"] if scale is not None else []
     used += [f"VecNormalize statistics {vecnormalize}"] if vecnormalize is not None else []
     print(f"model {model} ({args.algo}{', ' + ', '.join(used) if used else ''})", file=sys.stderr)

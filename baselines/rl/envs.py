@@ -18,7 +18,14 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecNormalize
 
 from baselines.rl.hyperparams import Hyperparams
-from baselines.rl.residual import ResidualRows, feedforward_actions, residual_observation_space
+from baselines.rl.residual import (
+    TARE_STREAM,
+    ResidualRows,
+    check_sensor_zero,
+    feedforward_actions,
+    residual_observation_space,
+    tare_periods,
+)
 from dea_gym.envs.core import ERROR_COST_CAP, X_SCALE
 from dea_gym.envs.dea_actuator import OBS_MEASURED, OBS_MEASURED_PREV
 from dea_gym.envs.sb3 import BatchedVecEnv, SB3VecEnv
@@ -29,18 +36,31 @@ class ResidualVecEnv(VecEnvWrapper):
     :class:`ProfileMix`, or a wrapper of either): the residual features and actions of every sub-env
     through one :class:`ResidualRows`, the arithmetic that a wrapped scalar env runs on a single
     row, so both give the same numbers. Each sub-env's feedforward is computed once per episode
-    from its reference."""
+    from its reference, and with it, for a ``tare``, the sensor's zero from readings of its plant
+    at rest (``rest_readings``), sub-env ``i``'s noise from a generator seeded ``(seed + i,
+    TARE_STREAM)`` by :meth:`seed`, as the wrapped scalar env's."""
 
-    def __init__(self, venv: VecEnv, residual_scale: float) -> None:
+    def __init__(self, venv: VecEnv, residual_scale: float, zero: str = "tare") -> None:
         super().__init__(venv, observation_space=residual_observation_space(venv.observation_space))
         self._vector = episode_source(venv)
         self._rows = ResidualRows(residual_scale, venv.num_envs, self._vector.dt)
         self.scale = self._rows.scale
+        self.zero = check_sensor_zero(zero)
+        self._rngs = [np.random.default_rng() for _ in range(venv.num_envs)]
+
+    def seed(self, seed: int | None = None):
+        if seed is not None:
+            self._rngs = [np.random.default_rng((seed + i, TARE_STREAM)) for i in range(self.num_envs)]
+        return self.venv.seed(seed)
 
     def _begin(self, rows: np.ndarray) -> None:
-        """New episodes of sub-envs ``rows``: their feedforward, from the start."""
+        """New episodes of sub-envs ``rows``: their feedforward, from the start, and sensor zero."""
         tasks, dt, params = self._vector.tasks, self._vector.dt, self._vector.template.public_params
-        self._rows.begin(rows, [feedforward_actions(tasks[i], dt, params) for i in rows])
+        zeros = None
+        if self.zero == "tare":
+            n = tare_periods(dt)
+            zeros = [float(np.mean(self.venv.rest_readings(np.array([i]), n, self._rngs[i]))) for i in rows]
+        self._rows.begin(rows, [feedforward_actions(tasks[i], dt, params) for i in rows], zeros)
 
     def reset(self) -> np.ndarray:
         obs = self.venv.reset()
@@ -96,6 +116,16 @@ class ProfileMix(BatchedVecEnv):
     def reset(self) -> np.ndarray:
         return np.concatenate([part.reset() for part in self.parts])
 
+    def rest_readings(self, rows: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+        """:meth:`dea_gym.envs.sb3.SB3VecEnv.rest_readings` of the sub-envs ``rows``, each in its profile's env."""
+        rows = np.asarray(rows)
+        parts = np.searchsorted(self._starts, rows, side="right") - 1
+        out = np.empty((n, len(rows)))
+        for k in np.unique(parts):
+            mine = parts == k
+            out[:, mine] = self.parts[k].rest_readings(rows[mine] - self._starts[k], n, rng)
+        return out
+
     def step_async(self, actions: np.ndarray) -> None:
         for k, part in enumerate(self.parts):
             part.step_async(actions[self._starts[k] : self._starts[k + 1]])
@@ -140,6 +170,10 @@ class SensorOffset(VecEnvWrapper):
 
     def _draw(self, rows: np.ndarray) -> None:
         self._offset[rows] = self._rng.uniform(-self.limit, self.limit, size=len(rows)) / X_SCALE
+
+    def rest_readings(self, rows: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+        """The readings of :meth:`dea_gym.envs.sb3.SB3VecEnv.rest_readings`, off by the episodes' offsets."""
+        return self.venv.rest_readings(rows, n, rng) + self._offset[rows] * X_SCALE
 
     def _shifted(self, obs: np.ndarray, offset: np.ndarray) -> np.ndarray:
         obs = obs.copy()
@@ -206,7 +240,7 @@ def make_training_env(
     if hp.sensor_offset is not None:
         env = SensorOffset(env, hp.sensor_offset)
     if hp.residual_scale is not None:
-        env = ResidualVecEnv(env, hp.residual_scale)
+        env = ResidualVecEnv(env, hp.residual_scale, hp.sensor_zero)
     for wrapper, kwargs in hp.vec_env_wrappers:
         env = wrapper(env, **kwargs)
     if hp.normalize is not None:

@@ -7,10 +7,11 @@ number or ``"lin_<value>"`` (linear decay to 0); ``noise_type: normal`` and ``no
 TD3's action noise; ``normalize``: ``true`` or a string ``"dict(norm_obs=..., norm_reward=...)"``
 of ``VecNormalize`` arguments (its ``gamma`` defaults to the algorithm's); ``vec_env_wrapper``: a
 ``VecEnvWrapper``'s import path, or a list of them, each a string or ``{path: {kwargs}}`` (applied
-around the training envs before ``VecNormalize``, as rl-zoo3 does). Two keys are ours:
-``residual_scale`` (residual agents only), the action range of the policy's correction, and
-``sensor_offset`` (m), the range of the sensor zero errors of the training episodes
-(:class:`baselines.rl.envs.SensorOffset`). The packaged files live in
+around the training envs before ``VecNormalize``, as rl-zoo3 does). Three keys are ours:
+``residual_scale`` (residual agents only), the action range of the policy's correction;
+``sensor_zero`` (residual agents only, default ``tare``), how its sensor zero is taken
+(:data:`baselines.rl.residual.SENSOR_ZEROS`); and ``sensor_offset`` (m), the range of the sensor
+zero errors of the training episodes (:class:`baselines.rl.envs.SensorOffset`). The packaged files live in
 ``baselines/rl/hyperparams/<algo>.yml``.
 """
 
@@ -25,6 +26,8 @@ from typing import Any
 
 import numpy as np
 import yaml
+
+from baselines.rl.residual import SENSOR_ZEROS
 
 ENV_ID = "DEAActuator-v0"
 BASE_ALGOS = ("ppo", "sac", "td3")
@@ -47,6 +50,8 @@ class Hyperparams:
     """Constructor arguments of the SB3 algorithm (``policy`` included)."""
     residual_scale: float | None = None
     """Action range of the policy's correction (residual agents), else ``None``."""
+    sensor_zero: str = "tare"
+    """How a residual agent takes the sensor's zero (:data:`baselines.rl.residual.SENSOR_ZEROS`)."""
     sensor_offset: float | None = None
     """Range (m) of the training episodes' sensor zero errors, else ``None`` (none)."""
     normalize: dict[str, Any] | None = None
@@ -93,8 +98,13 @@ def load_hyperparams(algo: str, path: str | Path | None = None) -> Hyperparams:
     n_envs = int(entry.pop("n_envs", 1))
     residual_scale = entry.pop("residual_scale", None)
     sensor_offset = entry.pop("sensor_offset", None)
+    sensor_zero = entry.pop("sensor_zero", None)
     if (residual_scale is not None) != algo.startswith(RESIDUAL_PREFIX):
         raise ValueError(f"{path}: residual_scale must be given for residual algorithms only (algo {algo!r})")
+    if sensor_zero is not None and residual_scale is None:
+        raise ValueError(f"{path}: sensor_zero is for residual algorithms only (algo {algo!r})")
+    if sensor_zero is not None and sensor_zero not in SENSOR_ZEROS:
+        raise ValueError(f"{path}: sensor_zero must be one of {list(SENSOR_ZEROS)}; got {sensor_zero!r}")
     if n_timesteps < 1 or n_envs < 1:
         raise ValueError(f"{path}: n_timesteps and n_envs must be >= 1; got {n_timesteps}, {n_envs}")
     if "policy_kwargs" in entry and isinstance(entry["policy_kwargs"], str):
@@ -113,6 +123,7 @@ def load_hyperparams(algo: str, path: str | Path | None = None) -> Hyperparams:
         n_envs=n_envs,
         kwargs=entry,
         residual_scale=None if residual_scale is None else float(residual_scale),
+        sensor_zero=sensor_zero or "tare",
         sensor_offset=None if sensor_offset is None else float(sensor_offset),
         normalize=normalize,
         vec_env_wrappers=wrappers,

@@ -3,7 +3,8 @@
 :class:`ResidualRows` holds the feedforward actions of a batch of episodes (one row each, computed
 once per episode with :func:`baselines.feedforward.feedforward_voltages`), shows the policy the
 env's observation, the feedforward it corrects, the slow part of the measured error, the sensor's
-zero, the reference's recent history and the readings' noise level (:data:`FEATURES`), and turns
+zero (:data:`SENSOR_ZEROS`), the reference's recent history and the readings' noise level
+(:data:`FEATURES`), and turns
 policy actions into env actions, ``clip(a_ff[k] + scale * a_policy, -1, 1)``. It is the one
 implementation of that arithmetic: :class:`FeedforwardResidual` is its single-episode view, used by
 :class:`ResidualWrapper` and by :class:`baselines.rl.agent.SB3Agent` in evaluation, and
@@ -23,6 +24,8 @@ import numpy as np
 from gymnasium import spaces
 
 from baselines.feedforward import feedforward_voltages
+from baselines.latency import TARE
+from dea_gym.agents.base import AgentContext
 from dea_gym.envs.core import ERROR_SCALE, X_CENTER, X_SCALE
 from dea_gym.envs.dea_actuator import N_OBS, OBS_MEASURED, OBS_MEASURED_PREV, OBS_REFERENCE, voltage_to_action
 from dea_gym.physics.jit import ENABLED, clip, numba
@@ -36,7 +39,7 @@ FEATURES = (
     "feedforward action of the coming period",
     "feedforward action 1, 5 and 20 periods ahead minus now, x10",
     "measured tracking error, low-passed over 0.1 s and over 1 s, in 10 um",
-    "the episode's first reading (the membrane at rest, x = 0: the sensor's zero), in 10 um",
+    "the sensor's zero (its reading of the membrane at rest, x = 0; SENSOR_ZEROS says how it is taken), in 10 um",
     "reference now minus its low-pass over 0.05, 0.5 and 5 s (the env's scaling), x5",
     "the readings' noise: the rms of their second difference over 0.1 s, / sqrt(6), in um",
 )
@@ -46,13 +49,20 @@ feedforward leaves), the low-passed errors the drift it misses through the twin'
 steps of residual-ppo, seed 0; the feedforward 6.3 um). The reference's history stands for the
 hidden viscoelastic state: a Maxwell branch's strain is the stretch minus its low-pass over the
 branch's time constant (the twin's are 0.04, 0.5 and 32 s), and the stretch follows the
-reference; the filters start where a relaxed membrane at rest is (x = 0). The first reading is the
-sensor's zero error plus one sample of its noise: with it a policy trained on sensor offsets
-(:class:`baselines.rl.envs.SensorOffset`) can tell a zero error from a tracking error. The noise
+reference; the filters start where a relaxed membrane at rest is (x = 0). With the sensor's zero
+a policy trained on sensor offsets (:class:`baselines.rl.envs.SensorOffset`) can tell a zero error
+from a tracking error. The noise
 level tells the twins apart (2.4 um rms on ``twin``, 0.15 um on ``twin-offset``), and with it how
 far the readings can be trusted: a second difference of the readings is the sensor's noise times
 sqrt(6) plus the membrane's acceleration times dt^2: about 1e-3 um in a 5 Hz full-range sine, more
 in a ringing near its resonance, which the estimate then counts as noise."""
+SENSOR_ZEROS = ("tare", "first-reading")
+"""How a residual policy's sensor zero is taken (the ``sensor_zero`` key of its YAML, recorded in
+its manifest entry): ``tare``, the mean reading over :data:`baselines.latency.TARE` s at 0 V before
+the episode, an open-loop experiment on the plant (:func:`sensor_zero`; the training env reads its
+plants the same way, :meth:`dea_gym.plant.Plant.readings_at_rest`): the zero error to 0.17 um
+under the twin's 2.4 um rms of noise; ``first-reading``, the episode's first reading, one sample
+of that noise, which the models trained before the tare read."""
 FF_PREVIEW = (1, 5, 20)
 """Periods ahead at which the feedforward's change is shown."""
 FF_PREVIEW_GAIN = 10.0
@@ -91,13 +101,18 @@ class ResidualRows:
         self._error_lp = np.zeros((n, len(ERROR_LOWPASS)))
         self._reference_lp = np.full((n, len(REFERENCE_HISTORY)), AT_REST)
         self._zero = np.zeros(n)
+        self._tared = np.zeros(n, dtype=np.bool_)
         self._noise_gain = dt / (NOISE_LOWPASS + dt)
         self._before = np.zeros(n)
         self._noise_lp = np.zeros(n)
 
-    def begin(self, rows: Sequence[int] | np.ndarray, actions: Sequence[np.ndarray]) -> None:
+    def begin(
+        self, rows: Sequence[int] | np.ndarray, actions: Sequence[np.ndarray], zeros: Sequence[float] | None = None
+    ) -> None:
         """New episodes of ``rows`` with the feedforward actions ``actions`` (one array per row),
-        kept in one array padded with each row's last value, which is what a period past the end reads."""
+        kept in one array padded with each row's last value, which is what a period past the end
+        reads, and the sensor zeros ``zeros`` (m, one per row: a ``tare``), or, if ``None``, each
+        episode's first reading (``first-reading``)."""
         rows = np.asarray(rows, dtype=np.int64)
         width = max([self._ff.shape[1], *(len(a) for a in actions)])
         if width > self._ff.shape[1]:
@@ -111,6 +126,9 @@ class ResidualRows:
         self._error_lp[rows] = 0.0
         self._reference_lp[rows] = AT_REST
         self._noise_lp[rows] = 0.0
+        self._tared[rows] = zeros is not None
+        if zeros is not None:
+            self._zero[rows] = np.asarray(zeros, dtype=float) / ERROR_SCALE
 
     def observe(self, obs: np.ndarray, rows: np.ndarray) -> np.ndarray:
         """The policy's inputs (:data:`FEATURES`, one row per row of ``rows``) from the env's
@@ -125,6 +143,7 @@ class ResidualRows:
             self._error_lp,
             self._reference_lp,
             self._zero,
+            self._tared,
             self._before,
             self._noise_lp,
             self._error_gain,
@@ -152,11 +171,12 @@ difference of white noise of standard deviation s has standard deviation sqrt(6)
 
 
 def _observe_rows(
-    obs, rows, ff, k, last, error_lp, reference_lp, zero, before, noise_lp, error_gain, history_gain, noise_gain, out
-) -> None:
+    obs, rows, ff, k, last, error_lp, reference_lp, zero, tared, before, noise_lp, error_gain, history_gain,
+    noise_gain, out,
+) -> None:  # fmt: skip
     """:meth:`ResidualRows.observe` into ``out``: row ``j`` of ``obs`` is episode ``rows[j]``'s;
-    an episode's first observation (period 0) sets its ``zero``; ``before`` holds each episode's
-    reading two periods before its last observation's."""
+    an episode's first observation (period 0) sets its ``zero`` unless it is ``tared``; ``before``
+    holds each episode's reading two periods before its last observation's."""
     n_obs = obs.shape[1]
     for j in range(rows.shape[0]):
         i = rows[j]
@@ -175,7 +195,7 @@ def _observe_rows(
             error_lp[i, m] += error_gain[m] * (error - error_lp[i, m])
             c += 1
             out[j, c] = clip(error_lp[i, m], -FEATURE_LIMIT, FEATURE_LIMIT)
-        if k[i] == 0:
+        if k[i] == 0 and not tared[i]:
             zero[i] = (np.float64(obs[j, OBS_MEASURED]) - AT_REST) * ERROR_UNITS
         c += 1
         out[j, c] = clip(zero[i], -FEATURE_LIMIT, FEATURE_LIMIT)
@@ -205,12 +225,14 @@ _observe = numba.njit(cache=False, error_model="numpy")(_observe_rows) if ENABLE
 _act = numba.njit(cache=False, error_model="numpy")(_act_rows) if ENABLED else _act_rows
 
 
-def features_sha256() -> str:
-    """The sha256 of what a residual policy's observation is: :data:`FEATURES`, the constants and
-    the source of :func:`_observe_rows`. A residual model's manifest records it; a model trained on
-    other features is stale (:func:`baselines.rl.agent.shipped_model_problems`)."""
+def features_sha256(zero: str) -> str:
+    """The sha256 of what a residual policy's observation is with the sensor zero ``zero`` (one of
+    :data:`SENSOR_ZEROS`): :data:`FEATURES`, the constants and the source of :func:`_observe_rows`
+    and :func:`sensor_zero`. A residual model's manifest records it; a model trained on other
+    features is stale (:func:`baselines.rl.agent.shipped_model_problems`)."""
     constants = (FEATURES, FF_PREVIEW, FF_PREVIEW_GAIN, ERROR_LOWPASS, REFERENCE_HISTORY, REFERENCE_HISTORY_GAIN)
     constants += (NOISE_LOWPASS, FEATURE_LIMIT, N_FEATURES, AT_REST, ERROR_UNITS, NOISE_UNITS)
+    constants += (check_sensor_zero(zero),) + ((TARE, inspect.getsource(sensor_zero)) if zero == "tare" else ())
     text = repr(constants) + inspect.getsource(_observe_rows)
     return hashlib.sha256(text.encode()).hexdigest()
 
@@ -220,6 +242,25 @@ def check_residual_scale(scale: float) -> float:
     if not 0.0 < scale <= 2.0:
         raise ValueError(f"residual_scale must be in (0, 2]; got {scale!r}")
     return float(scale)
+
+
+def check_sensor_zero(zero: str) -> str:
+    """``zero`` if it is one of :data:`SENSOR_ZEROS`; ``ValueError`` otherwise."""
+    if zero not in SENSOR_ZEROS:
+        raise ValueError(f"sensor_zero must be one of {list(SENSOR_ZEROS)}; got {zero!r}")
+    return zero
+
+
+def tare_periods(dt: float) -> int:
+    """Control periods of ``dt`` s in the :data:`baselines.latency.TARE`."""
+    return round(TARE / dt)
+
+
+def sensor_zero(context: AgentContext) -> float:
+    """The sensor's zero (m) as a ``tare`` residual agent takes it before an episode: the mean
+    reading over :data:`baselines.latency.TARE` s at 0 V, an open-loop experiment through
+    ``context`` (the leaderboard counts its time)."""
+    return float(np.mean(context.run_open_loop(np.zeros(tare_periods(context.dt))).x))
 
 
 def feedforward_actions(task: Trajectory, dt: float, params: MembraneParams) -> np.ndarray:
@@ -236,10 +277,11 @@ class FeedforwardResidual:
         self._rows: ResidualRows | None = None
         self._row = np.zeros(1, dtype=np.int64)
 
-    def reset(self, task: Trajectory, dt: float, params: MembraneParams) -> None:
-        """Compute the feedforward of ``task`` with the public model ``params`` (Eq. (2))."""
+    def reset(self, task: Trajectory, dt: float, params: MembraneParams, zero: float | None) -> None:
+        """Compute the feedforward of ``task`` with the public model ``params`` (Eq. (2)); the
+        sensor's ``zero`` (m) is a tare's, or ``None``: the episode's first reading."""
         self._rows = ResidualRows(self.scale, 1, dt)
-        self._rows.begin(self._row, [feedforward_actions(task, dt, params)])
+        self._rows.begin(self._row, [feedforward_actions(task, dt, params)], None if zero is None else [zero])
 
     def observe(self, obs: np.ndarray) -> np.ndarray:
         """The policy's input (:data:`FEATURES`) from the env's observation ``obs``; call once per period."""
@@ -275,18 +317,29 @@ def start_at_feedforward(model: Any) -> None:
             head.bias.zero_()
 
 
-class ResidualWrapper(gym.Wrapper):
-    """``DEAActuator-v0`` seen by a residual policy: observation + feedforward action, action = correction."""
+TARE_STREAM = 0x7A2E
+"""Second seed word of the generators of the training envs' tares (the first: the sub-env's seed)."""
 
-    def __init__(self, env: gym.Env, residual_scale: float) -> None:
+
+class ResidualWrapper(gym.Wrapper):
+    """``DEAActuator-v0`` seen by a residual policy: observation + feedforward action, action =
+    correction. A ``tare`` reads the episode's plant at rest with noise from a generator of its
+    own, seeded ``(seed, TARE_STREAM)`` by a reset's ``seed``."""
+
+    def __init__(self, env: gym.Env, residual_scale: float, zero: str = "tare") -> None:
         super().__init__(env)
         self.residual = FeedforwardResidual(residual_scale)
+        self.zero = check_sensor_zero(zero)
         self.observation_space = residual_observation_space(env.observation_space)
+        self._rng = np.random.default_rng()
 
     def reset(self, **kwargs: Any):
         obs, info = self.env.reset(**kwargs)
+        if kwargs.get("seed") is not None:
+            self._rng = np.random.default_rng((kwargs["seed"], TARE_STREAM))
         base = self.env.unwrapped
-        self.residual.reset(base.task, base.dt, base.public_params)
+        zero = np.mean(base.plant.readings_at_rest(tare_periods(base.dt), self._rng)) if self.zero == "tare" else None
+        self.residual.reset(base.task, base.dt, base.public_params, zero)
         return self.residual.observe(obs), info
 
     def step(self, action):

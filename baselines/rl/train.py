@@ -88,8 +88,9 @@ def train(opts: TrainOptions) -> dict[str, Any]:
         save_vecnormalize=hp.normalize is not None,
     )
     validation = ValidationCallback(
-        plant, opts.val_episodes, opts.eval_freq, run_dir / "best.zip", hp.residual_scale, run_dir / "validation.csv"
-    )
+        plant, opts.val_episodes, opts.eval_freq, run_dir / "best.zip", hp.residual_scale, hp.sensor_zero,
+        run_dir / "validation.csv",
+    )  # fmt: skip
     validation.verbose = 1
 
     # Learn.
@@ -111,7 +112,8 @@ def train(opts: TrainOptions) -> dict[str, Any]:
         "algorithm": hp.base_algo,
         "agent": opts.algo,
         "residual_scale": hp.residual_scale,
-        "residual_features_sha256": features_sha256() if hp.residual_scale else None,
+        "residual_sensor_zero": hp.sensor_zero if hp.residual_scale else None,
+        "residual_features_sha256": features_sha256(hp.sensor_zero) if hp.residual_scale else None,
         "model": "best.zip: the best validation score of the run",
         "timesteps": validation.best_step,
         "run_timesteps": int(model.num_timesteps),

@@ -77,6 +77,7 @@ class ValidationCallback(BaseCallback):
         eval_freq: int,
         best_path: Path,
         residual_scale: float | None,
+        sensor_zero: str,
         curve_path: Path,
     ) -> None:
         super().__init__()
@@ -86,6 +87,7 @@ class ValidationCallback(BaseCallback):
         self.best_path = Path(best_path)
         self.curve_path = Path(curve_path)
         self.residual_scale = residual_scale
+        self.sensor_zero = sensor_zero
         self.best = np.inf
         self.best_step = 0
         self.history: list[tuple[int, float, float]] = []
@@ -112,7 +114,9 @@ class ValidationCallback(BaseCallback):
         """Score the current policy now; keep it if it is the best trained one so far."""
         normalize = self.model.get_vec_normalize_env()
         normalization = normalization_from_vecnormalize(normalize) if normalize is not None else None
-        agent = SB3Agent("validation", policy_from_model(self.model, normalization), self.residual_scale)
+        agent = SB3Agent(
+            "validation", policy_from_model(self.model, normalization), self.residual_scale, self.sensor_zero
+        )
         score = validation_score(agent, self.plant, self.n_episodes)
         seconds = time.perf_counter() - self._start
         self.history.append((self.num_timesteps, score, round(seconds, 2)))

@@ -75,5 +75,11 @@ class SB3VecEnv(BatchedVecEnv):
             obs = np.where(dones[:, None], first, obs)
         return obs, rewards.astype(np.float32), dones, infos
 
+    def rest_readings(self, rows: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+        """``n`` readings, shape ``(n, len(rows))``, of the plants of sub-envs ``rows`` at rest, as
+        an open-loop experiment of ``n`` periods at 0 V reads them
+        (:meth:`dea_gym.plant.Plant.readings_at_rest`): call it when their episodes begin."""
+        return self.venv.plant.readings_at_rest(n, rng, rows)
+
     def close(self) -> None:
         self.venv.close()

@@ -337,6 +337,18 @@ class Plant:
             self._past[self._head], self.rng, self.sensor_noise, sensor.resolution, self.reading_offset
         )
 
+    def readings_at_rest(self, n: int, rng: np.random.Generator, rows: np.ndarray | None = None) -> np.ndarray:
+        """What :func:`run_open_loop` of ``n`` periods at 0 V reads of this plant at rest (the
+        membrane does not move there), with the noise drawn from ``rng``: shape ``(n,)``, or
+        ``(n, len(rows))`` for the members ``rows`` of a batch. Call it on a plant at rest (just
+        reset); the disturbance is left out, as the open-loop experiments leave it."""
+        sensor = self.config.sensor
+        if not self.batch_shape:
+            return sensor_reading(np.full(n, self.x), rng, self.sensor_noise, sensor.resolution, self.sensor_offset)
+        rows = np.arange(self.batch_shape[0]) if rows is None else np.asarray(rows)
+        rest = np.broadcast_to(self.x[rows], (n, len(rows)))
+        return sensor_reading(rest, rng, self.sensor_noise[rows], sensor.resolution, self.sensor_offset[rows])
+
 
 def _members(values, n: int) -> np.ndarray:
     """``values`` as a contiguous float array of one value per member, as the kernels take them."""

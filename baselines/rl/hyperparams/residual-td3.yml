@@ -5,6 +5,7 @@ DEAActuator-v0:
   n_timesteps: !!float 2e5
   n_envs: 64
   residual_scale: 0.1
+  sensor_zero: tare  # the sensor's zero from 0.2 s at 0 V before each episode (baselines.rl.residual.SENSOR_ZEROS)
   sensor_offset: !!float 5e-6  # training episodes read off by up to 5 um (baselines.rl.envs.SensorOffset)
   policy: 'MlpPolicy'
   learning_rate: 'lin_1e-3'
