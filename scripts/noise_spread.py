@@ -6,6 +6,10 @@ residual policy's sensor zero) is drawn anew. The seeds are validation seeds
 (:func:`dea_gym.seeds.selection_seed` of plant 0, realisations 0, 1, ...), never test seeds. Prints
 each agent's e_rms per seed, its min, max, mean and standard deviation (µm).
 
+On 9 seeds, residual-ppo@seed0 (first-reading) scored 0.664-3.633 um (std 0.948) and the same
+training run with ``sensor_zero: tare`` 0.705-0.806 um (std 0.033); the feedforward, open loop,
+1.410 um on every seed.
+
     python scripts/noise_spread.py residual-ppo@seed0 feedforward
     python scripts/noise_spread.py --run runs/tuning/residual-ppo/DEAActuator-v0__residual-ppo__0__1797481043
 """
@@ -21,7 +25,7 @@ import torch
 from baselines import make_agent
 from baselines.rl.agent import SB3Agent, model_companions, read_manifest
 from dea_gym.evaluation import run_episode
-from dea_gym.seeds import selection_seed
+from dea_gym.seeds import MAX_REALISATIONS, selection_seed
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -32,10 +36,12 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("--task", default="triangle-1")
     parser.add_argument("--plant", default="twin")
-    parser.add_argument("--seeds", type=int, default=8, help="noise seeds (at least 2)")
+    parser.add_argument("--seeds", type=int, default=8, help=f"noise seeds, 2 to {MAX_REALISATIONS}")
     args = parser.parse_args(argv)
-    if args.seeds < 2:
-        parser.error(f"--seeds must be at least 2; got {args.seeds}")
+    if not 2 <= args.seeds <= MAX_REALISATIONS:
+        parser.error(
+            f"--seeds must be in [2, {MAX_REALISATIONS}] (the selection grid's noise realisations); got {args.seeds}"
+        )
     if not args.agents and not args.run:
         parser.error("give agent names or --run")
     torch.set_num_threads(1)  # as the benchmark's cells
