@@ -19,7 +19,16 @@ import yaml  # noqa: E402
 from optuna.trial import FixedTrial, TrialState  # noqa: E402
 
 from baselines.rl.hyperparams import ALGOS, ENV_ID, default_config, load_hyperparams  # noqa: E402
-from baselines.rl.tune import SEARCH_SPACES, StudyOptions, report, run_study, trial_entry  # noqa: E402
+from baselines.rl.tune import (  # noqa: E402
+    CURVES,
+    SEARCH_SPACES,
+    StudyOptions,
+    plot_trials,
+    report,
+    run_study,
+    trial_entry,
+    trials_sha256,
+)
 
 
 def _ends(algo: str) -> list[dict]:
@@ -115,6 +124,27 @@ def test_a_study_cut_off_mid_trial_resumes_to_the_values_of_an_uninterrupted_one
     assert len(table) == 2 + 7 and table[2].startswith(f"| {resumed.best_trial.number} | {resumed.best_value:.3f} |")
 
 
+def _recorded_inputs(png: Path) -> str:
+    from PIL import Image
+
+    with Image.open(png) as image:
+        return image.text["Description"].removeprefix("trials_sha256 ")
+
+
+def test_the_curves_figure_records_the_trial_records_it_was_drawn_from(tmp_path):
+    """plot_trials writes curves.png with the sha256 of the trial records in its PNG text: another
+    record, or a changed one, gives another sha256, which the committed-study test catches."""
+    opts = StudyOptions("td3", trials=3, timesteps=500, out=tmp_path)
+    run_study(opts, _stand_in_trainer([]), log=lambda m: None)
+    png = plot_trials(opts.folder, "dea-gym tune --algo td3 --plot")
+    assert png == opts.folder / CURVES and _recorded_inputs(png) == trials_sha256(opts.folder)
+    record = opts.folder / "trials" / "0.json"
+    record.write_text(record.read_text().replace('"gradient_steps": 7', '"gradient_steps": 8'))
+    assert _recorded_inputs(png) != trials_sha256(opts.folder)
+    with pytest.raises(ValueError, match="no finished trial to plot"):
+        plot_trials(tmp_path / "empty", "x")
+
+
 def test_a_study_refuses_to_resume_on_another_budget(tmp_path):
     run_study(StudyOptions("td3", trials=1, timesteps=500, out=tmp_path), _stand_in_trainer([]), log=lambda m: None)
     with pytest.raises(ValueError, match="resume it with the same --timesteps"):
@@ -169,4 +199,8 @@ def test_each_committed_study_agrees_with_its_trial_records(folder):
     best = (folder.parent / "best.yml").read_text()
     assert (
         best.splitlines()[1:] == (folder.parent / "trials" / f"{study.best_trial.number}.yml").read_text().splitlines()
+    )
+    curves = folder.parent / CURVES
+    assert curves.is_file() and _recorded_inputs(curves) == trials_sha256(folder.parent), (
+        f"{curves} is stale: dea-gym tune --algo {folder.parent.name} --plot"
     )

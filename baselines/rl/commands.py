@@ -109,6 +109,9 @@ def add_tune_parser(subcommands: Subcommands) -> argparse.ArgumentParser:
     parser.add_argument(
         "--report", action="store_true", help="print the study's trials as a table, best first; run none"
     )
+    parser.add_argument(
+        "--plot", action="store_true", help="draw the study's learning curves into <out>/<algo>/curves.png; run none"
+    )
     return parser
 
 
@@ -117,7 +120,7 @@ def run_tune(args: argparse.Namespace) -> int:
     missing = [name for name in (*TRAINING_LIBRARIES, "optuna") if importlib.util.find_spec(name) is None]
     if missing:
         raise ValueError(f"tuning needs {' and '.join(missing)}: pip install 'dea-gym[rl]'")
-    from baselines.rl.tune import StudyOptions, report, run_study
+    from baselines.rl.tune import StudyOptions, plot_trials, report, run_study
 
     opts = StudyOptions(
         algo=args.algo, trials=args.trials, timesteps=args.timesteps, val_episodes=args.val_episodes,
@@ -125,6 +128,9 @@ def run_tune(args: argparse.Namespace) -> int:
     )  # fmt: skip
     if args.report:
         print(report(opts.folder), end="")
+        return 0
+    if args.plot:
+        print(f"wrote {plot_trials(opts.folder, f'dea-gym tune --algo {opts.algo} --out {args.out} --plot')}")
         return 0
     study = run_study(opts)
     print(f"{opts.algo}: best trial {study.best_trial.number}, {study.best_value:.3f} um; {opts.folder / 'best.yml'}")

@@ -22,13 +22,16 @@ go to ``<runs>/``, outside the committed study.
 
 from __future__ import annotations
 
+import hashlib
 import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from baselines.rl.hyperparams import ENV_ID, check_algo, default_config, load_hyperparams
@@ -249,3 +252,55 @@ def report(folder: Path) -> str:
             f"| {r['wall_clock_s']:.0f} | {values} |"
         )
     return "\n".join(lines) + "\n"
+
+
+CURVES = "curves.png"
+"""The figure of a study's learning curves, in its folder."""
+
+
+def trials_sha256(folder: Path) -> str:
+    """sha256 over the names and bytes of a study's trial records (``trials/*.json``): what
+    :data:`CURVES` is drawn from, recorded in it."""
+    digest = hashlib.sha256()
+    for path in sorted((Path(folder) / "trials").glob("*.json"), key=lambda p: int(p.stem)):
+        digest.update(f"{path.name}\0".encode())
+        digest.update(hashlib.sha256(path.read_bytes()).digest())
+    return digest.hexdigest()
+
+
+def plot_trials(folder: Path, command: str) -> Path:
+    """``<folder>/curves.png``: each finished trial's validation e_rms against env steps (the best
+    trial bold, a failed validation as a cross at the top), the feedforward's on the same episodes
+    dashed. Its PNG text records ``command`` and the :func:`trials_sha256` it was drawn from."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    records = {int(p.stem): json.loads(p.read_text()) for p in (Path(folder) / "trials").glob("*.json")}
+    if not records:
+        raise ValueError(f"{folder}: no finished trial to plot")
+    best = min(records, key=lambda n: (records[n]["score_um"], n))
+    fig, ax = plt.subplots(figsize=(8, 5))
+    top = max(e for r in records.values() for _, e, _ in r["history"] if math.isfinite(e))
+    for number, record in sorted(records.items()):
+        steps, e_rms = (np.array([row[i] for row in record["history"]], dtype=float) for i in (0, 1))
+        bold = number == best
+        ax.plot(steps, np.where(np.isfinite(e_rms), e_rms, np.nan), color="C0" if bold else "0.6",
+                linewidth=2.0 if bold else 0.8, zorder=3 if bold else 2,
+                label=f"best: trial {number}, {record['score_um']:.2f} um" if bold else None)  # fmt: skip
+        failed = ~np.isfinite(e_rms)
+        ax.plot(steps[failed], np.full(failed.sum(), top), "x", color="C3", markersize=4)
+    feedforward = records[best]["feedforward_um"]
+    ax.axhline(feedforward, color="k", linestyle="--", linewidth=0.8, label=f"feedforward, {feedforward:.2f} um")
+    ax.set_yscale("log")
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("validation e_rms (um, true displacement)")
+    ax.set_title(f"{Path(folder).name}: {len(records)} trials (x: a validation episode failed)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    out = Path(folder) / CURVES
+    fig.savefig(out, dpi=110, metadata={"Software": command, "Description": f"trials_sha256 {trials_sha256(folder)}"})
+    plt.close(fig)
+    return out
