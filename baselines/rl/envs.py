@@ -201,14 +201,16 @@ MEASURED = [OBS_MEASURED, OBS_MEASURED_PREV]
 
 
 class FailureCost(VecEnvWrapper):
-    """A training reward that makes breaking the membrane the worst thing a policy can do.
+    """A training reward that charges breaking the membrane once more.
 
-    ``DEAActuator-v0`` ends an episode on a failure (breakdown, loss of tension) and its reward is
-    at most 0 a step, so a failure stops the costs: a policy that tracks badly collects more by
-    breaking the membrane early, which off-policy learners find. This wrapper charges a terminated
-    (not truncated) episode's last step the discounted cost of the env's largest per-step cost for
-    ever after, ``ERROR_COST_CAP / (1 - gamma)``, so no failure pays. Training only: evaluation
-    and the leaderboard use the env's own reward and metrics. rl-zoo3 applies it from the YAML
+    Written when ``DEAActuator-v0`` ended an episode on a failure (breakdown, loss of tension)
+    without a charge, so that a failure stopped the costs and off-policy learners broke the
+    membrane early. It charges a terminated (not truncated) episode's last step the discounted cost
+    of the env's largest per-step tracking cost for ever after, ``ERROR_COST_CAP / (1 - gamma)``.
+    The env now charges a failure the worst step cost for every period left
+    (:func:`dea_gym.envs.core.reward`), and this comes on top (docs/rl.md says what replacing the
+    two by one discounted charge did). Training only: evaluation and the leaderboard use the env's
+    own reward and metrics. rl-zoo3 applies it from the YAML
     key ``vec_env_wrapper`` (``- baselines.rl.envs.FailureCost: {gamma: 0.98}``), as ``dea-gym train`` does.
     """
 
