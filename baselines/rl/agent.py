@@ -239,7 +239,7 @@ class SB3Agent(Agent):
             )
         warn_if_other_versions(name, path, entry.get("versions", {}))
         residual_scale = entry.get("residual_scale")
-        zero = entry.get("residual_sensor_zero") or "tare"
+        zero = entry.get("residual_sensor_zero") if residual_scale is not None else "tare"  # checked by the agent
         try:
             policy = load_policy(
                 path,

@@ -4,8 +4,8 @@
 once per episode with :func:`baselines.feedforward.feedforward_voltages`), shows the policy the
 env's observation, the feedforward it corrects, the slow part of the measured error, the sensor's
 zero (:data:`SENSOR_ZEROS`), the reference's recent history and the readings' noise level
-(:data:`FEATURES`), and turns
-policy actions into env actions, ``clip(a_ff[k] + scale * a_policy, -1, 1)``. It is the one
+(:data:`FEATURES`), and turns policy actions into env actions, ``clip(a_ff[k] + scale *
+a_policy, -1, 1)``. It is the one
 implementation of that arithmetic: :class:`FeedforwardResidual` is its single-episode view, used by
 :class:`ResidualWrapper` and by :class:`baselines.rl.agent.SB3Agent` in evaluation, and
 :class:`baselines.rl.envs.ResidualVecEnv` uses it for every sub-env of the batched training env at
@@ -51,11 +51,11 @@ hidden viscoelastic state: a Maxwell branch's strain is the stretch minus its lo
 branch's time constant (the twin's are 0.04, 0.5 and 32 s), and the stretch follows the
 reference; the filters start where a relaxed membrane at rest is (x = 0). With the sensor's zero
 a policy trained on sensor offsets (:class:`baselines.rl.envs.SensorOffset`) can tell a zero error
-from a tracking error. The noise
-level tells the twins apart (2.4 um rms on ``twin``, 0.15 um on ``twin-offset``), and with it how
-far the readings can be trusted: a second difference of the readings is the sensor's noise times
-sqrt(6) plus the membrane's acceleration times dt^2: about 1e-3 um in a 5 Hz full-range sine, more
-in a ringing near its resonance, which the estimate then counts as noise."""
+from a tracking error. The noise level tells the twins apart (2.4 um rms on ``twin``, 0.15 um on
+``twin-offset``), and with it how far the readings can be trusted: a second difference of the
+readings is the sensor's noise times sqrt(6) plus the membrane's acceleration times dt^2: about
+1e-3 um in a 5 Hz full-range sine, more in a ringing near its resonance, which the estimate then
+counts as noise."""
 SENSOR_ZEROS = ("tare", "first-reading")
 """How a residual policy's sensor zero is taken (the ``sensor_zero`` key of its YAML, recorded in
 its manifest entry): ``tare``, the mean reading over :data:`baselines.latency.TARE` s at 0 V before

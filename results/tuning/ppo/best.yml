@@ -1,4 +1,4 @@
-# dea-gym tune --algo ppo --trials 20 --timesteps 3000000 --val-episodes 20 --eval-freq 500000 --plant twin --out results/tuning: trial 0 of 6, 11.5761 um
+# dea-gym tune --algo ppo --trials 20 --timesteps 3000000 --val-episodes 20 --eval-freq 500000 --plant twin --out results/tuning: trial 6 of 7, 5.8926 um
 DEAActuator-v0:
   n_timesteps: 3000000
   n_envs: 1024
@@ -7,9 +7,9 @@ DEAActuator-v0:
   batch_size: 4096
   n_epochs: 5
   gamma: 0.95
-  gae_lambda: 0.9
-  learning_rate: 0.00012520653814999459
-  clip_range: 0.2
+  gae_lambda: 0.98
+  learning_rate: 0.0003145080656136461
+  clip_range: 0.3
   ent_coef: 0.0
   normalize: dict(norm_obs=False, norm_reward=True)
   policy_kwargs: 'dict(net_arch={''pi'': [128, 128], ''vf'': [128, 128]}, log_std_init=-2.0)'
