@@ -15,7 +15,8 @@ from baselines.rl.hyperparams import ALGOS, load_hyperparams  # noqa: E402
 from baselines.rl.inference import policy_from_model  # noqa: E402
 from baselines.rl.residual import N_FEATURES, ResidualWrapper, start_at_feedforward  # noqa: E402
 from baselines.rl.seeds import parse_seeds, training_env_seeds  # noqa: E402
-from baselines.rl.train import install  # noqa: E402
+from baselines.rl.options import TrainOptions  # noqa: E402
+from baselines.rl.train import install, train  # noqa: E402
 from dea_gym.cli import main  # noqa: E402
 from dea_gym.evaluation import run_episode  # noqa: E402
 from dea_gym.plant import twin_data_sha256  # noqa: E402
@@ -174,18 +175,20 @@ def test_training_with_vecnormalize_saves_installs_and_evaluates_the_statistics(
 
 @pytest.mark.slow
 def test_several_seeds_train_in_parallel_on_the_process_executor(tmp_path):
-    """`dea-gym train --seeds 0-1 --executor process`: one run per seed, in worker processes,
-    on disjoint training env seeds."""
-    assert (
-        main(
-            _train_args(
-                tmp_path, TINY_PPO.replace("2048", "1024"), "--seeds", "0-1", "--executor", "process", "--workers", "2"
-            )
-        )
-        == 0
-    )
-    entries = sorted((read_manifest(run)["ppo"] for run in (tmp_path / "runs").iterdir()), key=lambda e: e["seed"])
+    """`dea-gym train --seeds 0-1 --executor process --name ppo-two`: one run per seed, in worker
+    processes, on disjoint training env seeds, named after the agent --name gives (an ablation
+    row's); a name that is not lowercase words joined by hyphens is refused before any training."""
+    config = TINY_PPO.replace("2048", "1024")
+    more = ("--seeds", "0-1", "--executor", "process", "--workers", "2", "--name", "ppo-two")
+    assert main(_train_args(tmp_path, config, *more)) == 0
+    runs = sorted((tmp_path / "runs").iterdir())
+    assert all(run.name.startswith("DEAActuator-v0__ppo-two__") for run in runs)
+    entries = sorted((read_manifest(run)["ppo-two"] for run in runs), key=lambda e: e["seed"])
     assert [(e["seed"], e["env_seeds"], e["run_timesteps"]) for e in entries] == [(0, [0, 7], 1024), (1, [8, 15], 1024)]
+    assert {(e["agent"], e["algorithm"]) for e in entries} == {("ppo-two", "ppo")}
+    with pytest.raises(ValueError, match="--name must be lowercase words joined by hyphens"):
+        train(TrainOptions(algo="ppo", name="PPO_two", out=tmp_path / "refused"))
+    assert not (tmp_path / "refused").exists()
 
 
 def _packaged_copy(

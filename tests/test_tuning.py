@@ -22,6 +22,7 @@ from baselines.rl.hyperparams import ALGOS, ENV_ID, default_config, load_hyperpa
 from baselines.rl.tune import (  # noqa: E402
     CURVES,
     SEARCH_SPACES,
+    final_yaml,
     StudyOptions,
     plot_trials,
     report,
@@ -143,6 +144,35 @@ def test_the_curves_figure_records_the_trial_records_it_was_drawn_from(tmp_path)
     assert _recorded_inputs(png) != trials_sha256(opts.folder)
     with pytest.raises(ValueError, match="no finished trial to plot"):
         plot_trials(tmp_path / "empty", "x")
+
+
+def test_the_final_yaml_is_the_best_trial_within_the_wall_clock_at_the_steps_it_trains_in_it(tmp_path):
+    """final_yaml: the trial with the best validation reached within the wall clock (a better one
+    that validated only later is passed over), its YAML with the env steps its trial's rate gives
+    in that time, in whole steps of the envs; for TD3 also the ablation at one gradient step per
+    env step and the same env steps; PPO's steps are whole rollouts and it has no ablation."""
+    opts = StudyOptions("td3", trials=4, timesteps=500, out=tmp_path)
+    run_study(opts, _stand_in_trainer([]), log=lambda m: None)
+    records = {int(p.stem): json.loads(p.read_text()) for p in (opts.folder / "trials").glob("*.json")}
+    fastest = min(records, key=lambda n: (records[n]["score_um"], n))
+    late = records[fastest]
+    late["history"][-1][2] = 700.0  # its one trained validation came after 600 s
+    (opts.folder / "trials" / f"{fastest}.json").write_text(json.dumps(late))
+    chosen = min((n for n in records if n != fastest), key=lambda n: (records[n]["score_um"], n))
+    final, ratio = final_yaml(opts.folder, "dea-gym tune --algo td3 --final", wall_clock=600.0)
+    entry, ablation = (yaml.safe_load(text)[ENV_ID] for text in (final, ratio))
+    assert f"trial {chosen} of the study" in final and "dea-gym tune --algo td3 --final" in final
+    trial = yaml.safe_load((opts.folder / "trials" / f"{chosen}.yml").read_text())[ENV_ID]
+    steps, _, seconds = records[chosen]["history"][-1]
+    assert entry == trial | {"n_timesteps": int(steps / seconds * 600.0) // 64 * 64}
+    assert ablation == entry | {"gradient_steps": 64, "train_freq": 1}
+    with pytest.raises(ValueError, match="no finished trial validated within 0.5 s"):
+        final_yaml(opts.folder, "x", wall_clock=0.5)
+    ppo = StudyOptions("ppo", trials=1, timesteps=50_000, out=tmp_path)
+    run_study(ppo, _stand_in_trainer([]), log=lambda m: None)
+    final, ratio = final_yaml(ppo.folder, "x", wall_clock=600.0)
+    entry = yaml.safe_load(final)[ENV_ID]
+    assert ratio is None and entry["n_timesteps"] % (entry["n_envs"] * entry["n_steps"]) == 0
 
 
 def test_a_study_refuses_to_resume_on_another_budget(tmp_path):

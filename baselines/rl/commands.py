@@ -112,6 +112,15 @@ def add_tune_parser(subcommands: Subcommands) -> argparse.ArgumentParser:
     parser.add_argument(
         "--plot", action="store_true", help="draw the study's learning curves into <out>/<algo>/curves.png; run none"
     )
+    parser.add_argument(
+        "--final",
+        action="store_true",
+        help="write <out>/<algo>/final.yml (and final-sb3-ratio.yml for sac and td3) by the equal-wall-clock "
+        "budget rule; run none",
+    )
+    parser.add_argument(
+        "--wall-clock", type=float, default=None, help="with --final: seconds of training every final run gets (600)"
+    )
     return parser
 
 
@@ -120,7 +129,16 @@ def run_tune(args: argparse.Namespace) -> int:
     missing = [name for name in (*TRAINING_LIBRARIES, "optuna") if importlib.util.find_spec(name) is None]
     if missing:
         raise ValueError(f"tuning needs {' and '.join(missing)}: pip install 'dea-gym[rl]'")
-    from baselines.rl.tune import StudyOptions, plot_trials, report, run_study
+    from baselines.rl.tune import (
+        FINAL,
+        FINAL_WALL_CLOCK,
+        SB3_RATIO,
+        StudyOptions,
+        final_yaml,
+        plot_trials,
+        report,
+        run_study,
+    )
 
     opts = StudyOptions(
         algo=args.algo, trials=args.trials, timesteps=args.timesteps, val_episodes=args.val_episodes,
@@ -128,6 +146,19 @@ def run_tune(args: argparse.Namespace) -> int:
     )  # fmt: skip
     if args.report:
         print(report(opts.folder), end="")
+        return 0
+    if args.wall_clock is not None and not args.final:
+        raise ValueError("--wall-clock is for --final")
+    if args.final:
+        wall_clock = FINAL_WALL_CLOCK if args.wall_clock is None else args.wall_clock
+        if not 0 < wall_clock < 1e6:
+            raise ValueError(f"--wall-clock must be in (0, 1e6) s; got {wall_clock!r}")
+        command = f"dea-gym tune --algo {opts.algo} --out {args.out} --final --wall-clock {wall_clock:g}"
+        texts = zip((FINAL, SB3_RATIO), final_yaml(opts.folder, command, wall_clock), strict=True)
+        for name, text in texts:
+            if text is not None:
+                (opts.folder / name).write_text(text)
+                print(f"wrote {opts.folder / name}")
         return 0
     if args.plot:
         print(f"wrote {plot_trials(opts.folder, f'dea-gym tune --algo {opts.algo} --out {args.out} --plot')}")

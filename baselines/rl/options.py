@@ -21,6 +21,9 @@ class TrainOptions:
 
     algo: str = _opt("residual-sac", "ppo, sac, td3, or residual-<algo> (a correction of the paper's feedforward)")
     config: Path | None = _opt(None, "rl-zoo3-style YAML (default: baselines/rl/hyperparams/<algo>.yml)")
+    name: str | None = _opt(
+        None, "the agent the run's models are (<name>@seed<k> when installed; default: --algo; e.g. sac-sb3-ratio)"
+    )
     timesteps: int | None = _opt(None, "environment steps to train for (default: the YAML's n_timesteps)")
     seed: int = _opt(
         0, "seed of the algorithm and of the training envs (seeds seed * n_envs .. (seed + 1) * n_envs - 1, below 9000)"
@@ -70,7 +73,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
             parser.add_argument(flag, type=Path, default=default, help=doc)
         elif f.name == "executor":
             parser.add_argument(flag, default=default, choices=EXECUTORS, help=doc)
-        elif f.name in ("plant", "seeds", "address"):
+        elif f.name in ("plant", "seeds", "address", "name"):
             parser.add_argument(flag, default=default, help=doc)
         else:
             parser.add_argument(flag, type=int, default=default, help=doc)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
+import re
 import shutil
 import sys
 import time
@@ -53,7 +54,8 @@ def train(opts: TrainOptions) -> dict[str, Any]:
     env_seeds = training_env_seeds(opts.seed, hp.n_envs)
     if opts.tensorboard is not None and importlib.util.find_spec("tensorboard") is None:
         raise ValueError("--tensorboard needs the tensorboard package: pip install tensorboard")
-    run_name = f"{ENV_ID}__{opts.algo}__{opts.seed}__{int(time.time())}"
+    agent = agent_name(opts)
+    run_name = f"{ENV_ID}__{agent}__{opts.seed}__{int(time.time())}"
     run_dir = Path(opts.out) / run_name
     run_dir.mkdir(parents=True, exist_ok=True)
 
@@ -84,7 +86,7 @@ def train(opts: TrainOptions) -> dict[str, Any]:
     checkpoints = CheckpointCallback(
         save_freq=max(opts.checkpoint_freq // hp.n_envs, 1),
         save_path=str(run_dir / "checkpoints"),
-        name_prefix=opts.algo,
+        name_prefix=agent,
         save_vecnormalize=hp.normalize is not None,
     )
     validation = ValidationCallback(
@@ -110,7 +112,7 @@ def train(opts: TrainOptions) -> dict[str, Any]:
     # Manifest: what was done, with what, and how well it validates against the feedforward.
     entry = {
         "algorithm": hp.base_algo,
-        "agent": opts.algo,
+        "agent": agent,
         "residual_scale": hp.residual_scale,
         "residual_sensor_zero": hp.sensor_zero if hp.residual_scale else None,
         "residual_features_sha256": features_sha256(hp.sensor_zero) if hp.residual_scale else None,
@@ -139,15 +141,28 @@ def train(opts: TrainOptions) -> dict[str, Any]:
         },
         "versions": library_versions(),
     }
-    (run_dir / "manifest.json").write_text(json.dumps({opts.algo: entry}, indent=2) + "\n")
+    (run_dir / "manifest.json").write_text(json.dumps({agent: entry}, indent=2) + "\n")
     if opts.install:
-        install(run_dir / "best.zip", f"{opts.algo}{SEED_MARK}{opts.seed}", entry)
+        install(run_dir / "best.zip", f"{agent}{SEED_MARK}{opts.seed}", entry)
     print(
         f"{run_name}: {entry['run_timesteps']} steps in {wall_clock:.0f} s; "
         f"best validation e_rms {validation.best:.3f} um at step {validation.best_step}"
         f" (feedforward {entry['validation']['feedforward_e_rms_um']:.3f} um); wrote {run_dir}"
     )
     return entry | {"run_dir": str(run_dir)}
+
+
+AGENT_NAME = re.compile(r"[a-z][a-z0-9]*(-[a-z0-9]+)*")
+"""What ``--name`` may be: lowercase words joined by hyphens (``sac-sb3-ratio``)."""
+
+
+def agent_name(opts: TrainOptions) -> str:
+    """The agent a run's models are: ``opts.name``, else ``opts.algo`` (``ValueError`` for a name
+    other than lowercase words joined by hyphens)."""
+    name = opts.name or opts.algo
+    if not AGENT_NAME.fullmatch(name):
+        raise ValueError(f"--name must be lowercase words joined by hyphens (e.g. sac-sb3-ratio); got {name!r}")
+    return name
 
 
 def gradient_steps(model: Any) -> int:
@@ -166,6 +181,7 @@ def train_seeds(opts: TrainOptions) -> list[dict[str, Any]]:
     here, one after the other, as each run finishes (a refused one, :func:`install`, after all
     the others, with :class:`NotShipped`). Returns the runs' entries in seed order."""
     seeds = parse_seeds(opts.seeds)
+    agent = agent_name(opts)
     hp = load_hyperparams(opts.algo, opts.config)
     for seed in seeds:
         training_env_seeds(seed, hp.n_envs)  # every seed checked before any run starts
@@ -178,7 +194,7 @@ def train_seeds(opts: TrainOptions) -> list[dict[str, Any]]:
             try:
                 install(
                     Path(entry["run_dir"]) / "best.zip",
-                    f"{opts.algo}{SEED_MARK}{job.seed}",
+                    f"{agent}{SEED_MARK}{job.seed}",
                     {k: v for k, v in entry.items() if k != "run_dir"},
                 )
             except NotShipped as e:  # the other seeds still install

@@ -254,6 +254,64 @@ def report(folder: Path) -> str:
     return "\n".join(lines) + "\n"
 
 
+FINAL_WALL_CLOCK = 600.0
+"""The budget rule of the final training runs: every algorithm gets the same wall clock, this many
+seconds of training (validation included) on one core of a 2-core machine whose other core is
+busy, as in the studies. The same env steps would not do: PPO needs about 30 times the off-policy
+algorithms' env steps for as many gradient steps, and SAC's and TD3's gradient steps cost a
+hundred times PPO's per env step; a user choosing an algorithm pays in computer time."""
+FINAL = "final.yml"
+"""The final YAML of a study (:func:`final_yaml`), in its folder."""
+SB3_RATIO = "final-sb3-ratio.yml"
+"""An off-policy study's ablation YAML: the final one at SB3's default update ratio."""
+
+
+def best_within(record: dict[str, Any], wall_clock: float) -> float:
+    """A trial's best validation e_rms (µm) among the validations of its training (not the untrained
+    start) that came within ``wall_clock`` s of its start; ``inf`` if none did."""
+    return min((e for steps, e, seconds in record["history"] if steps > 0 and seconds <= wall_clock), default=math.inf)
+
+
+def final_yaml(folder: Path, command: str, wall_clock: float = FINAL_WALL_CLOCK) -> tuple[str, str | None]:
+    """The final YAML of the study in ``folder`` by the equal-wall-clock rule (:data:`FINAL_WALL_CLOCK`),
+    and for SAC and TD3 its ablation at SB3's default update ratio (else ``None``), as text.
+
+    The chosen trial is the finished one whose best validation within ``wall_clock`` s
+    (:func:`best_within`) is lowest (a tie: the lower number); its YAML's ``n_timesteps`` becomes the
+    env steps it trains in ``wall_clock`` s at the rate of its trial (env steps over seconds at its
+    last validation), rounded down to whole steps of its envs (whole rollouts for PPO). The ablation
+    is that YAML with one gradient step per env step (``gradient_steps`` = ``n_envs`` at ``train_freq``
+    1) and the same env steps: the same data, SB3's default number of updates. Comments at the top
+    say where each number came from; ``command`` is the one that wrote them."""
+    records = {int(p.stem): json.loads(p.read_text()) for p in (Path(folder) / "trials").glob("*.json")}
+    scores = {n: best_within(r, wall_clock) for n, r in records.items()}
+    if not scores or not math.isfinite(min(scores.values())):
+        raise ValueError(f"{folder}: no finished trial validated within {wall_clock:g} s")
+    chosen = min(scores, key=lambda n: (scores[n], n))
+    record = records[chosen]
+    entry = yaml.safe_load((Path(folder) / "trials" / f"{chosen}.yml").read_text())[ENV_ID]
+    steps, _, seconds = record["history"][-1]
+    rate = steps / seconds
+    unit = entry["n_envs"] * entry.get("n_steps", 1)
+    entry["n_timesteps"] = max(int(rate * wall_clock) // unit, 1) * unit
+    header = (
+        f"# Written by `{command}`: trial {chosen} of the study in {folder} (of {len(records)} finished),\n"
+        f"# its best validation within {wall_clock:g} s {scores[chosen]:.3f} um (the feedforward "
+        f"{record['feedforward_um']:.3f} um on the same episodes).\n"
+        f"# Budget: {wall_clock:g} s of training at the trial's {rate:.0f} env steps/s = {entry['n_timesteps']} "
+        "env steps (dea_gym tune's FINAL_WALL_CLOCK rule).\n"
+    )
+    final = header + yaml.safe_dump({ENV_ID: entry}, sort_keys=False)
+    if "gradient_steps" not in entry:
+        return final, None
+    ratio = dict(entry, train_freq=1, gradient_steps=entry["n_envs"])
+    note = (
+        f"# The ablation of {FINAL} beside it: {entry['n_envs']} gradient steps per step of the {entry['n_envs']} "
+        "envs (SB3's default, 1 per env step), the same env steps.\n"
+    )
+    return final, header + note + yaml.safe_dump({ENV_ID: ratio}, sort_keys=False)
+
+
 CURVES = "curves.png"
 """The figure of a study's learning curves, in its folder."""
 
