@@ -179,11 +179,16 @@ rest there): a sensor that does not read 0 at rest would otherwise bias every fi
 2.4 um of noise the zero is known to 0.17 um at 1 ms."""
 
 
+def tare_periods(dt: float) -> int:
+    """Control periods of ``dt`` s in the :data:`TARE`."""
+    return round(TARE / dt)
+
+
 def tared(context: AgentContext, voltages: np.ndarray) -> np.ndarray:
     """Run ``voltages`` open loop after :data:`TARE` s at 0 V and return the reading at the end of
     each of their periods less the reading at rest (the plant starts at rest, so the 0 V periods
     leave it where it was)."""
-    zero = round(TARE / context.dt)
+    zero = tare_periods(context.dt)
     reading = context.run_open_loop(np.concatenate([np.zeros(zero), voltages])).x
     return reading[zero:] - np.mean(reading[:zero])
 

@@ -36,7 +36,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("--task", default="triangle-1")
     parser.add_argument("--plant", default="twin")
-    parser.add_argument("--seeds", type=int, default=8, help=f"noise seeds, 2 to {MAX_REALISATIONS}")
+    parser.add_argument("--seeds", type=int, default=MAX_REALISATIONS, help=f"noise seeds, 2 to {MAX_REALISATIONS}")
     args = parser.parse_args(argv)
     if not 2 <= args.seeds <= MAX_REALISATIONS:
         parser.error(

@@ -13,9 +13,9 @@ from baselines import AGENTS, Feedforward  # noqa: E402
 from baselines.rl.agent import MAX_VS_FEEDFORWARD, SB3Agent, read_manifest, sha256_of, shipped_model_problems  # noqa: E402
 from baselines.rl.hyperparams import ALGOS, load_hyperparams  # noqa: E402
 from baselines.rl.inference import policy_from_model  # noqa: E402
+from baselines.rl.options import TrainOptions  # noqa: E402
 from baselines.rl.residual import N_FEATURES, ResidualWrapper, start_at_feedforward  # noqa: E402
 from baselines.rl.seeds import parse_seeds, training_env_seeds  # noqa: E402
-from baselines.rl.options import TrainOptions  # noqa: E402
 from baselines.rl.train import install, train  # noqa: E402
 from dea_gym.cli import main  # noqa: E402
 from dea_gym.evaluation import run_episode  # noqa: E402
@@ -188,6 +188,8 @@ def test_several_seeds_train_in_parallel_on_the_process_executor(tmp_path):
     assert {(e["agent"], e["algorithm"]) for e in entries} == {("ppo-two", "ppo")}
     with pytest.raises(ValueError, match="--name must be lowercase words joined by hyphens"):
         train(TrainOptions(algo="ppo", name="PPO_two", out=tmp_path / "refused"))
+    with pytest.raises(ValueError, match="--name 'td3' is another algorithm's agent"):
+        train(TrainOptions(algo="ppo", name="td3", out=tmp_path / "refused"))
     assert not (tmp_path / "refused").exists()
 
 
@@ -261,6 +263,16 @@ def test_the_shipped_model_check_names_each_disqualification():
     assert features_sha256("first-reading") in other_zero  # the sensor zero is part of the features
     (no_zero,) = shipped_model_problems("m", residual | {"residual_sensor_zero": None})
     assert "residual_sensor_zero must be one of ['tare', 'first-reading']; got None" in no_zero
+
+
+def test_a_packaged_residual_model_without_its_sensor_zero_is_refused_naming_the_field(tmp_path):
+    folder = _packaged_copy(tmp_path, "residual-td3@seed0")
+    manifest = json.loads((folder / "manifest.json").read_text())
+    del manifest["residual-td3@seed0"]["residual_sensor_zero"]
+    (folder / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(ValueError, match=r"the entry of 'residual-td3@seed0' must record residual_sensor_zero") as e:
+        SB3Agent.from_package("residual-td3@seed0", folder=folder)
+    assert str(folder / "manifest.json") in str(e.value)
 
 
 def test_a_packaged_model_with_one_byte_changed_is_refused_by_its_sha256(tmp_path):
@@ -495,6 +507,22 @@ def test_a_tare_takes_the_sensor_zero_to_a_mean_of_readings_in_training_and_in_e
     context = AgentContext.for_plant(get_profile("twin-offset"), 1e-3, seed=4)
     assert residual.sensor_zero(context) / UM == pytest.approx(3.2521, abs=5 * 0.15 / np.sqrt(200))
     assert context.experiments.seconds == pytest.approx(0.2)
+
+
+def test_a_profile_mix_reads_each_sub_envs_plant_at_rest_in_its_own_profile():
+    """ProfileMix.rest_readings of sub-envs 1 and 2 of twin (0, 1) and twin-offset (2, 3): sub-env
+    1 of the first part, then sub-env 0 of the second, on one generator; the twin-offset one reads
+    its 3.25 um zero error."""
+    from baselines.rl.envs import ProfileMix
+
+    mix = ProfileMix(4, ["twin", "twin-offset"], task="train", randomize=False)
+    mix.reset()
+    ours = mix.rest_readings(np.array([1, 2]), 200, np.random.default_rng(5))
+    rng = np.random.default_rng(5)
+    first = mix.parts[0].rest_readings(np.array([1]), 200, rng)
+    second = mix.parts[1].rest_readings(np.array([0]), 200, rng)
+    np.testing.assert_array_equal(ours, np.hstack([first, second]))
+    assert ours[:, 1].mean() / UM == pytest.approx(3.2521, abs=5 * 0.15 / np.sqrt(200))
 
 
 def test_the_noise_feature_estimates_the_sensor_noise_of_readings_at_rest():

@@ -239,6 +239,27 @@ def test_evaluate_model_runs_a_packaged_zip_as_the_packaged_agent(tmp_path, caps
     assert "--residual needs --residual-scale" in capsys.readouterr().err
 
 
+def test_a_user_models_sensor_zero_is_the_flags_else_its_manifests_else_tare(tmp_path):
+    """model_companions: --sensor-zero wins; else the run manifest's residual_sensor_zero; a
+    residual entry without one is a run from before the tare (the first reading); no manifest, tare."""
+    from baselines.rl.agent import model_companions
+
+    run = tmp_path / "run"
+    run.mkdir()
+    model = run / "best.zip"
+    model.write_bytes(b"not read here")
+    assert model_companions(model, True, 0.1, None) == (0.1, "tare", None)
+    (run / "manifest.json").write_text(json.dumps({"residual-ppo": {"residual_scale": 0.1}}))
+    assert model_companions(model, True, None, None) == (0.1, "first-reading", None)
+    assert model_companions(model, True, None, None, "tare") == (0.1, "tare", None)
+    (run / "manifest.json").write_text(
+        json.dumps({"residual-ppo": {"residual_scale": 0.1, "residual_sensor_zero": "tare"}})
+    )
+    assert model_companions(model, True, None, None) == (0.1, "tare", None)
+    with pytest.raises(ValueError, match=r"sensor_zero must be one of \['tare', 'first-reading'\]; got 'mean'"):
+        model_companions(model, True, None, None, "mean")
+
+
 BLOCK_IMPORTS = """
 import sys, importlib.abc
 

@@ -22,8 +22,8 @@ from baselines.rl.hyperparams import ALGOS, ENV_ID, default_config, load_hyperpa
 from baselines.rl.tune import (  # noqa: E402
     CURVES,
     SEARCH_SPACES,
-    final_yaml,
     StudyOptions,
+    final_yaml,
     plot_trials,
     report,
     run_study,

@@ -239,7 +239,12 @@ class SB3Agent(Agent):
             )
         warn_if_other_versions(name, path, entry.get("versions", {}))
         residual_scale = entry.get("residual_scale")
-        zero = entry.get("residual_sensor_zero") if residual_scale is not None else "tare"  # checked by the agent
+        zero = entry.get("residual_sensor_zero") if residual_scale is not None else "tare"
+        if zero not in SENSOR_ZEROS:
+            raise ValueError(
+                f"{folder / 'manifest.json'}: the entry of {name!r} must record residual_sensor_zero, one of "
+                f"{list(SENSOR_ZEROS)}; got {zero!r}"
+            )
         try:
             policy = load_policy(
                 path,
@@ -321,12 +326,17 @@ class PolicyBatch(AgentBatch):
 
 
 def model_companions(
-    model: Path, residual: bool, residual_scale: float | None, vecnormalize: str | Path | None
+    model: Path,
+    residual: bool,
+    residual_scale: float | None,
+    vecnormalize: str | Path | None,
+    sensor_zero: str | None = None,
 ) -> tuple[float | None, str, Path | None]:
     """For a user's model file: the residual scale (``residual_scale``, else the one recorded in a
-    ``manifest.json`` beside it, as ``dea-gym train`` writes), the residual sensor zero (the
-    manifest's, else ``tare``) and the ``VecNormalize`` file (``vecnormalize``, else
-    ``<model>.vecnormalize.pkl`` or ``vecnormalize.pkl`` beside it, if there)."""
+    ``manifest.json`` beside it, as ``dea-gym train`` writes), the residual sensor zero
+    (``sensor_zero``, else the manifest entry's; an entry without one is from before the tare,
+    ``first-reading``; ``tare`` without a manifest) and the ``VecNormalize`` file (``vecnormalize``,
+    else ``<model>.vecnormalize.pkl`` or ``vecnormalize.pkl`` beside it, if there)."""
     entry: dict[str, Any] = {}
     if residual:
         try:
@@ -335,7 +345,8 @@ def model_companions(
             beside = {}
         entries = [beside[model.stem]] if model.stem in beside else list(beside.values()) if len(beside) == 1 else []
         entry = entries[0] if entries and isinstance(entries[0], dict) else {}
-    zero = check_sensor_zero(entry.get("residual_sensor_zero") or "tare")
+    recorded = entry.get("residual_sensor_zero") or ("first-reading" if entry else "tare")
+    zero = check_sensor_zero(sensor_zero or recorded)
     if residual and residual_scale is None:
         residual_scale = entry.get("residual_scale")
         if residual_scale is None:

@@ -47,6 +47,12 @@ def model_options(ev: argparse.ArgumentParser) -> None:
         help="with --residual: its action range (default: from the run's manifest.json beside the model)",
     )
     ev.add_argument(
+        "--sensor-zero",
+        choices=("tare", "first-reading"),
+        help="with --residual: how the policy takes the sensor's zero (default: the run's manifest.json beside "
+        "the model; tare without one)",
+    )
+    ev.add_argument(
         "--vecnormalize",
         metavar="PATH",
         help="with --model: VecNormalize.save statistics "
@@ -66,9 +72,13 @@ def model_agent(args: argparse.Namespace) -> tuple[str, Agent] | None:
     model = Path(args.model)
     if not model.is_file():
         raise ValueError(f"--model: no file {model}")
-    scale, zero, vecnormalize = model_companions(model, args.residual, args.residual_scale, args.vecnormalize)
+    if args.sensor_zero is not None and not args.residual:
+        raise ValueError("--sensor-zero is for residual models: add --residual")
+    scale, zero, vecnormalize = model_companions(
+        model, args.residual, args.residual_scale, args.vecnormalize, args.sensor_zero
+    )
     agent = SB3Agent.from_file(model, args.algo, scale, vecnormalize, zero)
-    used = [f"residual scale {scale:g}"] if scale is not None else []
+    used = [f"residual scale {scale:g}, sensor zero {zero}"] if scale is not None else []
     used += [f"VecNormalize statistics {vecnormalize}"] if vecnormalize is not None else []
     print(f"model {model} ({args.algo}{', ' + ', '.join(used) if used else ''})", file=sys.stderr)
     return f"model {model}", agent
@@ -147,6 +157,8 @@ def run_tune(args: argparse.Namespace) -> int:
     if args.report:
         print(report(opts.folder), end="")
         return 0
+    if args.report + args.plot + args.final > 1:
+        raise ValueError("--report, --plot and --final each run alone: give one of them")
     if args.wall_clock is not None and not args.final:
         raise ValueError("--wall-clock is for --final")
     if args.final:
@@ -161,7 +173,7 @@ def run_tune(args: argparse.Namespace) -> int:
                 print(f"wrote {opts.folder / name}")
         return 0
     if args.plot:
-        print(f"wrote {plot_trials(opts.folder, f'dea-gym tune --algo {opts.algo} --out {args.out} --plot')}")
+        print(f"wrote {plot_trials(opts.folder, opts.plot_command)}")
         return 0
     study = run_study(opts)
     print(f"{opts.algo}: best trial {study.best_trial.number}, {study.best_value:.3f} um; {opts.folder / 'best.yml'}")

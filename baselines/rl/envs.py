@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecNormalize
 
+from baselines.latency import tare_periods
 from baselines.rl.hyperparams import Hyperparams
 from baselines.rl.residual import (
     TARE_STREAM,
@@ -24,7 +25,6 @@ from baselines.rl.residual import (
     check_sensor_zero,
     feedforward_actions,
     residual_observation_space,
-    tare_periods,
 )
 from dea_gym.envs.core import ERROR_COST_CAP, X_SCALE
 from dea_gym.envs.dea_actuator import OBS_MEASURED, OBS_MEASURED_PREV

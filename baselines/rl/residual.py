@@ -24,7 +24,7 @@ import numpy as np
 from gymnasium import spaces
 
 from baselines.feedforward import feedforward_voltages
-from baselines.latency import TARE
+from baselines.latency import TARE, tare_periods
 from dea_gym.agents.base import AgentContext
 from dea_gym.envs.core import ERROR_SCALE, X_CENTER, X_SCALE
 from dea_gym.envs.dea_actuator import N_OBS, OBS_MEASURED, OBS_MEASURED_PREV, OBS_REFERENCE, voltage_to_action
@@ -228,11 +228,19 @@ _act = numba.njit(cache=False, error_model="numpy")(_act_rows) if ENABLED else _
 def features_sha256(zero: str) -> str:
     """The sha256 of what a residual policy's observation is with the sensor zero ``zero`` (one of
     :data:`SENSOR_ZEROS`): :data:`FEATURES`, the constants and the source of :func:`_observe_rows`
-    and :func:`sensor_zero`. A residual model's manifest records it; a model trained on other
-    features is stale (:func:`baselines.rl.agent.shipped_model_problems`)."""
+    and, for a ``tare``, of the code that takes it in evaluation (:func:`sensor_zero`) and in
+    training (:meth:`dea_gym.plant.Plant.readings_at_rest`,
+    :meth:`baselines.rl.envs.ResidualVecEnv._begin`). A residual model's manifest records it; a
+    model trained on other features is stale (:func:`baselines.rl.agent.shipped_model_problems`)."""
+    from baselines.rl.envs import ResidualVecEnv
+    from dea_gym.plant import Plant
+
     constants = (FEATURES, FF_PREVIEW, FF_PREVIEW_GAIN, ERROR_LOWPASS, REFERENCE_HISTORY, REFERENCE_HISTORY_GAIN)
     constants += (NOISE_LOWPASS, FEATURE_LIMIT, N_FEATURES, AT_REST, ERROR_UNITS, NOISE_UNITS)
-    constants += (check_sensor_zero(zero),) + ((TARE, inspect.getsource(sensor_zero)) if zero == "tare" else ())
+    constants += (check_sensor_zero(zero),)
+    if zero == "tare":
+        tare = (sensor_zero, Plant.readings_at_rest, ResidualVecEnv._begin)
+        constants += (TARE, *(inspect.getsource(f) for f in tare))
     text = repr(constants) + inspect.getsource(_observe_rows)
     return hashlib.sha256(text.encode()).hexdigest()
 
@@ -249,11 +257,6 @@ def check_sensor_zero(zero: str) -> str:
     if zero not in SENSOR_ZEROS:
         raise ValueError(f"sensor_zero must be one of {list(SENSOR_ZEROS)}; got {zero!r}")
     return zero
-
-
-def tare_periods(dt: float) -> int:
-    """Control periods of ``dt`` s in the :data:`baselines.latency.TARE`."""
-    return round(TARE / dt)
 
 
 def sensor_zero(context: AgentContext) -> float:

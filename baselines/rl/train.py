@@ -31,7 +31,7 @@ import dea_gym  # noqa: F401 - registers DEAActuator-v0
 from baselines.feedforward import Feedforward
 from baselines.rl.agent import SEED_MARK, VECNORMALIZE_SUFFIX, library_versions, models_dir, read_manifest, sha256_of
 from baselines.rl.envs import episode_source, make_training_env
-from baselines.rl.hyperparams import ENV_ID, load_hyperparams
+from baselines.rl.hyperparams import ALGOS, ENV_ID, load_hyperparams
 from baselines.rl.options import TrainOptions
 from baselines.rl.residual import features_sha256, start_at_feedforward
 from baselines.rl.seeds import parse_seeds, training_env_seeds
@@ -162,6 +162,10 @@ def agent_name(opts: TrainOptions) -> str:
     name = opts.name or opts.algo
     if not AGENT_NAME.fullmatch(name):
         raise ValueError(f"--name must be lowercase words joined by hyphens (e.g. sac-sb3-ratio); got {name!r}")
+    if name in ALGOS and name != opts.algo:
+        raise ValueError(
+            f"--name {name!r} is another algorithm's agent: give a name of its own (e.g. {opts.algo}-variant)"
+        )
     return name
 
 

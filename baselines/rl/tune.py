@@ -90,7 +90,7 @@ SEARCH_SPACES: dict[str, tuple[Param, ...]] = {
 SEARCH_SPACES |= {f"residual-{a}": (*space, *_RESIDUAL) for a, space in list(SEARCH_SPACES.items())}
 """Each algorithm's search space. ``gradient_steps`` are per step of all the training envs
 (``train_freq: 1``): with the YAMLs' 64 envs, 1 to 64 is 1/64 to 1 gradient step per env step (SB3's
-default ratio is 1). ``batch_size`` for PPO divides every rollout (``n_envs * n_steps``)."""
+defaults make 1 on one env). ``batch_size`` for PPO divides every rollout (``n_envs * n_steps``)."""
 
 
 def trial_entry(algo: str, values: dict[str, Any], timesteps: int) -> dict[str, Any]:
@@ -137,6 +137,11 @@ class StudyOptions:
         return Path(self.out) / self.algo
 
     @property
+    def plot_command(self) -> str:
+        """The ``dea-gym tune`` command that draws this study's :data:`CURVES`."""
+        return f"dea-gym tune --algo {self.algo} --out {self.out} --plot"
+
+    @property
     def command(self) -> str:
         """The ``dea-gym tune`` command that runs (or resumes) this study."""
         plant = f" --plant {self.plant}" if self.plant is not None else ""
@@ -175,6 +180,7 @@ def run_study(opts: StudyOptions, trainer: Trainer | None = None, log: Callable[
         study.sampler = optuna.samplers.TPESampler(seed=SAMPLER_SEED + finished, n_startup_trials=STARTUP_TRIALS)
         study.optimize(lambda trial: _objective(trial, opts, trainer, log), n_trials=1)
         _write_best(study, opts)
+        plot_trials(folder, opts.plot_command)
     return study
 
 
@@ -263,7 +269,8 @@ hundred times PPO's per env step; a user choosing an algorithm pays in computer 
 FINAL = "final.yml"
 """The final YAML of a study (:func:`final_yaml`), in its folder."""
 SB3_RATIO = "final-sb3-ratio.yml"
-"""An off-policy study's ablation YAML: the final one at SB3's default update ratio."""
+"""An off-policy study's ablation YAML: the final one at one gradient step per env step, the
+update ratio of SB3's defaults (``train_freq`` 1, ``gradient_steps`` 1) on a single env."""
 
 
 def best_within(record: dict[str, Any], wall_clock: float) -> float:
@@ -274,14 +281,15 @@ def best_within(record: dict[str, Any], wall_clock: float) -> float:
 
 def final_yaml(folder: Path, command: str, wall_clock: float = FINAL_WALL_CLOCK) -> tuple[str, str | None]:
     """The final YAML of the study in ``folder`` by the equal-wall-clock rule (:data:`FINAL_WALL_CLOCK`),
-    and for SAC and TD3 its ablation at SB3's default update ratio (else ``None``), as text.
+    and for SAC and TD3 its ablation at one gradient step per env step (:data:`SB3_RATIO`; else
+    ``None``), as text.
 
     The chosen trial is the finished one whose best validation within ``wall_clock`` s
     (:func:`best_within`) is lowest (a tie: the lower number); its YAML's ``n_timesteps`` becomes the
     env steps it trains in ``wall_clock`` s at the rate of its trial (env steps over seconds at its
     last validation), rounded down to whole steps of its envs (whole rollouts for PPO). The ablation
     is that YAML with one gradient step per env step (``gradient_steps`` = ``n_envs`` at ``train_freq``
-    1) and the same env steps: the same data, SB3's default number of updates. Comments at the top
+    1) and the same env steps: the same data, as many updates as SB3's defaults make on one env. Comments at the top
     say where each number came from; ``command`` is the one that wrote them."""
     records = {int(p.stem): json.loads(p.read_text()) for p in (Path(folder) / "trials").glob("*.json")}
     scores = {n: best_within(r, wall_clock) for n, r in records.items()}
@@ -307,7 +315,7 @@ def final_yaml(folder: Path, command: str, wall_clock: float = FINAL_WALL_CLOCK)
     ratio = dict(entry, train_freq=1, gradient_steps=entry["n_envs"])
     note = (
         f"# The ablation of {FINAL} beside it: {entry['n_envs']} gradient steps per step of the {entry['n_envs']} "
-        "envs (SB3's default, 1 per env step), the same env steps.\n"
+        "envs (1 per env step, as SB3's defaults on one env), the same env steps.\n"
     )
     return final, header + note + yaml.safe_dump({ENV_ID: ratio}, sort_keys=False)
 
@@ -340,7 +348,7 @@ def plot_trials(folder: Path, command: str) -> Path:
         raise ValueError(f"{folder}: no finished trial to plot")
     best = min(records, key=lambda n: (records[n]["score_um"], n))
     fig, ax = plt.subplots(figsize=(8, 5))
-    top = max(e for r in records.values() for _, e, _ in r["history"] if math.isfinite(e))
+    top = max((e for r in records.values() for _, e, _ in r["history"] if math.isfinite(e)), default=1e3)
     for number, record in sorted(records.items()):
         steps, e_rms = (np.array([row[i] for row in record["history"]], dtype=float) for i in (0, 1))
         bold = number == best
