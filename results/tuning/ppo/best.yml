@@ -1,14 +1,14 @@
-# dea-gym tune --algo ppo --trials 20 --timesteps 3000000 --val-episodes 20 --eval-freq 500000 --plant twin --out results/tuning: trial 6 of 8, 5.8926 um
+# dea-gym tune --algo ppo --trials 20 --timesteps 3000000 --val-episodes 20 --eval-freq 500000 --plant twin --out results/tuning: trial 8 of 9, 5.0646 um
 DEAActuator-v0:
   n_timesteps: 3000000
   n_envs: 1024
   policy: MlpPolicy
   n_steps: 16
   batch_size: 4096
-  n_epochs: 5
+  n_epochs: 10
   gamma: 0.95
   gae_lambda: 0.98
-  learning_rate: 0.0003145080656136461
+  learning_rate: 0.000463624695858836
   clip_range: 0.3
   ent_coef: 0.0
   normalize: dict(norm_obs=False, norm_reward=True)
