@@ -166,6 +166,9 @@ def test_the_final_yaml_is_the_best_trial_within_the_wall_clock_at_the_steps_it_
     steps, _, seconds = records[chosen]["history"][-1]
     assert entry == trial | {"n_timesteps": int(steps / seconds * 600.0) // 64 * 64}
     assert ablation == entry | {"gradient_steps": 64, "train_freq": 1}
+    at_ratio = opts.folder / "trials" / f"{chosen}.yml"
+    at_ratio.write_text(yaml.safe_dump({ENV_ID: trial | {"gradient_steps": 64, "train_freq": 1}}))
+    assert final_yaml(opts.folder, "x", wall_clock=600.0)[1] is None  # no ablation of what is already at ratio 1
     with pytest.raises(ValueError, match="no finished trial validated within 0.5 s"):
         final_yaml(opts.folder, "x", wall_clock=0.5)
     ppo = StudyOptions("ppo", trials=1, timesteps=50_000, out=tmp_path)

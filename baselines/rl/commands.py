@@ -171,6 +171,8 @@ def run_tune(args: argparse.Namespace) -> int:
             if text is not None:
                 (opts.folder / name).write_text(text)
                 print(f"wrote {opts.folder / name}")
+            elif name == SB3_RATIO and opts.algo.removeprefix("residual-") != "ppo":
+                print(f"no {name}: the chosen trial is at 1 gradient step per env step already")
         return 0
     if args.plot:
         print(f"wrote {plot_trials(opts.folder, opts.plot_command)}")

@@ -281,8 +281,8 @@ def best_within(record: dict[str, Any], wall_clock: float) -> float:
 
 def final_yaml(folder: Path, command: str, wall_clock: float = FINAL_WALL_CLOCK) -> tuple[str, str | None]:
     """The final YAML of the study in ``folder`` by the equal-wall-clock rule (:data:`FINAL_WALL_CLOCK`),
-    and for SAC and TD3 its ablation at one gradient step per env step (:data:`SB3_RATIO`; else
-    ``None``), as text.
+    and for SAC and TD3 its ablation at one gradient step per env step (:data:`SB3_RATIO`; ``None``
+    for PPO and for a trial at that ratio already), as text.
 
     The chosen trial is the finished one whose best validation within ``wall_clock`` s
     (:func:`best_within`) is lowest (a tie: the lower number); its YAML's ``n_timesteps`` becomes the
@@ -310,9 +310,9 @@ def final_yaml(folder: Path, command: str, wall_clock: float = FINAL_WALL_CLOCK)
         "env steps (dea_gym tune's FINAL_WALL_CLOCK rule).\n"
     )
     final = header + yaml.safe_dump({ENV_ID: entry}, sort_keys=False)
-    if "gradient_steps" not in entry:
-        return final, None
     ratio = dict(entry, train_freq=1, gradient_steps=entry["n_envs"])
+    if "gradient_steps" not in entry or ratio == entry:  # PPO, or the trial is at that ratio already
+        return final, None
     note = (
         f"# The ablation of {FINAL} beside it: {entry['n_envs']} gradient steps per step of the {entry['n_envs']} "
         "envs (1 per env step, as SB3's defaults on one env), the same env steps.\n"
