@@ -1,4 +1,4 @@
-# dea-gym tune --algo ppo --trials 20 --timesteps 3000000 --val-episodes 20 --eval-freq 500000 --plant twin --out results/tuning: trial 12 of 18, 4.9232 um
+# dea-gym tune --algo ppo --trials 20 --timesteps 3000000 --val-episodes 20 --eval-freq 500000 --plant twin --out results/tuning: trial 12 of 21, 4.9232 um
 DEAActuator-v0:
   n_timesteps: 3000000
   n_envs: 1024

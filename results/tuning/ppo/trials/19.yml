@@ -1,0 +1,14 @@
+DEAActuator-v0:
+  n_timesteps: 3000000
+  n_envs: 1024
+  policy: MlpPolicy
+  n_steps: 64
+  batch_size: 4096
+  n_epochs: 10
+  gamma: 0.95
+  gae_lambda: 0.98
+  learning_rate: 6.964863239373908e-05
+  clip_range: 0.3
+  ent_coef: 0.0
+  normalize: dict(norm_obs=False, norm_reward=True)
+  policy_kwargs: 'dict(net_arch={''pi'': [128, 128], ''vf'': [128, 128]}, log_std_init=-1.5)'
