@@ -1,4 +1,4 @@
-# dea-gym tune --algo sac --trials 20 --timesteps 100000 --val-episodes 20 --eval-freq 20000 --plant twin --out results/tuning: trial 1 of 15, 38.3805 um
+# dea-gym tune --algo sac --trials 20 --timesteps 100000 --val-episodes 20 --eval-freq 20000 --plant twin --out results/tuning: trial 1 of 16, 38.3805 um
 DEAActuator-v0:
   n_timesteps: 100000
   n_envs: 64
