@@ -1,4 +1,4 @@
-# dea-gym tune --algo residual-ppo --trials 20 --timesteps 3000000 --val-episodes 20 --eval-freq 500000 --plant twin,twin-offset,twin-creep --out results/tuning: trial 3 of 5, 1.9556 um
+# dea-gym tune --algo residual-ppo --trials 20 --timesteps 3000000 --val-episodes 20 --eval-freq 500000 --plant twin,twin-offset,twin-creep --out results/tuning: trial 3 of 8, 1.9556 um
 DEAActuator-v0:
   n_timesteps: 3000000
   n_envs: 1024
