@@ -270,7 +270,8 @@ def test_a_packaged_residual_model_without_its_sensor_zero_is_refused_naming_the
     manifest = json.loads((folder / "manifest.json").read_text())
     del manifest["residual-td3@seed0"]["residual_sensor_zero"]
     (folder / "manifest.json").write_text(json.dumps(manifest))
-    with pytest.raises(ValueError, match=r"the entry of 'residual-td3@seed0' must record residual_sensor_zero") as e:
+    field = r"the entry of 'residual-td3@seed0': residual_sensor_zero must be one of"
+    with pytest.raises(ValueError, match=field) as e:
         SB3Agent.from_package("residual-td3@seed0", folder=folder)
     assert str(folder / "manifest.json") in str(e.value)
 

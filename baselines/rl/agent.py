@@ -24,13 +24,13 @@ from baselines.rl.inference import ALGORITHMS, NumpyPolicy
 from baselines.rl.loading import ModelFileError, load_policy, read_vecnormalize
 from baselines.rl.residual import (
     N_FEATURES,
-    SENSOR_ZEROS,
     FeedforwardResidual,
     ResidualRows,
     check_sensor_zero,
     features_sha256,
     feedforward_actions,
     sensor_zero,
+    sensor_zero_problem,
 )
 from dea_gym.agents import Knowledge
 from dea_gym.agents.batch import AgentBatch
@@ -115,8 +115,9 @@ def shipped_model_problems(name: str, entry: dict[str, Any]) -> list[str]:
                 f"(the twin changed under it: retrain with `{entry.get('command', 'dea-gym train')}`)"
             )
     zero = entry.get("residual_sensor_zero")
-    if entry.get("residual_scale") is not None and zero not in SENSOR_ZEROS:
-        problems.append(f"{name}: residual_sensor_zero must be one of {list(SENSOR_ZEROS)}; got {zero!r}")
+    zero_problem = sensor_zero_problem(zero, f"{name}: residual_sensor_zero")
+    if entry.get("residual_scale") is not None and zero_problem is not None:
+        problems.append(zero_problem)
     elif entry.get("residual_scale") is not None and entry.get("residual_features_sha256") != features_sha256(zero):
         problems.append(
             f"{name}: trained on residual features of sha256 {entry.get('residual_features_sha256')!r}, not today's "
@@ -240,11 +241,7 @@ class SB3Agent(Agent):
         warn_if_other_versions(name, path, entry.get("versions", {}))
         residual_scale = entry.get("residual_scale")
         zero = entry.get("residual_sensor_zero") if residual_scale is not None else "tare"
-        if zero not in SENSOR_ZEROS:
-            raise ValueError(
-                f"{folder / 'manifest.json'}: the entry of {name!r} must record residual_sensor_zero, one of "
-                f"{list(SENSOR_ZEROS)}; got {zero!r}"
-            )
+        check_sensor_zero(zero, f"{folder / 'manifest.json'}: the entry of {name!r}: residual_sensor_zero")
         try:
             policy = load_policy(
                 path,
@@ -309,7 +306,7 @@ class PolicyBatch(AgentBatch):
         super().__init__(n)
         self.policy = policy
         self.residual_scale = residual_scale
-        self.zero = zero
+        self.zero = check_sensor_zero(zero)
         self._rows: ResidualRows | None = None
         self._every = np.arange(n)
 

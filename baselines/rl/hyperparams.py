@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from baselines.rl.residual import SENSOR_ZEROS
+from baselines.rl.residual import check_sensor_zero
 
 ENV_ID = "DEAActuator-v0"
 BASE_ALGOS = ("ppo", "sac", "td3")
@@ -103,8 +103,8 @@ def load_hyperparams(algo: str, path: str | Path | None = None) -> Hyperparams:
         raise ValueError(f"{path}: residual_scale must be given for residual algorithms only (algo {algo!r})")
     if sensor_zero is not None and residual_scale is None:
         raise ValueError(f"{path}: sensor_zero is for residual algorithms only (algo {algo!r})")
-    if sensor_zero is not None and sensor_zero not in SENSOR_ZEROS:
-        raise ValueError(f"{path}: sensor_zero must be one of {list(SENSOR_ZEROS)}; got {sensor_zero!r}")
+    if sensor_zero is not None:
+        check_sensor_zero(sensor_zero, f"{path}: sensor_zero")
     if n_timesteps < 1 or n_envs < 1:
         raise ValueError(f"{path}: n_timesteps and n_envs must be >= 1; got {n_timesteps}, {n_envs}")
     if "policy_kwargs" in entry and isinstance(entry["policy_kwargs"], str):

@@ -252,10 +252,18 @@ def check_residual_scale(scale: float) -> float:
     return float(scale)
 
 
-def check_sensor_zero(zero: str) -> str:
-    """``zero`` if it is one of :data:`SENSOR_ZEROS`; ``ValueError`` otherwise."""
-    if zero not in SENSOR_ZEROS:
-        raise ValueError(f"sensor_zero must be one of {list(SENSOR_ZEROS)}; got {zero!r}")
+def sensor_zero_problem(zero: object, field: str = "sensor_zero") -> str | None:
+    """What is wrong with ``zero`` as a sensor zero, in one sentence that names ``field`` (for
+    example ``"<file>: sensor_zero"``) and the allowed values (:data:`SENSOR_ZEROS`); ``None`` if
+    nothing is."""
+    return None if zero in SENSOR_ZEROS else f"{field} must be one of {list(SENSOR_ZEROS)}; got {zero!r}"
+
+
+def check_sensor_zero(zero: str, field: str = "sensor_zero") -> str:
+    """``zero`` if it is one of :data:`SENSOR_ZEROS`; otherwise ``ValueError`` with
+    :func:`sensor_zero_problem`."""
+    if (problem := sensor_zero_problem(zero, field)) is not None:
+        raise ValueError(problem)
     return zero
 
 
