@@ -21,11 +21,13 @@ from optuna.trial import FixedTrial, TrialState  # noqa: E402
 from baselines.rl.hyperparams import ALGOS, ENV_ID, default_config, load_hyperparams  # noqa: E402
 from baselines.rl.tune import (  # noqa: E402
     CURVES,
+    RETIMED,
     SEARCH_SPACES,
     StudyOptions,
     final_yaml,
     plot_trials,
     report,
+    retime,
     run_study,
     trial_entry,
     trials_sha256,
@@ -176,6 +178,49 @@ def test_the_final_yaml_is_the_best_trial_within_the_wall_clock_at_the_steps_it_
     final, ratio = final_yaml(ppo.folder, "x", wall_clock=600.0)
     entry = yaml.safe_load(final)[ENV_ID]
     assert ratio is None and entry["n_timesteps"] % (entry["n_envs"] * entry["n_steps"]) == 0
+
+
+def test_a_retimed_trial_gives_final_yaml_its_clean_clock(tmp_path):
+    """retime trains the K best trials (by score) again as their trials and records them; final_yaml
+    then counts the retimed run's clock (here twice as fast: twice the env steps in the wall clock),
+    says so, and a second retime trains nothing. A retime whose scores differ says so in its log."""
+    opts = StudyOptions("td3", trials=4, timesteps=500, out=tmp_path)
+    run_study(opts, _stand_in_trainer([]), log=lambda m: None)
+    records = {int(p.stem): json.loads(p.read_text()) for p in (opts.folder / "trials").glob("*.json")}
+    best_two = sorted(records, key=lambda n: (records[n]["score_um"], n))[:2]
+    calls: list = []
+    stand_in = _stand_in_trainer(calls)
+
+    def twice_as_fast(train_opts) -> dict:
+        entry = stand_in(train_opts)
+        entry["validation"]["history"] = [[s, e, t / 2] for s, e, t in entry["validation"]["history"]]
+        return entry
+
+    logs: list[str] = []
+    assert retime(opts, 2, twice_as_fast, log=logs.append) == best_two
+    assert sorted(int(p.stem) for p in (opts.folder / RETIMED).glob("*.json")) == sorted(best_two)
+    assert len(calls) == 2 and all("repeated exactly" in line for line in logs)
+    assert calls[0] == yaml.safe_load((opts.folder / "trials" / f"{best_two[0]}.yml").read_text())[ENV_ID]
+    final, _ = final_yaml(opts.folder, "x", wall_clock=600.0)
+    steps, _, seconds = records[best_two[0]]["history"][-1]
+    assert yaml.safe_load(final)[ENV_ID]["n_timesteps"] == int(steps / (seconds / 2) * 600.0) // 64 * 64
+    assert f"trial {best_two[0]} of the study" in final and "of its retimed run" in final
+    retime(opts, 2, twice_as_fast, log=logs.append)
+    assert len(calls) == 2  # retimed before: skipped
+
+    def other_scores(train_opts) -> dict:
+        entry = stand_in(train_opts)
+        entry["validation"]["history"][-1][1] += 1.0
+        return entry
+
+    assert (
+        retime(opts, 3, other_scores, log=logs.append) == sorted(records, key=lambda n: (records[n]["score_um"], n))[:3]
+    )
+    assert "did not repeat" in logs[-1]
+    with pytest.raises(ValueError, match="--retime must be an integer >= 1; got 0"):
+        retime(opts, 0, stand_in)
+    with pytest.raises(ValueError, match="no finished trial to retime"):
+        retime(StudyOptions("sac", out=tmp_path / "none"), 1, stand_in)
 
 
 def test_a_study_refuses_to_resume_on_another_budget(tmp_path):

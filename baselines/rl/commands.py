@@ -131,6 +131,14 @@ def add_tune_parser(subcommands: Subcommands) -> argparse.ArgumentParser:
     parser.add_argument(
         "--wall-clock", type=float, default=None, help="with --final: seconds of training every final run gets (600)"
     )
+    parser.add_argument(
+        "--retime",
+        type=int,
+        default=None,
+        metavar="K",
+        help="train the K best finished trials again, one job per core, for the clocks --final uses "
+        "(<out>/<algo>/retimed/)",
+    )
     return parser
 
 
@@ -147,6 +155,7 @@ def run_tune(args: argparse.Namespace) -> int:
         final_yaml,
         plot_trials,
         report,
+        retime,
         run_study,
     )
 
@@ -157,8 +166,8 @@ def run_tune(args: argparse.Namespace) -> int:
     if args.report:
         print(report(opts.folder), end="")
         return 0
-    if args.report + args.plot + args.final > 1:
-        raise ValueError("--report, --plot and --final each run alone: give one of them")
+    if args.report + args.plot + args.final + (args.retime is not None) > 1:
+        raise ValueError("--report, --plot, --final and --retime each run alone: give one of them")
     if args.wall_clock is not None and not args.final:
         raise ValueError("--wall-clock is for --final")
     if args.final:
@@ -176,6 +185,9 @@ def run_tune(args: argparse.Namespace) -> int:
         return 0
     if args.plot:
         print(f"wrote {plot_trials(opts.folder, opts.plot_command)}")
+        return 0
+    if args.retime is not None:
+        retime(opts, args.retime)
         return 0
     study = run_study(opts)
     print(f"{opts.algo}: best trial {study.best_trial.number}, {study.best_value:.3f} um; {opts.folder / 'best.yml'}")

@@ -9,15 +9,22 @@ e_rms (µm, mean over ``--val-episodes`` of :func:`dea_gym.seeds.rl_validation_s
 ``inf`` if one fails): the number the training run's checkpoint choice uses, so no trial sees a
 test episode.
 
-A study lives in ``<out>/<algo>/``: ``study.journal`` (Optuna's journal file: every trial, its
-values and its score), ``trials/<number>.yml`` (the YAML each trial trained with),
-``trials/<number>.json`` (its validation curve, env steps, gradient steps and wall clock) and
-``best.yml`` (the best trial's YAML so far, which a retraining copies into
-``baselines/rl/hyperparams/``). The study resumes where it stopped: a trial cut off by a kill is
-marked failed and run again with the same values, and the trial after ``n`` finished ones is
-sampled with the seed :data:`SAMPLER_SEED` + n from them (TPE reads finished trials only), so an
-interrupted study and an uninterrupted one sample the same values. The training runs themselves (checkpoints, models)
-go to ``<runs>/``, outside the committed study.
+A study lives in ``<out>/<algo>/``:
+
+- ``study.journal``: Optuna's journal file (every trial, its values and its score);
+- ``trials/<number>.yml``: the YAML each trial trained with;
+- ``trials/<number>.json``: its validation curve, env steps, gradient steps and wall clock;
+- ``best.yml``: the best trial's YAML so far;
+- ``retimed/<number>.json``: the best trials trained again with one job per core, for clean
+  clocks (:func:`retime`);
+- ``final.yml``: what the final runs train (:func:`final_yaml`), copied into
+  ``baselines/rl/hyperparams/``.
+
+The study resumes where it stopped: a trial cut off by a kill is marked failed and run again with
+the same values, and the trial after ``n`` finished ones is sampled with the seed
+:data:`SAMPLER_SEED` + n from them (TPE reads finished trials only), so an interrupted study and an
+uninterrupted one sample the same values. The training runs themselves (checkpoints, models) go to
+``<runs>/``, outside the committed study.
 """
 
 from __future__ import annotations
@@ -199,12 +206,23 @@ def _check_settings(study: Any, opts: StudyOptions) -> None:
 
 
 def _objective(trial: Any, opts: StudyOptions, trainer: Trainer, log: Callable[[str], None]) -> float:
-    from baselines.rl.options import TrainOptions
-
     values = {p.name: p.suggest(trial) for p in SEARCH_SPACES[opts.algo]}
     config = opts.folder / "trials" / f"{trial.number}.yml"
     config.write_text(yaml.safe_dump({ENV_ID: trial_entry(opts.algo, values, opts.timesteps)}, sort_keys=False))
     load_hyperparams(opts.algo, config)  # a value the YAML cannot take stops here, before any training
+    record = _train_trial(opts, config, values, trainer)
+    (opts.folder / "trials" / f"{trial.number}.json").write_text(json.dumps(record, indent=1) + "\n")
+    log(
+        f"{opts.algo} trial {trial.number}: {record['score_um']:.3f} um (feedforward {record['feedforward_um']:.3f}) "
+        f"in {record['wall_clock_s']:.0f} s, {values}"
+    )
+    return record["score_um"]  # inf (a validation episode failed) is a finished trial that TPE ranks last
+
+
+def _train_trial(opts: StudyOptions, config: Path, values: dict[str, Any], trainer: Trainer) -> dict[str, Any]:
+    """Train the trial of YAML ``config`` (its sampled ``values``) as the study does; its record."""
+    from baselines.rl.options import TrainOptions
+
     start = time.perf_counter()
     entry = trainer(
         TrainOptions(
@@ -212,10 +230,9 @@ def _objective(trial: Any, opts: StudyOptions, trainer: Trainer, log: Callable[[
             eval_freq=opts.eval_freq, val_episodes=opts.val_episodes, progress_bar=False,
         )
     )  # fmt: skip
-    score = float(entry["validation"]["e_rms_um"])
-    record = {
+    return {
         "values": values,
-        "score_um": score,
+        "score_um": float(entry["validation"]["e_rms_um"]),
         "feedforward_um": entry["validation"]["feedforward_e_rms_um"],
         "best_at_step": entry["validation"]["at_step"],
         "env_steps": entry["run_timesteps"],
@@ -223,12 +240,52 @@ def _objective(trial: Any, opts: StudyOptions, trainer: Trainer, log: Callable[[
         "wall_clock_s": round(time.perf_counter() - start, 1),
         "history": entry["validation"]["history"],
     }
-    (opts.folder / "trials" / f"{trial.number}.json").write_text(json.dumps(record, indent=1) + "\n")
-    log(
-        f"{opts.algo} trial {trial.number}: {score:.3f} um (feedforward {record['feedforward_um']:.3f}) in "
-        f"{record['wall_clock_s']:.0f} s, {values}"
-    )
-    return score  # inf (a validation episode failed) is a finished trial that TPE ranks last
+
+
+RETIMED = "retimed"
+"""The folder, in a study's, of its retimed trials' records (:func:`retime`), ``<number>.json``."""
+
+
+def retime(
+    opts: StudyOptions, count: int, trainer: Trainer | None = None, log: Callable[[str], None] = print
+) -> list[int]:
+    """Train the ``count`` best finished trials of the study in ``opts.folder`` (by score) again, each
+    exactly as its trial (its YAML, seed, plants and validations), and write their records to
+    :data:`RETIMED` ``/<number>.json``; return their numbers. A retimed record's clock replaces its
+    trial's in :func:`final_yaml`: the studies' clocks are noisy (a trial slows down when a third job
+    shares the two cores; PPO trials of the same work took 298 to 910 s), so run this with one job
+    per core, the condition of :data:`FINAL_WALL_CLOCK` (for example two studies' retimes side by
+    side). A trial retimed before is skipped; its log line says whether the scores repeated."""
+    if trainer is None:
+        from baselines.rl.train import train as trainer
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise ValueError(f"--retime must be an integer >= 1; got {count!r}")
+    records = _records(opts.folder / "trials")
+    if not records:
+        raise ValueError(f"{opts.folder}: no finished trial to retime; run the study first ({opts.command})")
+    best = sorted(records, key=lambda n: (records[n]["score_um"], n))[:count]
+    (opts.folder / RETIMED).mkdir(exist_ok=True)
+    for number in best:
+        out = opts.folder / RETIMED / f"{number}.json"
+        if out.exists():
+            continue
+        trial = records[number]
+        record = _train_trial(opts, opts.folder / "trials" / f"{number}.yml", trial["values"], trainer)
+        out.write_text(json.dumps(record, indent=1) + "\n")
+        same = [row[:2] for row in record["history"]] == [row[:2] for row in trial["history"]]
+        repeated = (
+            "its validation scores repeated exactly"
+            if same
+            else f"its validation scores did not repeat ({record['score_um']:.3f} against {trial['score_um']:.3f} um)"
+        )
+        log(f"{opts.algo} trial {number} retimed: {record['wall_clock_s']:.0f} s (the study's "
+            f"{trial['wall_clock_s']:.0f} s); {repeated}")  # fmt: skip
+    return best
+
+
+def _records(folder: Path) -> dict[int, dict[str, Any]]:
+    """The trial records (``<number>.json``) in ``folder``, by number."""
+    return {int(p.stem): json.loads(p.read_text()) for p in Path(folder).glob("*.json")}
 
 
 def _write_best(study: Any, opts: StudyOptions) -> None:
@@ -287,11 +344,14 @@ def final_yaml(folder: Path, command: str, wall_clock: float = FINAL_WALL_CLOCK)
     The chosen trial is the finished one whose best validation within ``wall_clock`` s
     (:func:`best_within`) is lowest (a tie: the lower number); its YAML's ``n_timesteps`` becomes the
     env steps it trains in ``wall_clock`` s at the rate of its trial (env steps over seconds at its
-    last validation), rounded down to whole steps of its envs (whole rollouts for PPO). The ablation
+    last validation), rounded down to whole steps of its envs (whole rollouts for PPO). A trial
+    retimed by :func:`retime` counts with its retimed run's curve and clock. The ablation
     is that YAML with one gradient step per env step (``gradient_steps`` = ``n_envs`` at ``train_freq``
     1) and the same env steps: the same data, as many updates as SB3's defaults make on one env. Comments at the top
     say where each number came from; ``command`` is the one that wrote them."""
-    records = {int(p.stem): json.loads(p.read_text()) for p in (Path(folder) / "trials").glob("*.json")}
+    records = _records(Path(folder) / "trials")
+    retimed = _records(Path(folder) / RETIMED)
+    records |= {n: r for n, r in retimed.items() if n in records}
     scores = {n: best_within(r, wall_clock) for n, r in records.items()}
     if not scores or not math.isfinite(min(scores.values())):
         raise ValueError(f"{folder}: no finished trial validated within {wall_clock:g} s")
@@ -306,7 +366,8 @@ def final_yaml(folder: Path, command: str, wall_clock: float = FINAL_WALL_CLOCK)
         f"# Written by `{command}`: trial {chosen} of the study in {folder} (of {len(records)} finished),\n"
         f"# its best validation within {wall_clock:g} s {scores[chosen]:.3f} um (the feedforward "
         f"{record['feedforward_um']:.3f} um on the same episodes).\n"
-        f"# Budget: {wall_clock:g} s of training at the trial's {rate:.0f} env steps/s = {entry['n_timesteps']} "
+        f"# Budget: {wall_clock:g} s of training at the {rate:.0f} env steps/s of its "
+        f"{'retimed run' if chosen in retimed else 'trial (not retimed)'} = {entry['n_timesteps']} "
         "env steps (dea_gym tune's FINAL_WALL_CLOCK rule).\n"
     )
     final = header + yaml.safe_dump({ENV_ID: entry}, sort_keys=False)
@@ -343,7 +404,7 @@ def plot_trials(folder: Path, command: str) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    records = {int(p.stem): json.loads(p.read_text()) for p in (Path(folder) / "trials").glob("*.json")}
+    records = _records(Path(folder) / "trials")
     if not records:
         raise ValueError(f"{folder}: no finished trial to plot")
     best = min(records, key=lambda n: (records[n]["score_um"], n))
