@@ -81,6 +81,27 @@ def test_saved_models_of_each_algorithm_act_as_sb3_predicts(tmp_path, algo, resi
     _agree(policy_from_model(model), model, _observations(size=model.observation_space.shape[0], seed=1))
 
 
+@pytest.mark.parametrize("algo", ["sac", "td3"])
+def test_the_critic_checks_critic_is_sb3s_min_of_its_two_q_networks(tmp_path, algo):
+    """scripts/critic_check.py values states with the critic read from the zip's weights (nothing
+    unpickled): the same min(Q1, Q2) as SB3's torch critic, layers of two sizes in their order."""
+    import runpy
+    from pathlib import Path
+
+    import torch
+
+    script = runpy.run_path(str(Path(__file__).parents[1] / "scripts" / "critic_check.py"), run_name="critic_check")
+    model = _model(algo, policy_kwargs={"net_arch": [32, 16]})
+    model.save(tmp_path / "m.zip")
+    _, state = read_sb3_zip(tmp_path / "m.zip")
+    critic = script["Critic"](state, "ReLU")
+    obs = _observations()
+    actions = np.random.default_rng(2).uniform(-1, 1, (len(obs), 1)).astype(np.float32)
+    with torch.no_grad():
+        q1, q2 = model.critic(torch.as_tensor(obs), torch.as_tensor(actions))
+    np.testing.assert_allclose(critic(obs, actions), torch.min(q1, q2).numpy().ravel(), rtol=1e-5, atol=1e-5)
+
+
 def test_ppo_with_tanh_and_vecnormalize_acts_as_sb3_predicts_on_normalised_observations(tmp_path):
     """VecNormalize's statistics, read back through the allow-list unpickler, normalise as SB3 does."""
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
