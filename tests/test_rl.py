@@ -228,6 +228,78 @@ def test_every_shipped_model_is_trained_validated_and_hashed():
         assert sha256_of((models_dir() / f"{name}.zip").read_bytes()) == entry["sha256"], name
 
 
+AWAITING_RETRAINING = {
+    "ppo": "trained with --timesteps 12000000, not ppo.yml's n_timesteps",
+    "residual-ppo": "trained before residual-ppo.yml took sensor_zero: tare",
+    "residual-sac": "trained before residual-sac.yml took sensor_zero: tare",
+    "residual-td3": "trained before residual-td3.yml took sensor_zero: tare",
+}
+"""The families whose shipped models are not yet what their documented command trains: issue 27
+retrains them from their studies. Each is a strict xfail, so a family that comes to conform fails
+here until it is taken off this list."""
+
+
+@pytest.mark.parametrize(
+    "family",
+    [
+        pytest.param(f, marks=pytest.mark.xfail(strict=True, reason=AWAITING_RETRAINING[f]))
+        if f in AWAITING_RETRAINING
+        else f
+        for f in sorted({e["agent"] for e in read_manifest().values()})
+    ],
+)
+def test_each_shipped_model_is_what_its_yaml_and_its_budget_train(family):
+    """What ships is what the documented command trains: each model of ``family`` trained with the
+    YAML its command names (the packaged one, or ``--config``'s), and with that YAML's budget, not a
+    ``--timesteps`` of its own (its env steps are ``n_timesteps`` rounded up to whole steps of its
+    envs, whole rollouts for PPO)."""
+    import shlex
+    from pathlib import Path
+
+    import yaml
+
+    from baselines.rl.hyperparams import ENV_ID, default_config
+
+    root = Path(__file__).resolve().parents[1]
+    for name, entry in sorted(read_manifest().items()):
+        if entry["agent"] != family:
+            continue
+        words = shlex.split(entry["command"])
+        config = (
+            root / words[words.index("--config") + 1]
+            if "--config" in words
+            else default_config(words[words.index("--algo") + 1])
+        )
+        yaml_entry = yaml.safe_load(config.read_text())[ENV_ID]
+        assert entry["hyperparams"] == yaml_entry, f"{name}: trained with other settings than {config}"
+        assert "--timesteps" not in words, f"{name}: trained with {entry['command']!r}, not its YAML's budget"
+        unit = yaml_entry.get("n_envs", 1) * yaml_entry.get("n_steps", 1)
+        steps = int(float(yaml_entry["n_timesteps"]))
+        assert steps <= entry["run_timesteps"] < steps + unit, f"{name}: {entry['run_timesteps']} env steps"
+
+
+@pytest.mark.parametrize(
+    "family",
+    [
+        pytest.param(
+            f, marks=pytest.mark.xfail(strict=True, reason="seeds 1 and 4 validate worse; retrained in issue 27")
+        )
+        if f == "residual-td3"
+        else f
+        for f in sorted({e["agent"] for e in read_manifest().values() if e.get("residual_scale") is not None})
+    ],
+)
+def test_no_shipped_residual_model_validates_worse_than_the_feedforward_it_corrects(family):
+    """``dea-gym train --install`` refuses such a model (:func:`baselines.rl.train.install`); this
+    holds the shipped ones to it, on the validation episodes their manifest records."""
+    worse = {
+        name: (e["validation"]["e_rms_um"], e["validation"]["feedforward_e_rms_um"])
+        for name, e in read_manifest().items()
+        if e["agent"] == family and not e["validation"]["e_rms_um"] < e["validation"]["feedforward_e_rms_um"]
+    }
+    assert not worse, f"validation e_rms against the feedforward's (um): {worse}"
+
+
 def test_the_shipped_model_check_names_each_disqualification():
     good = {"timesteps": 1000, "validation": {"e_rms_um": 5.0, "feedforward_e_rms_um": 6.7}, "sha256": "0" * 64}
     assert shipped_model_problems("m", good) == []
