@@ -217,6 +217,8 @@ def test_a_retimed_trial_gives_final_yaml_its_clean_clock(tmp_path):
         retime(opts, 3, other_scores, log=logs.append) == sorted(records, key=lambda n: (records[n]["score_um"], n))[:3]
     )
     assert "did not repeat" in logs[-1]
+    with pytest.raises(ValueError, match="retime it with the same --timesteps"):
+        retime(StudyOptions("td3", trials=4, timesteps=900, out=tmp_path), 1, stand_in)
     with pytest.raises(ValueError, match="--retime must be an integer >= 1; got 0"):
         retime(opts, 0, stand_in)
     with pytest.raises(ValueError, match="no finished trial to retime"):
@@ -225,7 +227,7 @@ def test_a_retimed_trial_gives_final_yaml_its_clean_clock(tmp_path):
 
 def test_a_study_refuses_to_resume_on_another_budget(tmp_path):
     run_study(StudyOptions("td3", trials=1, timesteps=500, out=tmp_path), _stand_in_trainer([]), log=lambda m: None)
-    with pytest.raises(ValueError, match="resume it with the same --timesteps"):
+    with pytest.raises(ValueError, match="resume or retime it with the same --timesteps"):
         run_study(StudyOptions("td3", trials=2, timesteps=900, out=tmp_path), _stand_in_trainer([]), log=lambda m: None)
 
 

@@ -167,18 +167,13 @@ def run_study(opts: StudyOptions, trainer: Trainer | None = None, log: Callable[
     ``opts.folder``; return the Optuna study. ``trainer`` (default :func:`baselines.rl.train.train`)
     trains one trial; a test passes a cheaper one."""
     import optuna
-    from optuna.storages import JournalStorage
-    from optuna.storages.journal import JournalFileBackend
     from optuna.trial import TrialState
 
     if trainer is None:
         from baselines.rl.train import train as trainer
     folder = opts.folder
     (folder / "trials").mkdir(parents=True, exist_ok=True)
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    storage = JournalStorage(JournalFileBackend(str(folder / "study.journal")))
-    study = optuna.create_study(study_name=opts.algo, storage=storage, direction="minimize", load_if_exists=True)
-    _check_settings(study, opts)
+    study = _open_study(opts)
     for trial in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):  # cut off by a kill
         study.tell(trial.number, state=TrialState.FAIL)
         study.enqueue_trial(trial.params, user_attrs={"rerun_of": trial.number})
@@ -191,6 +186,20 @@ def run_study(opts: StudyOptions, trainer: Trainer | None = None, log: Callable[
     return study
 
 
+def _open_study(opts: StudyOptions) -> Any:
+    """The Optuna study in ``opts.folder`` (a new one if it has none), checked to have run with
+    ``opts``' settings."""
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    storage = JournalStorage(JournalFileBackend(str(opts.folder / "study.journal")))
+    study = optuna.create_study(study_name=opts.algo, storage=storage, direction="minimize", load_if_exists=True)
+    _check_settings(study, opts)
+    return study
+
+
 def _check_settings(study: Any, opts: StudyOptions) -> None:
     """Record the study's budget and episodes on its first start; refuse to resume it with others."""
     settings = {"timesteps": opts.timesteps, "val_episodes": opts.val_episodes, "eval_freq": opts.eval_freq,
@@ -200,8 +209,8 @@ def _check_settings(study: Any, opts: StudyOptions) -> None:
         study.set_user_attr("settings", settings)
     elif recorded != settings:
         raise ValueError(
-            f"{opts.folder / 'study.journal'}: the study was run with {recorded}; resume it with the same "
-            f"--timesteps, --val-episodes, --eval-freq and --plant, or give another --out (got {settings})"
+            f"{opts.folder / 'study.journal'}: the study was run with {recorded}; resume or retime it with the "
+            f"same --timesteps, --val-episodes, --eval-freq and --plant, or give another --out (got {settings})"
         )
 
 
@@ -261,8 +270,9 @@ def retime(
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise ValueError(f"--retime must be an integer >= 1; got {count!r}")
     records = _records(opts.folder / "trials")
-    if not records:
+    if not records or not (opts.folder / "study.journal").is_file():
         raise ValueError(f"{opts.folder}: no finished trial to retime; run the study first ({opts.command})")
+    _open_study(opts)  # a retime trains as the study did: its settings, or none
     best = sorted(records, key=lambda n: (records[n]["score_um"], n))[:count]
     (opts.folder / RETIMED).mkdir(exist_ok=True)
     for number in best:
