@@ -276,6 +276,9 @@ def test_each_committed_study_agrees_with_its_trial_records(folder):
         record = json.loads((folder.parent / "trials" / f"{trial.number}.json").read_text())
         assert record["score_um"] == trial.value and record["values"] == trial.params
         assert yaml.safe_load((folder.parent / "trials" / f"{trial.number}.yml").read_text())[ENV_ID]
+    for path in (folder.parent / RETIMED).glob("*.json"):  # a retimed trial trained as its trial did
+        retimed, trial = (json.loads(p.read_text()) for p in (path, folder.parent / "trials" / path.name))
+        assert retimed["values"] == trial["values"] and retimed["env_steps"] == trial["env_steps"], path
     best = (folder.parent / "best.yml").read_text()
     assert (
         best.splitlines()[1:] == (folder.parent / "trials" / f"{study.best_trial.number}.yml").read_text().splitlines()

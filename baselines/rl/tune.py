@@ -264,7 +264,8 @@ def retime(
     trial's in :func:`final_yaml`: the studies' clocks are noisy (a trial slows down when a third job
     shares the two cores; PPO trials of the same work took 298 to 910 s), so run this with one job
     per core, the condition of :data:`FINAL_WALL_CLOCK` (for example two studies' retimes side by
-    side). A trial retimed before is skipped; its log line says whether the scores repeated."""
+    side). A trial retimed before is skipped. Each retime's log line says whether its validation
+    scores repeated its trial's."""
     if trainer is None:
         from baselines.rl.train import train as trainer
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
