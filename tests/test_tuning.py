@@ -23,9 +23,11 @@ from baselines.rl.tune import (  # noqa: E402
     CURVES,
     RETIMED,
     SEARCH_SPACES,
+    TRAINING_SEED,
     StudyOptions,
     final_yaml,
     plot_trials,
+    repeated,
     report,
     retime,
     run_study,
@@ -181,42 +183,53 @@ def test_the_final_yaml_is_the_best_trial_within_the_wall_clock_at_the_steps_it_
 
 
 def test_a_retimed_trial_gives_final_yaml_its_clean_clock(tmp_path):
-    """retime trains the K best trials (by score) again as their trials and records them; final_yaml
-    then counts the retimed run's clock (here twice as fast: twice the env steps in the wall clock),
-    says so, and a second retime trains nothing. A retime whose scores differ says so in its log."""
+    """retime trains the K best trials (by score) again as their trials did and records them;
+    final_yaml counts a retimed run's clock (here twice as fast: twice the env steps in the wall
+    clock) and says so; a second retime trains nothing. When a trial not retimed could still be the
+    choice on a clean clock, or a retimed run's scores are not its trial's, final_yaml refuses."""
     opts = StudyOptions("td3", trials=4, timesteps=500, out=tmp_path)
     run_study(opts, _stand_in_trainer([]), log=lambda m: None)
     records = {int(p.stem): json.loads(p.read_text()) for p in (opts.folder / "trials").glob("*.json")}
-    best_two = sorted(records, key=lambda n: (records[n]["score_um"], n))[:2]
-    calls: list = []
-    stand_in = _stand_in_trainer(calls)
+    ranked = sorted(records, key=lambda n: (records[n]["score_um"], n))
+    stand_in = _stand_in_trainer([])
+    options: list = []
 
-    def twice_as_fast(train_opts) -> dict:
-        entry = stand_in(train_opts)
-        entry["validation"]["history"] = [[s, e, t / 2] for s, e, t in entry["validation"]["history"]]
-        return entry
+    def clocked(factor: float, shift: float = 0.0):
+        """The stand-in trainer with its clock times ``factor`` and its trained scores + ``shift``."""
+
+        def train(train_opts) -> dict:
+            options.append(train_opts)
+            entry = stand_in(train_opts)
+            history = entry["validation"]["history"]
+            entry["validation"]["history"] = [[s, e + (shift if s else 0.0), t * factor] for s, e, t in history]
+            return entry
+
+        return train
 
     logs: list[str] = []
-    assert retime(opts, 2, twice_as_fast, log=logs.append) == best_two
-    assert sorted(int(p.stem) for p in (opts.folder / RETIMED).glob("*.json")) == sorted(best_two)
-    assert len(calls) == 2 and all("repeated exactly" in line for line in logs)
-    assert calls[0] == yaml.safe_load((opts.folder / "trials" / f"{best_two[0]}.yml").read_text())[ENV_ID]
+    assert retime(opts, 1, clocked(0.5), log=logs.append) == ranked[:1]
+    (trained,) = options
+    assert trained.config == opts.folder / "trials" / f"{ranked[0]}.yml" and trained.seed == TRAINING_SEED
+    assert (trained.plant, trained.eval_freq, trained.val_episodes) == (opts.plant, opts.eval_freq, opts.val_episodes)
+    assert "repeated exactly" in logs[-1]
     final, _ = final_yaml(opts.folder, "x", wall_clock=600.0)
-    steps, _, seconds = records[best_two[0]]["history"][-1]
-    assert yaml.safe_load(final)[ENV_ID]["n_timesteps"] == int(steps / (seconds / 2) * 600.0) // 64 * 64
-    assert f"trial {best_two[0]} of the study" in final and "of its retimed run" in final
-    retime(opts, 2, twice_as_fast, log=logs.append)
-    assert len(calls) == 2  # retimed before: skipped
+    steps, _, seconds = records[ranked[0]]["history"][-1]
+    assert yaml.safe_load(final)[ENV_ID]["n_timesteps"] == int(steps / (seconds * 0.5) * 600.0) // 64 * 64
+    assert f"trial {ranked[0]} of the study" in final and "of its retimed run" in final
+    retime(opts, 1, clocked(0.5), log=logs.append)
+    assert len(options) == 1 and "retimed already" in logs[-1]
 
-    def other_scores(train_opts) -> dict:
-        entry = stand_in(train_opts)
-        entry["validation"]["history"][-1][1] += 1.0
-        return entry
+    (opts.folder / RETIMED / f"{ranked[0]}.json").unlink()
+    retime(opts, 1, clocked(1000.0), log=logs.append)  # on its clean clock it validates after 600 s
+    with pytest.raises(ValueError, match=rf"trials \[{ranked[1]}\] are not retimed .* retime more \(--retime 2\)"):
+        final_yaml(opts.folder, "x", wall_clock=600.0)
 
-    assert (
-        retime(opts, 3, other_scores, log=logs.append) == sorted(records, key=lambda n: (records[n]["score_um"], n))[:3]
-    )
+    (opts.folder / RETIMED / f"{ranked[0]}.json").unlink()
+    retime(opts, 1, clocked(1.0, shift=1.0), log=logs.append)
     assert "did not repeat" in logs[-1]
+    with pytest.raises(ValueError, match=rf"{ranked[0]}.json: its validation scores are not trial {ranked[0]}'s"):
+        final_yaml(opts.folder, "x", wall_clock=600.0)
+
     with pytest.raises(ValueError, match="retime it with the same --timesteps"):
         retime(StudyOptions("td3", trials=4, timesteps=900, out=tmp_path), 1, stand_in)
     with pytest.raises(ValueError, match="--retime must be an integer >= 1; got 0"):
@@ -278,7 +291,7 @@ def test_each_committed_study_agrees_with_its_trial_records(folder):
         assert yaml.safe_load((folder.parent / "trials" / f"{trial.number}.yml").read_text())[ENV_ID]
     for path in (folder.parent / RETIMED).glob("*.json"):  # a retimed trial trained as its trial did
         retimed, trial = (json.loads(p.read_text()) for p in (path, folder.parent / "trials" / path.name))
-        assert retimed["values"] == trial["values"] and retimed["env_steps"] == trial["env_steps"], path
+        assert retimed["values"] == trial["values"] and repeated(retimed, trial), f"{path} did not repeat its trial"
     best = (folder.parent / "best.yml").read_text()
     assert (
         best.splitlines()[1:] == (folder.parent / "trials" / f"{study.best_trial.number}.yml").read_text().splitlines()

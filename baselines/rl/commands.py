@@ -136,8 +136,8 @@ def add_tune_parser(subcommands: Subcommands) -> argparse.ArgumentParser:
         type=int,
         default=None,
         metavar="K",
-        help="train the K best finished trials again, one job per core, for the clocks --final uses "
-        "(<out>/<algo>/retimed/)",
+        help="train the K best finished trials again, one after another, for the clocks --final uses "
+        "(<out>/<algo>/retimed/); run it with one job per core",
     )
     return parser
 
@@ -163,13 +163,13 @@ def run_tune(args: argparse.Namespace) -> int:
         algo=args.algo, trials=args.trials, timesteps=args.timesteps, val_episodes=args.val_episodes,
         eval_freq=args.eval_freq, plant=args.plant, out=args.out, runs=args.runs,
     )  # fmt: skip
-    if args.report:
-        print(report(opts.folder), end="")
-        return 0
     if args.report + args.plot + args.final + (args.retime is not None) > 1:
         raise ValueError("--report, --plot, --final and --retime each run alone: give one of them")
     if args.wall_clock is not None and not args.final:
         raise ValueError("--wall-clock is for --final")
+    if args.report:
+        print(report(opts.folder), end="")
+        return 0
     if args.final:
         wall_clock = FINAL_WALL_CLOCK if args.wall_clock is None else args.wall_clock
         if not 0 < wall_clock < 1e6:

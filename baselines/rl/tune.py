@@ -260,12 +260,12 @@ def retime(
 ) -> list[int]:
     """Train the ``count`` best finished trials of the study in ``opts.folder`` (by score) again, each
     exactly as its trial (its YAML, seed, plants and validations), and write their records to
-    :data:`RETIMED` ``/<number>.json``; return their numbers. A retimed record's clock replaces its
-    trial's in :func:`final_yaml`: the studies' clocks are noisy (a trial slows down when a third job
-    shares the two cores; PPO trials of the same work took 298 to 910 s), so run this with one job
-    per core, the condition of :data:`FINAL_WALL_CLOCK` (for example two studies' retimes side by
-    side). A trial retimed before is skipped. Each retime's log line says whether its validation
-    scores repeated its trial's."""
+    :data:`RETIMED` ``/<number>.json``, one after another; return their numbers. A retimed record's
+    clock replaces its trial's in :func:`final_yaml`: the studies' clocks are noisy (a trial slows
+    down while a third job shares the two cores), so run this with one job per core, the condition
+    of :data:`FINAL_WALL_CLOCK` (for example two studies' retimes side by side). A trial retimed
+    before is skipped. Each retime's log line says whether its validation scores repeated its
+    trial's (:func:`final_yaml` refuses a record that did not)."""
     if trainer is None:
         from baselines.rl.train import train as trainer
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
@@ -279,19 +279,24 @@ def retime(
     for number in best:
         out = opts.folder / RETIMED / f"{number}.json"
         if out.exists():
+            log(f"{opts.algo} trial {number} is retimed already ({out})")
             continue
         trial = records[number]
         record = _train_trial(opts, opts.folder / "trials" / f"{number}.yml", trial["values"], trainer)
         out.write_text(json.dumps(record, indent=1) + "\n")
-        same = [row[:2] for row in record["history"]] == [row[:2] for row in trial["history"]]
-        repeated = (
+        outcome = (
             "its validation scores repeated exactly"
-            if same
+            if repeated(record, trial)
             else f"its validation scores did not repeat ({record['score_um']:.3f} against {trial['score_um']:.3f} um)"
         )
         log(f"{opts.algo} trial {number} retimed: {record['wall_clock_s']:.0f} s (the study's "
-            f"{trial['wall_clock_s']:.0f} s); {repeated}")  # fmt: skip
+            f"{trial['wall_clock_s']:.0f} s); {outcome}")  # fmt: skip
     return best
+
+
+def repeated(retimed: dict[str, Any], trial: dict[str, Any]) -> bool:
+    """Whether a retimed record's validations (env steps and scores) are its trial's."""
+    return [row[:2] for row in retimed["history"]] == [row[:2] for row in trial["history"]]
 
 
 def _records(folder: Path) -> dict[int, dict[str, Any]]:
@@ -356,17 +361,35 @@ def final_yaml(folder: Path, command: str, wall_clock: float = FINAL_WALL_CLOCK)
     (:func:`best_within`) is lowest (a tie: the lower number); its YAML's ``n_timesteps`` becomes the
     env steps it trains in ``wall_clock`` s at the rate of its trial (env steps over seconds at its
     last validation), rounded down to whole steps of its envs (whole rollouts for PPO). A trial
-    retimed by :func:`retime` counts with its retimed run's curve and clock. The ablation
+    retimed by :func:`retime` counts with its retimed run's clock (its scores must repeat the
+    trial's). Once some trials are retimed, the choice must be one of them, and every trial not
+    retimed must have scored worse over its whole budget than the choice within ``wall_clock``
+    (no clean clock could make it the choice); otherwise ``ValueError`` asks for more. The ablation
     is that YAML with one gradient step per env step (``gradient_steps`` = ``n_envs`` at ``train_freq``
     1) and the same env steps: the same data, as many updates as SB3's defaults make on one env. Comments at the top
     say where each number came from; ``command`` is the one that wrote them."""
     records = _records(Path(folder) / "trials")
-    retimed = _records(Path(folder) / RETIMED)
-    records |= {n: r for n, r in retimed.items() if n in records}
+    retimed = {n: r for n, r in _records(Path(folder) / RETIMED).items() if n in records}
+    for n, r in retimed.items():
+        if not repeated(r, records[n]):
+            raise ValueError(
+                f"{Path(folder) / RETIMED / f'{n}.json'}: its validation scores are not trial {n}'s, so its clock "
+                "is not that trial's; find out why the trial does not repeat, or remove the file"
+            )
+    records |= retimed
     scores = {n: best_within(r, wall_clock) for n, r in records.items()}
     if not scores or not math.isfinite(min(scores.values())):
         raise ValueError(f"{folder}: no finished trial validated within {wall_clock:g} s")
     chosen = min(scores, key=lambda n: (scores[n], n))
+    # a trial not retimed may have validated better in the wall clock than its noisy clock says, but never
+    # better than its best score
+    unsure = sorted(n for n in records if retimed and n not in retimed and records[n]["score_um"] <= scores[chosen])
+    if unsure:
+        raise ValueError(
+            f"{folder}: trials {unsure} are not retimed and scored at most the {scores[chosen]:.3f} um of the best "
+            f"within {wall_clock:g} s; on clean clocks one of them may be the choice: retime more (--retime "
+            f"{len(retimed) + len(unsure)})"
+        )
     record = records[chosen]
     entry = yaml.safe_load((Path(folder) / "trials" / f"{chosen}.yml").read_text())[ENV_ID]
     steps, _, seconds = record["history"][-1]
