@@ -1,19 +1,22 @@
-"""Does a trained SAC or TD3 critic value the returns the env gives? A diagnostic of from-scratch runs.
+"""How well a trained SAC or TD3 critic predicts the returns its own policy gets: a diagnostic.
 
-For the model ``best.zip`` of a ``dea-gym train`` run (or any SB3 SAC/TD3 zip of this env), reads
-the actor and the critic's weights without unpickling anything (:mod:`baselines.rl.loading`) and
-compares the critic's ``min(Q1, Q2)(s, a)`` with the discounted return that followed (over
-``--horizon`` periods; the model's own ``gamma``, so the tail left out is ``gamma^horizon`` of it):
+For the ``best.zip`` of a ``dea-gym train`` run (its ``manifest.json`` beside it), reads the actor
+and the critic's weights without unpickling anything (:mod:`baselines.rl.loading`), runs the
+deterministic policy on ``--envs`` sub-envs of the run's training plant for ``--steps`` periods,
+and compares the critic's ``min(Q1, Q2)(s, a)`` with the discounted return that followed (the
+model's ``gamma``, over ``--horizon`` periods, so the tail left out is ``gamma^horizon`` of it),
+over the windows in which no episode ends. Printed: the policy's mean action and reward, the mean
+return and mean critic value, their correlation and the rms of their difference.
 
-1. on the policy's own trajectories: ``--envs`` sub-envs of the training plant for ``--steps`` periods;
-2. on the paper's feedforward (Eq. (2) with the public model) on ``triangle-1``, ``sine-0.5hz`` and
-   ``stair``: the good tracking a from-scratch agent should learn. Printed: the return, the
-   critic's value of the feedforward's action, its value of the policy's action in the same states,
-   and the share of states in which it rates the feedforward's action higher.
+What it can and cannot say: the critic estimates the value of the policy it trained, which for
+SAC is stochastic with an entropy bonus and for TD3 is smoothed by target noise, so even an
+accurate critic sits off the deterministic policy's returns by some margin; a value several times
+the return, or one that does not correlate with it, is a critic that does not know its policy.
+Runs that normalise rewards or offset the sensor (``normalize``, ``sensor_offset`` in their YAML)
+are refused: their critics learned other rewards than these. Every episode is a validation
+episode (:func:`dea_gym.seeds.rl_validation_seeds`), never a test one.
 
-Every episode is a validation episode (:func:`dea_gym.seeds.rl_validation_seeds`), never a test one.
-
-    python scripts/critic_check.py runs/tuning/td3/DEAActuator-v0__td3__0__1798065300/best.zip --algo td3
+    python scripts/critic_check.py runs/tuning/td3/DEAActuator-v0__td3__0__1798065300/best.zip
 """
 
 from __future__ import annotations
@@ -23,66 +26,70 @@ from pathlib import Path
 
 import numpy as np
 
-from baselines.rl.agent import ACTION_HIGH, ACTION_LOW
-from baselines.rl.inference import ACTIVATIONS
+from baselines.rl.agent import ACTION_HIGH, ACTION_LOW, read_manifest
+from baselines.rl.inference import ACTIVATIONS, Dense, dense
 from baselines.rl.loading import activation_of, load_policy, read_sb3_zip
-from baselines.rl.residual import feedforward_actions
-from dea_gym.envs.dea_actuator import N_OBS, DEAActuatorEnv
+from dea_gym.envs.dea_actuator import N_OBS
 from dea_gym.envs.sb3 import SB3VecEnv
-from dea_gym.plant import profile_model
 from dea_gym.seeds import rl_validation_seeds
-
-TASKS = ("triangle-1", "sine-0.5hz", "stair")
 
 
 class Critic:
-    """``min(Q1, Q2)`` of an SB3 SAC/TD3 critic from its ``state_dict`` (``critic.qf0``, ``critic.qf1``)."""
+    """``min`` over the Q networks (``critic.qf0``, ``critic.qf1``, ...) of an SB3 SAC/TD3 critic's
+    ``state_dict``: each an MLP of :class:`baselines.rl.inference.Dense` layers on ``[obs, action]``."""
 
-    def __init__(self, state: dict, activation: str) -> None:
+    def __init__(self, state: dict, activation: str, algorithm: str) -> None:
+        arrays = {k: np.asarray(v.numpy(), dtype=np.float64) for k, v in state.items() if k.startswith("critic.qf")}
+        nets = sorted({k.split(".")[1] for k in arrays}, key=lambda q: int(q.removeprefix("qf")))
+        if not nets:
+            raise ValueError(f"{algorithm.upper()} model: no critic.qf<i> layers in its state_dict")
         self.act = ACTIVATIONS[activation]
-        self.nets = []
-        for q in ("qf0", "qf1"):
-            keys = sorted({k.rsplit(".", 1)[0] for k in state if k.startswith(f"critic.{q}.")},
-                          key=lambda k: int(k.rsplit(".", 1)[1]))  # fmt: skip
-            self.nets.append([(state[f"{k}.weight"].numpy(), state[f"{k}.bias"].numpy()) for k in keys])
+        self.nets: list[list[Dense]] = []
+        for q in nets:
+            indices = sorted({int(k.split(".")[2]) for k in arrays if k.startswith(f"critic.{q}.")})
+            self.nets.append([dense(arrays, f"critic.{q}.{i}", algorithm) for i in indices])
 
     def __call__(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
         values = []
         for layers in self.nets:
-            h = np.concatenate([obs, actions], axis=1).astype(np.float64)
-            for i, (w, b) in enumerate(layers):
-                h = h @ w.T + b
-                if i < len(layers) - 1:
-                    h = self.act(h)
-            values.append(h[:, 0])
-        return np.minimum(*values)
+            h = np.concatenate([obs, actions], axis=1)
+            for layer in layers[:-1]:
+                h = self.act(layer(h))
+            values.append(layers[-1](h)[:, 0])
+        return np.min(values, axis=0)
 
 
 def returns(rewards: np.ndarray, gamma: float, horizon: int) -> np.ndarray:
     """The discounted return over ``horizon`` periods from each period that has them (axis 0)."""
     weights = gamma ** np.arange(horizon)
-    return np.array([np.tensordot(weights, rewards[t : t + horizon], axes=1) for t in range(len(rewards) - horizon)])
+    starts = range(len(rewards) - horizon + 1)
+    return np.array([np.tensordot(weights, rewards[t : t + horizon], axes=1) for t in starts])
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("model", type=Path, help="an SB3 SAC or TD3 zip (a run's best.zip)")
-    parser.add_argument("--algo", required=True, choices=("sac", "td3"))
-    parser.add_argument("--plant", default="twin", help="the plant it trained on")
+    parser.add_argument("model", type=Path, help="a SAC or TD3 run's best.zip, its manifest.json beside it")
     parser.add_argument("--envs", type=int, default=64)
     parser.add_argument("--steps", type=int, default=1200)
     parser.add_argument("--horizon", type=int, default=300)
     args = parser.parse_args(argv)
-    if not 0 < args.horizon < args.steps:
-        parser.error(f"--horizon must be in (0, --steps); got {args.horizon}")
+    if not 0 < args.horizon <= args.steps:
+        parser.error(f"--horizon must be in [1, --steps]; got {args.horizon}")
+    (entry,) = read_manifest(args.model.parent).values()
+    algo, hp = entry["algorithm"], entry["hyperparams"]
+    if algo not in ("sac", "td3") or entry.get("residual_scale") is not None:
+        parser.error(f"{args.model}: a from-scratch SAC or TD3 model is needed; its manifest says {entry['agent']}")
+    if hp.get("normalize") or hp.get("sensor_offset"):
+        parser.error(
+            f"{args.model}: trained on normalised rewards or an offset sensor; its critic's values are not these"
+        )
     document, state = read_sb3_zip(args.model)
-    policy = load_policy(args.model, args.algo, (N_OBS,), ACTION_LOW, ACTION_HIGH)
-    critic = Critic(state, activation_of(document, args.algo, args.model))
+    policy = load_policy(args.model, algo, (N_OBS,), ACTION_LOW, ACTION_HIGH)
+    critic = Critic(state, activation_of(document, algo, args.model), algo)
     gamma = float(document["gamma"])
-    seeds = rl_validation_seeds(len(TASKS) + 1)
 
-    env = SB3VecEnv(args.envs, plant=args.plant)
-    env.seed(seeds[0])
+    env = SB3VecEnv(args.envs, plant=entry["plant"])
+    env.seed(rl_validation_seeds(1)[0])
     obs = env.reset()
     rows = []
     for _ in range(args.steps):
@@ -91,37 +98,19 @@ def main(argv: list[str] | None = None) -> None:
         rows.append((obs, action, reward, done))
         obs = next_obs
     o, a, r, d = (np.array([row[i] for row in rows]) for i in range(4))
-    n = args.steps - args.horizon
     g = returns(r, gamma, args.horizon)
-    whole = ~np.array([d[t : t + args.horizon - 1].any(axis=0) for t in range(n)])  # no episode end inside
+    n = len(g)
+    whole = ~np.array([d[t : t + args.horizon - 1].any(axis=0) for t in range(n)])  # no episode ends inside
+    if not whole.any():
+        raise SystemExit(f"every {args.horizon}-period window has an episode end; give a shorter --horizon")
     q = critic(o[:n].reshape(-1, N_OBS), a[:n].reshape(-1, 1)).reshape(n, args.envs)
-    print(f"{args.model} (gamma {gamma}, returns over {args.horizon} periods)")
+    g, q = g[whole], q[whole]
+    print(f"{args.model}: {algo}, gamma {gamma}, returns over {args.horizon} periods, {g.size} windows")
     print(
-        f"its policy, {args.envs} envs x {args.steps} periods on {args.plant}: mean action {a.mean():+.3f} "
-        f"({(a <= -0.99).mean():.0%} at 0 V), mean reward {r.mean():.2f}; return {g[whole].mean():.1f}, "
-        f"critic {q[whole].mean():.1f}, correlation {np.corrcoef(g[whole], q[whole])[0, 1]:.2f}"
+        f"its policy on {entry['plant']}: mean action {a.mean():+.3f} ({(a <= -0.99).mean():.0%} at 0 V), "
+        f"mean reward {r.mean():.2f}; mean return {g.mean():.1f}, mean critic value {q.mean():.1f}, "
+        f"correlation {np.corrcoef(g, q)[0, 1]:.2f}, rms difference {np.sqrt(np.mean((q - g) ** 2)):.1f}"
     )
-    print(
-        "| feedforward on | return | critic Q(s, a_ff) | critic Q(s, pi(s)) | states where Q(s, a_ff) > Q(s, pi(s)) |"
-    )
-    print("|---|---|---|---|---|")
-    for task, seed in zip(TASKS, seeds[1:], strict=True):
-        scalar = DEAActuatorEnv(task=task, plant=args.plant, randomize=True)
-        obs, _ = scalar.reset(seed=seed)
-        observed, rewards = [], []
-        actions = feedforward_actions(scalar.task, scalar.dt, profile_model(args.plant))
-        for action in actions[: scalar.max_episode_steps]:
-            observed.append(obs)
-            obs, reward, terminated, truncated, _ = scalar.step(np.array([action], dtype=np.float32))
-            rewards.append(reward)
-            if terminated or truncated:
-                break
-        m = len(rewards) - args.horizon
-        states = np.array(observed[:m])
-        q_ff = critic(states, actions[:m, None])
-        q_pi = critic(states, policy(states))
-        g = returns(np.array(rewards), gamma, args.horizon)
-        print(f"| {task} | {g.mean():.1f} | {q_ff.mean():.1f} | {q_pi.mean():.1f} | {(q_ff > q_pi).mean():.0%} |")
 
 
 if __name__ == "__main__":

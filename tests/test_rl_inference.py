@@ -14,7 +14,13 @@ pytest.importorskip("stable_baselines3")
 import dea_gym  # noqa: F401,E402 - registers DEAActuator-v0
 from baselines.rl.agent import ACTION_HIGH, ACTION_LOW, SB3Agent, models_dir, read_manifest  # noqa: E402
 from baselines.rl.inference import normalization_from_vecnormalize, policy_from_model  # noqa: E402
-from baselines.rl.loading import ModelFileError, load_policy, read_sb3_zip, read_vecnormalize  # noqa: E402
+from baselines.rl.loading import (  # noqa: E402
+    ModelFileError,
+    activation_of,
+    load_policy,
+    read_sb3_zip,
+    read_vecnormalize,
+)
 from baselines.rl.residual import N_FEATURES, ResidualWrapper  # noqa: E402
 from dea_gym.cli import main  # noqa: E402
 from dea_gym.evaluation import run_episode  # noqa: E402
@@ -83,8 +89,9 @@ def test_saved_models_of_each_algorithm_act_as_sb3_predicts(tmp_path, algo, resi
 
 @pytest.mark.parametrize("algo", ["sac", "td3"])
 def test_the_critic_checks_critic_is_sb3s_min_of_its_two_q_networks(tmp_path, algo):
-    """scripts/critic_check.py values states with the critic read from the zip's weights (nothing
-    unpickled): the same min(Q1, Q2) as SB3's torch critic, layers of two sizes in their order."""
+    """scripts/critic_check.py values states with the critic read from the zip's weights (as the
+    safe loader reads them): the same min(Q1, Q2) as SB3's torch critic, layers of two sizes in
+    their order."""
     import runpy
     from pathlib import Path
 
@@ -93,8 +100,8 @@ def test_the_critic_checks_critic_is_sb3s_min_of_its_two_q_networks(tmp_path, al
     script = runpy.run_path(str(Path(__file__).parents[1] / "scripts" / "critic_check.py"), run_name="critic_check")
     model = _model(algo, policy_kwargs={"net_arch": [32, 16]})
     model.save(tmp_path / "m.zip")
-    _, state = read_sb3_zip(tmp_path / "m.zip")
-    critic = script["Critic"](state, "ReLU")
+    document, state = read_sb3_zip(tmp_path / "m.zip")
+    critic = script["Critic"](state, activation_of(document, algo, tmp_path / "m.zip"), algo)
     obs = _observations()
     actions = np.random.default_rng(2).uniform(-1, 1, (len(obs), 1)).astype(np.float32)
     with torch.no_grad():
