@@ -228,26 +228,46 @@ def test_every_shipped_model_is_trained_validated_and_hashed():
         assert sha256_of((models_dir() / f"{name}.zip").read_bytes()) == entry["sha256"], name
 
 
-AWAITING_RETRAINING = {
+NOT_YET_WHAT_THEIR_COMMAND_TRAINS = {
     "ppo": "trained with --timesteps 12000000, not ppo.yml's n_timesteps",
     "residual-ppo": "trained before residual-ppo.yml took sensor_zero: tare",
     "residual-sac": "trained before residual-sac.yml took sensor_zero: tare",
     "residual-td3": "trained before residual-td3.yml took sensor_zero: tare",
 }
-"""The families whose shipped models are not yet what their documented command trains: issue 27
-retrains them from their studies. Each is a strict xfail, so a family that comes to conform fails
-here until it is taken off this list."""
+WORSE_THAN_THEIR_FEEDFORWARD = {"residual-td3": "seeds 1 and 4 validate worse than the feedforward"}
+"""The shipped families that break the two rules below until issue 27 retrains them from their
+studies. Each is a strict xfail on an AssertionError: a family that comes to keep the rule fails
+its test until it is taken off its list."""
+SHIPPED_FAMILIES = sorted({e["agent"] for e in read_manifest().values()})
+RESIDUAL_FAMILIES = sorted({e["agent"] for e in read_manifest().values() if e.get("residual_scale") is not None})
 
 
-@pytest.mark.parametrize(
-    "family",
-    [
-        pytest.param(f, marks=pytest.mark.xfail(strict=True, reason=AWAITING_RETRAINING[f]))
-        if f in AWAITING_RETRAINING
+def _unless_awaiting(families: list[str], awaiting: dict[str, str]) -> list:
+    return [
+        pytest.param(f, marks=pytest.mark.xfail(strict=True, raises=AssertionError, reason=awaiting[f]))
+        if f in awaiting
         else f
-        for f in sorted({e["agent"] for e in read_manifest().values()})
-    ],
-)
+        for f in families
+    ]
+
+
+def test_the_families_awaiting_retraining_are_shipped():
+    assert SHIPPED_FAMILIES and RESIDUAL_FAMILIES
+    assert set(NOT_YET_WHAT_THEIR_COMMAND_TRAINS) <= set(SHIPPED_FAMILIES)
+    assert set(WORSE_THAN_THEIR_FEEDFORWARD) <= set(RESIDUAL_FAMILIES)
+
+
+def _flag(words: list[str], flag: str) -> str | None:
+    """The value of ``flag`` in a command's words (``--flag value`` or ``--flag=value``), if given."""
+    for i, word in enumerate(words):
+        if word == flag:
+            return words[i + 1]
+        if word.startswith(f"{flag}="):
+            return word.split("=", 1)[1]
+    return None
+
+
+@pytest.mark.parametrize("family", _unless_awaiting(SHIPPED_FAMILIES, NOT_YET_WHAT_THEIR_COMMAND_TRAINS))
 def test_each_shipped_model_is_what_its_yaml_and_its_budget_train(family):
     """What ships is what the documented command trains: each model of ``family`` trained with the
     YAML its command names (the packaged one, or ``--config``'s), and with that YAML's budget, not a
@@ -265,30 +285,17 @@ def test_each_shipped_model_is_what_its_yaml_and_its_budget_train(family):
         if entry["agent"] != family:
             continue
         words = shlex.split(entry["command"])
-        config = (
-            root / words[words.index("--config") + 1]
-            if "--config" in words
-            else default_config(words[words.index("--algo") + 1])
-        )
+        given = _flag(words, "--config")
+        config = root / given if given is not None else default_config(_flag(words, "--algo"))
         yaml_entry = yaml.safe_load(config.read_text())[ENV_ID]
         assert entry["hyperparams"] == yaml_entry, f"{name}: trained with other settings than {config}"
-        assert "--timesteps" not in words, f"{name}: trained with {entry['command']!r}, not its YAML's budget"
+        assert _flag(words, "--timesteps") is None, f"{name}: trained with {entry['command']!r}, not its YAML's budget"
         unit = yaml_entry.get("n_envs", 1) * yaml_entry.get("n_steps", 1)
         steps = int(float(yaml_entry["n_timesteps"]))
         assert steps <= entry["run_timesteps"] < steps + unit, f"{name}: {entry['run_timesteps']} env steps"
 
 
-@pytest.mark.parametrize(
-    "family",
-    [
-        pytest.param(
-            f, marks=pytest.mark.xfail(strict=True, reason="seeds 1 and 4 validate worse; retrained in issue 27")
-        )
-        if f == "residual-td3"
-        else f
-        for f in sorted({e["agent"] for e in read_manifest().values() if e.get("residual_scale") is not None})
-    ],
-)
+@pytest.mark.parametrize("family", _unless_awaiting(RESIDUAL_FAMILIES, WORSE_THAN_THEIR_FEEDFORWARD))
 def test_no_shipped_residual_model_validates_worse_than_the_feedforward_it_corrects(family):
     """``dea-gym train --install`` refuses such a model (:func:`baselines.rl.train.install`); this
     holds the shipped ones to it, on the validation episodes their manifest records."""

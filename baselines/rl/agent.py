@@ -114,16 +114,16 @@ def shipped_model_problems(name: str, entry: dict[str, Any]) -> list[str]:
                 f"not today's {twin_data_sha256(plant)} "
                 f"(the twin changed under it: retrain with `{entry.get('command', 'dea-gym train')}`)"
             )
-    zero = entry.get("residual_sensor_zero")
-    zero_problem = sensor_zero_problem(zero, f"{name}: residual_sensor_zero")
-    if entry.get("residual_scale") is not None and zero_problem is not None:
-        problems.append(zero_problem)
-    elif entry.get("residual_scale") is not None and entry.get("residual_features_sha256") != features_sha256(zero):
-        problems.append(
-            f"{name}: trained on residual features of sha256 {entry.get('residual_features_sha256')!r}, not today's "
-            f"{features_sha256(zero)} (baselines.rl.residual changed under it: retrain with "
-            f"`{entry.get('command', 'dea-gym train')}`)"
-        )
+    if entry.get("residual_scale") is not None:
+        zero = entry.get("residual_sensor_zero")
+        if (zero_problem := sensor_zero_problem(zero, f"{name}: residual_sensor_zero")) is not None:
+            problems.append(zero_problem)
+        elif entry.get("residual_features_sha256") != features_sha256(zero):
+            problems.append(
+                f"{name}: trained on residual features of sha256 {entry.get('residual_features_sha256')!r}, not "
+                f"today's {features_sha256(zero)} (baselines.rl.residual changed under it: retrain with "
+                f"`{entry.get('command', 'dea-gym train')}`)"
+            )
     return problems
 
 

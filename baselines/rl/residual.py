@@ -259,12 +259,12 @@ def sensor_zero_problem(zero: object, field: str = "sensor_zero") -> str | None:
     return None if zero in SENSOR_ZEROS else f"{field} must be one of {list(SENSOR_ZEROS)}; got {zero!r}"
 
 
-def check_sensor_zero(zero: str, field: str = "sensor_zero") -> str:
+def check_sensor_zero(zero: object, field: str = "sensor_zero") -> str:
     """``zero`` if it is one of :data:`SENSOR_ZEROS`; otherwise ``ValueError`` with
     :func:`sensor_zero_problem`."""
     if (problem := sensor_zero_problem(zero, field)) is not None:
         raise ValueError(problem)
-    return zero
+    return str(zero)
 
 
 def sensor_zero(context: AgentContext) -> float:
