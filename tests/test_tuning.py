@@ -80,7 +80,7 @@ def _stand_in_trainer(calls: list):
         entry = yaml.safe_load(Path(opts.config).read_text())[ENV_ID]
         calls.append(entry)
         score = abs(math.log10(entry["learning_rate"]) + 3.5) + entry["gamma"]
-        history = [[0, 9.0, 0.1], [entry["n_timesteps"], score, 1.0]]
+        history = [(0, 9.0, 0.1), (entry["n_timesteps"], score, 1.0)]  # tuples, as ValidationCallback's
         validation = {
             "e_rms_um": score,
             "feedforward_e_rms_um": 6.3,
@@ -201,7 +201,7 @@ def test_a_retimed_trial_gives_final_yaml_its_clean_clock(tmp_path):
             options.append(train_opts)
             entry = stand_in(train_opts)
             history = entry["validation"]["history"]
-            entry["validation"]["history"] = [[s, e + (shift if s else 0.0), t * factor] for s, e, t in history]
+            entry["validation"]["history"] = [(s, e + (shift if s else 0.0), t * factor) for s, e, t in history]
             return entry
 
         return train

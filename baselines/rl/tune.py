@@ -295,8 +295,9 @@ def retime(
 
 
 def repeated(retimed: dict[str, Any], trial: dict[str, Any]) -> bool:
-    """Whether a retimed record's validations (env steps and scores) are its trial's."""
-    return [row[:2] for row in retimed["history"]] == [row[:2] for row in trial["history"]]
+    """Whether a retimed record's validations (env steps and scores) are its trial's (rows as
+    lists or tuples: a record in memory or read back from JSON)."""
+    return [list(row[:2]) for row in retimed["history"]] == [list(row[:2]) for row in trial["history"]]
 
 
 def _records(folder: Path) -> dict[int, dict[str, Any]]:
