@@ -1,4 +1,4 @@
-# dea-gym tune --algo residual-ppo --trials 20 --timesteps 3000000 --val-episodes 20 --eval-freq 500000 --plant twin,twin-offset,twin-creep --out results/tuning: trial 3 of 8, 1.9556 um
+# dea-gym tune --algo residual-ppo --trials 20 --timesteps 3000000 --val-episodes 20 --eval-freq 500000 --plant twin,twin-offset,twin-creep --out results/tuning: trial 10 of 18, 1.8610 um
 DEAActuator-v0:
   n_timesteps: 3000000
   n_envs: 1024
@@ -11,7 +11,7 @@ DEAActuator-v0:
   n_epochs: 3
   gamma: 0.95
   gae_lambda: 0.98
-  learning_rate: 7.44714490408307e-05
+  learning_rate: 0.000527150760806277
   clip_range: 0.1
   ent_coef: 0.0
   normalize: dict(norm_obs=False, norm_reward=True)

@@ -1,16 +1,16 @@
-# dea-gym tune --algo sac --trials 20 --timesteps 100000 --val-episodes 20 --eval-freq 20000 --plant twin --out results/tuning: trial 1 of 16, 38.3805 um
+# dea-gym tune --algo sac --trials 20 --timesteps 100000 --val-episodes 20 --eval-freq 20000 --plant twin --out results/tuning: trial 20 of 23, 30.8246 um
 DEAActuator-v0:
   n_timesteps: 100000
   n_envs: 64
   policy: MlpPolicy
-  learning_rate: 0.00037561961444998357
+  learning_rate: 0.0001804465574190525
   buffer_size: 1000000
   batch_size: 256
   learning_starts: 10000
-  gamma: 0.98
+  gamma: 0.95
   tau: 0.01
   train_freq: 1
-  gradient_steps: 64
+  gradient_steps: 4
   ent_coef: auto
   vec_env_wrapper:
   - baselines.rl.envs.FailureCost:
