@@ -22,11 +22,13 @@ from baselines.rl.hyperparams import ALGOS, ENV_ID, default_config, load_hyperpa
 from baselines.rl.tune import (  # noqa: E402
     CURVES,
     RETIMED,
+    SB3_RATIO,
     SEARCH_SPACES,
     TRAINING_SEED,
     StudyOptions,
     final_yaml,
     plot_trials,
+    recorded_settings,
     repeated,
     report,
     retime,
@@ -163,21 +165,26 @@ def test_the_final_yaml_is_the_best_trial_within_the_wall_clock_at_the_steps_it_
     late["history"][-1][2] = 700.0  # its one trained validation came after 600 s
     (opts.folder / "trials" / f"{fastest}.json").write_text(json.dumps(late))
     chosen = min((n for n in records if n != fastest), key=lambda n: (records[n]["score_um"], n))
-    final, ratio = final_yaml(opts.folder, "dea-gym tune --algo td3 --final", wall_clock=600.0)
+    final, ratio = final_yaml(opts.folder, "dea-gym tune --algo td3 --final", recorded_settings(opts), wall_clock=600.0)
     entry, ablation = (yaml.safe_load(text)[ENV_ID] for text in (final, ratio))
     assert f"trial {chosen} of the study" in final and "dea-gym tune --algo td3 --final" in final
     trial = yaml.safe_load((opts.folder / "trials" / f"{chosen}.yml").read_text())[ENV_ID]
     steps, _, seconds = records[chosen]["history"][-1]
     assert entry == trial | {"n_timesteps": int(steps / seconds * 600.0) // 64 * 64}
     assert ablation == entry | {"gradient_steps": 64, "train_freq": 1}
+    train = "dea-gym train --algo td3 --seeds 0-4 --executor process --workers 2 --plant twin --eval-freq 20000"
+    assert f"`{train} --val-episodes 20 --install`" in final
+    assert f"--algo td3 --config {opts.folder / SB3_RATIO} --name td3-sb3-ratio --seeds 0-4" in ratio
     at_ratio = opts.folder / "trials" / f"{chosen}.yml"
     at_ratio.write_text(yaml.safe_dump({ENV_ID: trial | {"gradient_steps": 64, "train_freq": 1}}))
-    assert final_yaml(opts.folder, "x", wall_clock=600.0)[1] is None  # no ablation of what is already at ratio 1
+    assert (
+        final_yaml(opts.folder, "x", recorded_settings(opts), wall_clock=600.0)[1] is None
+    )  # no ablation of what is already at ratio 1
     with pytest.raises(ValueError, match="no finished trial validated within 0.5 s"):
-        final_yaml(opts.folder, "x", wall_clock=0.5)
+        final_yaml(opts.folder, "x", recorded_settings(opts), wall_clock=0.5)
     ppo = StudyOptions("ppo", trials=1, timesteps=50_000, out=tmp_path)
     run_study(ppo, _stand_in_trainer([]), log=lambda m: None)
-    final, ratio = final_yaml(ppo.folder, "x", wall_clock=600.0)
+    final, ratio = final_yaml(ppo.folder, "x", recorded_settings(ppo), wall_clock=600.0)
     entry = yaml.safe_load(final)[ENV_ID]
     assert ratio is None and entry["n_timesteps"] % (entry["n_envs"] * entry["n_steps"]) == 0
 
@@ -212,7 +219,7 @@ def test_a_retimed_trial_gives_final_yaml_its_clean_clock(tmp_path):
     assert trained.config == opts.folder / "trials" / f"{ranked[0]}.yml" and trained.seed == TRAINING_SEED
     assert (trained.plant, trained.eval_freq, trained.val_episodes) == (opts.plant, opts.eval_freq, opts.val_episodes)
     assert "repeated exactly" in logs[-1]
-    final, _ = final_yaml(opts.folder, "x", wall_clock=600.0)
+    final, _ = final_yaml(opts.folder, "x", recorded_settings(opts), wall_clock=600.0)
     steps, _, seconds = records[ranked[0]]["history"][-1]
     assert yaml.safe_load(final)[ENV_ID]["n_timesteps"] == int(steps / (seconds * 0.5) * 600.0) // 64 * 64
     assert f"trial {ranked[0]} of the study" in final and "of its retimed run" in final
@@ -222,13 +229,13 @@ def test_a_retimed_trial_gives_final_yaml_its_clean_clock(tmp_path):
     (opts.folder / RETIMED / f"{ranked[0]}.json").unlink()
     retime(opts, 1, clocked(1000.0), log=logs.append)  # on its clean clock it validates after 600 s
     with pytest.raises(ValueError, match=rf"trials \[{ranked[1]}\] are not retimed .* retime more \(--retime 2\)"):
-        final_yaml(opts.folder, "x", wall_clock=600.0)
+        final_yaml(opts.folder, "x", recorded_settings(opts), wall_clock=600.0)
 
     (opts.folder / RETIMED / f"{ranked[0]}.json").unlink()
     retime(opts, 1, clocked(1.0, shift=1.0), log=logs.append)
     assert "did not repeat" in logs[-1]
     with pytest.raises(ValueError, match=rf"{ranked[0]}.json: its validation scores are not trial {ranked[0]}'s"):
-        final_yaml(opts.folder, "x", wall_clock=600.0)
+        final_yaml(opts.folder, "x", recorded_settings(opts), wall_clock=600.0)
 
     with pytest.raises(ValueError, match="retime it with the same --timesteps"):
         retime(StudyOptions("td3", trials=4, timesteps=900, out=tmp_path), 1, stand_in)

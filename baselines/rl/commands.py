@@ -154,6 +154,7 @@ def run_tune(args: argparse.Namespace) -> int:
         StudyOptions,
         final_yaml,
         plot_trials,
+        recorded_settings,
         report,
         retime,
         run_study,
@@ -175,7 +176,9 @@ def run_tune(args: argparse.Namespace) -> int:
         if not 0 < wall_clock < 1e6:
             raise ValueError(f"--wall-clock must be in (0, 1e6) s; got {wall_clock!r}")
         command = f"dea-gym tune --algo {opts.algo} --out {args.out} --final --wall-clock {wall_clock:g}"
-        texts = zip((FINAL, SB3_RATIO), final_yaml(opts.folder, command, wall_clock), strict=True)
+        texts = zip(
+            (FINAL, SB3_RATIO), final_yaml(opts.folder, command, recorded_settings(opts), wall_clock), strict=True
+        )
         for name, text in texts:
             if text is not None:
                 (opts.folder / name).write_text(text)

@@ -353,10 +353,40 @@ def best_within(record: dict[str, Any], wall_clock: float) -> float:
     return min((e for steps, e, seconds in record["history"] if steps > 0 and seconds <= wall_clock), default=math.inf)
 
 
-def final_yaml(folder: Path, command: str, wall_clock: float = FINAL_WALL_CLOCK) -> tuple[str, str | None]:
-    """The final YAML of the study in ``folder`` by the equal-wall-clock rule (:data:`FINAL_WALL_CLOCK`),
-    and for SAC and TD3 its ablation at one gradient step per env step (:data:`SB3_RATIO`; ``None``
-    for PPO and for a trial at that ratio already), as text.
+def recorded_settings(opts: StudyOptions) -> dict[str, Any]:
+    """The settings (``timesteps``, ``val_episodes``, ``eval_freq``, ``plant``) the study in
+    ``opts.folder`` recorded on its first start."""
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+
+    journal = opts.folder / "study.journal"
+    if not journal.is_file():
+        raise ValueError(f"{opts.folder}: no study; run it first ({opts.command})")
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.load_study(study_name=opts.algo, storage=JournalStorage(JournalFileBackend(str(journal))))
+    return dict(study.user_attrs["settings"])
+
+
+def final_command(algo: str, settings: dict[str, Any], config: Path | None = None, name: str | None = None) -> str:
+    """The ``dea-gym train`` command of ``algo``'s final runs: five training seeds, two at a time,
+    on the study's plants and validated as its trials were (``settings``: :func:`recorded_settings`),
+    with the packaged YAML, or ``config`` under the agent name ``name`` (an ablation)."""
+    ablation = f" --config {config} --name {name}" if config is not None else ""
+    plant = f" --plant {settings['plant']}" if settings["plant"] is not None else ""
+    return (
+        f"dea-gym train --algo {algo}{ablation} --seeds 0-4 --executor process --workers 2{plant} "
+        f"--eval-freq {settings['eval_freq']} --val-episodes {settings['val_episodes']} --install"
+    )
+
+
+def final_yaml(
+    folder: Path, command: str, settings: dict[str, Any], wall_clock: float = FINAL_WALL_CLOCK
+) -> tuple[str, str | None]:
+    """The final YAML of the study in ``folder`` (``<out>/<algo>``, its ``settings``) by the
+    equal-wall-clock rule (:data:`FINAL_WALL_CLOCK`), and for SAC and TD3 its ablation at one
+    gradient step per env step (:data:`SB3_RATIO`; ``None`` for PPO and for a trial at that ratio
+    already), as text.
 
     The chosen trial is the finished one whose best validation within ``wall_clock`` s
     (:func:`best_within`) is lowest (a tie: the lower number); its YAML's ``n_timesteps`` becomes the
@@ -367,8 +397,9 @@ def final_yaml(folder: Path, command: str, wall_clock: float = FINAL_WALL_CLOCK)
     retimed must have scored worse over its whole budget than the choice within ``wall_clock``
     (no clean clock could make it the choice); otherwise ``ValueError`` asks for more. The ablation
     is that YAML with one gradient step per env step (``gradient_steps`` = ``n_envs`` at ``train_freq``
-    1) and the same env steps: the same data, as many updates as SB3's defaults make on one env. Comments at the top
-    say where each number came from; ``command`` is the one that wrote them."""
+    1) and the same env steps: the same data, as many updates as SB3's defaults make on one env.
+    Comments at the top say where each number came from (``command`` is the one that wrote them)
+    and the command that trains each (:func:`final_command`)."""
     records = _records(Path(folder) / "trials")
     retimed = {n: r for n, r in _records(Path(folder) / RETIMED).items() if n in records}
     for n, r in retimed.items():
@@ -405,13 +436,19 @@ def final_yaml(folder: Path, command: str, wall_clock: float = FINAL_WALL_CLOCK)
         f"{'retimed run' if chosen in retimed else 'trial (not retimed)'} = {entry['n_timesteps']} "
         "env steps (dea_gym tune's FINAL_WALL_CLOCK rule).\n"
     )
-    final = header + yaml.safe_dump({ENV_ID: entry}, sort_keys=False)
+    algo = Path(folder).name
+    final = (
+        header
+        + f"# Copied over baselines/rl/hyperparams/{algo}.yml, it is trained by `{final_command(algo, settings)}`.\n"
+        + yaml.safe_dump({ENV_ID: entry}, sort_keys=False)
+    )
     ratio = dict(entry, train_freq=1, gradient_steps=entry["n_envs"])
     if "gradient_steps" not in entry or ratio == entry:  # PPO, or the trial is at that ratio already
         return final, None
+    ablation = final_command(algo, settings, Path(folder) / SB3_RATIO, f"{algo}-sb3-ratio")
     note = (
         f"# The ablation of {FINAL} beside it: {entry['n_envs']} gradient steps per step of the {entry['n_envs']} "
-        "envs (1 per env step, as SB3's defaults on one env), the same env steps.\n"
+        f"envs (1 per env step, as SB3's defaults on one env), the same env steps; trained by `{ablation}`.\n"
     )
     return final, header + note + yaml.safe_dump({ENV_ID: ratio}, sort_keys=False)
 
