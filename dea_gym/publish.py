@@ -374,6 +374,16 @@ def _rl_models(results: Path) -> str:
     )
 
 
+def _tuning_studies(results: Path) -> str:
+    """The hyperparameter studies of ``dea-gym tune`` in ``results/tuning`` (:func:`baselines.rl.tune.summary`)."""
+    from baselines.rl.tune import summary
+
+    return (
+        "Generated from the studies' trial records in `results/tuning/` (`dea-gym tune --algo ALGO --report` lists "
+        "one study's trials):\n\n" + summary(results / "tuning")
+    )
+
+
 def _wall_clock(entries: list[dict[str, Any]]) -> float:
     """Seconds from the first run's start (the Unix time that ends its name) to the last run's end."""
     starts = [float(e["run_name"].rsplit("__", 1)[1]) for e in entries]
@@ -547,6 +557,7 @@ BLOCKS: dict[str, Callable[[Path], str]] = {
     "env-arguments": _env_arguments,
     "ensemble": _ensemble,
     "rl-models": _rl_models,
+    "tuning-studies": _tuning_studies,
     "paper-tasks": _paper_tasks,
     "feedforward-nominal": _feedforward_nominal,
     "sine-optimum": _sine_optimum,

@@ -33,6 +33,7 @@ from baselines.rl.tune import (  # noqa: E402
     report,
     retime,
     run_study,
+    summary,
     trial_entry,
     trials_sha256,
 )
@@ -243,6 +244,20 @@ def test_a_retimed_trial_gives_final_yaml_its_clean_clock(tmp_path):
         retime(opts, 0, stand_in)
     with pytest.raises(ValueError, match="no finished trial to retime"):
         retime(StudyOptions("sac", out=tmp_path / "none"), 1, stand_in)
+
+
+def test_the_summary_has_a_row_per_algorithm_and_each_studys_command(tmp_path):
+    opts = StudyOptions("td3", trials=3, timesteps=500, out=tmp_path)
+    run_study(opts, _stand_in_trainer([]), log=lambda m: None)
+    records = {int(p.stem): json.loads(p.read_text()) for p in (opts.folder / "trials").glob("*.json")}
+    best = min(records, key=lambda n: (records[n]["score_um"], n))
+    table = summary(tmp_path, shown_as=Path("results/tuning"))
+    (row,) = [line for line in table.splitlines() if line.startswith("| `td3`")]
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[:4] == ["`td3`", "3", str(best), f"{records[best]['score_um']:.3f}"]
+    assert cells[5] == f"trial {best}, {records[best]['score_um']:.3f}" and cells[6] == "0"
+    assert all(f"| `{algo}`" in table for algo in SEARCH_SPACES)  # a study not started has a row of 0 trials
+    assert f"`{StudyOptions('td3', trials=20, timesteps=500, out=Path('results/tuning')).command}`" in table
 
 
 def test_a_study_refuses_to_resume_on_another_budget(tmp_path):

@@ -334,6 +334,45 @@ def report(folder: Path) -> str:
     return "\n".join(lines) + "\n"
 
 
+def summary(out: Path, shown_as: Path = Path("results/tuning")) -> str:
+    """A markdown table of the study of every algorithm (:data:`SEARCH_SPACES`) in ``out``: its
+    finished trials, its best trial with its validation e_rms and the feedforward's on the same
+    episodes, its best within :data:`FINAL_WALL_CLOCK` (on retimed clocks where there are any:
+    :func:`retime`) and how many trials are retimed; then each study's command, with ``--out
+    shown_as``."""
+    from dea_gym.tables import markdown_table
+
+    rows, commands = [], []
+    for algo in SEARCH_SPACES:
+        folder = Path(out) / algo
+        records = _records(folder / "trials")
+        if not records:
+            rows.append([f"`{algo}`", 0, "", "", "", "", ""])
+            continue
+        retimed = {n: r for n, r in _records(folder / RETIMED).items() if n in records and repeated(r, records[n])}
+        best = min(records, key=lambda n: (records[n]["score_um"], n))
+        clocked = records | retimed
+        within = {n: best_within(r, FINAL_WALL_CLOCK) for n, r in clocked.items()}
+        fastest = min(within, key=lambda n: (within[n], n))
+        opts = StudyOptions(algo, out=shown_as, **recorded_settings(StudyOptions(algo, out=Path(out))))
+        rows.append(
+            [
+                f"`{algo}`",
+                len(records),
+                best,
+                f"{records[best]['score_um']:.3f}",
+                f"{records[best]['feedforward_um']:.3f}",
+                f"trial {fastest}, {within[fastest]:.3f}" if math.isfinite(within[fastest]) else "none",
+                len(retimed),
+            ]
+        )
+        commands.append(f"- `{opts.command}`")
+    headers = ["study", "finished trials", "best trial", "its validation e_rms µm", "feedforward µm, same episodes"]
+    headers += [f"best within {FINAL_WALL_CLOCK:g} s (trial, µm)", "retimed trials"]
+    return "\n".join([markdown_table(headers, rows), "", "The studies' commands (each resumes where it stopped):", "",
+                      *commands])  # fmt: skip
+
+
 FINAL_WALL_CLOCK = 600.0
 """The budget rule of the final training runs: every algorithm gets the same wall clock, this many
 seconds of training (validation included) on one core of a 2-core machine whose other core is
