@@ -21,6 +21,7 @@ def _copy(tmp_path: Path) -> Path:
     names += [f"{track}/leaderboard.json" for track in ("out-of-distribution", "disturbance")]
     for name in names:
         shutil.copy(ROOT / "results" / name, tmp_path / "results" / name)
+    shutil.copytree(ROOT / "results" / "tuning", tmp_path / "results" / "tuning")
     models = Path("baselines", "rl", "models", "manifest.json")
     (tmp_path / models.parent).mkdir(parents=True)
     shutil.copy(ROOT / models, tmp_path / models)
