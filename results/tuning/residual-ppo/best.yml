@@ -1,4 +1,4 @@
-# dea-gym tune --algo residual-ppo --trials 20 --timesteps 3000000 --val-episodes 20 --eval-freq 500000 --plant twin,twin-offset,twin-creep --out results/tuning: trial 10 of 22, 1.8610 um
+# dea-gym tune --algo residual-ppo --trials 20 --timesteps 3000000 --val-episodes 20 --eval-freq 500000 --plant twin,twin-offset,twin-creep --out results/tuning: trial 10 of 23, 1.8610 um
 DEAActuator-v0:
   n_timesteps: 3000000
   n_envs: 1024
