@@ -215,7 +215,9 @@ def test_a_retimed_trial_gives_final_yaml_its_clean_clock(tmp_path):
         return train
 
     logs: list[str] = []
+    journal = (opts.folder / "study.journal").read_bytes()
     assert retime(opts, 1, clocked(0.5), log=logs.append) == ranked[:1]
+    assert (opts.folder / "study.journal").read_bytes() == journal  # a retime reads the study, writes nothing to it
     (trained,) = options
     assert trained.config == opts.folder / "trials" / f"{ranked[0]}.yml" and trained.seed == TRAINING_SEED
     assert (trained.plant, trained.eval_freq, trained.val_episodes) == (opts.plant, opts.eval_freq, opts.val_episodes)

@@ -144,6 +144,12 @@ class StudyOptions:
         return Path(self.out) / self.algo
 
     @property
+    def settings(self) -> dict[str, Any]:
+        """What a study records on its first start and every resume or retime must repeat."""
+        return {"timesteps": self.timesteps, "val_episodes": self.val_episodes, "eval_freq": self.eval_freq,
+                "plant": self.plant}  # fmt: skip
+
+    @property
     def plot_command(self) -> str:
         """The ``dea-gym tune`` command that draws this study's :data:`CURVES`."""
         return f"dea-gym tune --algo {self.algo} --out {self.out} --plot"
@@ -202,15 +208,17 @@ def _open_study(opts: StudyOptions) -> Any:
 
 def _check_settings(study: Any, opts: StudyOptions) -> None:
     """Record the study's budget and episodes on its first start; refuse to resume it with others."""
-    settings = {"timesteps": opts.timesteps, "val_episodes": opts.val_episodes, "eval_freq": opts.eval_freq,
-                "plant": opts.plant}  # fmt: skip
-    recorded = study.user_attrs.get("settings")
-    if recorded is None:
-        study.set_user_attr("settings", settings)
-    elif recorded != settings:
+    if study.user_attrs.get("settings") is None:
+        study.set_user_attr("settings", opts.settings)
+    else:
+        _check_same_settings(study.user_attrs["settings"], opts)
+
+
+def _check_same_settings(recorded: dict[str, Any], opts: StudyOptions) -> None:
+    if recorded != opts.settings:
         raise ValueError(
             f"{opts.folder / 'study.journal'}: the study was run with {recorded}; resume or retime it with the "
-            f"same --timesteps, --val-episodes, --eval-freq and --plant, or give another --out (got {settings})"
+            f"same --timesteps, --val-episodes, --eval-freq and --plant, or give another --out (got {opts.settings})"
         )
 
 
@@ -273,7 +281,7 @@ def retime(
     records = _records(opts.folder / "trials")
     if not records or not (opts.folder / "study.journal").is_file():
         raise ValueError(f"{opts.folder}: no finished trial to retime; run the study first ({opts.command})")
-    _open_study(opts)  # a retime trains as the study did: its settings, or none
+    _check_same_settings(recorded_settings(opts), opts)  # a retime trains as the study did (read only)
     best = sorted(records, key=lambda n: (records[n]["score_um"], n))[:count]
     (opts.folder / RETIMED).mkdir(exist_ok=True)
     for number in best:
