@@ -461,6 +461,23 @@ def test_learning_curves_of_runs_become_csv_and_plots_with_the_seed_band(tmp_pat
         read_run(tmp_path / "out")
 
 
+def test_the_committed_learning_curves_are_the_committed_models_validation_records(tmp_path):
+    """results/learning_curves/ is drawn from baselines/rl/models/manifest.json: its CSV is the
+    manifest's validation histories, and its figures record the manifest's sha256, so a model
+    installed without redrawing them (python -m baselines.rl.curves) fails here."""
+    from pathlib import Path
+
+    from PIL import Image
+
+    from baselines.rl.curves import manifest_sha256, runs_of_manifest, write_curves
+
+    committed = Path(__file__).resolve().parents[1] / "results" / "learning_curves"
+    write_curves(runs_of_manifest(read_manifest()), tmp_path)
+    assert (committed / "curves.csv").read_text() == (tmp_path / "curves.csv").read_text()
+    for name in ("steps.png", "wall_clock.png"):
+        assert Image.open(committed / name).text.get("Description") == f"manifest_sha256 {manifest_sha256()}", name
+
+
 def test_a_corrupt_packaged_manifest_registers_no_rl_agent_and_says_so(tmp_path, monkeypatch):
     import baselines.rl.agent as agent_module
 

@@ -1,18 +1,22 @@
 """Learning curves of ``dea-gym train`` runs: validation e_rms against env steps and wall-clock
 seconds, one line per agent (the median over its seeds) with the band of its seeds (min to max).
 
-    python -m baselines.rl.curves runs/* --out results/learning_curves
+    python -m baselines.rl.curves --out results/learning_curves           # the committed models
+    python -m baselines.rl.curves runs/* --out my_curves                  # your own runs
 
-reads each run folder's ``manifest.json`` and ``validation.csv`` and writes ``curves.csv`` (every
-run's rows), ``steps.png`` and ``wall_clock.png``. A validation that ended in a failure (e_rms
-``inf``) is left out of the lines and counted in the legend. The dashed lines are the
-feedforward's score on the same validation episodes.
+reads the validation records of the committed models' manifest (``baselines/rl/models/manifest.json``:
+each entry's ``validation.history``), or of each run folder given (its ``manifest.json`` and
+``validation.csv``), and writes ``curves.csv`` (every run's rows), ``steps.png`` and
+``wall_clock.png`` (their PNG text records the sha256 of the manifest read, for the committed
+models). A validation that ended in a failure (e_rms ``inf``) is left out of the lines and counted
+in the legend. The dashed lines are the feedforward's score on the same validation episodes.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import io
 import warnings
 from collections.abc import Sequence
@@ -21,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from baselines.rl.agent import read_manifest
+from baselines.rl.agent import models_dir, read_manifest
 
 
 @dataclass(frozen=True)
@@ -34,6 +38,11 @@ class Run:
     seconds: np.ndarray
     e_rms: np.ndarray
     feedforward: float
+
+
+def manifest_sha256() -> str:
+    """The sha256 of the committed models' ``manifest.json``: what the committed curves are drawn from."""
+    return hashlib.sha256((models_dir() / "manifest.json").read_bytes()).hexdigest()
 
 
 def read_run(folder: Path) -> Run:
@@ -59,6 +68,21 @@ def read_run(folder: Path) -> Run:
     )
 
 
+def runs_of_manifest(manifest: dict[str, dict]) -> list[Run]:
+    """The curves of the models of a models manifest (:func:`baselines.rl.agent.read_manifest`),
+    from each entry's ``validation.history`` rows of (env steps, e_rms µm, seconds)."""
+    runs = []
+    for name, entry in manifest.items():
+        history = np.array(entry["validation"]["history"], dtype=float).reshape(-1, 3)
+        if not len(history):
+            raise ValueError(f"{name}: its manifest entry has no validation history")
+        runs.append(
+            Run(entry["agent"], int(entry["seed"]), history[:, 0], history[:, 2], history[:, 1],
+                float(entry["validation"]["feedforward_e_rms_um"]))
+        )  # fmt: skip
+    return runs
+
+
 def band(runs: Sequence[Run], axis: str, points: int = 200) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``x, median, low, high`` over the seeds of ``runs`` on a common grid of ``axis``
     (``env_steps`` or ``seconds``) up to where the shortest run ends (linear interpolation;
@@ -71,8 +95,9 @@ def band(runs: Sequence[Run], axis: str, points: int = 200) -> tuple[np.ndarray,
         return x, np.nanmedian(ys, axis=0), np.nanmin(ys, axis=0), np.nanmax(ys, axis=0)
 
 
-def write_curves(runs: Sequence[Run], out: Path) -> list[Path]:
-    """``curves.csv``, ``steps.png`` and ``wall_clock.png`` of ``runs`` into ``out``."""
+def write_curves(runs: Sequence[Run], out: Path, source: str = "") -> list[Path]:
+    """``curves.csv``, ``steps.png`` and ``wall_clock.png`` of ``runs`` into ``out``; ``source``
+    (what the runs were read from) goes into the PNGs' text."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -113,7 +138,7 @@ def write_curves(runs: Sequence[Run], out: Path) -> list[Path]:
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
         fig.tight_layout()
-        fig.savefig(out / name, dpi=120)
+        fig.savefig(out / name, dpi=120, metadata={"Description": source})
         plt.close(fig)
         written.append(out / name)
     return written
@@ -121,7 +146,9 @@ def write_curves(runs: Sequence[Run], out: Path) -> list[Path]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m baselines.rl.curves", description=__doc__.splitlines()[0])
-    parser.add_argument("runs", nargs="+", type=Path, help="run folders of dea-gym train")
+    parser.add_argument(
+        "runs", nargs="*", type=Path, help="run folders of dea-gym train (default: the committed models' manifest)"
+    )
     parser.add_argument(
         "--out",
         type=Path,
@@ -129,7 +156,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="output folder (default results/learning_curves)",
     )
     args = parser.parse_args(argv)
-    for path in write_curves([read_run(folder) for folder in args.runs], args.out):
+    if args.runs:
+        runs, source = [read_run(folder) for folder in args.runs], "run folders"
+    else:
+        runs, source = runs_of_manifest(read_manifest()), f"manifest_sha256 {manifest_sha256()}"
+    for path in write_curves(runs, args.out, source):
         print(f"wrote {path}")
     return 0
 
