@@ -230,7 +230,6 @@ def test_every_shipped_model_is_trained_validated_and_hashed():
 
 NOT_YET_WHAT_THEIR_COMMAND_TRAINS = {
     "ppo": "trained with --timesteps 12000000, not ppo.yml's n_timesteps",
-    "residual-ppo": "trained before residual-ppo.yml took sensor_zero: tare",
     "residual-sac": "trained before residual-sac.yml took sensor_zero: tare",
     "residual-td3": "trained before residual-td3.yml took sensor_zero: tare",
 }
