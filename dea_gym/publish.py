@@ -375,12 +375,14 @@ def _rl_models(results: Path) -> str:
 
 
 def _tuning_studies(results: Path) -> str:
-    """The hyperparameter studies of ``dea-gym tune`` in ``results/tuning`` (:func:`baselines.rl.tune.summary`)."""
-    from baselines.rl.tune import summary
-
+    """The hyperparameter studies of ``dea-gym tune``: ``results/tuning/summary.md``, which every
+    ``dea-gym tune`` that changes a study rewrites (``baselines.rl.tune.write_summary``)."""
+    path = results / "tuning" / "summary.md"
+    if not path.is_file():
+        raise ValueError(f"no {path}; run dea-gym tune --algo ALGO --plot")
     return (
         "Generated from the studies' trial records in `results/tuning/` (`dea-gym tune --algo ALGO --report` lists "
-        "one study's trials):\n\n" + summary(results / "tuning")
+        "one study's trials):\n\n" + path.read_text()
     )
 
 

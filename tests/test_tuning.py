@@ -320,6 +320,9 @@ def test_each_committed_study_agrees_with_its_trial_records(folder):
     assert (
         best.splitlines()[1:] == (folder.parent / "trials" / f"{study.best_trial.number}.yml").read_text().splitlines()
     )
+    assert (COMMITTED / "summary.md").read_text() == summary(COMMITTED) + "\n", (
+        f"{COMMITTED / 'summary.md'} is stale: dea-gym tune --algo {folder.parent.name} --plot"
+    )
     curves = folder.parent / CURVES
     assert curves.is_file() and _recorded_inputs(curves) == trials_sha256(folder.parent), (
         f"{curves} is stale: dea-gym tune --algo {folder.parent.name} --plot"

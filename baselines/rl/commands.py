@@ -158,6 +158,7 @@ def run_tune(args: argparse.Namespace) -> int:
         report,
         retime,
         run_study,
+        write_summary,
     )
 
     opts = StudyOptions(
@@ -185,9 +186,11 @@ def run_tune(args: argparse.Namespace) -> int:
                 print(f"wrote {opts.folder / name}")
             elif name == SB3_RATIO and opts.algo.removeprefix("residual-") != "ppo":
                 print(f"no {name}: the chosen trial is at 1 gradient step per env step already")
+        print(f"wrote {write_summary(opts.out)}")
         return 0
     if args.plot:
         print(f"wrote {plot_trials(opts.folder, opts.plot_command)}")
+        print(f"wrote {write_summary(opts.out)}")
         return 0
     if args.retime is not None:
         retime(opts, args.retime)

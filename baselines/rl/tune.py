@@ -189,6 +189,7 @@ def run_study(opts: StudyOptions, trainer: Trainer | None = None, log: Callable[
         study.optimize(lambda trial: _objective(trial, opts, trainer, log), n_trials=1)
         _write_best(study, opts)
         plot_trials(folder, opts.plot_command)
+        write_summary(opts.out)
     return study
 
 
@@ -292,6 +293,7 @@ def retime(
         trial = records[number]
         record = _train_trial(opts, opts.folder / "trials" / f"{number}.yml", trial["values"], trainer)
         out.write_text(json.dumps(record, indent=1) + "\n")
+        write_summary(opts.out)
         outcome = (
             "its validation scores repeated exactly"
             if repeated(record, trial)
@@ -340,6 +342,19 @@ def report(folder: Path) -> str:
             f"| {r['wall_clock_s']:.0f} | {values} |"
         )
     return "\n".join(lines) + "\n"
+
+
+SUMMARY = "summary.md"
+"""The table of every study (:func:`summary`), in the studies' folder; ``python -m dea_gym.publish``
+copies it into docs/rl.md."""
+
+
+def write_summary(out: Path) -> Path:
+    """``<out>/summary.md``: :func:`summary` of the studies in ``out``. Every ``dea-gym tune`` that
+    changes a study (a trial, a retime, ``--final``, ``--plot``) rewrites it."""
+    path = Path(out) / SUMMARY
+    path.write_text(summary(out) + "\n")
+    return path
 
 
 def summary(out: Path, shown_as: Path = Path("results/tuning")) -> str:
