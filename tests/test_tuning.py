@@ -305,8 +305,8 @@ def test_each_committed_study_agrees_with_its_trial_records(folder):
     """Every finished trial of a committed study has its YAML and its record, with the journal's
     score; best.yml is the best finished trial's YAML."""
     storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(str(folder)))
-    (summary,) = optuna.get_all_study_summaries(storage)
-    study = optuna.load_study(study_name=summary.study_name, storage=storage)
+    (study_summary,) = optuna.get_all_study_summaries(storage)
+    study = optuna.load_study(study_name=study_summary.study_name, storage=storage)
     finished = study.get_trials(states=(TrialState.COMPLETE,))
     assert finished, f"{folder}: no finished trial"
     for trial in finished:
