@@ -327,10 +327,7 @@ def report(folder: Path) -> str:
     """A markdown table of a study's trials (``folder`` is ``<out>/<algo>``), best first: score, the
     feedforward's on the same episodes, env and gradient steps, wall clock and values, from the
     trials' records (``trials/<n>.json``)."""
-    rows = []
-    for path in (Path(folder) / "trials").glob("*.json"):
-        record = json.loads(path.read_text())
-        rows.append((record["score_um"], int(path.stem), record))
+    rows = [(record["score_um"], number, record) for number, record in _records(Path(folder) / "trials").items()]
     lines = [
         "| trial | validation e_rms µm | feedforward µm | env steps | gradient steps | wall clock s | values |",
         "|---|---|---|---|---|---|---|",
