@@ -22,6 +22,7 @@ episode (:func:`dea_gym.seeds.rl_validation_seeds`), never a test one.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -66,7 +67,8 @@ def returns(rewards: np.ndarray, gamma: float, horizon: int) -> np.ndarray:
     return np.array([np.tensordot(weights, rewards[t : t + horizon], axes=1) for t in starts])
 
 
-def main(argv: list[str] | None = None) -> None:
+def main(argv: list[str] | None = None) -> int:
+    """Run the check; a model file or manifest it cannot use ends it with one line and exit 2."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("model", type=Path, help="a SAC or TD3 run's best.zip, its manifest.json beside it")
     parser.add_argument("--envs", type=int, default=64)
@@ -75,37 +77,50 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     if not 0 < args.horizon <= args.steps:
         parser.error(f"--horizon must be in [1, --steps]; got {args.horizon}")
-    (entry,) = read_manifest(args.model.parent).values()
+    try:
+        check(args.model, args.envs, args.steps, args.horizon)
+    except (ValueError, OSError) as e:  # a stranger's file: one line, no traceback
+        print(f"critic_check: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def check(model: Path, envs: int, steps: int, horizon: int) -> None:
+    """Print how well the critic of ``model`` predicts its own policy's returns (the module's doc)."""
+    entries = read_manifest(model.parent)
+    if len(entries) != 1:
+        raise ValueError(f"{model.parent / 'manifest.json'}: one run's entry is needed; it holds {len(entries)}")
+    (entry,) = entries.values()
     algo, hp = entry["algorithm"], entry["hyperparams"]
     if algo not in ("sac", "td3") or entry.get("residual_scale") is not None:
-        parser.error(f"{args.model}: a from-scratch SAC or TD3 model is needed; its manifest says {entry['agent']}")
+        raise ValueError(f"{model}: a from-scratch SAC or TD3 model is needed; its manifest says {entry['agent']}")
     if hp.get("normalize") or hp.get("sensor_offset"):
-        parser.error(
-            f"{args.model}: trained on normalised rewards or an offset sensor; its critic's values are not these"
+        raise ValueError(
+            f"{model}: trained on normalised rewards or an offset sensor; its critic's values are not these"
         )
-    document, state = read_sb3_zip(args.model)
-    policy = load_policy(args.model, algo, (N_OBS,), ACTION_LOW, ACTION_HIGH)
-    critic = Critic(state, activation_of(document, algo, args.model), algo)
+    document, state = read_sb3_zip(model)
+    policy = load_policy(model, algo, (N_OBS,), ACTION_LOW, ACTION_HIGH)
+    critic = Critic(state, activation_of(document, algo, model), algo)
     gamma = float(document["gamma"])
 
-    env = SB3VecEnv(args.envs, plant=entry["plant"])
+    env = SB3VecEnv(envs, plant=entry["plant"])
     env.seed(rl_validation_seeds(1)[0])
     obs = env.reset()
     rows = []
-    for _ in range(args.steps):
+    for _ in range(steps):
         action = policy(obs)
         next_obs, reward, done, _ = env.step(action)
         rows.append((obs, action, reward, done))
         obs = next_obs
     o, a, r, d = (np.array([row[i] for row in rows]) for i in range(4))
-    g = returns(r, gamma, args.horizon)
+    g = returns(r, gamma, horizon)
     n = len(g)
-    whole = ~np.array([d[t : t + args.horizon - 1].any(axis=0) for t in range(n)])  # no episode ends inside
+    whole = ~np.array([d[t : t + horizon - 1].any(axis=0) for t in range(n)])  # no episode ends inside
     if not whole.any():
-        raise SystemExit(f"every {args.horizon}-period window has an episode end; give a shorter --horizon")
-    q = critic(o[:n].reshape(-1, N_OBS), a[:n].reshape(-1, 1)).reshape(n, args.envs)
+        raise ValueError(f"every {horizon}-period window has an episode end; give a shorter --horizon")
+    q = critic(o[:n].reshape(-1, N_OBS), a[:n].reshape(-1, 1)).reshape(n, envs)
     g, q = g[whole], q[whole]
-    print(f"{args.model}: {algo}, gamma {gamma}, returns over {args.horizon} periods, {g.size} windows")
+    print(f"{model}: {algo}, gamma {gamma}, returns over {horizon} periods, {g.size} windows")
     print(
         f"its policy on {entry['plant']}: mean action {a.mean():+.3f} ({(a <= -0.99).mean():.0%} at 0 V), "
         f"mean reward {r.mean():.2f}; mean return {g.mean():.1f}, mean critic value {q.mean():.1f}, "
@@ -114,4 +129,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

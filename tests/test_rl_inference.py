@@ -109,6 +109,21 @@ def test_the_critic_checks_critic_is_sb3s_min_of_its_two_q_networks(tmp_path, al
     np.testing.assert_allclose(critic(obs, actions), torch.min(q1, q2).numpy().ravel(), rtol=1e-5, atol=1e-5)
 
 
+def test_the_critic_check_refuses_a_file_that_is_not_a_model_with_one_line_and_exit_2(tmp_path, capsys):
+    """A stranger's best.zip (not a zip) beside a TD3 run's manifest: exit 2, one line naming it."""
+    import json
+    import runpy
+    from pathlib import Path
+
+    script = runpy.run_path(str(Path(__file__).parents[1] / "scripts" / "critic_check.py"), run_name="critic_check")
+    entry = {"agent": "td3", "algorithm": "td3", "hyperparams": {}, "plant": "twin"}
+    (tmp_path / "manifest.json").write_text(json.dumps({"td3@seed0": entry}))
+    (tmp_path / "best.zip").write_bytes(b"not a zip")
+    assert script["main"]([str(tmp_path / "best.zip"), "--envs", "2", "--steps", "4", "--horizon", "2"]) == 2
+    err = capsys.readouterr().err
+    assert str(tmp_path / "best.zip") in err and err.count("\n") == 1, err
+
+
 def test_ppo_with_tanh_and_vecnormalize_acts_as_sb3_predicts_on_normalised_observations(tmp_path):
     """VecNormalize's statistics, read back through the allow-list unpickler, normalise as SB3 does."""
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize

@@ -197,14 +197,22 @@ def _open_study(opts: StudyOptions) -> Any:
     """The Optuna study in ``opts.folder`` (a new one if it has none), checked to have run with
     ``opts``' settings."""
     import optuna
+
+    storage = _storage(opts.folder)
+    study = optuna.create_study(study_name=opts.algo, storage=storage, direction="minimize", load_if_exists=True)
+    _check_settings(study, opts)
+    return study
+
+
+def _storage(folder: Path) -> Any:
+    """The Optuna journal storage of the study in ``folder`` (its ``study.journal``), Optuna's
+    logging turned down to warnings."""
+    import optuna
     from optuna.storages import JournalStorage
     from optuna.storages.journal import JournalFileBackend
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    storage = JournalStorage(JournalFileBackend(str(opts.folder / "study.journal")))
-    study = optuna.create_study(study_name=opts.algo, storage=storage, direction="minimize", load_if_exists=True)
-    _check_settings(study, opts)
-    return study
+    return JournalStorage(JournalFileBackend(str(folder / "study.journal")))
 
 
 def _check_settings(study: Any, opts: StudyOptions) -> None:
@@ -315,6 +323,18 @@ def _records(folder: Path) -> dict[int, dict[str, Any]]:
     return {int(p.stem): json.loads(p.read_text()) for p in Path(folder).glob("*.json")}
 
 
+def _clocked_records(folder: Path) -> tuple[dict[int, dict[str, Any]], set[int], list[int]]:
+    """The trial records of the study in ``folder`` (``<out>/<algo>``), each retimed trial's
+    (:func:`retime`) replaced by its retimed record, whose clock is clean; the numbers so replaced;
+    and, left out, the numbers of retimed records whose validations do not repeat their trial's
+    (:func:`repeated`), in order."""
+    records = _records(Path(folder) / "trials")
+    retimed = {n: r for n, r in _records(Path(folder) / RETIMED).items() if n in records}
+    unrepeated = sorted(n for n, r in retimed.items() if not repeated(r, records[n]))
+    clean = {n: r for n, r in retimed.items() if n not in unrepeated}
+    return records | clean, set(clean), unrepeated
+
+
 def _write_best(study: Any, opts: StudyOptions) -> None:
     """``best.yml``: the YAML of the best finished trial so far, with its number and score."""
     best = study.best_trial
@@ -369,9 +389,8 @@ def summary(out: Path, shown_as: Path = Path("results/tuning")) -> str:
         if not records:
             rows.append([f"`{algo}`", 0, "", "", "", "", ""])
             continue
-        retimed = {n: r for n, r in _records(folder / RETIMED).items() if n in records and repeated(r, records[n])}
+        clocked, retimed, _ = _clocked_records(folder)
         best = min(records, key=lambda n: (records[n]["score_um"], n))
-        clocked = records | retimed
         within = {n: best_within(r, FINAL_WALL_CLOCK) for n, r in clocked.items()}
         fastest = min(within, key=lambda n: (within[n], n))
         opts = StudyOptions(algo, out=shown_as, **recorded_settings(StudyOptions(algo, out=Path(out))))
@@ -416,14 +435,10 @@ def recorded_settings(opts: StudyOptions) -> dict[str, Any]:
     """The settings (``timesteps``, ``val_episodes``, ``eval_freq``, ``plant``) the study in
     ``opts.folder`` recorded on its first start."""
     import optuna
-    from optuna.storages import JournalStorage
-    from optuna.storages.journal import JournalFileBackend
 
-    journal = opts.folder / "study.journal"
-    if not journal.is_file():
+    if not (opts.folder / "study.journal").is_file():
         raise ValueError(f"{opts.folder}: no study; run it first ({opts.command})")
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study = optuna.load_study(study_name=opts.algo, storage=JournalStorage(JournalFileBackend(str(journal))))
+    study = optuna.load_study(study_name=opts.algo, storage=_storage(opts.folder))
     return dict(study.user_attrs["settings"])
 
 
@@ -459,15 +474,13 @@ def final_yaml(
     1) and the same env steps: the same data, as many updates as SB3's defaults make on one env.
     Comments at the top say where each number came from (``command`` is the one that wrote them)
     and the command that trains each (:func:`final_command`)."""
-    records = _records(Path(folder) / "trials")
-    retimed = {n: r for n, r in _records(Path(folder) / RETIMED).items() if n in records}
-    for n, r in retimed.items():
-        if not repeated(r, records[n]):
-            raise ValueError(
-                f"{Path(folder) / RETIMED / f'{n}.json'}: its validation scores are not trial {n}'s, so its clock "
-                "is not that trial's; find out why the trial does not repeat, or remove the file"
-            )
-    records |= retimed
+    records, retimed, unrepeated = _clocked_records(folder)
+    if unrepeated:
+        n = unrepeated[0]
+        raise ValueError(
+            f"{Path(folder) / RETIMED / f'{n}.json'}: its validation scores are not trial {n}'s, so its clock "
+            "is not that trial's; find out why the trial does not repeat, or remove the file"
+        )
     scores = {n: best_within(r, wall_clock) for n, r in records.items()}
     if not scores or not math.isfinite(min(scores.values())):
         raise ValueError(f"{folder}: no finished trial validated within {wall_clock:g} s")
