@@ -21,11 +21,14 @@ from optuna.trial import FixedTrial, TrialState  # noqa: E402
 from baselines.rl.hyperparams import ALGOS, ENV_ID, default_config, load_hyperparams  # noqa: E402
 from baselines.rl.tune import (  # noqa: E402
     CURVES,
+    FINAL,
     RETIMED,
     SB3_RATIO,
     SEARCH_SPACES,
     TRAINING_SEED,
     StudyOptions,
+    ablation_yaml,
+    at_sb3_ratio,
     final_yaml,
     plot_trials,
     recorded_settings,
@@ -34,6 +37,7 @@ from baselines.rl.tune import (  # noqa: E402
     retime,
     run_study,
     summary,
+    time_sb3_ratio,
     trial_entry,
     trials_sha256,
 )
@@ -156,8 +160,7 @@ def test_the_curves_figure_records_the_trial_records_it_was_drawn_from(tmp_path)
 def test_the_final_yaml_is_the_best_trial_within_the_wall_clock_at_the_steps_it_trains_in_it(tmp_path):
     """final_yaml: the trial with the best validation reached within the wall clock (a better one
     that validated only later is passed over), its YAML with the env steps its trial's rate gives
-    in that time, in whole steps of the envs; for TD3 also the ablation at one gradient step per
-    env step and the same env steps; PPO's steps are whole rollouts and it has no ablation."""
+    in that time, in whole steps of the envs; PPO's steps are whole rollouts."""
     opts = StudyOptions("td3", trials=4, timesteps=500, out=tmp_path)
     run_study(opts, _stand_in_trainer([]), log=lambda m: None)
     records = {int(p.stem): json.loads(p.read_text()) for p in (opts.folder / "trials").glob("*.json")}
@@ -166,28 +169,87 @@ def test_the_final_yaml_is_the_best_trial_within_the_wall_clock_at_the_steps_it_
     late["history"][-1][2] = 700.0  # its one trained validation came after 600 s
     (opts.folder / "trials" / f"{fastest}.json").write_text(json.dumps(late))
     chosen = min((n for n in records if n != fastest), key=lambda n: (records[n]["score_um"], n))
-    final, ratio = final_yaml(opts.folder, "dea-gym tune --algo td3 --final", recorded_settings(opts), wall_clock=600.0)
-    entry, ablation = (yaml.safe_load(text)[ENV_ID] for text in (final, ratio))
+    final = final_yaml(opts.folder, "dea-gym tune --algo td3 --final", recorded_settings(opts), wall_clock=600.0)
+    entry = yaml.safe_load(final)[ENV_ID]
     assert f"trial {chosen} of the study" in final and "dea-gym tune --algo td3 --final" in final
     trial = yaml.safe_load((opts.folder / "trials" / f"{chosen}.yml").read_text())[ENV_ID]
     steps, _, seconds = records[chosen]["history"][-1]
     assert entry == trial | {"n_timesteps": int(steps / seconds * 600.0) // 64 * 64}
-    assert ablation == entry | {"gradient_steps": 64, "train_freq": 1}
     train = "dea-gym train --algo td3 --seeds 0-4 --executor process --workers 2 --plant twin --eval-freq 20000"
     assert f"`{train} --val-episodes 20 --install`" in final
-    assert f"--algo td3 --config {opts.folder / SB3_RATIO} --name td3-sb3-ratio --seeds 0-4" in ratio
-    at_ratio = opts.folder / "trials" / f"{chosen}.yml"
-    at_ratio.write_text(yaml.safe_dump({ENV_ID: trial | {"gradient_steps": 64, "train_freq": 1}}))
-    assert (
-        final_yaml(opts.folder, "x", recorded_settings(opts), wall_clock=600.0)[1] is None
-    )  # no ablation of what is already at ratio 1
     with pytest.raises(ValueError, match="no finished trial validated within 0.5 s"):
         final_yaml(opts.folder, "x", recorded_settings(opts), wall_clock=0.5)
     ppo = StudyOptions("ppo", trials=1, timesteps=50_000, out=tmp_path)
     run_study(ppo, _stand_in_trainer([]), log=lambda m: None)
-    final, ratio = final_yaml(ppo.folder, "x", recorded_settings(ppo), wall_clock=600.0)
-    entry = yaml.safe_load(final)[ENV_ID]
-    assert ratio is None and entry["n_timesteps"] % (entry["n_envs"] * entry["n_steps"]) == 0
+    entry = yaml.safe_load(final_yaml(ppo.folder, "x", recorded_settings(ppo), wall_clock=600.0))[ENV_ID]
+    assert entry["n_timesteps"] % (entry["n_envs"] * entry["n_steps"]) == 0
+    assert ablation_yaml(ppo.folder, "x", recorded_settings(ppo)) is None and time_sb3_ratio(ppo, log=print) is None
+
+
+def test_the_ablation_is_the_final_choice_at_sb3s_ratio_on_the_same_wall_clock(tmp_path):
+    """time_sb3_ratio trains the trial final_yaml chooses at one gradient step per env step, as
+    the study trains (its budget, seed and validations), reading the study and writing nothing to
+    it; ablation_yaml gives that YAML the env steps its run's rate makes in the wall clock (here a
+    run 8 times slower: an eighth of the final's steps), and asks for the run until there is one.
+    A trial at that ratio already has no ablation."""
+    opts = StudyOptions("td3", trials=4, timesteps=500, out=tmp_path)
+    run_study(opts, _stand_in_trainer([]), log=lambda m: None)
+    settings = recorded_settings(opts)
+    records = {int(p.stem): json.loads(p.read_text()) for p in (opts.folder / "trials").glob("*.json")}
+    chosen = min(records, key=lambda n: (records[n]["score_um"], n))
+    config = opts.folder / "trials" / f"{chosen}.yml"
+    trial = yaml.safe_load(config.read_text())[ENV_ID] | {"train_freq": 1, "gradient_steps": 4}
+    config.write_text(yaml.safe_dump({ENV_ID: trial}))  # 4 gradient steps per step of its 64 envs
+    with pytest.raises(ValueError, match=r"run `dea-gym tune --algo td3 --time-sb3-ratio`"):
+        ablation_yaml(opts.folder, "x", settings)
+    final = yaml.safe_load(final_yaml(opts.folder, "x", settings))[ENV_ID]
+    options: list = []
+    stand_in = _stand_in_trainer([])
+
+    def slower(train_opts) -> dict:
+        options.append(train_opts)
+        entry = stand_in(train_opts)
+        entry["validation"]["history"] = [(s, e, t * 8.0) for s, e, t in entry["validation"]["history"]]
+        return entry
+
+    journal = (opts.folder / "study.journal").read_bytes()
+    logs: list[str] = []
+    out = time_sb3_ratio(opts, slower, log=logs.append)
+    assert (opts.folder / "study.journal").read_bytes() == journal
+    (trained,) = options
+    assert out == opts.folder / "sb3-ratio" / f"{chosen}.json"
+    assert yaml.safe_load(Path(trained.config).read_text())[ENV_ID] == at_sb3_ratio(trial)
+    assert at_sb3_ratio(trial) == trial | {"gradient_steps": 64, "train_freq": 1}
+    assert trained.seed == TRAINING_SEED and (trained.plant, trained.eval_freq) == (opts.plant, opts.eval_freq)
+    ablation = ablation_yaml(opts.folder, "x", settings)
+    entry = yaml.safe_load(ablation)[ENV_ID]
+    steps, _, seconds = json.loads(out.read_text())["history"][-1]
+    assert entry == at_sb3_ratio(trial) | {"n_timesteps": int(steps / seconds * 600.0) // 64 * 64}
+    assert entry["n_timesteps"] < final["n_timesteps"] and f"trial {chosen} of the study" in ablation
+    assert f"--algo td3 --config {opts.folder / SB3_RATIO} --name td3-sb3-ratio --seeds 0-4" in ablation
+    assert time_sb3_ratio(opts, slower, log=logs.append) == out and len(options) == 1 and "already" in logs[-1]
+    config.write_text(yaml.safe_dump({ENV_ID: at_sb3_ratio(trial)}))
+    assert ablation_yaml(opts.folder, "x", settings) is None  # no ablation of what is already at ratio 1
+    with pytest.raises(ValueError, match="retime it with the same --timesteps"):
+        time_sb3_ratio(StudyOptions("td3", trials=4, timesteps=900, out=tmp_path), slower)
+
+
+def test_tune_final_writes_the_final_yaml_and_names_the_run_its_ablation_waits_for(tmp_path, capsys):
+    """``dea-gym tune --final`` on a study whose choice has not run at SB3's ratio: final.yml, no
+    ablation, and the command that measures it; two of the one-job flags at once: exit 2."""
+    from dea_gym.cli import main
+
+    opts = StudyOptions("td3", trials=2, timesteps=500, out=tmp_path)
+    run_study(opts, _stand_in_trainer([]), log=lambda m: None)
+    for config in (opts.folder / "trials").glob("*.yml"):  # no trial at 1 gradient step per env step
+        entry = yaml.safe_load(config.read_text())[ENV_ID] | {"train_freq": 1, "gradient_steps": 4}
+        config.write_text(yaml.safe_dump({ENV_ID: entry}))
+    assert main(["tune", "--algo", "td3", "--out", str(tmp_path), "--final"]) == 0
+    out = capsys.readouterr().out
+    assert (opts.folder / FINAL).is_file() and not (opts.folder / SB3_RATIO).exists()
+    assert f"no {SB3_RATIO}:" in out and "dea-gym tune --algo td3 --time-sb3-ratio" in out
+    assert main(["tune", "--algo", "td3", "--out", str(tmp_path), "--final", "--time-sb3-ratio"]) == 2
+    assert "each run alone" in capsys.readouterr().err
 
 
 def test_a_retimed_trial_gives_final_yaml_its_clean_clock(tmp_path):
@@ -222,7 +284,7 @@ def test_a_retimed_trial_gives_final_yaml_its_clean_clock(tmp_path):
     assert trained.config == opts.folder / "trials" / f"{ranked[0]}.yml" and trained.seed == TRAINING_SEED
     assert (trained.plant, trained.eval_freq, trained.val_episodes) == (opts.plant, opts.eval_freq, opts.val_episodes)
     assert "repeated exactly" in logs[-1]
-    final, _ = final_yaml(opts.folder, "x", recorded_settings(opts), wall_clock=600.0)
+    final = final_yaml(opts.folder, "x", recorded_settings(opts), wall_clock=600.0)
     steps, _, seconds = records[ranked[0]]["history"][-1]
     assert yaml.safe_load(final)[ENV_ID]["n_timesteps"] == int(steps / (seconds * 0.5) * 600.0) // 64 * 64
     assert f"trial {ranked[0]} of the study" in final and "of its retimed run" in final

@@ -125,8 +125,8 @@ def add_tune_parser(subcommands: Subcommands) -> argparse.ArgumentParser:
     parser.add_argument(
         "--final",
         action="store_true",
-        help="write <out>/<algo>/final.yml (and final-sb3-ratio.yml for sac and td3) by the equal-wall-clock "
-        "budget rule; run none",
+        help="write <out>/<algo>/final.yml (and final-sb3-ratio.yml for sac and td3, once --time-sb3-ratio "
+        "has run) by the equal-wall-clock budget rule; run none",
     )
     parser.add_argument(
         "--wall-clock", type=float, default=None, help="with --final: seconds of training every final run gets (600)"
@@ -138,6 +138,12 @@ def add_tune_parser(subcommands: Subcommands) -> argparse.ArgumentParser:
         metavar="K",
         help="train the K best finished trials again, one after another, for the clocks --final uses "
         "(<out>/<algo>/retimed/); run it with one job per core",
+    )
+    parser.add_argument(
+        "--time-sb3-ratio",
+        action="store_true",
+        help="train the trial --final chooses at 1 gradient step per env step (sac, td3), for the env steps "
+        "final-sb3-ratio.yml gets in the same wall clock (<out>/<algo>/sb3-ratio/); one job per core",
     )
     return parser
 
@@ -152,12 +158,14 @@ def run_tune(args: argparse.Namespace) -> int:
         FINAL_WALL_CLOCK,
         SB3_RATIO,
         StudyOptions,
+        ablation_yaml,
         final_yaml,
         plot_trials,
         recorded_settings,
         report,
         retime,
         run_study,
+        time_sb3_ratio,
         write_summary,
     )
 
@@ -165,8 +173,8 @@ def run_tune(args: argparse.Namespace) -> int:
         algo=args.algo, trials=args.trials, timesteps=args.timesteps, val_episodes=args.val_episodes,
         eval_freq=args.eval_freq, plant=args.plant, out=args.out, runs=args.runs,
     )  # fmt: skip
-    if args.report + args.plot + args.final + (args.retime is not None) > 1:
-        raise ValueError("--report, --plot, --final and --retime each run alone: give one of them")
+    if args.report + args.plot + args.final + args.time_sb3_ratio + (args.retime is not None) > 1:
+        raise ValueError("--report, --plot, --final, --retime and --time-sb3-ratio each run alone: give one of them")
     if args.wall_clock is not None and not args.final:
         raise ValueError("--wall-clock is for --final")
     if args.report:
@@ -177,15 +185,20 @@ def run_tune(args: argparse.Namespace) -> int:
         if not 0 < wall_clock < 1e6:
             raise ValueError(f"--wall-clock must be in (0, 1e6) s; got {wall_clock!r}")
         command = f"dea-gym tune --algo {opts.algo} --out {args.out} --final --wall-clock {wall_clock:g}"
-        texts = zip(
-            (FINAL, SB3_RATIO), final_yaml(opts.folder, command, recorded_settings(opts), wall_clock), strict=True
-        )
-        for name, text in texts:
-            if text is not None:
-                (opts.folder / name).write_text(text)
-                print(f"wrote {opts.folder / name}")
-            elif name == SB3_RATIO and opts.algo.removeprefix("residual-") != "ppo":
-                print(f"no {name}: the chosen trial is at 1 gradient step per env step already")
+        settings = recorded_settings(opts)
+        (opts.folder / FINAL).write_text(final_yaml(opts.folder, command, settings, wall_clock))
+        print(f"wrote {opts.folder / FINAL}")
+        if opts.algo.removeprefix("residual-") != "ppo":
+            try:
+                ablation = ablation_yaml(opts.folder, command, settings, wall_clock)
+            except ValueError as e:  # its rate is not measured yet: final.yml stands on its own
+                print(f"no {SB3_RATIO}: {e}")
+            else:
+                if ablation is None:
+                    print(f"no {SB3_RATIO}: the chosen trial is at 1 gradient step per env step already")
+                else:
+                    (opts.folder / SB3_RATIO).write_text(ablation)
+                    print(f"wrote {opts.folder / SB3_RATIO}")
         print(f"wrote {write_summary(opts.out)}")
         return 0
     if args.plot:
@@ -194,6 +207,9 @@ def run_tune(args: argparse.Namespace) -> int:
         return 0
     if args.retime is not None:
         retime(opts, args.retime)
+        return 0
+    if args.time_sb3_ratio:
+        time_sb3_ratio(opts)
         return 0
     study = run_study(opts)
     print(f"{opts.algo}: best trial {study.best_trial.number}, {study.best_value:.3f} um; {opts.folder / 'best.yml'}")

@@ -18,7 +18,10 @@ A study lives in ``<out>/<algo>/``:
 - ``retimed/<number>.json``: the best trials trained again with one job per core, for clean
   clocks (:func:`retime`);
 - ``final.yml``: what the final runs train (:func:`final_yaml`), copied into
-  ``baselines/rl/hyperparams/``.
+  ``baselines/rl/hyperparams/``;
+- for SAC and TD3, ``sb3-ratio/<number>.yml`` and ``.json``: the chosen trial run at SB3's update
+  ratio, for its rate (:func:`time_sb3_ratio`), and ``final-sb3-ratio.yml``, the ablation at that
+  ratio on the same wall clock (:func:`ablation_yaml`).
 
 The study resumes where it stopped: a trial cut off by a kill is marked failed and run again with
 the same values, and the trial after ``n`` finished ones is sampled with the seed
@@ -421,8 +424,9 @@ hundred times PPO's per env step; a user choosing an algorithm pays in computer 
 FINAL = "final.yml"
 """The final YAML of a study (:func:`final_yaml`), in its folder."""
 SB3_RATIO = "final-sb3-ratio.yml"
-"""An off-policy study's ablation YAML: the final one at one gradient step per env step, the
-update ratio of SB3's defaults (``train_freq`` 1, ``gradient_steps`` 1) on a single env."""
+"""An off-policy study's ablation YAML (:func:`ablation_yaml`): the final one at one gradient step
+per env step, the update ratio of SB3's defaults (``train_freq`` 1, ``gradient_steps`` 1) on a
+single env, on the same wall clock."""
 
 
 def best_within(record: dict[str, Any], wall_clock: float) -> float:
@@ -454,13 +458,9 @@ def final_command(algo: str, settings: dict[str, Any], config: Path | None = Non
     )
 
 
-def final_yaml(
-    folder: Path, command: str, settings: dict[str, Any], wall_clock: float = FINAL_WALL_CLOCK
-) -> tuple[str, str | None]:
+def final_yaml(folder: Path, command: str, settings: dict[str, Any], wall_clock: float = FINAL_WALL_CLOCK) -> str:
     """The final YAML of the study in ``folder`` (``<out>/<algo>``, its ``settings``) by the
-    equal-wall-clock rule (:data:`FINAL_WALL_CLOCK`), and for SAC and TD3 its ablation at one
-    gradient step per env step (:data:`SB3_RATIO`; ``None`` for PPO and for a trial at that ratio
-    already), as text.
+    equal-wall-clock rule (:data:`FINAL_WALL_CLOCK`), as text.
 
     The chosen trial is the finished one whose best validation within ``wall_clock`` s
     (:func:`best_within`) is lowest (a tie: the lower number); its YAML's ``n_timesteps`` becomes the
@@ -469,16 +469,117 @@ def final_yaml(
     retimed by :func:`retime` counts with its retimed run's clock (its scores must repeat the
     trial's). Once some trials are retimed, the choice must be one of them, and every trial not
     retimed must have scored worse over its whole budget than the choice within ``wall_clock``
-    (no clean clock could make it the choice); otherwise ``ValueError`` asks for more. The ablation
-    is that YAML with one gradient step per env step (``gradient_steps`` = ``n_envs`` at ``train_freq``
-    1) and the same env steps: the same data, as many updates as SB3's defaults make on one env.
-    Comments at the top say where each number came from (``command`` is the one that wrote them)
-    and the command that trains each (:func:`final_command`)."""
+    (no clean clock could make it the choice); otherwise ``ValueError`` asks for more. Comments at
+    the top say where each number came from (``command`` is the one that wrote them) and the
+    command that trains it (:func:`final_command`)."""
+    chosen, records, retimed, best = _choice(Path(folder), wall_clock)
+    record = records[chosen]
+    entry = _trial_entry(Path(folder), chosen)
+    entry["n_timesteps"], rate = _steps_in(wall_clock, record, entry)
+    algo = Path(folder).name
+    return (
+        f"# Written by `{command}`: trial {chosen} of the study in {folder} (of {len(records)} finished),\n"
+        f"# its best validation within {wall_clock:g} s {best:.3f} um (the feedforward "
+        f"{record['feedforward_um']:.3f} um on the same episodes).\n"
+        f"# Budget: {wall_clock:g} s of training at the {rate:.0f} env steps/s of its "
+        f"{'retimed run' if chosen in retimed else 'trial (not retimed)'} = {entry['n_timesteps']} "
+        "env steps (dea_gym tune's FINAL_WALL_CLOCK rule).\n"
+        f"# Copied over baselines/rl/hyperparams/{algo}.yml, it is trained by `{final_command(algo, settings)}`.\n"
+        + yaml.safe_dump({ENV_ID: entry}, sort_keys=False)
+    )
+
+
+def ablation_yaml(
+    folder: Path, command: str, settings: dict[str, Any], wall_clock: float = FINAL_WALL_CLOCK
+) -> str | None:
+    """For SAC and TD3, the ablation of :func:`final_yaml` (:data:`SB3_RATIO`), as text: the same
+    trial at one gradient step per env step (:func:`at_sb3_ratio`) and the same wall clock, so its
+    ``n_timesteps`` is what it trains in ``wall_clock`` s at the rate of its run at that ratio
+    (:func:`time_sb3_ratio`; ``ValueError`` naming the command if there is none). ``None`` for PPO
+    and for a trial at that ratio already. Its header says where each number came from and the
+    command that trains it under its own name, ``<algo>-sb3-ratio``."""
+    chosen, *_ = _choice(Path(folder), wall_clock)
+    ratio = at_sb3_ratio(_trial_entry(Path(folder), chosen))
+    if ratio is None:
+        return None
+    algo = Path(folder).name
+    path = Path(folder) / SB3_RATIO_RUNS / f"{chosen}.json"
+    if not path.is_file():
+        raise ValueError(
+            f"{path}: trial {chosen} has not run at 1 gradient step per env step, so the ablation's env steps in "
+            f"{wall_clock:g} s are unknown; run `dea-gym tune --algo {algo} --time-sb3-ratio` (one job per core)"
+        )
+    run = json.loads(path.read_text())
+    ratio["n_timesteps"], rate = _steps_in(wall_clock, run, ratio)
+    name = f"{algo}-sb3-ratio"
+    return (
+        f"# Written by `{command}`: the ablation of {FINAL} beside it, trial {chosen} of the study in {folder} at "
+        f"{ratio['gradient_steps']} gradient steps\n# per step of the {ratio['n_envs']} envs (1 per env step, "
+        "as SB3's defaults on one env), on the same wall clock.\n"
+        f"# Budget: {wall_clock:g} s of training at the {rate:.0f} env steps/s of its run at that ratio ({path}, "
+        f"{run['env_steps']} env steps,\n# best validation {run['score_um']:.3f} um) = {ratio['n_timesteps']} "
+        "env steps (dea_gym tune's FINAL_WALL_CLOCK rule).\n"
+        f"# Trained by `{final_command(algo, settings, Path(folder) / SB3_RATIO, name)}`.\n"
+        + yaml.safe_dump({ENV_ID: ratio}, sort_keys=False)
+    )
+
+
+def at_sb3_ratio(entry: dict[str, Any]) -> dict[str, Any] | None:
+    """A SAC or TD3 YAML entry at one gradient step per env step: ``train_freq`` 1 and
+    ``gradient_steps`` ``n_envs``, the update ratio SB3's defaults (``train_freq`` 1,
+    ``gradient_steps`` 1) make on one env; ``None`` for PPO or an entry at that ratio already."""
+    ratio = dict(entry, train_freq=1, gradient_steps=entry.get("n_envs", 1))
+    return None if "gradient_steps" not in entry or ratio == entry else ratio
+
+
+SB3_RATIO_RUNS = "sb3-ratio"
+"""The folder, in an off-policy study's, of the runs at SB3's update ratio (:func:`time_sb3_ratio`):
+``<number>.yml`` (trial ``number`` at that ratio) and ``<number>.json`` (its record)."""
+
+
+def time_sb3_ratio(
+    opts: StudyOptions, trainer: Trainer | None = None, log: Callable[[str], None] = print
+) -> Path | None:
+    """Train the trial :func:`final_yaml` chooses at one gradient step per env step
+    (:func:`at_sb3_ratio`) as the study trains its trials (its budget, seed, plants and
+    validations), and write its record to :data:`SB3_RATIO_RUNS` ``/<number>.json``: its rate gives
+    the ablation its env steps in the final wall clock (:func:`ablation_yaml`), so run it with one
+    job per core, as :func:`retime`. Reads the study, writes nothing to it; skips a trial run before;
+    ``None`` for a trial (or PPO) with no ablation."""
+    if trainer is None:
+        from baselines.rl.train import train as trainer
+    if not (opts.folder / "study.journal").is_file():
+        raise ValueError(f"{opts.folder}: no study; run it first ({opts.command})")
+    _check_same_settings(recorded_settings(opts), opts)
+    chosen, records, *_ = _choice(opts.folder, FINAL_WALL_CLOCK)
+    ratio = at_sb3_ratio(_trial_entry(opts.folder, chosen))
+    if ratio is None:
+        log(f"{opts.algo} trial {chosen} has no ablation at 1 gradient step per env step")
+        return None
+    folder = opts.folder / SB3_RATIO_RUNS
+    out = folder / f"{chosen}.json"
+    if out.exists():
+        log(f"{opts.algo} trial {chosen} has run at 1 gradient step per env step already ({out})")
+        return out
+    folder.mkdir(exist_ok=True)
+    config = folder / f"{chosen}.yml"
+    config.write_text(yaml.safe_dump({ENV_ID: ratio}, sort_keys=False))
+    record = _train_trial(opts, config, records[chosen]["values"], trainer)
+    out.write_text(json.dumps(record, indent=1) + "\n")
+    log(f"{opts.algo} trial {chosen} at 1 gradient step per env step: {record['score_um']:.3f} um, "
+        f"{record['env_steps']} env steps in {record['wall_clock_s']:.0f} s; wrote {out}")  # fmt: skip
+    return out
+
+
+def _choice(folder: Path, wall_clock: float) -> tuple[int, dict[int, dict[str, Any]], set[int], float]:
+    """The trial :func:`final_yaml` chooses, the records it chooses among (retimed clocks in place:
+    :func:`_clocked_records`), the numbers retimed and the choice's best validation within
+    ``wall_clock``; ``ValueError`` where :func:`final_yaml` says."""
     records, retimed, unrepeated = _clocked_records(folder)
     if unrepeated:
         n = unrepeated[0]
         raise ValueError(
-            f"{Path(folder) / RETIMED / f'{n}.json'}: its validation scores are not trial {n}'s, so its clock "
+            f"{folder / RETIMED / f'{n}.json'}: its validation scores are not trial {n}'s, so its clock "
             "is not that trial's; find out why the trial does not repeat, or remove the file"
         )
     scores = {n: best_within(r, wall_clock) for n, r in records.items()}
@@ -494,35 +595,22 @@ def final_yaml(
             f"within {wall_clock:g} s; on clean clocks one of them may be the choice: retime more (--retime "
             f"{len(retimed) + len(unsure)})"
         )
-    record = records[chosen]
-    entry = yaml.safe_load((Path(folder) / "trials" / f"{chosen}.yml").read_text())[ENV_ID]
+    return chosen, records, retimed, scores[chosen]
+
+
+def _trial_entry(folder: Path, number: int) -> dict[str, Any]:
+    """The YAML entry trial ``number`` of the study in ``folder`` trained with."""
+    return yaml.safe_load((folder / "trials" / f"{number}.yml").read_text())[ENV_ID]
+
+
+def _steps_in(wall_clock: float, record: dict[str, Any], entry: dict[str, Any]) -> tuple[int, float]:
+    """The env steps the run of ``record`` makes in ``wall_clock`` s at its rate (env steps over
+    seconds at its last validation), rounded down to whole steps of ``entry``'s envs (whole
+    rollouts for PPO), at least one; and that rate."""
     steps, _, seconds = record["history"][-1]
     rate = steps / seconds
     unit = entry["n_envs"] * entry.get("n_steps", 1)
-    entry["n_timesteps"] = max(int(rate * wall_clock) // unit, 1) * unit
-    header = (
-        f"# Written by `{command}`: trial {chosen} of the study in {folder} (of {len(records)} finished),\n"
-        f"# its best validation within {wall_clock:g} s {scores[chosen]:.3f} um (the feedforward "
-        f"{record['feedforward_um']:.3f} um on the same episodes).\n"
-        f"# Budget: {wall_clock:g} s of training at the {rate:.0f} env steps/s of its "
-        f"{'retimed run' if chosen in retimed else 'trial (not retimed)'} = {entry['n_timesteps']} "
-        "env steps (dea_gym tune's FINAL_WALL_CLOCK rule).\n"
-    )
-    algo = Path(folder).name
-    final = (
-        header
-        + f"# Copied over baselines/rl/hyperparams/{algo}.yml, it is trained by `{final_command(algo, settings)}`.\n"
-        + yaml.safe_dump({ENV_ID: entry}, sort_keys=False)
-    )
-    ratio = dict(entry, train_freq=1, gradient_steps=entry["n_envs"])
-    if "gradient_steps" not in entry or ratio == entry:  # PPO, or the trial is at that ratio already
-        return final, None
-    ablation = final_command(algo, settings, Path(folder) / SB3_RATIO, f"{algo}-sb3-ratio")
-    note = (
-        f"# The ablation of {FINAL} beside it: {entry['n_envs']} gradient steps per step of the {entry['n_envs']} "
-        f"envs (1 per env step, as SB3's defaults on one env), the same env steps; trained by `{ablation}`.\n"
-    )
-    return final, header + note + yaml.safe_dump({ENV_ID: ratio}, sort_keys=False)
+    return max(int(rate * wall_clock) // unit, 1) * unit, rate
 
 
 CURVES = "curves.png"
