@@ -330,7 +330,7 @@ def _failures(board: Leaderboard) -> str:
 
 def _rl_models(results: Path) -> str:
     """The committed RL models per algorithm, from ``baselines/rl/models/manifest.json`` beside
-    ``results``: seeds, training plants, budget, wall clock over all seeds and best validation
+    ``results``: seeds, training plants, budget (env steps, gradient steps, wall clock) and best validation
     e_rms, with the feedforward's on the same validation episodes."""
     from dea_gym.tables import markdown_table
 
@@ -351,19 +351,21 @@ def _rl_models(results: Path) -> str:
                 len(entries),
                 ", ".join(f"`{p}`" for p in plants),
                 _steps(max(e["run_timesteps"] for e in entries)),
-                _duration(_wall_clock(entries)),
+                _gradient_steps(entries),
+                _seconds(e["training_wall_clock_s"] for e in entries),
                 f"{min(scores):.2f}–{max(scores):.2f}",
                 ", ".join(f"{f:.2f}" for f in feedforward),
             ]
         )
-    headers = ["agent", "seeds", "trained on", "env steps a seed", "wall clock, all seeds"]
+    headers = ["agent", "seeds", "trained on", "env steps a seed", "gradient steps a seed", "wall clock a seed"]
     headers += ["best validation e_rms µm", "feedforward, same episodes µm"]
     commands = sorted({e["command"] for entries in families.values() for e in entries})
     return "\n".join(
         [
             "Generated from `baselines/rl/models/manifest.json`: each algorithm's committed models, the env steps "
-            "each run took, the wall clock from the first run's start (in its name) to the last one's end "
-            "(`training_wall_clock_s`, validation included), and the range over seeds of the best validation e_rms "
+            "and gradient steps each run took (- where its manifest entry predates the count), the range over seeds "
+            "of each run's wall clock (`training_wall_clock_s`, validation included; the commands say how many ran "
+            "at a time on the 2 cores), and the range over seeds of the best validation e_rms "
             "with the feedforward's on the same validation episodes (on each training plant's validation "
             "episodes: a score on several twins is not comparable with one on `twin` alone). The commands:",
             "",
@@ -386,15 +388,19 @@ def _tuning_studies(results: Path) -> str:
     )
 
 
-def _wall_clock(entries: list[dict[str, Any]]) -> float:
-    """Seconds from the first run's start (the Unix time that ends its name) to the last run's end."""
-    starts = [float(e["run_name"].rsplit("__", 1)[1]) for e in entries]
-    return max(s + e["training_wall_clock_s"] for s, e in zip(starts, entries, strict=True)) - min(starts)
+def _gradient_steps(entries: list[dict[str, Any]]) -> str:
+    """The gradient steps of each run (one number if all agree, else their range), ``-`` if any
+    entry predates their count."""
+    counts = [e.get("gradient_steps") for e in entries]
+    if None in counts:
+        return "-"
+    return _steps(counts[0]) if len(set(counts)) == 1 else f"{_steps(min(counts))}–{_steps(max(counts))}"
 
 
-def _duration(seconds: float) -> str:
-    seconds = round(seconds)
-    return f"{seconds // 60} min {seconds % 60} s" if seconds >= 60 else f"{seconds} s"
+def _seconds(values: Any) -> str:
+    """The range of a few wall clocks in seconds, ``low–high s``."""
+    values = sorted(values)
+    return f"{values[0]:.0f}–{values[-1]:.0f} s"
 
 
 def _steps(n: int) -> str:

@@ -24,6 +24,7 @@ from baselines.rl.tune import (  # noqa: E402
     FINAL,
     RETIMED,
     SB3_RATIO,
+    SB3_RATIO_RUNS,
     SEARCH_SPACES,
     TRAINING_SEED,
     StudyOptions,
@@ -378,6 +379,11 @@ def test_each_committed_study_agrees_with_its_trial_records(folder):
     for path in (folder.parent / RETIMED).glob("*.json"):  # a retimed trial trained as its trial did
         retimed, trial = (json.loads(p.read_text()) for p in (path, folder.parent / "trials" / path.name))
         assert retimed["values"] == trial["values"] and repeated(retimed, trial), f"{path} did not repeat its trial"
+    for path in (folder.parent / SB3_RATIO_RUNS).glob("*.json"):  # the choice at SB3's ratio, trained as its trial
+        config = yaml.safe_load(path.with_suffix(".yml").read_text())[ENV_ID]
+        trial = yaml.safe_load((folder.parent / "trials" / path.with_suffix(".yml").name).read_text())[ENV_ID]
+        assert config == at_sb3_ratio(trial), f"{path.with_suffix('.yml')} is not trial {path.stem} at SB3's ratio"
+        assert json.loads(path.read_text())["env_steps"] >= trial["n_timesteps"], path
     best = (folder.parent / "best.yml").read_text()
     assert (
         best.splitlines()[1:] == (folder.parent / "trials" / f"{study.best_trial.number}.yml").read_text().splitlines()
