@@ -1,6 +1,7 @@
 """The stable-baselines3 agents: hyperparameter files, the residual arithmetic, training and loading."""
 
 import json
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -229,7 +230,6 @@ def test_every_shipped_model_is_trained_validated_and_hashed():
 
 
 NOT_YET_WHAT_THEIR_COMMAND_TRAINS = {
-    "ppo": "trained with --timesteps 12000000, not ppo.yml's n_timesteps",
     "residual-sac": "trained before residual-sac.yml took sensor_zero: tare",
     "residual-td3": "trained before residual-td3.yml took sensor_zero: tare",
 }
@@ -292,6 +292,21 @@ def test_each_shipped_model_is_what_its_yaml_and_its_budget_train(family):
         unit = yaml_entry.get("n_envs", 1) * yaml_entry.get("n_steps", 1)
         steps = int(float(yaml_entry["n_timesteps"]))
         assert steps <= entry["run_timesteps"] < steps + unit, f"{name}: {entry['run_timesteps']} env steps"
+
+
+TUNED = sorted(p.parent.name for p in (Path(__file__).resolve().parents[1] / "results" / "tuning").glob("*/final.yml"))
+
+
+@pytest.mark.parametrize("algo", TUNED)
+def test_a_tuned_algorithms_packaged_yaml_is_its_studys_final_yaml(algo):
+    """Once ``dea-gym tune --final`` has chosen an algorithm's settings, they are what ships:
+    ``baselines/rl/hyperparams/<algo>.yml`` is ``results/tuning/<algo>/final.yml``, byte for byte
+    (its header names the command that trains it)."""
+    from baselines.rl.hyperparams import default_config
+
+    root = Path(__file__).resolve().parents[1]
+    final = root / "results" / "tuning" / algo / "final.yml"
+    assert default_config(algo).read_text() == final.read_text(), f"cp {final} {default_config(algo)}"
 
 
 @pytest.mark.parametrize("family", _unless_awaiting(RESIDUAL_FAMILIES, WORSE_THAN_THEIR_FEEDFORWARD))
@@ -369,7 +384,8 @@ def test_a_packaged_model_with_one_byte_changed_is_refused_by_its_sha256(tmp_pat
 
 @pytest.mark.parametrize("damage", ["truncated", "bit flip", "garbage", "empty"])
 def test_corrupt_model_file_error_names_the_file(tmp_path, damage):
-    """A flipped bit inside the compressed weights fails the zip's CRC: no damaged model loads."""
+    """A flipped bit anywhere in the zip (here its middle, wherever that falls) fails a member's CRC: no
+    damaged model loads."""
     from baselines.rl.agent import models_dir
 
     good = (models_dir() / "ppo@seed0.zip").read_bytes()

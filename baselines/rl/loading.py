@@ -149,7 +149,8 @@ def json_depth(text: bytes) -> int:
 def read_sb3_zip(source: Path, data: bytes | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
     """The plain-JSON ``data`` of the SB3 zip ``source`` (its pickled entries left as SB3 wrote
     them, never unpickled) and its ``policy`` ``state_dict`` (``weights_only``), every size
-    bounded (the module's caps) before it is read. ``data``: the file's bytes if already read (the
+    bounded (the module's caps) before it is read. Its other members are read only for their
+    CRCs: a file damaged anywhere is refused. ``data``: the file's bytes if already read (the
     sha256-checked ones)."""
     raw = read_bounded(source, MAX_FILE_BYTES, "model zip") if data is None else data
     try:
@@ -162,6 +163,8 @@ def read_sb3_zip(source: Path, data: bytes | None = None) -> tuple[dict[str, Any
                 )
             text = read_member(archive, members["data"], MAX_DATA_BYTES, source)
             policy = read_member(archive, members["policy.pth"], MAX_MEMBER_BYTES, source)
+            for name in members.keys() - {"data", "policy.pth"}:  # unused (the optimizer...), but whole: its CRC
+                read_member(archive, members[name], MAX_MEMBER_BYTES, source)
     except (zipfile.BadZipFile, zipfile.LargeZipFile, NotImplementedError, OSError, EOFError, zlib.error) as e:
         raise ModelFileError(f"{source}: not a stable-baselines3 model (not a readable zip file: {e})") from None
     depth = json_depth(text)
