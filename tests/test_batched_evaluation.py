@@ -6,11 +6,13 @@ of a residual policy), the calibrated and the randomised plants, and episodes th
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
 
 from dea_gym.agents import make_agent
+from dea_gym.agents.base import Agent
 from dea_gym.agents.batch import Lockstep, agent_batch
 from dea_gym.benchmark.grid import BenchmarkSpec, cell_groups
 from dea_gym.evaluation import run_episode, run_episodes
@@ -25,15 +27,21 @@ def same_metrics(a: dict, b: dict) -> bool:
 
 
 def assert_batched_equals_one_by_one(
-    agent: str, task: str | list[str], profile: str, seeds: list[int], randomize: bool | list[bool]
+    agent: str | Callable[[], Agent],
+    task: str | list[str],
+    profile: str,
+    seeds: list[int],
+    randomize: bool | list[bool],
 ) -> list:
-    """``task`` and ``randomize`` each one for all the episodes, or one per seed."""
-    _, batch = agent_batch(lambda: make_agent(agent), len(seeds))
+    """``agent``: a name or a factory of agents; ``task`` and ``randomize`` each one for all the
+    episodes, or one per seed."""
+    new_agent = (lambda: make_agent(agent)) if isinstance(agent, str) else agent
+    _, batch = agent_batch(new_agent, len(seeds))
     together = run_episodes(batch, task, plant=profile, seeds=seeds, randomize=randomize)
     tasks = task if isinstance(task, list) else [task] * len(seeds)
     randomizes = randomize if isinstance(randomize, list) else [randomize] * len(seeds)
     for task_i, randomize_i, seed, episode in zip(tasks, randomizes, seeds, together, strict=True):
-        alone = run_episode(make_agent(agent), task_i, plant=profile, seed=seed, randomize=randomize_i)
+        alone = run_episode(new_agent(), task_i, plant=profile, seed=seed, randomize=randomize_i)
         assert same_metrics(alone.metrics, episode.metrics), (agent, task, profile, seed)
         assert alone.failure == episode.failure
         for name in SERIES:
@@ -80,13 +88,23 @@ def test_one_forward_pass_for_every_episode_gives_the_one_episode_numbers(agent)
     assert_batched_equals_one_by_one(agent, ["stair", "sine-0.5hz"], "twin-creep", [10000, 10000], randomize=False)
 
 
-@pytest.mark.slow
+class FullVoltage(Agent):
+    """The highest voltage throughout: a randomised twin with a weak membrane breaks down within a
+    few periods, a stronger one holds."""
+
+    name = "full-voltage"
+
+    def reset(self, task, context) -> None:
+        pass
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return np.ones(1)
+
+
 def test_episodes_that_end_early_stop_there_and_leave_the_others_running():
-    """sac@seed0 breaks the membrane down on the stair of the twin's randomised plant 10001 (one of
-    the committed leaderboard's two sac failures), not on 10002 or 10003: a batch of the three gives
-    each its own end."""
-    pytest.importorskip("torch")
-    together = assert_batched_equals_one_by_one("sac@seed0", "stair", "twin", [10001, 10002, 10003], randomize=True)
+    """At full voltage the twin's randomised plant 10004 breaks down on the stair, 10001 and 10002
+    do not: a batch of the three gives each its own end."""
+    together = assert_batched_equals_one_by_one(FullVoltage, "stair", "twin", [10004, 10001, 10002], randomize=True)
     assert [e.failure for e in together] == ["breakdown", None, None]
     assert len(together[0].t) < len(together[2].t)
 
