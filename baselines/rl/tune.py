@@ -388,13 +388,12 @@ def summary(out: Path, shown_as: Path = Path("results/tuning")) -> str:
     rows, commands = [], []
     for algo in SEARCH_SPACES:
         folder = Path(out) / algo
-        records = _records(folder / "trials")
+        records, retimed, _ = _clocked_records(folder)  # a retimed record repeats its trial's scores
         if not records:
             rows.append([f"`{algo}`", 0, "", "", "", "", ""])
             continue
-        clocked, retimed, _ = _clocked_records(folder)
         best = min(records, key=lambda n: (records[n]["score_um"], n))
-        within = {n: best_within(r, FINAL_WALL_CLOCK) for n, r in clocked.items()}
+        within = {n: best_within(r, FINAL_WALL_CLOCK) for n, r in records.items()}
         fastest = min(within, key=lambda n: (within[n], n))
         opts = StudyOptions(algo, out=shown_as, **recorded_settings(StudyOptions(algo, out=Path(out))))
         rows.append(
