@@ -1,4 +1,4 @@
-# dea-gym tune --algo residual-sac --trials 20 --timesteps 100000 --val-episodes 20 --eval-freq 20000 --plant twin,twin-offset,twin-creep --out results/tuning: trial 0 of 1, 9.1551 um
+# dea-gym tune --algo residual-sac --trials 20 --timesteps 100000 --val-episodes 20 --eval-freq 20000 --plant twin,twin-offset,twin-creep --out results/tuning: trial 3 of 5, 5.6897 um
 DEAActuator-v0:
   n_timesteps: 100000
   n_envs: 64
@@ -6,13 +6,13 @@ DEAActuator-v0:
   sensor_zero: tare
   sensor_offset: 5.0e-06
   policy: MlpPolicy
-  learning_rate: 0.00037561961444998357
+  learning_rate: 0.00022341434712249195
   buffer_size: 1000000
-  batch_size: 256
+  batch_size: 512
   learning_starts: 10000
-  gamma: 0.98
-  tau: 0.01
+  gamma: 0.95
+  tau: 0.005
   train_freq: 1
-  gradient_steps: 64
+  gradient_steps: 1
   ent_coef: auto_0.05
-  policy_kwargs: dict(net_arch=[128, 128])
+  policy_kwargs: dict(net_arch=[64, 64])

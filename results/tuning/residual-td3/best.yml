@@ -1,4 +1,4 @@
-# dea-gym tune --algo residual-td3 --trials 20 --timesteps 100000 --val-episodes 20 --eval-freq 20000 --plant twin,twin-offset,twin-creep --out results/tuning: trial 0 of 5, 5.8129 um
+# dea-gym tune --algo residual-td3 --trials 20 --timesteps 100000 --val-episodes 20 --eval-freq 20000 --plant twin,twin-offset,twin-creep --out results/tuning: trial 0 of 8, 5.8129 um
 DEAActuator-v0:
   n_timesteps: 100000
   n_envs: 64
