@@ -1,18 +1,18 @@
-# dea-gym tune --algo residual-sac --trials 20 --timesteps 100000 --val-episodes 20 --eval-freq 20000 --plant twin,twin-offset,twin-creep --out results/tuning: trial 3 of 5, 5.6897 um
+# dea-gym tune --algo residual-sac --trials 20 --timesteps 100000 --val-episodes 20 --eval-freq 20000 --plant twin,twin-offset,twin-creep --out results/tuning: trial 6 of 14, 4.2267 um
 DEAActuator-v0:
   n_timesteps: 100000
   n_envs: 64
-  residual_scale: 0.1
+  residual_scale: 0.05
   sensor_zero: tare
   sensor_offset: 5.0e-06
   policy: MlpPolicy
-  learning_rate: 0.00022341434712249195
+  learning_rate: 0.0005711369374900865
   buffer_size: 1000000
   batch_size: 512
   learning_starts: 10000
-  gamma: 0.95
-  tau: 0.005
+  gamma: 0.99
+  tau: 0.02
   train_freq: 1
-  gradient_steps: 1
+  gradient_steps: 16
   ent_coef: auto_0.05
-  policy_kwargs: dict(net_arch=[64, 64])
+  policy_kwargs: dict(net_arch=[128, 128])
