@@ -185,6 +185,14 @@ def test_the_final_yaml_is_the_best_trial_within_the_wall_clock_at_the_steps_it_
     entry = yaml.safe_load(final_yaml(ppo.folder, "x", recorded_settings(ppo), wall_clock=600.0))[ENV_ID]
     assert entry["n_timesteps"] % (entry["n_envs"] * entry["n_steps"]) == 0
     assert ablation_yaml(ppo.folder, "x", recorded_settings(ppo)) is None and time_sb3_ratio(ppo, log=print) is None
+    residual = StudyOptions("residual-sac", trials=1, timesteps=500, out=tmp_path)
+    run_study(residual, _stand_in_trainer([]), log=lambda m: None)
+    config = residual.folder / "trials" / "0.yml"
+    trial = yaml.safe_load(config.read_text())[ENV_ID] | {"train_freq": 1, "gradient_steps": 4}
+    config.write_text(yaml.safe_dump({ENV_ID: trial}))  # not at 1 gradient step per env step
+    assert at_sb3_ratio(trial) is not None
+    assert ablation_yaml(residual.folder, "x", recorded_settings(residual)) is None
+    assert time_sb3_ratio(residual, log=print) is None  # only sac and td3 have the ablation
 
 
 def test_the_ablation_is_the_final_choice_at_sb3s_ratio_on_the_same_wall_clock(tmp_path):

@@ -154,6 +154,7 @@ def run_tune(args: argparse.Namespace) -> int:
     if missing:
         raise ValueError(f"tuning needs {' and '.join(missing)}: pip install 'dea-gym[rl]'")
     from baselines.rl.tune import (
+        ABLATED,
         FINAL,
         FINAL_WALL_CLOCK,
         SB3_RATIO,
@@ -188,7 +189,7 @@ def run_tune(args: argparse.Namespace) -> int:
         settings = recorded_settings(opts)
         (opts.folder / FINAL).write_text(final_yaml(opts.folder, command, settings, wall_clock))
         print(f"wrote {opts.folder / FINAL}")
-        if opts.algo.removeprefix("residual-") != "ppo":
+        if opts.algo in ABLATED:
             try:
                 ablation = ablation_yaml(opts.folder, command, settings, wall_clock)
             except ValueError as e:  # its rate is not measured yet: final.yml stands on its own

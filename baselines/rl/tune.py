@@ -423,9 +423,13 @@ hundred times PPO's per env step; a user choosing an algorithm pays in computer 
 FINAL = "final.yml"
 """The final YAML of a study (:func:`final_yaml`), in its folder."""
 SB3_RATIO = "final-sb3-ratio.yml"
-"""An off-policy study's ablation YAML (:func:`ablation_yaml`): the final one at one gradient step
+"""A SAC or TD3 study's ablation YAML (:func:`ablation_yaml`): the final one at one gradient step
 per env step, the update ratio of SB3's defaults (``train_freq`` 1, ``gradient_steps`` 1) on a
 single env, on the same wall clock."""
+ABLATED = ("sac", "td3")
+"""The algorithms with an ablation at SB3's update ratio: the from-scratch off-policy ones, whose
+packaged YAMLs once trained at 1 gradient step per 16 env steps. The residual variants' studies
+search that ratio among their trials' values, as SAC's and TD3's do, and get no ablation row."""
 
 
 def best_within(record: dict[str, Any], wall_clock: float) -> float:
@@ -494,14 +498,16 @@ def ablation_yaml(
     """For SAC and TD3, the ablation of :func:`final_yaml` (:data:`SB3_RATIO`), as text: the same
     trial at one gradient step per env step (:func:`at_sb3_ratio`) and the same wall clock, so its
     ``n_timesteps`` is what it trains in ``wall_clock`` s at the rate of its run at that ratio
-    (:func:`time_sb3_ratio`; ``ValueError`` naming the command if there is none). ``None`` for PPO
-    and for a trial at that ratio already. Its header says where each number came from and the
-    command that trains it under its own name, ``<algo>-sb3-ratio``."""
+    (:func:`time_sb3_ratio`; ``ValueError`` naming the command if there is none). ``None`` for an
+    algorithm not in :data:`ABLATED` and for a trial at that ratio already. Its header says where
+    each number came from and the command that trains it under its own name, ``<algo>-sb3-ratio``."""
+    algo = Path(folder).name
+    if algo not in ABLATED:
+        return None
     chosen, *_ = _choice(Path(folder), wall_clock)
     ratio = at_sb3_ratio(_trial_entry(Path(folder), chosen))
     if ratio is None:
         return None
-    algo = Path(folder).name
     path = Path(folder) / SB3_RATIO_RUNS / f"{chosen}.json"
     if not path.is_file():
         raise ValueError(
@@ -544,9 +550,12 @@ def time_sb3_ratio(
     validations), and write its record to :data:`SB3_RATIO_RUNS` ``/<number>.json``: its rate gives
     the ablation its env steps in the final wall clock (:func:`ablation_yaml`), so run it with one
     job per core, as :func:`retime`. Reads the study, writes nothing to it; skips a trial run before;
-    ``None`` for a trial (or PPO) with no ablation."""
+    ``None`` for an algorithm not in :data:`ABLATED` or a trial with no ablation."""
     if trainer is None:
         from baselines.rl.train import train as trainer
+    if opts.algo not in ABLATED:
+        log(f"{opts.algo} has no ablation at 1 gradient step per env step (only {', '.join(ABLATED)})")
+        return None
     if not (opts.folder / "study.journal").is_file():
         raise ValueError(f"{opts.folder}: no study; run it first ({opts.command})")
     _check_same_settings(recorded_settings(opts), opts)
