@@ -98,8 +98,9 @@ def check(model: Path, envs: int, steps: int, horizon: int) -> None:
         raise ValueError(
             f"{model}: trained on normalised rewards or an offset sensor; its critic's values are not these"
         )
-    document, state = read_sb3_zip(model)
-    policy = load_policy(model, algo, (N_OBS,), ACTION_LOW, ACTION_HIGH)
+    data = model.read_bytes()  # read once: the critic and the policy are of the same bytes
+    document, state = read_sb3_zip(model, data)
+    policy = load_policy(model, algo, (N_OBS,), ACTION_LOW, ACTION_HIGH, data=data)
     critic = Critic(state, activation_of(document, algo, model), algo)
     gamma = float(document["gamma"])
 

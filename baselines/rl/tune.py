@@ -551,11 +551,11 @@ def time_sb3_ratio(
     the ablation its env steps in the final wall clock (:func:`ablation_yaml`), so run it with one
     job per core, as :func:`retime`. Reads the study, writes nothing to it; skips a trial run before;
     ``None`` for an algorithm not in :data:`ABLATED` or a trial with no ablation."""
-    if trainer is None:
-        from baselines.rl.train import train as trainer
     if opts.algo not in ABLATED:
         log(f"{opts.algo} has no ablation at 1 gradient step per env step (only {', '.join(ABLATED)})")
         return None
+    if trainer is None:
+        from baselines.rl.train import train as trainer
     if not (opts.folder / "study.journal").is_file():
         raise ValueError(f"{opts.folder}: no study; run it first ({opts.command})")
     _check_same_settings(recorded_settings(opts), opts)
