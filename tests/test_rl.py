@@ -230,7 +230,6 @@ def test_every_shipped_model_is_trained_validated_and_hashed():
 
 
 NOT_YET_WHAT_THEIR_COMMAND_TRAINS = {
-    "residual-sac": "trained before residual-sac.yml took sensor_zero: tare",
     "residual-td3": "trained before residual-td3.yml took sensor_zero: tare",
 }
 WORSE_THAN_THEIR_FEEDFORWARD = {"residual-td3": "seeds 1 and 4 validate worse than the feedforward"}
