@@ -1,4 +1,4 @@
-# dea-gym tune --algo residual-td3 --trials 20 --timesteps 100000 --val-episodes 20 --eval-freq 20000 --plant twin,twin-offset,twin-creep --out results/tuning: trial 11 of 15, 4.9310 um
+# dea-gym tune --algo residual-td3 --trials 20 --timesteps 100000 --val-episodes 20 --eval-freq 20000 --plant twin,twin-offset,twin-creep --out results/tuning: trial 11 of 19, 4.9310 um
 DEAActuator-v0:
   n_timesteps: 100000
   n_envs: 64
