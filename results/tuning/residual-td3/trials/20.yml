@@ -1,0 +1,18 @@
+DEAActuator-v0:
+  n_timesteps: 100000
+  n_envs: 64
+  residual_scale: 0.1
+  sensor_zero: tare
+  sensor_offset: 5.0e-06
+  policy: MlpPolicy
+  learning_rate: 0.00015843974334733355
+  buffer_size: 1000000
+  batch_size: 512
+  learning_starts: 10000
+  gamma: 0.98
+  train_freq: 1
+  gradient_steps: 16
+  noise_type: normal
+  noise_std: 0.2
+  policy_kwargs: dict(net_arch=[256, 256])
+  tau: 0.01
