@@ -1,20 +1,22 @@
-# Residual TD3: the policy's action, scaled by residual_scale, corrects the paper's feedforward.
-# rl-zoo3 format (hyperparams/<algo>.yml, one entry per env id); residual_scale is dea-gym's key.
-# Batched as sac.yml: 64 envs, 4 gradient steps of 512 per step of all of them (1/16 per env step).
+# Written by `dea-gym tune --algo residual-td3 --out results/tuning --final --wall-clock 600`: trial 21 of the study in results/tuning/residual-td3 (of 20 finished),
+# its best validation within 600 s 4.867 um (the feedforward 6.513 um on the same episodes).
+# Budget: 600 s of training at the 356 env steps/s of its retimed run = 213824 env steps (dea_gym tune's FINAL_WALL_CLOCK rule).
+# Copied over baselines/rl/hyperparams/residual-td3.yml, it is trained by `dea-gym train --algo residual-td3 --seeds 0-4 --executor process --workers 2 --plant twin,twin-offset,twin-creep --eval-freq 20000 --val-episodes 20 --install`.
 DEAActuator-v0:
-  n_timesteps: !!float 2e5
+  n_timesteps: 213824
   n_envs: 64
   residual_scale: 0.1
-  sensor_zero: tare  # the sensor's zero from 0.2 s at 0 V before each episode (baselines.rl.residual.SENSOR_ZEROS)
-  sensor_offset: !!float 5e-6  # training episodes read off by up to 5 um (baselines.rl.envs.SensorOffset)
-  policy: 'MlpPolicy'
-  learning_rate: 'lin_1e-3'
+  sensor_zero: tare
+  sensor_offset: 5.0e-06
+  policy: MlpPolicy
+  learning_rate: 7.575723516080051e-05
   buffer_size: 1000000
-  batch_size: 512
+  batch_size: 1024
   learning_starts: 10000
   gamma: 0.98
   train_freq: 1
-  gradient_steps: 4
-  noise_type: 'normal'
-  noise_std: 0.1
-  policy_kwargs: "dict(net_arch=[64, 64])"
+  gradient_steps: 16
+  noise_type: normal
+  noise_std: 0.2
+  policy_kwargs: dict(net_arch=[128, 128])
+  tau: 0.01
