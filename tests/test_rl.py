@@ -312,12 +312,14 @@ def test_a_tuned_algorithms_packaged_yaml_is_its_studys_final_yaml(algo):
 def test_no_shipped_residual_model_validates_worse_than_the_feedforward_it_corrects(family):
     """``dea-gym train --install`` refuses such a model (:func:`baselines.rl.train.install`); this
     holds the shipped ones to it, on the validation episodes their manifest records."""
-    worse = {
-        name: (e["validation"]["e_rms_um"], e["validation"]["feedforward_e_rms_um"])
+    from baselines.rl.agent import no_better_than_its_feedforward
+
+    worse = [
+        f"{name}: {why}"
         for name, e in read_manifest().items()
-        if e["agent"] == family and not e["validation"]["e_rms_um"] < e["validation"]["feedforward_e_rms_um"]
-    }
-    assert not worse, f"validation e_rms against the feedforward's (um): {worse}"
+        if e["agent"] == family and (why := no_better_than_its_feedforward(e))
+    ]
+    assert not worse, "\n".join(worse)
 
 
 def test_the_shipped_model_check_names_each_disqualification():

@@ -81,6 +81,20 @@ def sha256_of(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
+def no_better_than_its_feedforward(entry: dict[str, Any]) -> str | None:
+    """Why the residual model of manifest ``entry`` does not ship if its validation e_rms does not
+    beat the feedforward's it corrects on the same validation episodes (``None`` if it does, or if
+    it is not a residual model): a correction that makes the feedforward worse is no baseline."""
+    validation = entry.get("validation") if isinstance(entry.get("validation"), dict) else {}
+    score, reference = validation.get("e_rms_um", math.inf), validation.get("feedforward_e_rms_um", -math.inf)
+    if entry.get("residual_scale") is None or score < reference:
+        return None
+    return (
+        f"it validates at {score!r} um, no better than the feedforward it corrects "
+        f"({reference!r} um on the same episodes)"
+    )
+
+
 def shipped_model_problems(name: str, entry: dict[str, Any]) -> list[str]:
     """What disqualifies manifest ``entry`` of model ``name`` from being shipped (empty if nothing):
     no training steps, no validation record, a validation score worse than

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import math
 import re
 import shutil
 import sys
@@ -29,7 +28,15 @@ from stable_baselines3.common.callbacks import CheckpointCallback
 
 import dea_gym  # noqa: F401 - registers DEAActuator-v0
 from baselines.feedforward import Feedforward
-from baselines.rl.agent import SEED_MARK, VECNORMALIZE_SUFFIX, library_versions, models_dir, read_manifest, sha256_of
+from baselines.rl.agent import (
+    SEED_MARK,
+    VECNORMALIZE_SUFFIX,
+    library_versions,
+    models_dir,
+    no_better_than_its_feedforward,
+    read_manifest,
+    sha256_of,
+)
 from baselines.rl.envs import episode_source, make_training_env
 from baselines.rl.hyperparams import ALGOS, ENV_ID, load_hyperparams
 from baselines.rl.options import TrainOptions
@@ -230,15 +237,8 @@ def install(model_path: Path, name: str, entry: dict[str, Any], folder: Path | N
     ``<folder>/<name>.zip`` and record ``entry`` with their sha256 in the manifest. A residual model
     that validates no better than the feedforward it corrects, on the same validation episodes, is
     refused (:class:`NotShipped`): its run stays where it is, and nothing is packaged."""
-    validation = entry.get("validation") or {}
-    if entry.get("residual_scale") and not validation.get("e_rms_um", math.inf) < validation.get(
-        "feedforward_e_rms_um", -math.inf
-    ):
-        raise NotShipped(
-            f"{name} is not installed: it validates at {validation.get('e_rms_um')!r} um, no better than the "
-            f"feedforward it corrects ({validation.get('feedforward_e_rms_um')!r} um on the same episodes); "
-            f"its run is in {model_path.parent}"
-        )
+    if (worse := no_better_than_its_feedforward(entry)) is not None:
+        raise NotShipped(f"{name} is not installed: {worse}; its run is in {model_path.parent}")
     folder = folder or models_dir()
     folder.mkdir(parents=True, exist_ok=True)
     target = folder / f"{name}.zip"
