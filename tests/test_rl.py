@@ -230,7 +230,7 @@ def test_every_shipped_model_is_trained_validated_and_hashed():
 
 
 NOT_YET_WHAT_THEIR_COMMAND_TRAINS = {
-    "residual-td3": "trained before residual-td3.yml took sensor_zero: tare",
+    "residual-td3": "the models before its study; the study's choice retrained seeds 2-4 worse than the feedforward",
 }
 WORSE_THAN_THEIR_FEEDFORWARD = {"residual-td3": "seeds 1 and 4 validate worse than the feedforward"}
 """The shipped families that break the two rules below until issue 27 retrains them from their
