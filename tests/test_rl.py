@@ -229,30 +229,7 @@ def test_every_shipped_model_is_trained_validated_and_hashed():
         assert sha256_of((models_dir() / f"{name}.zip").read_bytes()) == entry["sha256"], name
 
 
-NOT_YET_WHAT_THEIR_COMMAND_TRAINS = {
-    "residual-td3": "the models before its study; the study's choice retrained seeds 2-4 worse than the feedforward",
-}
-WORSE_THAN_THEIR_FEEDFORWARD = {"residual-td3": "seeds 1 and 4 validate worse than the feedforward"}
-"""The shipped families that break the two rules below until issue 27 retrains them from their
-studies. Each is a strict xfail on an AssertionError: a family that comes to keep the rule fails
-its test until it is taken off its list."""
 SHIPPED_FAMILIES = sorted({e["agent"] for e in read_manifest().values()})
-RESIDUAL_FAMILIES = sorted({e["agent"] for e in read_manifest().values() if e.get("residual_scale") is not None})
-
-
-def _unless_awaiting(families: list[str], awaiting: dict[str, str]) -> list:
-    return [
-        pytest.param(f, marks=pytest.mark.xfail(strict=True, raises=AssertionError, reason=awaiting[f]))
-        if f in awaiting
-        else f
-        for f in families
-    ]
-
-
-def test_the_families_awaiting_retraining_are_shipped():
-    assert SHIPPED_FAMILIES and RESIDUAL_FAMILIES
-    assert set(NOT_YET_WHAT_THEIR_COMMAND_TRAINS) <= set(SHIPPED_FAMILIES)
-    assert set(WORSE_THAN_THEIR_FEEDFORWARD) <= set(RESIDUAL_FAMILIES)
 
 
 def _flag(words: list[str], flag: str) -> str | None:
@@ -265,7 +242,7 @@ def _flag(words: list[str], flag: str) -> str | None:
     return None
 
 
-@pytest.mark.parametrize("family", _unless_awaiting(SHIPPED_FAMILIES, NOT_YET_WHAT_THEIR_COMMAND_TRAINS))
+@pytest.mark.parametrize("family", SHIPPED_FAMILIES)
 def test_each_shipped_model_is_what_its_yaml_and_its_budget_train(family):
     """What ships is what the documented command trains: each model of ``family`` trained with the
     YAML its command names (the packaged one, or ``--config``'s), and with that YAML's budget, not a
@@ -308,20 +285,6 @@ def test_a_tuned_algorithms_packaged_yaml_is_its_studys_final_yaml(algo):
     assert default_config(algo).read_text() == final.read_text(), f"cp {final} {default_config(algo)}"
 
 
-@pytest.mark.parametrize("family", _unless_awaiting(RESIDUAL_FAMILIES, WORSE_THAN_THEIR_FEEDFORWARD))
-def test_no_shipped_residual_model_validates_worse_than_the_feedforward_it_corrects(family):
-    """``dea-gym train --install`` refuses such a model (:func:`baselines.rl.train.install`); this
-    holds the shipped ones to it, on the validation episodes their manifest records."""
-    from baselines.rl.agent import no_better_than_its_feedforward
-
-    worse = [
-        f"{name}: {why}"
-        for name, e in read_manifest().items()
-        if e["agent"] == family and (why := no_better_than_its_feedforward(e))
-    ]
-    assert not worse, "\n".join(worse)
-
-
 def test_the_shipped_model_check_names_each_disqualification():
     good = {"timesteps": 1000, "validation": {"e_rms_um": 5.0, "feedforward_e_rms_um": 6.7}, "sha256": "0" * 64}
     assert shipped_model_problems("m", good) == []
@@ -351,6 +314,10 @@ def test_the_shipped_model_check_names_each_disqualification():
         "residual_features_sha256": features_sha256("tare"),
     }
     assert shipped_model_problems("m", residual) == []
+    tie = {"validation": {"e_rms_um": 6.7, "feedforward_e_rms_um": 6.7}}
+    (no_better,) = shipped_model_problems("m", residual | tie)
+    assert "6.7 um, no better than the feedforward it corrects (6.7 um on the same episodes)" in no_better
+    assert shipped_model_problems("m", good | tie) == []  # a model from scratch only has to be trained
     (old_features,) = shipped_model_problems("m", residual | {"residual_features_sha256": "e" * 64})
     assert "trained on residual features of sha256 'eeee" in old_features and features_sha256("tare") in old_features
     (other_zero,) = shipped_model_problems("m", residual | {"residual_sensor_zero": "first-reading"})
@@ -360,13 +327,13 @@ def test_the_shipped_model_check_names_each_disqualification():
 
 
 def test_a_packaged_residual_model_without_its_sensor_zero_is_refused_naming_the_field(tmp_path):
-    folder = _packaged_copy(tmp_path, "residual-td3@seed0")
+    folder = _packaged_copy(tmp_path, "residual-sac@seed0")
     manifest = json.loads((folder / "manifest.json").read_text())
-    del manifest["residual-td3@seed0"]["residual_sensor_zero"]
+    del manifest["residual-sac@seed0"]["residual_sensor_zero"]
     (folder / "manifest.json").write_text(json.dumps(manifest))
-    field = r"the entry of 'residual-td3@seed0': residual_sensor_zero must be one of"
+    field = r"the entry of 'residual-sac@seed0': residual_sensor_zero must be one of"
     with pytest.raises(ValueError, match=field) as e:
-        SB3Agent.from_package("residual-td3@seed0", folder=folder)
+        SB3Agent.from_package("residual-sac@seed0", folder=folder)
     assert str(folder / "manifest.json") in str(e.value)
 
 

@@ -98,9 +98,10 @@ def no_better_than_its_feedforward(entry: dict[str, Any]) -> str | None:
 def shipped_model_problems(name: str, entry: dict[str, Any]) -> list[str]:
     """What disqualifies manifest ``entry`` of model ``name`` from being shipped (empty if nothing):
     no training steps, no validation record, a validation score worse than
-    :data:`MAX_VS_FEEDFORWARD` times the feedforward's, no sha256 of its zip, training on twin data
-    other than today's (:func:`dea_gym.plant.twin_data_sha256`), or, for a residual model, on other
-    features than today's (:func:`baselines.rl.residual.features_sha256`)."""
+    :data:`MAX_VS_FEEDFORWARD` times the feedforward's (for a residual model, one no better than
+    the feedforward it corrects: :func:`no_better_than_its_feedforward`), no sha256 of its zip,
+    training on twin data other than today's (:func:`dea_gym.plant.twin_data_sha256`), or, for a
+    residual model, on other features than today's (:func:`baselines.rl.residual.features_sha256`)."""
     problems = []
     if not isinstance(entry.get("timesteps"), int) or entry["timesteps"] <= 0:
         problems.append(
@@ -119,6 +120,8 @@ def shipped_model_problems(name: str, entry: dict[str, Any]) -> list[str]:
             f"{name}: validation e_rms {score:.3f} um is {score / reference:.1f}x the feedforward's {reference:.3f} um "
             f"(at most {MAX_VS_FEEDFORWARD:g}x is shipped)"
         )
+    elif (worse := no_better_than_its_feedforward(entry)) is not None:
+        problems.append(f"{name}: {worse}")
     if not isinstance(entry.get("sha256"), str) or len(entry["sha256"]) != 64:
         problems.append(f"{name}: sha256 of the zip must be recorded (64 hex digits); got {entry.get('sha256')!r}")
     for plant, data in training_plants(entry).items():
