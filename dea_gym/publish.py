@@ -376,6 +376,69 @@ def _rl_models(results: Path) -> str:
     )
 
 
+def _rl_unshipped(results: Path) -> str:
+    """The final RL runs trained and not shipped, from ``results/tuning/*/*-runs.json``
+    (``python -m baselines.rl.unshipped``): per agent its budget, each seed's best validation
+    e_rms, the IQM over seeds of its ratio to the feedforward's on the same validation episodes
+    (:func:`dea_gym.benchmark.seed_stats.over_seeds`, one score a seed), and, for an ablation, the
+    same for the shipped family it ablates (from ``baselines/rl/models/manifest.json``)."""
+    import numpy as np
+
+    from dea_gym.benchmark.seed_stats import over_seeds
+    from dea_gym.tables import markdown_table
+
+    def vs_feedforward(entries: list[dict[str, Any]]) -> str:
+        ratios = [e["validation"]["e_rms_um"] / e["validation"]["feedforward_e_rms_um"] for e in entries]
+        stats = over_seeds(np.array(ratios)[:, None], least=0.0)
+        return f"{stats['iqm']:.3f} [{stats['ci_low']:.3f}, {stats['ci_high']:.3f}]"
+
+    shipped = json.loads((results.parent / "baselines" / "rl" / "models" / "manifest.json").read_text())
+    rows, reasons, commands = [], [], []
+    for path in sorted((results / "tuning").glob("*/*-runs.json")):
+        record = json.loads(path.read_text())
+        entries = list(record["models"].values())
+        episodes = entries[0]["validation"]["seeds"]
+        base = record["ablation_of"]
+        family = [e for e in shipped.values() if e["agent"] == base and e["validation"]["seeds"] == episodes]
+        why = f"ablation of `{base}`" if base else f"{len(record['refused'])} of {len(entries)} seeds refused"
+        feedforward = sorted({round(e["validation"]["feedforward_e_rms_um"], 3) for e in entries})
+        rows.append(
+            [
+                f"`{entries[0]['agent']}`",
+                f"`{record['config']}`",
+                why,
+                _steps(max(e["run_timesteps"] for e in entries)),
+                _gradient_steps(entries),
+                _seconds(e["training_wall_clock_s"] for e in entries),
+                ", ".join(f"{e['validation']['e_rms_um']:.2f}" for e in entries),
+                ", ".join(f"{f:.2f}" for f in feedforward),
+                vs_feedforward(entries),
+                f"`{base}` {vs_feedforward(family)}" if family else "-",
+            ]
+        )
+        reasons += [f"- {problem}" for problems in record["refused"].values() for problem in problems if not base]
+        commands.append(f"- `{entries[0]['command']}`, then `{record['command']}`")
+    headers = ["agent", "trained by", "not shipped", "env steps a seed", "gradient steps a seed", "wall clock a seed"]
+    headers += ["best validation e_rms µm, seed by seed", "feedforward µm", "IQM over seeds vs feedforward"]
+    headers += ["shipped family, same episodes"]
+    rules = "Refused by the ship rules (`baselines.rl.agent.shipped_model_problems`):"
+    refusals = ["", rules, "", *reasons] if reasons else []
+    return "\n".join(
+        [
+            "Generated from `results/tuning/*/*-runs.json` (`python -m baselines.rl.unshipped`): the final runs "
+            "that are trained and do not ship, scored on the validation episodes their runs record (the test "
+            "set is for the families that ship). The IQM over seeds of each seed's best validation e_rms over "
+            "the feedforward's, with its 95 % interval (over seeds: a run records each validation's mean only). "
+            "Trained, then recorded, by:",
+            "",
+            *commands,
+            "",
+            markdown_table(headers, rows),
+            *refusals,
+        ]
+    )
+
+
 def _tuning_studies(results: Path) -> str:
     """The hyperparameter studies of ``dea-gym tune``: ``results/tuning/summary.md``, which every
     ``dea-gym tune`` that changes a study rewrites (``baselines.rl.tune.write_summary``)."""
@@ -566,6 +629,7 @@ BLOCKS: dict[str, Callable[[Path], str]] = {
     "ensemble": _ensemble,
     "rl-models": _rl_models,
     "tuning-studies": _tuning_studies,
+    "rl-unshipped": _rl_unshipped,
     "paper-tasks": _paper_tasks,
     "feedforward-nominal": _feedforward_nominal,
     "sine-optimum": _sine_optimum,

@@ -316,7 +316,7 @@ def test_the_shipped_model_check_names_each_disqualification():
     assert shipped_model_problems("m", residual) == []
     tie = {"validation": {"e_rms_um": 6.7, "feedforward_e_rms_um": 6.7}}
     (no_better,) = shipped_model_problems("m", residual | tie)
-    assert "6.7 um, no better than the feedforward it corrects (6.7 um on the same episodes)" in no_better
+    assert "6.700 um, no better than the feedforward it corrects (6.700 um on the same episodes)" in no_better
     assert shipped_model_problems("m", good | tie) == []  # a model from scratch only has to be trained
     (old_features,) = shipped_model_problems("m", residual | {"residual_features_sha256": "e" * 64})
     assert "trained on residual features of sha256 'eeee" in old_features and features_sha256("tare") in old_features

@@ -90,8 +90,8 @@ def no_better_than_its_feedforward(entry: dict[str, Any]) -> str | None:
     if entry.get("residual_scale") is None or score < reference:
         return None
     return (
-        f"it validates at {score!r} um, no better than the feedforward it corrects "
-        f"({reference!r} um on the same episodes)"
+        f"it validates at {score:.3f} um, no better than the feedforward it corrects "
+        f"({reference:.3f} um on the same episodes)"
     )
 
 

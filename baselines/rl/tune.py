@@ -452,12 +452,14 @@ def recorded_settings(opts: StudyOptions) -> dict[str, Any]:
 def final_command(algo: str, settings: dict[str, Any], config: Path | None = None, name: str | None = None) -> str:
     """The ``dea-gym train`` command of ``algo``'s final runs: five training seeds, two at a time,
     on the study's plants and validated as its trials were (``settings``: :func:`recorded_settings`),
-    with the packaged YAML, or ``config`` under the agent name ``name`` (an ablation)."""
+    with the packaged YAML, installed; or with ``config`` under the agent name ``name`` (an
+    ablation), into ``runs/``, not installed (:mod:`baselines.rl.unshipped` records them)."""
     ablation = f" --config {config} --name {name}" if config is not None else ""
     plant = f" --plant {settings['plant']}" if settings["plant"] is not None else ""
     return (
         f"dea-gym train --algo {algo}{ablation} --seeds 0-4 --executor process --workers 2{plant} "
-        f"--eval-freq {settings['eval_freq']} --val-episodes {settings['val_episodes']} --install"
+        f"--eval-freq {settings['eval_freq']} --val-episodes {settings['val_episodes']}"
+        + (" --install" if config is None else " --out runs")
     )
 
 
@@ -524,8 +526,9 @@ def ablation_yaml(
         f"# Budget: {wall_clock:g} s of training at the {rate:.0f} env steps/s of its run at that ratio ({path}, "
         f"{run['env_steps']} env steps,\n# best validation {run['score_um']:.3f} um) = {ratio['n_timesteps']} "
         "env steps (dea_gym tune's FINAL_WALL_CLOCK rule).\n"
-        f"# Trained by `{final_command(algo, settings, Path(folder) / SB3_RATIO, name)}`.\n"
-        + yaml.safe_dump({ENV_ID: ratio}, sort_keys=False)
+        f"# Trained by `{final_command(algo, settings, Path(folder) / SB3_RATIO, name)}`; not shipped, its runs are\n"
+        f"# recorded by `python -m baselines.rl.unshipped --config {Path(folder) / SB3_RATIO} "
+        f"runs/{ENV_ID}__{name}__*`.\n" + yaml.safe_dump({ENV_ID: ratio}, sort_keys=False)
     )
 
 
