@@ -100,3 +100,18 @@ def test_a_folder_that_is_not_a_finished_run_of_the_yaml_is_refused_in_one_line_
     assert main(["--config", str(tmp_path / "none.yml"), str(fine)]) == 2
     assert "none.yml: not a YAML with a DEAActuator-v0 entry" in capsys.readouterr().err
     assert not list(tmp_path.glob("*-runs.json"))
+
+
+def test_the_committed_curves_of_the_unshipped_runs_are_drawn_from_todays_records(tmp_path):
+    """results/learning_curves/unshipped/ is `python -m baselines.rl.curves --records
+    results/tuning/*/*-runs.json`: its CSV is the records' validation histories and its figures
+    record their sha256, so a record written without redrawing them fails here."""
+    from PIL import Image
+
+    from baselines.rl.curves import records_sha256, runs_of_records, write_curves
+
+    committed = ROOT / "results" / "learning_curves" / "unshipped"
+    write_curves(runs_of_records(RECORDS), tmp_path)
+    assert (committed / "curves.csv").read_text() == (tmp_path / "curves.csv").read_text()
+    for name in ("steps.png", "wall_clock.png"):
+        assert Image.open(committed / name).text.get("Description") == f"records_sha256 {records_sha256(RECORDS)}"

@@ -3,13 +3,15 @@ seconds, one line per agent (the median over its seeds) with the band of its see
 
     python -m baselines.rl.curves --out results/learning_curves           # the committed models
     python -m baselines.rl.curves runs/* --out my_curves                  # your own runs
+    python -m baselines.rl.curves --records results/tuning/*/*-runs.json --out results/learning_curves/unshipped
 
 reads the validation records of the committed models' manifest (``baselines/rl/models/manifest.json``:
 each entry's ``validation.history``), or of each run folder given (its ``manifest.json`` and
-``validation.csv``), and writes ``curves.csv`` (every run's rows), ``steps.png`` and
-``wall_clock.png`` (their PNG text records the sha256 of the manifest read, for the committed
-models). A validation that ended in a failure (e_rms ``inf``) is left out of the lines and counted
-in the legend. The dashed lines are the feedforward's score on the same validation episodes.
+``validation.csv``), or of the runs trained and not shipped (``--records``: the files of
+:mod:`baselines.rl.unshipped`), and writes ``curves.csv`` (every run's rows), ``steps.png`` and
+``wall_clock.png`` (their PNG text records the sha256 of the manifest or of the records read). A
+validation that ended in a failure (e_rms ``inf``) is left out of the lines and counted in the
+legend. The dashed lines are the feedforward's score on the same validation episodes.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import argparse
 import csv
 import hashlib
 import io
+import json
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -43,6 +46,24 @@ class Run:
 def manifest_sha256() -> str:
     """The sha256 of the committed models' ``manifest.json``: what the committed curves are drawn from."""
     return hashlib.sha256((models_dir() / "manifest.json").read_bytes()).hexdigest()
+
+
+def records_sha256(paths: Sequence[Path]) -> str:
+    """The sha256 of the records of unshipped runs ``paths``, in the order given: what their curves are drawn from."""
+    return hashlib.sha256(b"".join(Path(p).read_bytes() for p in paths)).hexdigest()
+
+
+def runs_of_records(paths: Sequence[Path]) -> list[Run]:
+    """The curves of the runs in the records ``paths`` of :mod:`baselines.rl.unshipped` (their
+    ``models``: manifest entries)."""
+    runs = []
+    for path in paths:
+        try:
+            models = json.loads(Path(path).read_text())["models"]
+        except (OSError, ValueError, TypeError, KeyError) as e:
+            raise ValueError(f"{path}: not a record of unshipped runs ({type(e).__name__})") from None
+        runs += runs_of_manifest(models)
+    return runs
 
 
 def read_run(folder: Path) -> Run:
@@ -155,8 +176,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=Path("results/learning_curves"),
         help="output folder (default results/learning_curves)",
     )
+    parser.add_argument(
+        "--records", nargs="+", type=Path, help="records of trained, unshipped runs (python -m baselines.rl.unshipped)"
+    )
     args = parser.parse_args(argv)
-    if args.runs:
+    if args.runs and args.records:
+        parser.error("give run folders or --records, not both")
+    if args.records:
+        runs, source = runs_of_records(args.records), f"records_sha256 {records_sha256(args.records)}"
+    elif args.runs:
         runs, source = [read_run(folder) for folder in args.runs], "run folders"
     else:
         runs, source = runs_of_manifest(read_manifest()), f"manifest_sha256 {manifest_sha256()}"
