@@ -253,6 +253,7 @@ def test_each_shipped_model_is_what_its_yaml_and_its_budget_train(family):
 
     import yaml
 
+    from baselines.rl.agent import not_a_run_of
     from baselines.rl.hyperparams import ENV_ID, default_config
 
     root = Path(__file__).resolve().parents[1]
@@ -262,12 +263,9 @@ def test_each_shipped_model_is_what_its_yaml_and_its_budget_train(family):
         words = shlex.split(entry["command"])
         given = _flag(words, "--config")
         config = root / given if given is not None else default_config(_flag(words, "--algo"))
-        yaml_entry = yaml.safe_load(config.read_text())[ENV_ID]
-        assert entry["hyperparams"] == yaml_entry, f"{name}: trained with other settings than {config}"
+        problem = not_a_run_of(entry, yaml.safe_load(config.read_text())[ENV_ID])
+        assert problem is None, f"{name}: {problem} ({config})"
         assert _flag(words, "--timesteps") is None, f"{name}: trained with {entry['command']!r}, not its YAML's budget"
-        unit = yaml_entry.get("n_envs", 1) * yaml_entry.get("n_steps", 1)
-        steps = int(float(yaml_entry["n_timesteps"]))
-        assert steps <= entry["run_timesteps"] < steps + unit, f"{name}: {entry['run_timesteps']} env steps"
 
 
 TUNED = sorted(p.parent.name for p in (Path(__file__).resolve().parents[1] / "results" / "tuning").glob("*/final.yml"))

@@ -7,9 +7,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from baselines.rl.agent import shipped_model_problems
+from baselines.rl.agent import not_a_run_of, shipped_model_problems
 from baselines.rl.hyperparams import ENV_ID
-from baselines.rl.unshipped import MAX_MANIFEST_BYTES, RUNS_SUFFIX, is_ablation, main, run_problem, runs_path
+from baselines.rl.unshipped import MAX_MANIFEST_BYTES, RUNS_SUFFIX, is_ablation, main, runs_path
 from dea_gym.seeds import rl_validation_seeds
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -31,7 +31,7 @@ def test_each_record_is_five_seeds_of_what_its_yaml_trains_today(path):
     assert runs_path(config) == path
     settings = yaml.safe_load(config.read_text())[ENV_ID]
     for name, entry in record["models"].items():
-        assert run_problem(entry, settings) is None, f"{name}: {run_problem(entry, settings)}"
+        assert not_a_run_of(entry, settings) is None, f"{name}: {not_a_run_of(entry, settings)}"
         assert entry["validation"]["seeds"] == list(rl_validation_seeds(20)), name
     assert sorted(e["seed"] for e in record["models"].values()) == [0, 1, 2, 3, 4]
     refused = {n: problems for n, e in record["models"].items() if (problems := shipped_model_problems(n, e))}

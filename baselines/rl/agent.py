@@ -144,6 +144,21 @@ def shipped_model_problems(name: str, entry: dict[str, Any]) -> list[str]:
     return problems
 
 
+def not_a_run_of(entry: Any, settings: dict[str, Any]) -> str | None:
+    """Why the manifest ``entry`` of a run is not a run of the YAML entry ``settings`` (``None`` if
+    it is): it must record its agent and integer seed, its settings must be ``settings`` and its
+    env steps their budget (``n_timesteps`` rounded up to whole steps of its envs, whole rollouts
+    for PPO). What ships is exactly what the documented command trains."""
+    if not isinstance(entry, dict) or not isinstance(entry.get("seed"), int) or not isinstance(entry.get("agent"), str):
+        return "the entry must record its agent and its integer seed"
+    if entry.get("hyperparams") != settings:
+        return "trained with other settings than the YAML's"
+    steps, unit = int(float(settings.get("n_timesteps", 0))), settings.get("n_envs", 1) * settings.get("n_steps", 1)
+    if not isinstance(entry.get("run_timesteps"), int) or not steps <= entry["run_timesteps"] < steps + unit:
+        return f"trained {entry.get('run_timesteps')!r} env steps, not the YAML's budget of {steps}"
+    return None
+
+
 def training_plants(entry: dict[str, Any]) -> dict[str, Any]:
     """The plants a manifest entry was trained on, each with its recorded data provenance
     (``plant`` is a profile or a comma list of them; ``plant_data`` that one's, or one per name)."""

@@ -33,7 +33,7 @@ from typing import Any
 
 import yaml
 
-from baselines.rl.agent import read_manifest, sha256_of, shipped_model_problems
+from baselines.rl.agent import not_a_run_of, read_manifest, sha256_of, shipped_model_problems
 from baselines.rl.hyperparams import ENV_ID
 from baselines.rl.tune import SB3_RATIO
 from dea_gym.benchmark.seed_stats import SEED_MARK
@@ -54,29 +54,11 @@ def is_ablation(config: Path) -> bool:
     return config.name == SB3_RATIO
 
 
-def run_problem(entry: Any, settings: dict[str, Any]) -> str | None:
-    """Why the manifest ``entry`` of a run is not a finished run of the YAML entry ``settings``
-    (``None`` if it is): it must record its agent and integer seed, its settings must be
-    ``settings`` and its env steps their budget (``n_timesteps`` rounded up to whole steps of its
-    envs, whole rollouts for PPO), and its validation a finite score and the feedforward's."""
-    if not isinstance(entry, dict) or not isinstance(entry.get("seed"), int) or not isinstance(entry.get("agent"), str):
-        return "the entry must record its agent and its integer seed"
-    if entry.get("hyperparams") != settings:
-        return f"trained with other settings than the YAML's {ENV_ID} entry"
-    steps, unit = int(float(settings["n_timesteps"])), settings.get("n_envs", 1) * settings.get("n_steps", 1)
-    if not isinstance(entry.get("run_timesteps"), int) or not steps <= entry["run_timesteps"] < steps + unit:
-        return f"trained {entry.get('run_timesteps')!r} env steps, not the YAML's budget of {steps}"
-    validation = entry.get("validation")
-    scores = [validation.get(k) for k in ("e_rms_um", "feedforward_e_rms_um")] if isinstance(validation, dict) else []
-    if len(scores) != 2 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in scores):
-        return "validation must record finite e_rms_um and feedforward_e_rms_um"
-    return None
-
-
 def read_run(folder: Path, settings: dict[str, Any]) -> dict[str, Any]:
     """The manifest entry of the finished run in ``folder``, with the sha256 of its ``best.zip``;
-    ``ValueError`` naming the file if it is missing, too large, not one entry or not a finished
-    run of ``settings`` (:func:`run_problem`)."""
+    ``ValueError`` naming the file if it is missing, too large, not one entry, not a run of
+    ``settings`` (:func:`baselines.rl.agent.not_a_run_of`) or without a finite validation score
+    and the feedforward's."""
     path = folder / "manifest.json"
     if not path.is_file() or not (folder / "best.zip").is_file():
         raise ValueError(f"{path}: no finished dea-gym train run here (needs manifest.json and best.zip)")
@@ -86,8 +68,12 @@ def read_run(folder: Path, settings: dict[str, Any]) -> dict[str, Any]:
     if len(manifest) != 1:
         raise ValueError(f"{path}: a run's manifest holds one entry; got {len(manifest)}")
     entry = next(iter(manifest.values()))
-    if (problem := run_problem(entry, settings)) is not None:
+    if (problem := not_a_run_of(entry, settings)) is not None:
         raise ValueError(f"{path}: {problem}")
+    validation = entry.get("validation")
+    scores = [validation.get(k) for k in ("e_rms_um", "feedforward_e_rms_um")] if isinstance(validation, dict) else []
+    if len(scores) != 2 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in scores):
+        raise ValueError(f"{path}: validation must record finite e_rms_um and feedforward_e_rms_um")
     return entry | {"sha256": sha256_of((folder / "best.zip").read_bytes())}
 
 
