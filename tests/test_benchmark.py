@@ -471,9 +471,10 @@ def test_track_all_writes_a_leaderboard_per_track_and_the_tracks_table(tmp_path,
     ]
     assert cli.main([*args, "--executor", "serial", "--out", str(tmp_path)]) == 0
     for i, track in enumerate(TRACKS):
-        board = json.loads(((tmp_path if i == 0 else tmp_path / track) / "leaderboard.json").read_text())
+        folder = tmp_path if i == 0 else tmp_path / track
+        board = json.loads((folder / "leaderboard.json").read_text())
         assert board["spec"]["profiles"] == list(track_profiles(track))
-        assert f"--track {track} " in board["command"]
+        assert _writes_to(board["command"]) == folder, "its command, run again, writes another folder"
     assert track_profiles("out-of-distribution")[0] == "nominal"
     assert all(p.startswith("twin+") for p in track_profiles("disturbance"))
     table = _tracks(tmp_path)
@@ -481,6 +482,25 @@ def test_track_all_writes_a_leaderboard_per_track_and_the_tracks_table(tmp_path,
     capsys.readouterr()
     assert cli.main([*args, "--plant", "twin", "--out", str(tmp_path / "x")]) == 2
     assert "--plant picks the plants of one track" in capsys.readouterr().err
+
+
+def _writes_to(command: str) -> Path:
+    """The folder that the ``dea-gym benchmark`` ``command`` writes its leaderboard to."""
+    from dea_gym.benchmark.grid import track_folder
+
+    words = command.split()
+    return track_folder(Path(words[words.index("--out") + 1]), words[words.index("--track") + 1])
+
+
+def test_each_committed_leaderboard_records_the_command_that_writes_it_where_it_is():
+    """Run again from the project's root, the command a committed leaderboard records writes that
+    leaderboard, not a folder inside it."""
+    root = Path(__file__).resolve().parents[1]
+    boards = sorted((root / "results").glob("**/leaderboard.json"))
+    assert len(boards) >= 3
+    for path in boards:
+        command = json.loads(path.read_text())["command"]
+        assert root / _writes_to(command) == path.parent, f"{path}: {command}"
 
 
 def test_process_workers_start_with_one_blas_thread_and_the_callers_environment_is_kept(monkeypatch):

@@ -78,16 +78,21 @@ def run(args: argparse.Namespace) -> int:
     for track in tracks:  # every track's folder checked before the first one changes
         check_run_folder(track_folder(base, track), keep=oracle.path if oracle is not None else None)
     for track in tracks:
-        status = _benchmark_track(args, track, track_folder(base, track), oracle)
+        status = _benchmark_track(args, track, base, oracle)
         if status:
             return status
     return 0
 
 
-def _benchmark_track(args: argparse.Namespace, track: str, out: Path, oracle: OptimumStore | None) -> int:
-    """``dea-gym benchmark`` of one track into ``out`` (the in-distribution track into the output
-    folder itself, every other into a folder of its name inside it), beside the optimum of ``oracle``."""
+def _benchmark_track(args: argparse.Namespace, track: str, base: Path, oracle: OptimumStore | None) -> int:
+    """``dea-gym benchmark --out BASE`` of one track, into ``track_folder(base, track)`` (the
+    in-distribution track into ``base`` itself, every other into a folder of its name inside it),
+    beside the optimum of ``oracle``. The command it records names ``base``, so that it writes the
+    same folder when it is run again."""
     from dea_gym.benchmark import CellFailed, OutputLocked, run_benchmark
+    from dea_gym.benchmark.grid import track_folder
+
+    out = track_folder(base, track)
 
     quick = (0, 1) if args.quick else (args.plants, args.realisations)
     spec = track_spec(args, track, args.agents, *quick)
@@ -95,7 +100,7 @@ def _benchmark_track(args: argparse.Namespace, track: str, out: Path, oracle: Op
         print(f"track {track}, agents: {', '.join(spec.agents)}", file=sys.stderr)
     command = (
         f"dea-gym benchmark --track {track} --agents {args.agents} --tasks {args.tasks} --plants {spec.plants} "
-        f"--realisations {spec.realisations} --plant {','.join(spec.profiles)} --dt {args.dt:g} --out {out}"
+        f"--realisations {spec.realisations} --plant {','.join(spec.profiles)} --dt {args.dt:g} --out {base}"
     )
     if oracle is not None:
         command += f" --oracle {oracle.path}"
