@@ -6,9 +6,10 @@ residual policy's sensor zero) is drawn anew. The seeds are validation seeds
 (:func:`dea_gym.seeds.selection_seed` of plant 0, realisations 0, 1, ...), never test seeds. Prints
 each agent's e_rms per seed, its min, max, mean and standard deviation (µm).
 
-On 9 seeds, residual-ppo@seed0 (first-reading) scored 0.664-3.633 um (std 0.948) and the same
-training run with ``sensor_zero: tare`` 0.705-0.806 um (std 0.033); the feedforward, open loop,
-1.410 um on every seed.
+On 9 seeds, the residual-ppo@seed0 shipped before the tare (``first-reading``) scored
+0.664-3.633 um (std 0.948) and the same training run with ``sensor_zero: tare`` 0.705-0.806 um
+(std 0.033); the residual-ppo@seed0 shipped now, retrained from its study with the tare,
+0.614-0.694 um (std 0.028); the feedforward, open loop, 1.410 um on every seed.
 
     python scripts/noise_spread.py residual-ppo@seed0 feedforward
     python scripts/noise_spread.py --run runs/tuning/residual-ppo/DEAActuator-v0__residual-ppo__0__1797481043
