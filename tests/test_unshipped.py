@@ -18,7 +18,7 @@ RECORDS = sorted((ROOT / "results" / "tuning").glob(f"*/*{RUNS_SUFFIX}"))
 
 def test_there_are_records_of_the_ablation_and_of_the_withdrawn_family():
     names = {p.relative_to(ROOT / "results" / "tuning").as_posix() for p in RECORDS}
-    assert {"td3/final-sb3-ratio-runs.json", "residual-td3/final-runs.json"} <= names
+    assert {"sac/final-sb3-ratio-runs.json", "td3/final-sb3-ratio-runs.json", "residual-td3/final-runs.json"} <= names
 
 
 @pytest.mark.parametrize("path", RECORDS, ids=lambda p: p.parent.name + "/" + p.name)
