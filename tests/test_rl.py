@@ -1,6 +1,7 @@
 """The stable-baselines3 agents: hyperparameter files, the residual arithmetic, training and loading."""
 
 import json
+import re
 from pathlib import Path
 
 import gymnasium as gym
@@ -17,7 +18,7 @@ from baselines.rl.inference import policy_from_model  # noqa: E402
 from baselines.rl.options import TrainOptions  # noqa: E402
 from baselines.rl.residual import N_FEATURES, ResidualWrapper, start_at_feedforward  # noqa: E402
 from baselines.rl.seeds import parse_seeds, training_env_seeds  # noqa: E402
-from baselines.rl.train import install, train  # noqa: E402
+from baselines.rl.train import NotShipped, install, package, train  # noqa: E402
 from dea_gym.cli import main  # noqa: E402
 from dea_gym.evaluation import run_episode  # noqa: E402
 from dea_gym.plant import twin_data_sha256  # noqa: E402
@@ -125,8 +126,9 @@ def _train_args(tmp_path, config: str, *more: str) -> list[str]:
 @pytest.mark.slow
 def test_ppo_training_smoke(tmp_path):
     """`dea-gym train` runs PPO for 2048 steps on 8 batched training envs (seeds 24-31 for seed 3),
-    saves the run and its learning curve; the best model, installed in a folder, loads through the
-    Agent interface and runs an episode."""
+    saves the run and its learning curve; install refuses the model (2048 steps validate far worse
+    than ten times the feedforward); packaged in a folder all the same, it loads through the Agent
+    interface and runs an episode."""
     assert main(_train_args(tmp_path, TINY_PPO, "--seed", "3")) == 0
     (run,) = (tmp_path / "runs").iterdir()
     assert run.name.startswith("DEAActuator-v0__ppo__3__")
@@ -138,7 +140,10 @@ def test_ppo_training_smoke(tmp_path):
     curve = (run / "validation.csv").read_text().splitlines()
     assert curve[0] == "env_steps,wall_clock_s,e_rms_um" and [int(r.split(",")[0]) for r in curve[1:]] == [0, 2048]
     assert (run / "final.zip").exists()
-    install(run / "best.zip", "ppo@seed3", entry, folder=tmp_path / "models")
+    with pytest.raises(NotShipped, match=r"ppo@seed3 is not installed: validation e_rms .* the feedforward's"):
+        install(run / "best.zip", "ppo@seed3", entry, folder=tmp_path / "models")
+    assert not (tmp_path / "models").exists()
+    package(run / "best.zip", "ppo@seed3", entry, folder=tmp_path / "models")
     agent = SB3Agent.from_package("ppo@seed3", folder=tmp_path / "models")
     metrics = run_episode(agent, SHORT, plant="nominal", seed=0).metrics
     assert metrics["steps"] == 300 and np.isfinite(metrics["e_rms"])
@@ -147,14 +152,14 @@ def test_ppo_training_smoke(tmp_path):
 @pytest.mark.slow
 def test_training_with_vecnormalize_saves_installs_and_evaluates_the_statistics(tmp_path, capsys):
     """normalize (rl-zoo3's key): the best model's VecNormalize statistics are saved beside it,
-    installed with their own sha256, and used by the packaged agent and by evaluate --model."""
+    packaged with their own sha256, and used by the packaged agent and by evaluate --model."""
     config = TINY_PPO + '  normalize: "dict(norm_obs=True, norm_reward=True)"\n  gamma: 0.9\n'
     assert main(_train_args(tmp_path, config)) == 0
     (run,) = (tmp_path / "runs").iterdir()
     entry = read_manifest(run)["ppo"]
     assert entry["normalize"] == {"gamma": 0.9, "norm_obs": True, "norm_reward": True}
     assert (run / "best.vecnormalize.pkl").exists() and (run / "final.vecnormalize.pkl").exists()
-    install(run / "best.zip", "ppo@seed0", entry, folder=tmp_path / "models")
+    package(run / "best.zip", "ppo@seed0", entry, folder=tmp_path / "models")  # install refuses 2048 steps
     assert (
         sha256_of((tmp_path / "models" / "ppo@seed0.vecnormalize.pkl").read_bytes())
         == read_manifest(tmp_path / "models")["ppo@seed0"]["vecnormalize_sha256"]
@@ -720,21 +725,49 @@ def test_training_without_the_rl_extra_says_what_to_install(monkeypatch, capsys)
     assert "training needs torch: pip install 'dea-gym[rl]'" in capsys.readouterr().err
 
 
-def test_a_residual_model_no_better_than_its_feedforward_is_not_installed(tmp_path):
-    """install refuses a residual model whose validation does not beat the feedforward it corrects
-    on the same episodes (the folder stays empty, the message names the model and both scores);
-    a residual model that beats it, or a model from scratch, is packaged."""
-    from baselines.rl.train import NotShipped
-
+def test_install_refuses_what_the_ship_rules_refuse(tmp_path):
+    """install refuses a model whose record the shipped-model check refuses
+    (:func:`~baselines.rl.agent.validation_problems`): a residual model whose validation does not
+    beat the feedforward it corrects on the same episodes, a model validating worse than
+    MAX_VS_FEEDFORWARD times it, an untrained one (the folder stays empty, the message names the
+    model and why); a residual model that beats it, or a model from scratch within the bound, is
+    packaged."""
     model = tmp_path / "best.zip"
     model.write_bytes(b"a model")
     folder = tmp_path / "models"
-    worse = {"residual_scale": 0.1, "validation": {"e_rms_um": 6.425, "feedforward_e_rms_um": 6.298}}
-    with pytest.raises(NotShipped, match=r"residual-td3@seed1 is not installed: it validates at 6\.425 um, no better"):
-        install(model, "residual-td3@seed1", worse, folder=folder)
+
+    def entry(scale, score, timesteps=20032):
+        return {
+            "timesteps": timesteps,
+            "residual_scale": scale,
+            "validation": {"e_rms_um": score, "feedforward_e_rms_um": 6.298},
+        }
+
+    refused = {
+        "residual-td3@seed1": (entry(0.1, 6.425), r"it validates at 6\.425 um, no better than the feedforward"),
+        "td3@seed1": (entry(None, 63.5), r"validation e_rms 63\.500 um is 10\.1x the feedforward's 6\.298 um"),
+        "td3@seed2": (entry(None, 31.4, timesteps=0), r"timesteps must be a positive integer"),
+    }
+    run = re.escape(str(tmp_path))
+    for name, (record, why) in refused.items():
+        with pytest.raises(NotShipped, match=rf"^{name} is not installed: {why}.*; its run is in {run}$"):
+            install(model, name, record, folder=folder)
     assert not folder.exists()
-    better = {"residual_scale": 0.1, "validation": {"e_rms_um": 3.583, "feedforward_e_rms_um": 6.298}}
-    install(model, "residual-td3@seed2", better, folder=folder)
-    scratch = {"residual_scale": None, "validation": {"e_rms_um": 31.4, "feedforward_e_rms_um": 6.298}}
-    install(model, "td3@seed0", scratch, folder=folder)
+    install(model, "residual-td3@seed2", entry(0.1, 3.583), folder=folder)
+    install(model, "td3@seed0", entry(None, 31.4), folder=folder)
     assert sorted(read_manifest(folder)) == ["residual-td3@seed2", "td3@seed0"]
+
+
+def test_install_with_an_ablation_yaml_is_refused_before_training(tmp_path, capsys):
+    """An ablation (``final-sb3-ratio.yml``) is compared on validation episodes only: `dea-gym train
+    --install` with one exits 2 before any training and says how to record its runs instead."""
+    args = _train_args(tmp_path, TINY_PPO)
+    config = tmp_path / "final-sb3-ratio.yml"
+    (tmp_path / "ppo.yml").rename(config)
+    args[args.index("--config") + 1] = str(config)
+    for more in ((), ("--seeds", "0-1")):
+        assert main([*args, "--install", *more]) == 2
+        err = capsys.readouterr().err
+        assert f"--install: {config} is an ablation" in err
+        assert f"python -m baselines.rl.unshipped --config {config} RUN..." in err
+    assert not (tmp_path / "runs").exists()

@@ -95,13 +95,13 @@ def no_better_than_its_feedforward(entry: dict[str, Any]) -> str | None:
     )
 
 
-def shipped_model_problems(name: str, entry: dict[str, Any]) -> list[str]:
-    """What disqualifies manifest ``entry`` of model ``name`` from being shipped (empty if nothing):
-    no training steps, no validation record, a validation score worse than
-    :data:`MAX_VS_FEEDFORWARD` times the feedforward's (for a residual model, one no better than
-    the feedforward it corrects: :func:`no_better_than_its_feedforward`), no sha256 of its zip,
-    training on twin data other than today's (:func:`dea_gym.plant.twin_data_sha256`), or, for a
-    residual model, on other features than today's (:func:`baselines.rl.residual.features_sha256`)."""
+def validation_problems(name: str, entry: dict[str, Any]) -> list[str]:
+    """What in the training and validation record of manifest ``entry`` disqualifies model
+    ``name`` (empty if nothing): no training steps, no validation record, or a validation score
+    worse than :data:`MAX_VS_FEEDFORWARD` times the feedforward's (for a residual model, one no
+    better than the feedforward it corrects: :func:`no_better_than_its_feedforward`). What
+    ``dea-gym train --install`` refuses to package; :func:`shipped_model_problems` adds the checks
+    of a packaged model."""
     problems = []
     if not isinstance(entry.get("timesteps"), int) or entry["timesteps"] <= 0:
         problems.append(
@@ -122,6 +122,15 @@ def shipped_model_problems(name: str, entry: dict[str, Any]) -> list[str]:
         )
     elif (worse := no_better_than_its_feedforward(entry)) is not None:
         problems.append(f"{name}: {worse}")
+    return problems
+
+
+def shipped_model_problems(name: str, entry: dict[str, Any]) -> list[str]:
+    """What disqualifies manifest ``entry`` of model ``name`` from being shipped (empty if nothing):
+    its :func:`validation_problems`, no sha256 of its zip, training on twin data other than
+    today's (:func:`dea_gym.plant.twin_data_sha256`), or, for a residual model, on other features
+    than today's (:func:`baselines.rl.residual.features_sha256`)."""
+    problems = validation_problems(name, entry)
     if not isinstance(entry.get("sha256"), str) or len(entry["sha256"]) != 64:
         problems.append(f"{name}: sha256 of the zip must be recorded (64 hex digits); got {entry.get('sha256')!r}")
     for plant, data in training_plants(entry).items():

@@ -33,15 +33,16 @@ from baselines.rl.agent import (
     VECNORMALIZE_SUFFIX,
     library_versions,
     models_dir,
-    no_better_than_its_feedforward,
     read_manifest,
     sha256_of,
+    validation_problems,
 )
 from baselines.rl.envs import episode_source, make_training_env
 from baselines.rl.hyperparams import ALGOS, ENV_ID, load_hyperparams
 from baselines.rl.options import TrainOptions
 from baselines.rl.residual import features_sha256, start_at_feedforward
 from baselines.rl.seeds import parse_seeds, training_env_seeds
+from baselines.rl.unshipped import is_ablation
 from baselines.rl.validation import ValidationCallback, validation_score
 from dea_gym.benchmark.executors import run_jobs
 from dea_gym.physics import jit
@@ -62,6 +63,7 @@ def train(opts: TrainOptions) -> dict[str, Any]:
     if opts.tensorboard is not None and importlib.util.find_spec("tensorboard") is None:
         raise ValueError("--tensorboard needs the tensorboard package: pip install tensorboard")
     agent = agent_name(opts)
+    check_install(opts)
     run_name = f"{ENV_ID}__{agent}__{opts.seed}__{int(time.time())}"
     run_dir = Path(opts.out) / run_name
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -176,6 +178,18 @@ def agent_name(opts: TrainOptions) -> str:
     return name
 
 
+def check_install(opts: TrainOptions) -> None:
+    """``ValueError`` for ``--install`` with an ablation YAML (:func:`baselines.rl.unshipped.is_ablation`),
+    before any training: an ablation is compared on validation episodes only, so its models are
+    recorded beside the YAML, never packaged as a leaderboard row."""
+    if opts.install and opts.config is not None and is_ablation(Path(opts.config)):
+        raise ValueError(
+            f"--install: {opts.config} is an ablation, compared on validation episodes only and never shipped; "
+            "train without --install, then record its runs: "
+            f"python -m baselines.rl.unshipped --config {opts.config} RUN..."
+        )
+
+
 def gradient_steps(model: Any) -> int:
     """The gradient steps ``model`` has taken: SB3's update count (``train/n_updates``), which for PPO
     counts epochs, each as many minibatches as its rollout holds."""
@@ -193,6 +207,7 @@ def train_seeds(opts: TrainOptions) -> list[dict[str, Any]]:
     the others, with :class:`NotShipped`). Returns the runs' entries in seed order."""
     seeds = parse_seeds(opts.seeds)
     agent = agent_name(opts)
+    check_install(opts)
     hp = load_hyperparams(opts.algo, opts.config)
     for seed in seeds:
         training_env_seeds(seed, hp.n_envs)  # every seed checked before any run starts
@@ -233,12 +248,22 @@ class NotShipped(ValueError):
 
 
 def install(model_path: Path, name: str, entry: dict[str, Any], folder: Path | None = None) -> Path:
-    """Copy ``model_path`` (and its ``.vecnormalize.pkl`` if there) to the packaged
-    ``<folder>/<name>.zip`` and record ``entry`` with their sha256 in the manifest. A residual model
-    that validates no better than the feedforward it corrects, on the same validation episodes, is
-    refused (:class:`NotShipped`): its run stays where it is, and nothing is packaged."""
-    if (worse := no_better_than_its_feedforward(entry)) is not None:
-        raise NotShipped(f"{name} is not installed: {worse}; its run is in {model_path.parent}")
+    """:func:`package` ``model_path`` as ``name``, unless the ship rules refuse its record
+    (:func:`baselines.rl.agent.validation_problems`: no training, a validation worse than ten times
+    the feedforward's, a residual model no better than the feedforward it corrects): then
+    :class:`NotShipped`, its run stays where it is, and nothing is packaged."""
+    if problems := validation_problems(name, entry):
+        reasons = "; ".join(problem.removeprefix(f"{name}: ") for problem in problems)
+        raise NotShipped(f"{name} is not installed: {reasons}; its run is in {model_path.parent}")
+    target = package(model_path, name, entry, folder)
+    print(f"installed {target}")
+    return target
+
+
+def package(model_path: Path, name: str, entry: dict[str, Any], folder: Path | None = None) -> Path:
+    """Copy ``model_path`` (and its ``.vecnormalize.pkl`` if there) to ``<folder>/<name>.zip``
+    (default folder: the packaged models') and record ``entry`` with their sha256 in its manifest,
+    whatever the record says: :func:`install` is what applies the ship rules."""
     folder = folder or models_dir()
     folder.mkdir(parents=True, exist_ok=True)
     target = folder / f"{name}.zip"
@@ -250,5 +275,4 @@ def install(model_path: Path, name: str, entry: dict[str, Any], folder: Path | N
         hashes["vecnormalize_sha256"] = sha256_of(stats.read_bytes())
     manifest = read_manifest(folder) | {name: entry | hashes}
     (folder / "manifest.json").write_text(json.dumps(dict(sorted(manifest.items())), indent=2) + "\n")
-    print(f"installed {target}")
     return target
