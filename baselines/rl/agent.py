@@ -95,6 +95,16 @@ def no_better_than_its_feedforward(entry: dict[str, Any]) -> str | None:
     )
 
 
+def validation_scores(entry: dict[str, Any]) -> tuple[float, float] | None:
+    """The best validation e_rms of manifest ``entry`` and the feedforward's on the same episodes
+    (µm), or ``None`` unless its validation record holds both as finite numbers."""
+    validation = entry.get("validation")
+    scores = [validation.get(k) for k in ("e_rms_um", "feedforward_e_rms_um")] if isinstance(validation, dict) else []
+    if len(scores) != 2 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in scores):
+        return None
+    return scores[0], scores[1]
+
+
 def validation_problems(name: str, entry: dict[str, Any]) -> list[str]:
     """What in the training and validation record of manifest ``entry`` disqualifies model
     ``name`` (empty if nothing): no training steps, no validation record, or a validation score
@@ -108,14 +118,14 @@ def validation_problems(name: str, entry: dict[str, Any]) -> list[str]:
             f"{name}: timesteps must be a positive integer (an untrained policy is not a baseline); "
             f"got {entry.get('timesteps')!r}"
         )
-    validation = entry.get("validation")
-    score = validation.get("e_rms_um") if isinstance(validation, dict) else None
-    reference = validation.get("feedforward_e_rms_um") if isinstance(validation, dict) else None
-    if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in (score, reference)):
+    scores = validation_scores(entry)
+    if scores is None:
         problems.append(
-            f"{name}: validation must record finite e_rms_um and feedforward_e_rms_um; got {validation!r:.120}"
+            f"{name}: validation must record finite e_rms_um and feedforward_e_rms_um; "
+            f"got {entry.get('validation')!r:.120}"
         )
-    elif score > MAX_VS_FEEDFORWARD * reference:
+    elif scores[0] > MAX_VS_FEEDFORWARD * scores[1]:
+        score, reference = scores
         problems.append(
             f"{name}: validation e_rms {score:.3f} um is {score / reference:.1f}x the feedforward's {reference:.3f} um "
             f"(at most {MAX_VS_FEEDFORWARD:g}x is shipped)"

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -33,7 +32,7 @@ from typing import Any
 
 import yaml
 
-from baselines.rl.agent import not_a_run_of, read_manifest, sha256_of, shipped_model_problems
+from baselines.rl.agent import not_a_run_of, read_manifest, sha256_of, shipped_model_problems, validation_scores
 from baselines.rl.hyperparams import ENV_ID
 from baselines.rl.tune import SB3_RATIO
 from dea_gym.benchmark.seed_stats import SEED_MARK
@@ -70,9 +69,7 @@ def read_run(folder: Path, settings: dict[str, Any]) -> dict[str, Any]:
     entry = next(iter(manifest.values()))
     if (problem := not_a_run_of(entry, settings)) is not None:
         raise ValueError(f"{path}: {problem}")
-    validation = entry.get("validation")
-    scores = [validation.get(k) for k in ("e_rms_um", "feedforward_e_rms_um")] if isinstance(validation, dict) else []
-    if len(scores) != 2 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in scores):
+    if validation_scores(entry) is None:
         raise ValueError(f"{path}: validation must record finite e_rms_um and feedforward_e_rms_um")
     return entry | {"sha256": sha256_of((folder / "best.zip").read_bytes())}
 
